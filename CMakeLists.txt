@@ -1,0 +1,58 @@
+cmake_minimum_required(VERSION 3.25)
+project(deeplsd_vk VERSION 0.1.0 LANGUAGES CXX)
+
+# --- options ---------------------------------------------------------------
+set(DLSD_TOP_LEVEL OFF)
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(DLSD_TOP_LEVEL ON)
+endif()
+option(DLSD_BUILD_TESTS "Build the GoogleTest suite" ${DLSD_TOP_LEVEL})
+option(DLSD_BUILD_BENCH "Build the benchmarks in bench/" ${DLSD_TOP_LEVEL})
+option(DLSD_WERROR "Treat compiler warnings as errors" OFF)
+option(DLSD_FORCE_ASSERTS "Keep assert() active in release builds" OFF)
+set(DLSD_SANITIZE "" CACHE STRING "Sanitizers, e.g. address;undefined")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+# The executable lands at build/deeplsd (README promise).
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(DlsdWarnings)
+include(DlsdSanitizers)
+include(DlsdShaders)
+
+# --- dependencies (all from Debian 12) --------------------------------------
+find_package(Threads REQUIRED)
+find_package(Vulkan REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs line_descriptor)
+find_package(Ceres 2 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+# --- modules, in dependency order ------------------------------------------
+add_subdirectory(src/core)
+add_subdirectory(shaders)
+add_subdirectory(src/runtime)
+foreach(mod lsd refine net gt eval detector)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/src/${mod}/CMakeLists.txt)
+    add_subdirectory(src/${mod})
+  endif()
+endforeach()
+add_subdirectory(apps/cli)
+if(EXISTS ${PROJECT_SOURCE_DIR}/examples/CMakeLists.txt)
+  add_subdirectory(examples)
+endif()
+
+if(DLSD_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(DLSD_BUILD_BENCH AND EXISTS ${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,16 @@
+// Portable Float Map (PFM), single channel ("Pf"): the standard format stores rows bottom to
+// top; a negative scale means little-endian. We always write little-endian, top row last in
+// the file as the standard requires, so any PFM reader shows the image upright.
+#pragma once
+
+#include <string>
+
+#include "dlsd/image.hpp"
+
+namespace dlsd::io {
+
+void write_pfm(const std::string& path, ImageView<const float> img);
+// Reads a "Pf" (1-channel) file, plain or gzip-compressed (".gz"). Throws Error(Input).
+Image<float> read_pfm(const std::string& path);
+
+}  // namespace dlsd::io

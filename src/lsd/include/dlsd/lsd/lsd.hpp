@@ -1,0 +1,62 @@
+// Line Segment Detector (von Gioi, Jakubowicz, Morel, Randall: PAMI 2010; IPOL 2012), written
+// from the published algorithm, plus the extension DeepLSD needs: detection on an external
+// gradient magnitude/angle field (the variant of pytlsd, see docs/deeplsd-facts.md section 4).
+//
+// Thread safety: detect() keeps no state between calls; any number of threads may call it.
+//
+// CONTRACT (other modules code against these declarations; extend, do not break).
+#pragma once
+
+#include <vector>
+
+#include "dlsd/image.hpp"
+#include "dlsd/segment.hpp"
+
+namespace dlsd::lsd {
+
+// Marks an undefined gradient angle in an external angle field (pytlsd's NOTDEF).
+inline constexpr float kNotDef = -1024.0f;
+
+enum class Variant {
+  Ipol16,  // LSD 1.6 as published: forward 2x2 gradient, density refinement, +0.5 output offset
+  Pytlsd,  // pytlsd's variant used by DeepLSD: backward gradient, no refine, no +0.5 (facts 4.4)
+};
+
+struct Options {
+  Variant variant = Variant::Ipol16;
+  double scale = 0.8;        // Gaussian sub-sampling factor (1 = none)
+  double sigma_scale = 0.6;  // sigma = sigma_scale / scale when scale < 1
+  double quant = 2.0;        // bound on gradient quantization error -> gradient threshold
+  double ang_th = 22.5;      // angle tolerance in degrees
+  double log_eps = 0.0;      // detection threshold: -log10(NFA) > log_eps
+  double density_th = 0.7;   // minimal density of aligned points in the rectangle (Ipol16 only)
+  int n_bins = 1024;         // bins of the gradient pseudo-ordering
+  bool grad_nfa = false;     // external-gradient mode: validate NFA with the real image gradient
+};
+
+struct Detection {
+  Segment seg;          // endpoints (x, y); convention of the chosen variant (see README)
+  double width = 0;     // rectangle width in pixels
+  double p = 0;         // angle precision (fraction of pi)
+  double log_nfa = 0;   // -log10(NFA)
+};
+
+struct Result {
+  std::vector<Detection> lines;
+};
+
+// External gradient field at the image's resolution. angle = level-line angle in radians in
+// pytlsd's convention (gradient angle - pi/2), kNotDef where undefined.
+struct GradientField {
+  ImageView<const float> magnitude;
+  ImageView<const float> angle;
+};
+
+// Classic detection on a gray image (values 0..255 as in the references).
+Result detect(ImageView<const float> image, const Options& opt = {});
+
+// DeepLSD mode: region growing on `field`; `image` is only read when opt.grad_nfa is true.
+// The field must have the image's size and is used at scale 1 (opt.scale is ignored).
+Result detect(ImageView<const float> image, const GradientField& field, const Options& opt);
+
+}  // namespace dlsd::lsd

@@ -1,0 +1,1 @@
+add_library(dlsd_runtime INTERFACE)
