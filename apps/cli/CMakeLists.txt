@@ -1,6 +1,6 @@
 # The `deeplsd` executable: main.cpp + one cmd_<name>.cpp per subcommand (self-registering).
 file(GLOB DLSD_CLI_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
-add_executable(deeplsd main.cpp ${DLSD_CLI_COMMANDS})
+add_executable(deeplsd main.cpp batch.cpp ${DLSD_CLI_COMMANDS})
 target_compile_definitions(deeplsd PRIVATE DLSD_VERSION="${PROJECT_VERSION}"
   DLSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(deeplsd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,0 +1,152 @@
+#include "batch.hpp"
+
+#include <glob.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+
+#include "dlsd/error.hpp"
+
+namespace fs = std::filesystem;
+
+namespace dlsd::cli {
+namespace {
+
+bool is_image_ext(const fs::path& p) {
+  static const std::set<std::string> exts = {".jpg", ".jpeg", ".png", ".ppm", ".pgm", ".pbm",
+                                             ".bmp", ".tif", ".tiff", ".webp"};
+  std::string e = p.extension().string();
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return exts.count(e) > 0;
+}
+
+void add_dir(const fs::path& dir, bool recursive, std::vector<std::string>& out) {
+  std::error_code ec;
+  if (recursive) {
+    for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator();
+         it.increment(ec))
+      if (it->is_regular_file() && is_image_ext(it->path())) out.push_back(it->path().string());
+  } else {
+    for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec))
+      if (it->is_regular_file() && is_image_ext(it->path())) out.push_back(it->path().string());
+  }
+  if (ec) fail(ErrorKind::Input, "cannot list folder " + dir.string() + ": " + ec.message());
+}
+
+}  // namespace
+
+std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs, bool recursive) {
+  std::vector<std::string> out;
+  for (const std::string& in : inputs) {
+    if (in.find_first_of("*?[") != std::string::npos && !fs::exists(in)) {
+      glob_t g{};
+      if (glob(in.c_str(), 0, nullptr, &g) == 0)
+        for (std::size_t i = 0; i < g.gl_pathc; ++i)
+          if (is_image_ext(g.gl_pathv[i])) out.emplace_back(g.gl_pathv[i]);
+      globfree(&g);
+      continue;
+    }
+    std::error_code ec;
+    if (!fs::exists(in, ec)) fail(ErrorKind::Input, "input not found: " + in);
+    if (fs::is_directory(in, ec)) {
+      add_dir(in, recursive, out);
+    } else if (is_image_ext(in)) {
+      out.push_back(in);
+    } else {
+      std::ifstream f(in);
+      if (!f) fail(ErrorKind::Input, "cannot read list file " + in);
+      const fs::path base = fs::path(in).parent_path();
+      std::string line;
+      while (std::getline(f, line)) {
+        while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+        if (line.empty() || line[0] == '#') continue;
+        fs::path p(line);
+        out.push_back((p.is_absolute() ? p : base / p).string());
+      }
+    }
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  if (out.empty()) fail(ErrorKind::Input, "no images found in the given inputs");
+  return out;
+}
+
+Shard parse_shard(const std::string& spec) {
+  Shard s;
+  const auto slash = spec.find('/');
+  try {
+    if (slash == std::string::npos) throw std::invalid_argument("no slash");
+    std::size_t a = 0, b = 0;
+    s.index = std::stoi(spec.substr(0, slash), &a);
+    s.count = std::stoi(spec.substr(slash + 1), &b);
+    if (a != slash || b != spec.size() - slash - 1) throw std::invalid_argument("trailing");
+  } catch (const std::exception&) {
+    fail(ErrorKind::Usage, "--shard expects I/N (e.g. 0/4), got '" + spec + "'");
+  }
+  if (s.count < 1 || s.index < 0 || s.index >= s.count)
+    fail(ErrorKind::Usage, "--shard I/N needs 0 <= I < N, got '" + spec + "'");
+  return s;
+}
+
+std::vector<std::string> apply_shard(const std::vector<std::string>& items, Shard s) {
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < items.size(); ++i)
+    if (int(i % std::size_t(s.count)) == s.index) out.push_back(items[i]);
+  return out;
+}
+
+std::vector<std::string> output_paths(const std::vector<std::string>& inputs, const std::string& out_dir,
+                                      const std::string& suffix) {
+  std::map<std::string, int> stem_count;
+  for (const auto& in : inputs) ++stem_count[fs::path(in).stem().string()];
+  std::vector<std::string> out;
+  out.reserve(inputs.size());
+  for (const auto& in : inputs) {
+    const fs::path p(in);
+    std::string name = p.stem().string();
+    if (stem_count[name] > 1) name = p.parent_path().filename().string() + "__" + name;
+    out.push_back((fs::path(out_dir) / (name + suffix)).string());
+  }
+  return out;
+}
+
+Progress::Progress(std::string label, std::size_t total)
+    : label_(std::move(label)), total_(total), tty_(isatty(2) != 0),
+      start_(std::chrono::steady_clock::now()), last_draw_(start_) {}
+
+void Progress::tick(std::size_t n, bool failed) {
+  done_ += n;
+  if (failed) failed_ += n;
+  draw(false);
+}
+
+void Progress::finish() { draw(true); }
+
+void Progress::draw(bool final) {
+  const auto now = std::chrono::steady_clock::now();
+  const double el = std::chrono::duration<double>(now - start_).count();
+  if (!final && tty_ && now - last_draw_ < std::chrono::milliseconds(200)) return;
+  const std::size_t step = std::max<std::size_t>(1, total_ / 20);
+  if (!final && !tty_ && done_ < last_plain_ + step && done_ != total_) return;
+  last_draw_ = now;
+  last_plain_ = done_;
+  const double rate = el > 0 ? double(done_) / el : 0.0;
+  const double eta = rate > 0 ? double(total_ - std::min(done_, total_)) / rate : 0.0;
+  char buf[256];
+  const int width = 30;
+  const int filled = total_ ? int(width * double(done_) / double(total_)) : width;
+  std::string bar(std::size_t(std::clamp(filled, 0, width)), '#');
+  bar.resize(width, '.');
+  std::snprintf(buf, sizeof buf, "%s [%s] %zu/%zu  %.2f/s  elapsed %.0fs  ETA %.0fs%s", label_.c_str(),
+                bar.c_str(), done_, total_, rate, el, eta,
+                failed_ ? (" failed " + std::to_string(failed_)).c_str() : "");
+  if (tty_) std::fprintf(stderr, "\r%s\033[K%s", buf, final ? "\n" : "");
+  else std::fprintf(stderr, "%s\n", buf);
+}
+
+}  // namespace dlsd::cli

@@ -1,0 +1,51 @@
+// Shared batch helpers of the CLI: expanding INPUT arguments into image files, deterministic
+// sharding, output naming with skip-existing, and a progress bar with rate and ETA.
+#pragma once
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace dlsd::cli {
+
+// Expands each input into image paths, sorted and de-duplicated:
+//  - a file with an image extension (jpg jpeg png ppm pgm pbm bmp tif tiff webp) -> itself;
+//  - a directory -> its image files (recursively when `recursive`);
+//  - a pattern with * ? [ ] -> glob(3) matches;
+//  - any other existing file -> a list file: one path per line (relative paths are taken
+//    relative to the list file's folder; empty lines and lines starting with '#' skipped).
+// Throws dlsd::Error(Input) for a missing input or when nothing is found.
+std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs, bool recursive = false);
+
+// Parses "I/N" (0 <= I < N). Throws dlsd::Error(Usage) if malformed.
+struct Shard {
+  int index = 0;
+  int count = 1;
+};
+Shard parse_shard(const std::string& spec);
+// Deterministic subset: the items whose position in the sorted list is = index mod count.
+std::vector<std::string> apply_shard(const std::vector<std::string>& items, Shard s);
+
+// out_dir/<stem><suffix>; when two inputs share a stem, the parent folder name is prefixed
+// (a__b.json) so that outputs never collide within one batch.
+std::vector<std::string> output_paths(const std::vector<std::string>& inputs, const std::string& out_dir,
+                                      const std::string& suffix);
+
+// Progress on stderr: a redrawn bar with rate and ETA on a terminal, one plain line per ~5 %
+// otherwise (logs, CI). Thread-compatible: call from one thread.
+class Progress {
+ public:
+  Progress(std::string label, std::size_t total);
+  void tick(std::size_t n = 1, bool failed = false);
+  void finish();
+
+ private:
+  void draw(bool final);
+  std::string label_;
+  std::size_t total_, done_ = 0, failed_ = 0, last_plain_ = 0;
+  bool tty_;
+  std::chrono::steady_clock::time_point start_, last_draw_;
+};
+
+}  // namespace dlsd::cli
