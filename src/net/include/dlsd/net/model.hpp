@@ -1,0 +1,84 @@
+// The DeepLSD network contract shared by every backend (Vulkan, fast CPU, naive reference) and by
+// the trainer. Layer list and key names: ../shared/docs/deeplsd-facts.md sections 1 and 2.
+//
+// Owners: the net module (src/net) implements weights I/O, the naive reference and the Vulkan
+// backend; the CPU engine (src/cpu) implements a fast CPU backend of the same interface.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dlsd/image.hpp"
+
+namespace dlsd::net {
+
+// Encoder widths s = [s1, s2, s3, s4]; full = [64,128,256,512], tiny = [32,64,128,256].
+// Heads are always 64 wide inside. r = line neighbourhood (DF saturates at r px).
+struct NetConfig {
+  std::array<int, 4> widths{64, 128, 256, 512};
+  float r = 5.0f;
+
+  static NetConfig full() { return {}; }
+  static NetConfig tiny() { return {{32, 64, 128, 256}, 5.0f}; }
+  bool is_tiny() const { return widths[0] == 32; }
+  bool operator==(const NetConfig&) const = default;
+};
+
+// One tensor of the state_dict, named exactly as PyTorch names it (e.g.
+// "backbone.block1.0.weight", "df_head.6.bias"), float32, row-major in PyTorch's shape order
+// (conv weights [cout, cin, kh, kw]). num_batches_tracked is not stored.
+struct Tensor {
+  std::string name;
+  std::vector<int64_t> shape;
+  std::vector<float> data;
+  int64_t numel() const {
+    int64_t n = 1;
+    for (auto s : shape) n *= s;
+    return n;
+  }
+};
+
+// All parameters and BatchNorm running statistics of one network, in state_dict order:
+// every state_dict entry except the 20 num_batches_tracked scalars (124 tensors).
+struct Weights {
+  NetConfig config;
+  std::vector<Tensor> tensors;
+
+  const Tensor* find(const std::string& name) const {
+    for (const auto& t : tensors)
+      if (t.name == name) return &t;
+    return nullptr;
+  }
+  // Throws dlsd::Error(Input) naming the key when absent.
+  const Tensor& at(const std::string& name) const;
+};
+
+// The two output fields at the input's resolution: DF in pixels (0, r], AF in radians (0, pi)
+// (direction of the nearest line, atan2(dy, dx) with y down, modulo pi).
+struct Fields {
+  Image<float> df;
+  Image<float> af;
+};
+
+// Per-layer timing of one forward pass, for --timings / profiling output.
+struct LayerTime {
+  std::string name;
+  double ms = 0;
+};
+
+// Inference backend. Input: grayscale in [0, 1] (uint8 / 255), any H x W >= 1.
+// A Backend is NOT thread-safe: use one per thread (they may share nothing mutable).
+class Backend {
+ public:
+  virtual ~Backend() = default;
+  virtual std::string name() const = 0;  // e.g. "vulkan:llvmpipe", "cpu"
+  virtual const NetConfig& config() const = 0;
+  virtual Fields forward(ImageView<const float> image01) = 0;
+  // Timings of the last forward (may be empty).
+  virtual std::vector<LayerTime> last_timings() const { return {}; }
+};
+
+}  // namespace dlsd::net
