@@ -6,7 +6,7 @@ target_compile_definitions(deeplsd PRIVATE DLSD_VERSION="${PROJECT_VERSION}"
 target_include_directories(deeplsd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(deeplsd PRIVATE dlsd_core dlsd_io dlsd_runtime)
 # Modules link here once they exist (each helper adds its library to this list).
-foreach(lib dlsd_lsd dlsd_refine dlsd_gt dlsd_net dlsd_cpu dlsd_eval dlsd_train dlsd)
+foreach(lib dlsd_lsd dlsd_refine dlsd_gt dlsd_net dlsd_vknet dlsd_cpu dlsd_eval dlsd_train dlsd)
   if(TARGET ${lib})
     target_link_libraries(deeplsd PRIVATE ${lib})
   endif()
