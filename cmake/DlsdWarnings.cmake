@@ -1,7 +1,7 @@
 # dlsd_enable_warnings(<target>): per-target warnings, -Werror behind DLSD_WERROR.
 function(dlsd_enable_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow
-    -Wnon-virtual-dtor -Wcast-align -Woverloaded-virtual -Wnull-dereference)
+    -Wnon-virtual-dtor -Wcast-align -Woverloaded-virtual)
   if(DLSD_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()

@@ -4,7 +4,7 @@ target_include_directories(dlsd_core INTERFACE ${PROJECT_SOURCE_DIR}/include)
 target_compile_features(dlsd_core INTERFACE cxx_std_20)
 
 # dlsd_io: reading and writing images, PFM fields and segment files (OpenCV, JSON).
-add_library(dlsd_io STATIC image_io.cpp pfm.cpp)
+add_library(dlsd_io STATIC image_io.cpp pfm.cpp lines_io.cpp)
 target_include_directories(dlsd_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dlsd_io PUBLIC dlsd_core PRIVATE opencv_core opencv_imgcodecs opencv_imgproc)
+target_link_libraries(dlsd_io PUBLIC dlsd_core PRIVATE opencv_core opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json)
 dlsd_enable_warnings(dlsd_io)
