@@ -1,0 +1,6 @@
+# dlsd_eval: the paper's evaluation metrics and protocols (docs/eval.md, deeplsd-facts.md 8).
+add_library(dlsd_eval STATIC
+  geometry.cpp distances.cpp assignment.cpp line_metrics.cpp)
+target_include_directories(dlsd_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(dlsd_eval PUBLIC dlsd_core Eigen3::Eigen)
+dlsd_enable_warnings(dlsd_eval)
