@@ -8,3 +8,10 @@ add_library(dlsd_io STATIC image_io.cpp pfm.cpp lines_io.cpp)
 target_include_directories(dlsd_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dlsd_io PUBLIC dlsd_core PRIVATE opencv_core opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json)
 dlsd_enable_warnings(dlsd_io)
+
+# dlsd_fields: DF/AF helpers shared by detection and refinement (orientation by the image
+# gradient). No Vulkan, no network.
+add_library(dlsd_fields STATIC orientation.cpp)
+target_include_directories(dlsd_fields PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(dlsd_fields PUBLIC dlsd_core PRIVATE opencv_core opencv_imgproc)
+dlsd_enable_warnings(dlsd_fields)

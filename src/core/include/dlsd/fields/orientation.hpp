@@ -1,0 +1,38 @@
+// Orientation of DeepLSD's angle field by the real image gradient, shared by detection (the
+// surrogate gradient and the inlier filter) and refinement (deeplsd-facts.md 3.2 and 7.1).
+//
+// The network's AF gives the direction of the nearest line modulo pi; LSD and the refiner need an
+// oriented level-line angle in [0, 2 pi), which the reference takes from the sign of the image
+// gradient (`preprocess_angle`, `compute_image_grad` with ksize 7).
+#pragma once
+
+#include <cstdint>
+
+#include "dlsd/image.hpp"
+#include "dlsd/segment.hpp"
+
+namespace dlsd::fields {
+
+// Angle atan2(dy, dx) in [-pi, pi] of the image gradient: cv::GaussianBlur 7x7, sigma 1, on the
+// uint8 image (result kept uint8, as OpenCV rounds it), then backward 2x2 differences
+// dx(r,c) = [(B(r,c) - B(r,c-1)) + (B(r-1,c) - B(r-1,c-1))] / 2 (row 0 and column 0 as in facts
+// 3.2: row 0 uses the first term only, column 0 has dx = 0; dy symmetric).
+Image<float> image_gradient_angle(ImageView<const std::uint8_t> gray);
+
+// preprocess_angle: `grad_dir` = gradient direction modulo pi (AF - pi/2), oriented to the image
+// gradient angle `img_angle` (from image_gradient_angle), returned as the level-line angle
+// mod(theta - pi/2, 2 pi) in [0, 2 pi). With `mask`, row 0 and column 0 are set to `notdef`.
+Image<float> orient_angle(ImageView<const float> grad_dir, ImageView<const float> img_angle, bool mask,
+                          float notdef = -1024.0f);
+
+// Convenience: orient the network AF (line direction in [0, pi)) for an image.
+Image<float> oriented_level_angle(ImageView<const float> af, ImageView<const std::uint8_t> gray, bool mask);
+
+// get_line_orientation (facts 3.2 step 5): orientation in [-pi, pi) of a segment given the
+// oriented field O ([0, 2 pi)), from the circular mean of O at 10 nearest-neighbour samples.
+double line_orientation(const Segment& s, ImageView<const float> oriented);
+
+// The reference's nearest-neighbour read: np.round (half to even), clipped to the image.
+float read_nearest(ImageView<const float> img, double x, double y);
+
+}  // namespace dlsd::fields

@@ -1,0 +1,1 @@
+dlsd_add_test(test_fields_orientation SOURCES test_orientation.cpp LIBS dlsd_fields LABELS fields)
