@@ -5,7 +5,7 @@
 // to image 1 in (x, y, 1): p1 ~ H p0 (OpenCV warpPerspective convention).
 #pragma once
 
-#include <Eigen/Core>
+#include <Eigen/Dense>
 #include <vector>
 
 #include "dlsd/segment.hpp"
