@@ -1,0 +1,23 @@
+# dlsd_cpu: the CPU engine of the DeepLSD network (issue 5): layer kernels (im2col + OpenBLAS
+# sgemm), the inference backend "cpu", backward passes, the training loss and Adam.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(DLSD_OPENBLAS REQUIRED IMPORTED_TARGET openblas)
+
+add_library(dlsd_cpu STATIC
+  conv.cpp
+  elementwise.cpp
+  network.cpp
+  backend.cpp
+  loss.cpp
+  trainer.cpp)
+target_include_directories(dlsd_cpu PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+if(TARGET dlsd_net)
+  target_link_libraries(dlsd_cpu PUBLIC dlsd_net)
+else()
+  # The net module is not built yet: use its contract header only (model.hpp is header-only
+  # apart from Weights::at, which the engine does not call).
+  target_include_directories(dlsd_cpu PUBLIC ${PROJECT_SOURCE_DIR}/src/net/include)
+  target_link_libraries(dlsd_cpu PUBLIC dlsd_core)
+endif()
+target_link_libraries(dlsd_cpu PRIVATE PkgConfig::DLSD_OPENBLAS Threads::Threads)
+dlsd_enable_warnings(dlsd_cpu)

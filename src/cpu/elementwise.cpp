@@ -1,0 +1,221 @@
+// ReLU + BatchNorm (eval and train), average pooling, bilinear upsampling and concat, forward
+// and backward (facts 1.2, 1.5).
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "dlsd/cpu/kernels.hpp"
+#include "parallel.hpp"
+
+namespace dlsd::cpu {
+
+void relu_affine_inplace(float* y, Shape s, const float* scale, const float* shift) {
+  const std::size_t hw = s.plane();
+  parallel_for(std::size_t(s.n) * s.c, hw, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const int c = int(i % std::size_t(s.c));
+      const float a = scale[c], m = shift[c];
+      float* p = y + i * hw;
+      for (std::size_t j = 0; j < hw; ++j) p[j] = std::max(p[j], 0.f) * a + m;
+    }
+  });
+}
+
+void relu_inplace(float* y, std::size_t n) {
+  parallel_for(n, 1, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) y[i] = std::max(y[i], 0.f);
+  });
+}
+
+void bn_train_forward(const float* a, Shape s, const float* gamma, const float* beta, float eps, float* out,
+                      float* mean, float* var, float* invstd) {
+  const std::size_t hw = s.plane();
+  const double m = double(s.n) * double(hw);
+  parallel_for(std::size_t(s.c), std::size_t(s.n) * hw, [&](std::size_t cb, std::size_t ce) {
+    for (std::size_t c = cb; c < ce; ++c) {
+      double sum = 0, sq = 0;
+      for (int n = 0; n < s.n; ++n) {
+        const float* p = a + (std::size_t(n) * s.c + c) * hw;
+        for (std::size_t j = 0; j < hw; ++j) sum += p[j];
+      }
+      const double mu = sum / m;
+      for (int n = 0; n < s.n; ++n) {
+        const float* p = a + (std::size_t(n) * s.c + c) * hw;
+        for (std::size_t j = 0; j < hw; ++j) {
+          const double d = p[j] - mu;
+          sq += d * d;
+        }
+      }
+      const double v = sq / m;
+      const float is = float(1.0 / std::sqrt(v + double(eps)));
+      mean[c] = float(mu);
+      var[c] = float(v);
+      invstd[c] = is;
+      const float sc = gamma[c] * is, sh = beta[c] - float(mu) * sc;
+      for (int n = 0; n < s.n; ++n) {
+        const float* p = a + (std::size_t(n) * s.c + c) * hw;
+        float* q = out + (std::size_t(n) * s.c + c) * hw;
+        for (std::size_t j = 0; j < hw; ++j) q[j] = p[j] * sc + sh;
+      }
+    }
+  });
+}
+
+void bn_train_backward(const float* a, Shape s, const float* gamma, const float* mean, const float* invstd,
+                       const float* dy, float* da, float* dgamma, float* dbeta, bool relu_mask) {
+  const std::size_t hw = s.plane();
+  const double m = double(s.n) * double(hw);
+  parallel_for(std::size_t(s.c), std::size_t(s.n) * hw, [&](std::size_t cb, std::size_t ce) {
+    for (std::size_t c = cb; c < ce; ++c) {
+      const float mu = mean[c], is = invstd[c];
+      double sdy = 0, sdyx = 0;
+      for (int n = 0; n < s.n; ++n) {
+        const std::size_t off = (std::size_t(n) * s.c + c) * hw;
+        for (std::size_t j = 0; j < hw; ++j) {
+          sdy += dy[off + j];
+          sdyx += double(dy[off + j]) * double((a[off + j] - mu) * is);
+        }
+      }
+      dgamma[c] += float(sdyx);
+      dbeta[c] += float(sdy);
+      // da = gamma*is * (dy - sdy/M - xhat * sdyx/M)
+      const float k = gamma[c] * is, mdy = float(sdy / m), mdyx = float(sdyx / m);
+      for (int n = 0; n < s.n; ++n) {
+        const std::size_t off = (std::size_t(n) * s.c + c) * hw;
+        for (std::size_t j = 0; j < hw; ++j) {
+          const float xh = (a[off + j] - mu) * is;
+          float g = k * (dy[off + j] - mdy - xh * mdyx);
+          if (relu_mask && !(a[off + j] > 0.f)) g = 0.f;
+          da[off + j] = g;
+        }
+      }
+    }
+  });
+}
+
+void avgpool2_forward(const float* x, Shape xs, float* y) {
+  const int ho = xs.h / 2, wo = xs.w / 2;
+  parallel_for(std::size_t(xs.n) * xs.c, xs.plane(), [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const float* p = x + i * xs.plane();
+      float* q = y + i * std::size_t(ho) * wo;
+      for (int r = 0; r < ho; ++r) {
+        const float* r0 = p + std::size_t(2 * r) * xs.w;
+        const float* r1 = r0 + xs.w;
+        for (int c = 0; c < wo; ++c)
+          q[std::size_t(r) * wo + c] = 0.25f * (r0[2 * c] + r0[2 * c + 1] + r1[2 * c] + r1[2 * c + 1]);
+      }
+    }
+  });
+}
+
+void avgpool2_backward(Shape xs, const float* dy, float* dx) {
+  const int ho = xs.h / 2, wo = xs.w / 2;
+  parallel_for(std::size_t(xs.n) * xs.c, xs.plane(), [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      float* p = dx + i * xs.plane();
+      const float* q = dy + i * std::size_t(ho) * wo;
+      for (int r = 0; r < ho; ++r) {
+        float* r0 = p + std::size_t(2 * r) * xs.w;
+        float* r1 = r0 + xs.w;
+        for (int c = 0; c < wo; ++c) {
+          const float g = 0.25f * q[std::size_t(r) * wo + c];
+          r0[2 * c] += g;
+          r0[2 * c + 1] += g;
+          r1[2 * c] += g;
+          r1[2 * c + 1] += g;
+        }
+      }
+    }
+  });
+}
+
+namespace {
+
+// Source taps of one output coordinate (PyTorch upsample_bilinear2d, align_corners=False).
+struct Tap {
+  int i0, i1;
+  float l0, l1;
+};
+
+std::vector<Tap> taps(int in, int out) {
+  std::vector<Tap> t(static_cast<std::size_t>(out));
+  const float scale = float(in) / float(out);
+  for (int d = 0; d < out; ++d) {
+    const float src = std::max(scale * (float(d) + 0.5f) - 0.5f, 0.f);
+    const int i0 = std::min(int(src), in - 1);
+    const int i1 = std::min(i0 + 1, in - 1);
+    const float l1 = src - float(i0);
+    t[std::size_t(d)] = {i0, i1, 1.f - l1, l1};
+  }
+  return t;
+}
+
+}  // namespace
+
+void upsample_bilinear_forward(const float* x, Shape xs, int ho, int wo, float* y,
+                               std::size_t y_batch_stride) {
+  const auto ty = taps(xs.h, ho), tx = taps(xs.w, wo);
+  const std::size_t ohw = std::size_t(ho) * wo;
+  parallel_for(std::size_t(xs.n) * xs.c, ohw, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const std::size_t n = i / std::size_t(xs.c), c = i % std::size_t(xs.c);
+      const float* p = x + i * xs.plane();
+      float* q = y + n * y_batch_stride + c * ohw;
+      for (int r = 0; r < ho; ++r) {
+        const Tap& a = ty[std::size_t(r)];
+        const float* ra = p + std::size_t(a.i0) * xs.w;
+        const float* rb = p + std::size_t(a.i1) * xs.w;
+        for (int cc = 0; cc < wo; ++cc) {
+          const Tap& t = tx[std::size_t(cc)];
+          q[std::size_t(r) * wo + cc] =
+              a.l0 * (t.l0 * ra[t.i0] + t.l1 * ra[t.i1]) + a.l1 * (t.l0 * rb[t.i0] + t.l1 * rb[t.i1]);
+        }
+      }
+    }
+  });
+}
+
+void upsample_bilinear_backward(Shape xs, int ho, int wo, const float* dy, std::size_t dy_batch_stride,
+                                float* dx) {
+  const auto ty = taps(xs.h, ho), tx = taps(xs.w, wo);
+  const std::size_t ohw = std::size_t(ho) * wo;
+  parallel_for(std::size_t(xs.n) * xs.c, ohw, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const std::size_t n = i / std::size_t(xs.c), c = i % std::size_t(xs.c);
+      float* p = dx + i * xs.plane();
+      const float* q = dy + n * dy_batch_stride + c * ohw;
+      for (int r = 0; r < ho; ++r) {
+        const Tap& a = ty[std::size_t(r)];
+        float* ra = p + std::size_t(a.i0) * xs.w;
+        float* rb = p + std::size_t(a.i1) * xs.w;
+        for (int cc = 0; cc < wo; ++cc) {
+          const Tap& t = tx[std::size_t(cc)];
+          const float g = q[std::size_t(r) * wo + cc];
+          ra[t.i0] += a.l0 * t.l0 * g;
+          ra[t.i1] += a.l0 * t.l1 * g;
+          rb[t.i0] += a.l1 * t.l0 * g;
+          rb[t.i1] += a.l1 * t.l1 * g;
+        }
+      }
+    }
+  });
+}
+
+void copy_channels(const float* x, Shape xs, float* y, int cy, int c0) {
+  const std::size_t blk = std::size_t(xs.c) * xs.plane();
+  for (int n = 0; n < xs.n; ++n)
+    std::memcpy(y + (std::size_t(n) * cy + c0) * xs.plane(), x + std::size_t(n) * blk, sizeof(float) * blk);
+}
+
+void add_channels_back(const float* dy, int cy, int c0, Shape xs, float* dx) {
+  const std::size_t blk = std::size_t(xs.c) * xs.plane();
+  parallel_for(std::size_t(xs.n) * blk, 1, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const std::size_t n = i / blk, j = i % blk;
+      dx[i] += dy[(n * std::size_t(cy) + std::size_t(c0)) * xs.plane() + j];
+    }
+  });
+}
+
+}  // namespace dlsd::cpu

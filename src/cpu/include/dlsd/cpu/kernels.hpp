@@ -1,0 +1,84 @@
+// Layer kernels of the CPU engine (forward and backward), NCHW float32, batch N >= 1.
+// Shapes are passed explicitly; every tensor is contiguous [N, C, H, W]. The network layers and
+// their order are in ../shared/docs/deeplsd-facts.md section 1; the backward formulas are the
+// standard ones (PyTorch autograd semantics), cited at each function.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace dlsd::cpu {
+
+struct Shape {
+  int n = 0, c = 0, h = 0, w = 0;
+  std::size_t plane() const { return std::size_t(h) * std::size_t(w); }
+  std::size_t numel() const { return std::size_t(n) * std::size_t(c) * plane(); }
+  bool operator==(const Shape&) const = default;
+};
+
+// Reusable scratch memory (im2col columns, transposed weights). Not thread-safe.
+struct Workspace {
+  std::vector<float> col;
+  std::vector<float> wt;
+  float* cols(std::size_t n) {
+    if (col.size() < n) col.resize(n);
+    return col.data();
+  }
+};
+
+// Sets the number of threads of the engine (GEMM and elementwise loops); 0 = hardware count.
+void set_num_threads(int n);
+int num_threads();
+
+// 3x3 convolution, stride 1, zero padding 1: y[n,co] = b[co] + sum w[co,ci,ky,kx] x[n,ci,.+ky-1,.+kx-1].
+// w is PyTorch's [Cout, Cin, 3, 3]; bias may be null. y has shape {N, Cout, H, W}.
+void conv3x3_forward(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
+                     Workspace& ws);
+// Backward of conv3x3_forward given dy {N, Cout, H, W}: dw (+=, [Cout,Cin,3,3]), db (+=, [Cout]),
+// dx (overwritten, may be null when the input needs no gradient). dx is the 3x3 convolution of dy
+// with the transposed, spatially flipped kernel.
+void conv3x3_backward(const float* x, Shape xs, const float* w, int cout, const float* dy, float* dx,
+                      float* dw, float* db, Workspace& ws);
+
+// 1x1 convolution: y[n,co,p] = b[co] + sum_ci w[co,ci] x[n,ci,p]; w is [Cout, Cin(,1,1)].
+void conv1x1_forward(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y);
+void conv1x1_backward(const float* x, Shape xs, const float* w, int cout, const float* dy, float* dx,
+                      float* dw, float* db);
+
+// In place y = relu(y) * scale[c] + shift[c]  (ReLU then eval-mode BatchNorm, facts 1.2 / 1.5).
+void relu_affine_inplace(float* y, Shape s, const float* scale, const float* shift);
+// In place y = relu(y).
+void relu_inplace(float* y, std::size_t n);
+
+// Training-mode BatchNorm (facts 1.5): per channel batch mean and biased variance over N,H,W;
+// out = gamma * (a - mean) * invstd + beta, invstd = 1/sqrt(var + eps). Writes mean, var (biased)
+// and invstd [C]. Statistics accumulate in double.
+void bn_train_forward(const float* a, Shape s, const float* gamma, const float* beta, float eps, float* out,
+                      float* mean, float* var, float* invstd);
+// Backward of bn_train_forward through the batch statistics:
+// da = gamma*invstd/M * (M*dy - sum(dy) - xhat*sum(dy*xhat)), dgamma += sum(dy*xhat),
+// dbeta += sum(dy). When relu_mask is set, da is multiplied by [a > 0] (the ReLU before BN).
+void bn_train_backward(const float* a, Shape s, const float* gamma, const float* mean, const float* invstd,
+                       const float* dy, float* da, float* dgamma, float* dbeta, bool relu_mask);
+
+// Average pool 2x2, stride 2, floor: out {N, C, H/2, W/2}.
+void avgpool2_forward(const float* x, Shape xs, float* y);
+// dx (+=) from dy; rows/columns dropped by the floor get nothing.
+void avgpool2_backward(Shape xs, const float* dy, float* dx);
+
+// Bilinear resize, align_corners=False, to (ho, wo) (PyTorch rule with the output size given:
+// src = max((dst + 0.5) * in / out - 0.5, 0), upper neighbour clamped). Writes y[n] at
+// y + n * y_batch_stride (so the result can land in a channel slice of a concat buffer).
+void upsample_bilinear_forward(const float* x, Shape xs, int ho, int wo, float* y,
+                               std::size_t y_batch_stride);
+// Backward: dx (+=) from dy (read at dy + n * dy_batch_stride).
+void upsample_bilinear_backward(Shape xs, int ho, int wo, const float* dy, std::size_t dy_batch_stride,
+                                float* dx);
+
+// Copies x {N, C, H, W} into channels [c0, c0 + C) of y {N, Cy, H, W}.
+void copy_channels(const float* x, Shape xs, float* y, int cy, int c0);
+// dx (+=) from channels [c0, c0 + C) of dy {N, Cy, H, W}.
+void add_channels_back(const float* dy, int cy, int c0, Shape xs, float* dx);
+
+}  // namespace dlsd::cpu

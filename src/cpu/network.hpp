@@ -1,0 +1,86 @@
+// The UNet graph of the CPU engine (facts 1.2-1.4): parameters are read from a net::Weights by
+// their state_dict names, shapes (widths, head width) are taken from the tensors, so any width
+// works. Forward in eval mode (running statistics) or train mode (batch statistics, keeps every
+// activation the backward needs), and backward to parameter gradients.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "dlsd/cpu/kernels.hpp"
+#include "dlsd/net/model.hpp"
+
+namespace dlsd::cpu {
+
+// conv3x3 -> ReLU -> BatchNorm, with the buffers of one forward.
+struct ConvBn {
+  int w = -1, b = -1, gamma = -1, beta = -1, rmean = -1, rvar = -1;  // tensor indices
+  int cin = 0, cout = 0;
+  Shape out_shape;
+  std::vector<float> act;  // train: relu(conv(x)) (pre-BN); eval: unused
+  std::vector<float> out;  // BN output
+  std::vector<float> mean, var, invstd;
+};
+
+struct Block {
+  ConvBn a, b;
+};
+
+struct Head {
+  Block blk;
+  int w1 = -1, b1 = -1;  // the 1x1 conv (".6")
+  std::vector<float> z;  // 1x1 output before the final activation [N, 1, H, W]
+};
+
+class UNet {
+ public:
+  // Binds to `w` (kept by reference: the owner keeps it alive and may update values in place).
+  explicit UNet(net::Weights& w);
+
+  // Runs the network on x [N, 1, H, W]. Fills df_norm (= relu(z_df)) and line_level
+  // (= pi * sigmoid(z_af)), each [N, H, W]. Train mode updates the running statistics
+  // (momentum 0.1, unbiased variance, facts 1.5).
+  void forward(const float* x, int n, int h, int w, bool train, std::vector<float>& df_norm,
+               std::vector<float>& line_level);
+  // After a train-mode forward: gradients of a scalar loss given d loss / d df_norm and
+  // d loss / d line_level [N, H, W]. grads is parallel to weights.tensors (overwritten).
+  void backward(const std::vector<float>& g_df_norm, const std::vector<float>& g_line_level,
+                std::vector<std::vector<float>>& grads);
+
+  const net::Weights& weights() const { return w_; }
+  // Releases the activation buffers (they are reallocated by the next forward).
+  void release();
+
+ private:
+  void convbn_forward(ConvBn& L, const float* x, Shape xs, bool train);
+  void block_forward(Block& B, const float* x, Shape xs, bool train);
+  void convbn_backward(ConvBn& L, const float* x, Shape xs, const float* dout, float* dx,
+                       std::vector<std::vector<float>>& g);
+  void block_backward(Block& B, const float* x, Shape xs, const float* dout, float* dx,
+                      std::vector<std::vector<float>>& g);
+  void head_forward(Head& H, bool train);
+  void head_backward(Head& H, const std::vector<float>& dz, float* dx, std::vector<std::vector<float>>& g);
+  const float* p(int idx) const { return w_.tensors[std::size_t(idx)].data.data(); }
+  float* pm(int idx) { return w_.tensors[std::size_t(idx)].data.data(); }
+
+  net::Weights& w_;
+  bool last_train_ = false;
+  float momentum_ = 0.1f, eps_ = 1e-5f;
+  std::array<Block, 4> enc_;  // block1..block4
+  std::array<Block, 4> dec_;  // deblock4, deblock3, deblock2, deblock1
+  Head df_, af_;
+  // Activations between blocks.
+  std::vector<float> x_;                    // input copy
+  std::array<Shape, 4> enc_shape_;          // output shape of each encoder block
+  std::array<std::vector<float>, 3> pool_;  // pooled block1..3 outputs
+  std::array<std::vector<float>, 3> cat_;   // deblock3, deblock2, deblock1 inputs
+  std::array<Shape, 3> cat_shape_;
+  Workspace ws_;
+  std::vector<float> scratch_dz_, scratch_mid_;
+  // Backward buffers: gradients of block outputs, concat inputs, pooled tensors.
+  std::array<std::vector<float>, 4> d_enc_, d_dec_;
+  std::vector<float> d_cat_, d_pool_, d_tmp_, head_grad_;
+};
+
+}  // namespace dlsd::cpu

@@ -1,0 +1,140 @@
+// Whole-network checks of the CPU engine against PyTorch (tests/fixtures/cpu/train_step.bin,
+// made by tools/make_cpu_fixtures.py): eval-mode forward (DF, AF), one train-mode step (outputs,
+// loss of facts 6.4, every parameter gradient), and the weights and running statistics after
+// one Adam step.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "dlsd/cpu/backend.hpp"
+#include "dlsd/cpu/trainer.hpp"
+#include "dlsd/error.hpp"
+#include "fixture_file.hpp"
+#include "support/test_paths.hpp"
+
+namespace dlsd::cpu {
+namespace {
+
+struct Fixture {
+  std::map<std::string, test::FixtureTensor> fx;
+  std::vector<std::string> order;
+  net::Weights w0;
+  int n = 0, h = 0, w = 0;
+  Fixture() {
+    const std::string path = dlsd::test::fixture("cpu/train_step.bin");
+    fx = test::read_fixture(path);
+    order = test::fixture_order(path);
+    w0 = test::weights_with_prefix(fx, order, "w0/");
+    const auto& s = fx.at("in/images").shape;
+    n = int(s[0]);
+    h = int(s[2]);
+    w = int(s[3]);
+  }
+  TrainBatch batch() const {
+    return {n,
+            h,
+            w,
+            fx.at("in/images").data.data(),
+            fx.at("in/gt_df").data.data(),
+            fx.at("in/gt_af").data.data(),
+            fx.at("in/valid").data.data()};
+  }
+};
+
+double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double m = 0;
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i)
+    m = std::max(m, double(std::abs(a[i] - b[i])));
+  return m;
+}
+
+double max_abs(const std::vector<float>& a) {
+  double m = 0;
+  for (float v : a) m = std::max(m, double(std::abs(v)));
+  return m;
+}
+
+TEST(CpuNet, EvalForwardMatchesPyTorch) {
+  const Fixture F;
+  auto be = make_cpu_backend(F.w0);
+  EXPECT_EQ(be->name(), "cpu");
+  const std::size_t hw = std::size_t(F.h) * F.w;
+  for (int i = 0; i < F.n; ++i) {
+    ImageView<const float> img(F.fx.at("in/images").data.data() + i * hw, F.w, F.h);
+    const net::Fields f = be->forward(img);
+    const std::vector<float> df_ref(F.fx.at("eval/df").data.begin() + std::ptrdiff_t(i * hw),
+                                    F.fx.at("eval/df").data.begin() + std::ptrdiff_t((i + 1) * hw));
+    const std::vector<float> af_ref(F.fx.at("eval/af").data.begin() + std::ptrdiff_t(i * hw),
+                                    F.fx.at("eval/af").data.begin() + std::ptrdiff_t((i + 1) * hw));
+    EXPECT_LT(max_abs_diff(f.df.vec(), df_ref), 1e-3) << "image " << i;  // DF 1e-3 px
+    EXPECT_LT(max_abs_diff(f.af.vec(), af_ref), 1e-4) << "image " << i;  // AF 1e-4 rad
+  }
+}
+
+TEST(CpuNet, TrainStepMatchesPyTorch) {
+  const Fixture F;
+  Trainer tr(F.w0);
+  const LossValues l = tr.forward_backward(F.batch());
+  const auto& ref_loss = F.fx.at("train/loss").data;
+  EXPECT_NEAR(l.total, ref_loss[0], 1e-5 * std::abs(ref_loss[0]));
+  EXPECT_NEAR(l.df, ref_loss[1], 1e-5 * std::abs(ref_loss[1]));
+  EXPECT_NEAR(l.angle, ref_loss[2], 1e-5 * std::abs(ref_loss[2]));
+  EXPECT_LT(max_abs_diff(tr.last_df_norm(), F.fx.at("train/df_norm").data), 1e-4);
+  EXPECT_LT(max_abs_diff(tr.last_line_level(), F.fx.at("train/line_level").data), 1e-4);
+  const auto& ws = tr.weights().tensors;
+  int checked = 0;
+  double worst = 0;
+  for (std::size_t i = 0; i < ws.size(); ++i) {
+    if (!tr.trainable(i)) continue;
+    const auto& ref = F.fx.at("grad/" + ws[i].name).data;
+    // Relative to the largest gradient of the tensor: float summation order differs.
+    const double scale = std::max(max_abs(ref), 1e-6);
+    worst = std::max(worst, max_abs_diff(tr.gradients()[i], ref) / scale);
+    EXPECT_LT(max_abs_diff(tr.gradients()[i], ref) / scale, 1e-4)
+        << ws[i].name << " (max |g| " << scale << ")";
+    ++checked;
+  }
+  std::printf("worst relative gradient error %.3g\n", worst);
+  int n_grad = 0;
+  for (const auto& name : F.order) n_grad += name.rfind("grad/", 0) == 0;
+  EXPECT_EQ(checked, n_grad);
+  tr.adam_step();
+  for (std::size_t i = 0; i < ws.size(); ++i) {
+    const auto& ref = F.fx.at("w1/" + ws[i].name).data;
+    // Adam's first step moves each weight by about lr * sign(g): 2e-5 is 2% of that.
+    EXPECT_LT(max_abs_diff(ws[i].data, ref), 2e-5) << ws[i].name;
+  }
+}
+
+TEST(CpuNet, EvaluateUsesRunningStatisticsAndLeavesThemAlone) {
+  const Fixture F;
+  Trainer tr(F.w0);
+  const auto before = tr.weights().tensors;
+  tr.evaluate(F.batch());
+  for (std::size_t i = 0; i < before.size(); ++i) EXPECT_EQ(before[i].data, tr.weights().tensors[i].data);
+  const std::size_t hw = std::size_t(F.h) * F.w;
+  const auto& df_ref = F.fx.at("eval/df").data;
+  double m = 0;
+  for (std::size_t i = 0; i < F.n * hw; ++i)
+    m = std::max(m, std::abs(5.0 * std::exp(-double(tr.last_df_norm()[i])) - df_ref[i]));
+  EXPECT_LT(m, 1e-3);
+}
+
+TEST(CpuNet, RejectsBadInput) {
+  const Fixture F;
+  net::Weights bad = F.w0;
+  bad.tensors[0].shape[1] = 2;
+  EXPECT_THROW(make_cpu_backend(bad), dlsd::Error);
+  net::Weights missing = F.w0;
+  missing.tensors.pop_back();
+  EXPECT_THROW(Trainer{missing}, dlsd::Error);
+  Trainer tr(F.w0);
+  TrainBatch b = F.batch();
+  b.h = 4;
+  EXPECT_THROW(tr.forward_backward(b), dlsd::Error);
+}
+
+}  // namespace
+}  // namespace dlsd::cpu
