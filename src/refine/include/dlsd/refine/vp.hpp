@@ -1,0 +1,57 @@
+// Vanishing-point detection from line segments: multi-model fitting with an unknown number of
+// VPs, in the spirit of Progressive-X (Barath & Matas, ICCV 2019): proposals come from a
+// RANSAC whose score is measured against the compound model of the VPs found so far, an
+// accepted proposal triggers a relabelling of every segment to its best model and a refit of
+// all models, and models that lose their support are removed (model competition).
+//
+// Residual: Tardif's d_VP (ICCV 2009), the orthogonal distance of a segment endpoint to the line
+// through the segment's midpoint and the VP (the same residual as the reference refinement,
+// facts 7.4/7.5). VPs are homogeneous unit 3-vectors [x, y, w] in pixel coordinates (x = column,
+// y = row, y down): w = 0 is a VP at infinity, the pixel position is (x / w, y / w).
+//
+// Deterministic: the same segments, options and seed give the same result, bit for bit.
+// Thread safety: free functions without state; any number of threads may call them.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "dlsd/segment.hpp"
+
+namespace dlsd::refine {
+
+using Vp = std::array<double, 3>;  // homogeneous [x, y, w], unit norm, arbitrary sign
+
+struct VpOptions {
+  double threshold = 1.0;        // inlier threshold on d_VP in pixels (reference: 1.0 in refine)
+  int min_support = 10;          // VPs with fewer member segments are dropped (reference: 10)
+  int max_models = 0;            // 0 = unlimited
+  int max_proposals = 10;        // proposal rounds (the reference's Progressive-X hard-codes 10)
+  int ransac_iterations = 2000;  // upper bound per proposal (adaptive stop by `confidence`)
+  double confidence = 0.99;
+  std::uint64_t seed = 0;
+};
+
+struct VpResult {
+  std::vector<Vp> vps;
+  std::vector<int> assignment;  // per segment: index into vps, -1 for none
+};
+
+// d_VP: distance of the first endpoint of s to the line through its midpoint and v (pixels).
+// Symmetric in the endpoints. Returns the half length when v coincides with the midpoint.
+double vp_residual(const Segment& s, const Vp& v);
+
+// Each segment gets the VP of smallest d_VP if it is < threshold (strict), else -1.
+std::vector<int> assign_vps(const Segments& segs, const std::vector<Vp>& vps, double threshold);
+
+// Length-weighted least squares VP of the member segments: minimises
+// sum_j (len_j / len_max) * d_VP(s_j, v)^2 by iteratively reweighted eigen-solves (the residual
+// is exactly d_VP = (len/2) |l.v| / |v_xy - v_w m| for the unit line l, see vp.cpp).
+// At least 2 members; throws Error(Usage) otherwise.
+Vp fit_vp(const Segments& segs, const std::vector<int>& members);
+
+// Detects an unknown number of VPs. Throws Error(Usage) for invalid options.
+VpResult detect_vps(const Segments& segs, const VpOptions& opt = {});
+
+}  // namespace dlsd::refine

@@ -1,0 +1,261 @@
+// Vanishing points: d_VP residual, length-weighted fit, Progressive-X-like multi-model detection.
+//
+// Key identity (used everywhere below): for a segment of length L, midpoint m and unit line
+// l = (p1 x p2) / L (so that l.(x, y, 1) is a signed distance), and a homogeneous VP v,
+//   d_VP = (L / 2) |l . v| / |t|,   t = (v_x - v_w m_x, v_y - v_w m_y),
+// i.e. half the length times the sine of the angle between the segment and the direction from
+// its midpoint to the VP; it holds for finite VPs and for VPs at infinity (v_w = 0) alike.
+#include "dlsd/refine/vp.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <string>
+
+#include "dlsd/error.hpp"
+
+namespace dlsd::refine {
+namespace {
+
+struct Prepared {
+  Eigen::Vector3d l;  // unit line
+  double mx, my, half_len, weight;
+};
+
+std::vector<Prepared> prepare(const Segments& segs, const std::vector<int>* members) {
+  std::vector<Prepared> out;
+  double lmax = 0;
+  auto add = [&](const Segment& s) {
+    const double L = s.length();
+    Prepared p{};
+    if (L > 0) p.l = Eigen::Vector3d(s.y1 - s.y2, s.x2 - s.x1, s.x1 * s.y2 - s.x2 * s.y1) / L;
+    p.mx = 0.5 * (s.x1 + s.x2);
+    p.my = 0.5 * (s.y1 + s.y2);
+    p.half_len = 0.5 * L;
+    lmax = std::max(lmax, L);
+    out.push_back(p);
+  };
+  if (members)
+    for (int j : *members) add(segs[std::size_t(j)]);
+  else
+    for (const Segment& s : segs) add(s);
+  for (Prepared& p : out) p.weight = lmax > 0 ? 2 * p.half_len / lmax : 0.0;
+  return out;
+}
+
+// Squared d_VP without square roots (the detection's inner loop).
+inline double residual2(const Prepared& p, const Eigen::Vector3d& v) {
+  const double a = p.l.dot(v);
+  const double tx = v[0] - v[2] * p.mx, ty = v[1] - v[2] * p.my;
+  const double t2 = tx * tx + ty * ty;
+  if (!(t2 > 0)) return p.half_len * p.half_len;
+  return p.half_len * p.half_len * a * a / t2;
+}
+
+Vp canonical(Eigen::Vector3d v) {
+  v.normalize();
+  const bool flip = std::abs(v[2]) > 1e-12 ? v[2] < 0 : (v[0] != 0 ? v[0] < 0 : v[1] < 0);
+  if (flip) v = -v;
+  return {v[0], v[1], v[2]};
+}
+
+// Smallest eigenvector of sum_j s_j^2 l_j l_j^T.
+Eigen::Vector3d weighted_null(const std::vector<Prepared>& ps, const std::vector<double>& scale) {
+  Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+  for (std::size_t j = 0; j < ps.size(); ++j) M += scale[j] * scale[j] * ps[j].l * ps[j].l.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(M);
+  return es.eigenvectors().col(0);
+}
+
+Eigen::Vector3d fit_prepared(const std::vector<Prepared>& ps) {
+  std::vector<double> s(ps.size());
+  for (std::size_t j = 0; j < ps.size(); ++j) s[j] = std::sqrt(ps[j].weight);
+  Eigen::Vector3d v = weighted_null(ps, s);  // algebraic start: weighted lines through v
+  // Reweighting turns |l.v| into d_VP (identity above); a few rounds reach the fixed point.
+  for (int it = 0; it < 6; ++it) {
+    for (std::size_t j = 0; j < ps.size(); ++j) {
+      const double tx = v[0] - v[2] * ps[j].mx, ty = v[1] - v[2] * ps[j].my;
+      const double t = std::max(std::hypot(tx, ty), 1e-9);
+      s[j] = std::sqrt(ps[j].weight) * ps[j].half_len / t;
+    }
+    const Eigen::Vector3d nv = weighted_null(ps, s);
+    const double change = std::min((nv - v).norm(), (nv + v).norm());
+    v = nv;
+    if (change < 1e-12) break;
+  }
+  return v;
+}
+
+void check_options(const VpOptions& o) {
+  auto bad = [](const std::string& what) { fail(ErrorKind::Usage, "detect_vps: " + what); };
+  if (!(o.threshold > 0) || !std::isfinite(o.threshold))
+    bad("threshold must be a positive number of pixels, got " + std::to_string(o.threshold));
+  if (o.min_support < 2) bad("min_support must be >= 2, got " + std::to_string(o.min_support));
+  if (o.max_models < 0) bad("max_models must be >= 0, got " + std::to_string(o.max_models));
+  if (o.max_proposals < 1) bad("max_proposals must be >= 1, got " + std::to_string(o.max_proposals));
+  if (o.ransac_iterations < 1) bad("ransac_iterations must be >= 1");
+  if (!(o.confidence > 0 && o.confidence < 1)) bad("confidence must be in (0, 1)");
+}
+
+// Labels by the nearest model under thr2 (squared), -1 otherwise.
+std::vector<int> label(const std::vector<Prepared>& ps, const std::vector<Eigen::Vector3d>& models,
+                       double thr2) {
+  std::vector<int> lab(ps.size(), -1);
+  for (std::size_t j = 0; j < ps.size(); ++j) {
+    double best = thr2;
+    for (std::size_t k = 0; k < models.size(); ++k) {
+      const double r2 = residual2(ps[j], models[k]);
+      if (r2 < best) best = r2, lab[j] = int(k);
+    }
+  }
+  return lab;
+}
+
+std::vector<Prepared> subset(const std::vector<Prepared>& ps, const std::vector<int>& lab, int k) {
+  std::vector<Prepared> out;
+  for (std::size_t j = 0; j < ps.size(); ++j)
+    if (lab[j] == k) out.push_back(ps[j]);
+  return out;
+}
+
+// Model competition after a change: relabel, refit every model on its members, merge models
+// that explain the same segments, drop models below min_support.
+void compete(const std::vector<Prepared>& ps, std::vector<Eigen::Vector3d>& models, double thr2,
+             int min_support) {
+  for (int round = 0; round < 3; ++round) {
+    std::vector<int> lab = label(ps, models, thr2);
+    std::vector<int> count(models.size(), 0);
+    for (int l : lab)
+      if (l >= 0) ++count[std::size_t(l)];
+    for (std::size_t k = 0; k < models.size(); ++k)
+      if (count[k] >= 2) models[k] = fit_prepared(subset(ps, lab, int(k)));
+    // Merge: a model most of whose members are also inliers of a bigger model is redundant.
+    std::vector<bool> keep(models.size(), true);
+    for (std::size_t b = 0; b < models.size(); ++b) {
+      if (count[b] < min_support) keep[b] = false;
+      for (std::size_t a = 0; a < models.size() && keep[b]; ++a) {
+        if (a == b || !keep[a] || count[a] < count[b] || (count[a] == count[b] && a > b)) continue;
+        int shared = 0;
+        for (std::size_t j = 0; j < ps.size(); ++j)
+          if (lab[j] == int(b) && residual2(ps[j], models[a]) < thr2) ++shared;
+        if (2 * shared > count[b]) keep[b] = false;
+      }
+    }
+    std::vector<Eigen::Vector3d> kept;
+    for (std::size_t k = 0; k < models.size(); ++k)
+      if (keep[k]) kept.push_back(models[k]);
+    const bool changed = kept.size() != models.size();
+    models = std::move(kept);
+    if (!changed && round > 0) break;
+  }
+}
+
+}  // namespace
+
+double vp_residual(const Segment& s, const Vp& v) {
+  const double mx = 0.5 * (s.x1 + s.x2), my = 0.5 * (s.y1 + s.y2);
+  const double l1 = my * v[2] - v[1], l2 = v[0] - mx * v[2], l3 = mx * v[1] - my * v[0];
+  const double n = std::hypot(l1, l2);
+  if (!(n > 0)) return 0.5 * s.length();
+  return std::abs(s.x1 * l1 + s.y1 * l2 + l3) / n;
+}
+
+std::vector<int> assign_vps(const Segments& segs, const std::vector<Vp>& vps, double threshold) {
+  std::vector<int> lab(segs.size(), -1);
+  for (std::size_t i = 0; i < segs.size(); ++i) {
+    double best = threshold;
+    for (std::size_t k = 0; k < vps.size(); ++k) {
+      const double d = vp_residual(segs[i], vps[k]);
+      if (d < best) best = d, lab[i] = int(k);
+    }
+  }
+  return lab;
+}
+
+Vp fit_vp(const Segments& segs, const std::vector<int>& members) {
+  if (members.size() < 2) fail(ErrorKind::Usage, "fit_vp: needs at least 2 member segments");
+  for (int j : members)
+    if (j < 0 || std::size_t(j) >= segs.size()) fail(ErrorKind::Usage, "fit_vp: member index out of range");
+  return canonical(fit_prepared(prepare(segs, &members)));
+}
+
+VpResult detect_vps(const Segments& segs, const VpOptions& opt) {
+  check_options(opt);
+  const std::size_t n = segs.size();
+  VpResult res;
+  res.assignment.assign(n, -1);
+  if (n < std::size_t(opt.min_support)) return res;
+  const std::vector<Prepared> ps = prepare(segs, nullptr);
+  const double thr2 = opt.threshold * opt.threshold;
+  std::mt19937_64 rng(opt.seed);
+  std::vector<Eigen::Vector3d> models;
+  std::vector<double> cost(n, thr2);  // truncated squared residual to the compound model
+
+  // MSAC gain of v over the compound model, and the number of segments it explains better.
+  auto gain = [&](const Eigen::Vector3d& v, int* fresh) {
+    double g = 0;
+    int cnt = 0;
+    for (std::size_t j = 0; j < n; ++j) {
+      const double r2 = residual2(ps[j], v);
+      if (r2 < cost[j]) g += ps[j].weight * (cost[j] - r2), cnt += (r2 < thr2 && cost[j] >= thr2) ? 1 : 0;
+    }
+    *fresh = cnt;
+    return g;
+  };
+  const double log_fail = std::log(1 - opt.confidence);
+  int fails = 0;
+  for (int prop = 0; prop < opt.max_proposals; ++prop) {
+    if (opt.max_models > 0 && int(models.size()) >= opt.max_models) break;
+    double best = 0;
+    int best_fresh = 0;
+    Eigen::Vector3d best_v = Eigen::Vector3d::Zero();
+    long needed = opt.ransac_iterations;
+    for (long it = 0; it < needed; ++it) {
+      const std::size_t a = rng() % n, b = rng() % n;
+      if (a == b) continue;
+      Eigen::Vector3d v = ps[a].l.cross(ps[b].l);
+      const double nv = v.norm();
+      if (!(nv > 1e-12)) continue;
+      v /= nv;
+      int fresh;
+      const double g = gain(v, &fresh);
+      if (g > best) {
+        best = g, best_v = v, best_fresh = fresh;
+        const double e = double(fresh) / double(n);
+        if (e > 0) {
+          const double denom = std::log(1 - std::min(e * e, 1 - 1e-12));
+          needed = std::min<long>(opt.ransac_iterations, long(std::ceil(log_fail / denom)));
+        }
+      }
+    }
+    // Local optimisation: refit on the segments the proposal explains better, while it helps.
+    for (int lo = 0; lo < 5 && best > 0; ++lo) {
+      std::vector<Prepared> in;
+      for (std::size_t j = 0; j < n; ++j)
+        if (residual2(ps[j], best_v) < std::min(cost[j], thr2)) in.push_back(ps[j]);
+      if (in.size() < 2) break;
+      const Eigen::Vector3d v = fit_prepared(in);
+      int fresh;
+      const double g = gain(v, &fresh);
+      if (!(g > best)) break;
+      best = g, best_v = v, best_fresh = fresh;
+    }
+    if (best_fresh < opt.min_support) {  // nothing found that could become a VP
+      if (++fails >= 2) break;
+      continue;
+    }
+    fails = 0;
+    models.push_back(best_v);
+    compete(ps, models, thr2, opt.min_support);
+    for (std::size_t j = 0; j < n; ++j) {
+      cost[j] = thr2;
+      for (const auto& m : models) cost[j] = std::min(cost[j], residual2(ps[j], m));
+    }
+  }
+  for (const auto& m : models) res.vps.push_back(canonical(m));
+  res.assignment = assign_vps(segs, res.vps, opt.threshold);
+  return res;
+}
+
+}  // namespace dlsd::refine

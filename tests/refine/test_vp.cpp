@@ -1,0 +1,146 @@
+// VP detection on synthetic scenes with known VPs.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "dlsd/error.hpp"
+#include "dlsd/refine/vp.hpp"
+#include "ref_data.hpp"
+
+namespace dlsd::refine {
+namespace {
+
+constexpr double kF = 500, kPx = 319.5, kPy = 239.5;
+
+// A camera rotated by yaw/pitch looking at a Manhattan world: VP_i = K R e_i.
+std::vector<Vp> manhattan_vps(double yaw_deg, double pitch_deg) {
+  const double a = yaw_deg * M_PI / 180, b = pitch_deg * M_PI / 180;
+  const double Ry[3][3] = {{std::cos(a), 0, std::sin(a)}, {0, 1, 0}, {-std::sin(a), 0, std::cos(a)}};
+  const double Rx[3][3] = {{1, 0, 0}, {0, std::cos(b), -std::sin(b)}, {0, std::sin(b), std::cos(b)}};
+  std::vector<Vp> out;
+  for (int i = 0; i < 3; ++i) {
+    double d[3];
+    for (int r = 0; r < 3; ++r) {
+      d[r] = 0;
+      for (int k = 0; k < 3; ++k) d[r] += Rx[r][k] * Ry[k][i];
+    }
+    out.push_back({kF * d[0] + kPx * d[2], kF * d[1] + kPy * d[2], d[2]});
+  }
+  return out;
+}
+
+// n segments per VP, midpoints uniform in the image, endpoints jittered by `noise` px, plus
+// `clutter` random segments.
+Segments scene(const std::vector<Vp>& vps, int n, double noise, int clutter, std::uint64_t seed,
+               std::vector<int>* truth) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> ux(20, 620), uy(20, 460), ul(30, 120), ua(0, 2 * M_PI);
+  std::normal_distribution<double> nz(0, noise);
+  Segments s;
+  for (std::size_t k = 0; k < vps.size(); ++k)
+    for (int i = 0; i < n; ++i) {
+      const double mx = ux(rng), my = uy(rng), L = ul(rng);
+      double dx = vps[k][0] - mx * vps[k][2], dy = vps[k][1] - my * vps[k][2];
+      const double nn = std::hypot(dx, dy);
+      dx /= nn, dy /= nn;
+      s.push_back({mx - 0.5 * L * dx + nz(rng), my - 0.5 * L * dy + nz(rng), mx + 0.5 * L * dx + nz(rng),
+                   my + 0.5 * L * dy + nz(rng)});
+      truth->push_back(int(k));
+    }
+  for (int i = 0; i < clutter; ++i) {
+    const double mx = ux(rng), my = uy(rng), L = ul(rng), a = ua(rng);
+    s.push_back({mx - 0.5 * L * std::cos(a), my - 0.5 * L * std::sin(a), mx + 0.5 * L * std::cos(a),
+                 my + 0.5 * L * std::sin(a)});
+    truth->push_back(-1);
+  }
+  return s;
+}
+
+double best_match_deg(const Vp& truth, const std::vector<Vp>& found) {
+  double best = 180;
+  for (const Vp& v : found) best = std::min(best, test::vp_angle_deg(truth, v, kF, kPx, kPy));
+  return best;
+}
+
+TEST(VpResidual, ZeroOnLinesThroughTheVpAndHalfLengthSineOtherwise) {
+  const Segment s{10, 10, 30, 10};                       // horizontal, midpoint (20, 10)
+  EXPECT_NEAR(vp_residual(s, {1000, 10, 1}), 0, 1e-12);  // finite, on the line
+  EXPECT_NEAR(vp_residual(s, {1, 0, 0}), 0, 1e-12);      // at infinity along the segment
+  EXPECT_NEAR(vp_residual(s, {0, 1, 0}), 10, 1e-12);     // perpendicular: half the length
+  EXPECT_NEAR(vp_residual(s, {20 + 100, 10 + 100, 1}), 10 * std::sin(M_PI / 4), 1e-12);
+  EXPECT_NEAR(vp_residual({30, 10, 10, 10}, {120, 110, 1}), 10 * std::sin(M_PI / 4), 1e-12);  // symmetric
+}
+
+TEST(VpDetection, ThreeVpSceneWithinHalfADegree) {
+  const std::vector<Vp> truth = manhattan_vps(35, 8);
+  std::vector<int> lab;
+  const Segments s = scene(truth, 50, 0.3, 40, 7, &lab);
+  const VpResult r = detect_vps(s, {});
+  ASSERT_EQ(r.assignment.size(), s.size());
+  EXPECT_EQ(r.vps.size(), 3u);
+  for (const Vp& t : truth) EXPECT_LT(best_match_deg(t, r.vps), 0.5);
+  // Most true members are assigned, and to a VP that is the right one.
+  int ok = 0;
+  for (std::size_t i = 0; i < s.size(); ++i)
+    if (lab[i] >= 0 && r.assignment[i] >= 0)
+      ok += test::vp_angle_deg(truth[std::size_t(lab[i])], r.vps[std::size_t(r.assignment[i])], kF, kPx,
+                               kPy) < 1;
+  EXPECT_GT(ok, 130);
+}
+
+TEST(VpDetection, VpAtInfinity) {
+  // Camera looking straight along z with yaw 0: the x and y directions vanish at infinity.
+  const std::vector<Vp> truth = manhattan_vps(0, 0);
+  std::vector<int> lab;
+  const Segments s = scene(truth, 40, 0.2, 0, 3, &lab);
+  const VpResult r = detect_vps(s, {});
+  EXPECT_EQ(r.vps.size(), 3u);
+  for (const Vp& t : truth) EXPECT_LT(best_match_deg(t, r.vps), 0.5);
+  int at_inf = 0;
+  for (const Vp& v : r.vps) at_inf += std::abs(v[2]) < 1e-3;
+  EXPECT_EQ(at_inf, 2);
+}
+
+TEST(VpDetection, DeterministicForASeedAndEmptyOnClutter) {
+  std::vector<int> lab;
+  const Segments s = scene(manhattan_vps(20, -5), 30, 0.3, 30, 11, &lab);
+  VpOptions o;
+  o.seed = 5;
+  const VpResult a = detect_vps(s, o), b = detect_vps(s, o);
+  ASSERT_EQ(a.vps.size(), b.vps.size());
+  for (std::size_t k = 0; k < a.vps.size(); ++k) EXPECT_EQ(a.vps[k], b.vps[k]);
+  EXPECT_EQ(a.assignment, b.assignment);
+  lab.clear();
+  const Segments c = scene({}, 0, 0, 60, 2, &lab);  // random directions only
+  EXPECT_LE(detect_vps(c, {}).vps.size(), 1u);
+  EXPECT_TRUE(detect_vps({}, {}).vps.empty());
+}
+
+TEST(VpFit, LengthWeightedFitRecoversExactVp) {
+  const Vp v{400, -300, 1};
+  Segments s;
+  for (int i = 0; i < 5; ++i) {
+    const double mx = 50 + 40 * i, my = 200 + 10 * i * i;
+    const double dx = v[0] - mx, dy = v[1] - my, n = std::hypot(dx, dy);
+    s.push_back({mx - 20 * dx / n, my - 20 * dy / n, mx + 20 * dx / n, my + 20 * dy / n});
+  }
+  const Vp f = fit_vp(s, {0, 1, 2, 3, 4});
+  EXPECT_NEAR(f[0] / f[2], 400, 1e-6);
+  EXPECT_NEAR(f[1] / f[2], -300, 1e-6);
+  EXPECT_THROW(fit_vp(s, {0}), Error);
+}
+
+TEST(VpDetection, RejectsBadOptions) {
+  VpOptions o;
+  o.threshold = -1;
+  EXPECT_THROW(detect_vps({}, o), Error);
+  o = {};
+  o.threshold = std::nan("");
+  EXPECT_THROW(detect_vps({}, o), Error);
+  o = {};
+  o.min_support = 1;
+  EXPECT_THROW(detect_vps({}, o), Error);
+}
+
+}  // namespace
+}  // namespace dlsd::refine
