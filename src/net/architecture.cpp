@@ -177,6 +177,7 @@ bool is_conv(const std::string& name) {
 // Value range of one tensor (see InitKind); fan_in is that of the conv the tensor belongs to.
 Range init_range(const std::string& name, double fan_in, InitKind kind) {
   const bool pt = kind == InitKind::PyTorch;
+  if (!pt && name.ends_with(".6.bias")) return {0.5, 1.5};  // keeps df_norm > 0: DF not saturated at r
   if (is_conv(name)) {
     const bool weight = name.ends_with(".weight");
     const double b = pt ? 1.0 / std::sqrt(fan_in) : (weight ? std::sqrt(6.0 / fan_in) : 0.1);

@@ -77,7 +77,8 @@ enum class InitKind {
   // with a = sqrt(5)); BN gamma 1, beta 0, running_mean 0, running_var 1.
   PyTorch,
   // For test fixtures, keeps activations O(1) through the 20 layers: conv weight
-  // U(+-sqrt(6/fan_in)) (He), bias U(-0.1, 0.1), BN gamma U(0.5, 1.5), beta U(-0.5, 0.5),
+  // U(+-sqrt(6/fan_in)) (He), bias U(-0.1, 0.1) (heads' 1x1 bias U(0.5, 1.5)), BN gamma U(0.5, 1.5), beta
+  // U(-0.5, 0.5),
   // running_mean U(0, 0.5), running_var U(0.5, 2).
   Fixture,
 };

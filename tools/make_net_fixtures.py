@@ -1,0 +1,319 @@
+#!/usr/bin/python3
+"""PyTorch fixtures for the net module (tests/fixtures/net/).
+
+Re-implements DeepLSD's VGGUNet + DF/AF heads with the reference module and key names
+(../shared/docs/deeplsd-facts.md sections 1 and 2, so state_dict keys match the official
+checkpoints), fills them with the seeded weights of dlsd::net::random_weights (reproduced bit for
+bit here: splitmix64, docs/net.md "Random weights"), runs them on small odd-sized inputs and
+writes:
+
+  manifest.json                 the cases (widths, seed, init kind, sizes, files, max |fp32 - fp64|)
+  <case>_input.f32              H x W float32 little-endian, uint8 / 255
+  <case>_df.f32, <case>_af.f32  PyTorch outputs (computed in float64, stored as float32)
+  <case>_<layer>.f32            per-block outputs (micro case only; NCHW, n = 1)
+  micro_fp16.dlsd               the micro weights written by this script in the .dlsd format (fp16)
+  ckpt_micro.tar                torch.save checkpoint {'model', 'optimizer', 'lr_scheduler', 'conf',
+                                'epoch', 'losses', 'eval'} of the micro weights (fp32)
+  ckpt_module_prefix.tar        a DataParallel-style checkpoint ('module.' prefix), widths [2,2,2,2]
+
+Weights are never committed for the tiny and full widths: the C++ tests regenerate them from the
+seed. Run:  /usr/bin/python3 tools/make_net_fixtures.py [out_dir]   (torch 1.13, numpy)
+"""
+import json
+import math
+import os
+import struct
+import sys
+import zlib
+from collections import OrderedDict
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+HEAD_WIDTH = 64
+
+
+# ----------------------------------------------------------------------------- reference model
+def conv_block(cin, cmid, cout):
+    # conv -> ReLU -> BN -> conv -> ReLU -> BN (facts 1.2): indices 0..5
+    return nn.Sequential(nn.Conv2d(cin, cmid, 3, padding=1), nn.ReLU(inplace=True), nn.BatchNorm2d(cmid),
+                         nn.Conv2d(cmid, cout, 3, padding=1), nn.ReLU(inplace=True), nn.BatchNorm2d(cout))
+
+
+class VGGUNet(nn.Module):
+    def __init__(self, widths):
+        super().__init__()
+        s1, s2, s3, s4 = widths
+        self.block1 = conv_block(1, s1, s1)
+        self.pool = nn.AvgPool2d(2, 2)
+        self.block2 = conv_block(s1, s2, s2)
+        self.block3 = conv_block(s2, s3, s3)
+        self.block4 = conv_block(s3, s4, s4)
+        self.deblock4 = conv_block(s4, s3, s3)
+        self.deblock3 = conv_block(2 * s3, s3, s2)
+        self.deblock2 = conv_block(2 * s2, s2, s1)
+        self.deblock1 = conv_block(2 * s1, s1, s1)
+
+    def forward(self, x, trace=None):
+        def rec(name, t):
+            if trace is not None:
+                trace[name] = t
+            return t
+
+        e1 = rec('block1', self.block1(x))
+        e2 = rec('block2', self.block2(self.pool(e1)))
+        e3 = rec('block3', self.block3(self.pool(e2)))
+        e4 = rec('block4', self.block4(self.pool(e3)))
+        d = rec('deblock4', self.deblock4(e4))
+        for name, skip in (('deblock3', e3), ('deblock2', e2), ('deblock1', e1)):
+            up = F.interpolate(d, size=skip.shape[2:], mode='bilinear', align_corners=False)
+            d = rec(name, getattr(self, name)(torch.cat([up, skip], dim=1)))
+        return d
+
+
+def head(cin, act):
+    b = conv_block(cin, HEAD_WIDTH, HEAD_WIDTH)
+    return nn.Sequential(*b, nn.Conv2d(HEAD_WIDTH, 1, 1), act)
+
+
+class DeepLSDNet(nn.Module):
+    def __init__(self, widths, r=5.0):
+        super().__init__()
+        self.r = r
+        self.backbone = VGGUNet(widths)
+        self.df_head = head(widths[0], nn.ReLU())
+        self.angle_head = head(widths[0], nn.Sigmoid())
+
+    def forward(self, x, trace=None):
+        feat = self.backbone(x, trace)
+        df_norm = self.df_head(feat)
+        logits = self.angle_head[:-1](feat)
+        if trace is not None:
+            trace['df_head'] = df_norm
+            trace['angle_head'] = logits
+        # facts 1.4 (sharpen): DF = r exp(-df_norm), AF = pi sigmoid
+        return self.r * torch.exp(-df_norm), torch.sigmoid(logits) * math.pi
+
+
+# ----------------------------------------------------------------------------- seeded weights
+def expected_tensors(widths, with_nbt=False):
+    s1, s2, s3, s4 = widths
+    blocks = [('backbone.block1', 1, s1, s1, False), ('backbone.block2', s1, s2, s2, False),
+              ('backbone.block3', s2, s3, s3, False), ('backbone.block4', s3, s4, s4, False),
+              ('backbone.deblock4', s4, s3, s3, False), ('backbone.deblock3', 2 * s3, s3, s2, False),
+              ('backbone.deblock2', 2 * s2, s2, s1, False), ('backbone.deblock1', 2 * s1, s1, s1, False),
+              ('df_head', s1, HEAD_WIDTH, HEAD_WIDTH, True), ('angle_head', s1, HEAD_WIDTH, HEAD_WIDTH, True)]
+    out = []
+
+    def bn(p, c):
+        for s in ('weight', 'bias', 'running_mean', 'running_var'):
+            out.append((f'{p}.{s}', (c,)))
+        if with_nbt:
+            out.append((f'{p}.num_batches_tracked', ()))
+
+    for p, cin, cmid, cout, is_head in blocks:
+        out += [(f'{p}.0.weight', (cmid, cin, 3, 3)), (f'{p}.0.bias', (cmid,))]
+        bn(f'{p}.2', cmid)
+        out += [(f'{p}.3.weight', (cout, cmid, 3, 3)), (f'{p}.3.bias', (cout,))]
+        bn(f'{p}.5', cout)
+        if is_head:
+            out += [(f'{p}.6.weight', (1, cout, 1, 1)), (f'{p}.6.bias', (1,))]
+    return out
+
+
+def splitmix64_uniform(seed, k0, n):
+    """u_k for k = k0 .. k0 + n - 1 (docs/net.md): top 24 bits of splitmix64 output k / 2^24."""
+    with np.errstate(over='ignore'):
+        k = np.arange(k0, k0 + n, dtype=np.uint64)
+        z = np.uint64(seed) + k * np.uint64(0x9E3779B97F4A7C15)
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        z = z ^ (z >> np.uint64(31))
+    return (z >> np.uint64(40)).astype(np.float64) * 2.0**-24
+
+
+def is_conv(name):
+    return any(p in name for p in ('.0.', '.3.', '.6.'))
+
+
+def init_range(name, fan_in, kind):
+    pt = kind == 'pytorch'
+    if not pt and name.endswith('.6.bias'):
+        return 0.5, 1.5  # heads' 1x1 bias: keeps df_norm mostly > 0, so DF is not saturated at r
+    if is_conv(name):
+        b = 1.0 / math.sqrt(fan_in) if pt else (math.sqrt(6.0 / fan_in) if name.endswith('.weight') else 0.1)
+        return -b, b
+    if name.endswith('.weight'):
+        return (1.0, 1.0) if pt else (0.5, 1.5)
+    if name.endswith('.bias'):
+        return (0.0, 0.0) if pt else (-0.5, 0.5)
+    if name.endswith('.running_mean'):
+        return (0.0, 0.0) if pt else (0.0, 0.5)
+    return (1.0, 1.0) if pt else (0.5, 2.0)
+
+
+def random_weights(widths, seed, kind='fixture'):
+    """OrderedDict name -> float32 array, identical to dlsd::net::random_weights."""
+    out = OrderedDict()
+    k = 1
+    fan_in = 1.0
+    for name, shape in expected_tensors(widths):
+        if len(shape) == 4:
+            fan_in = float(shape[1] * shape[2] * shape[3])
+        lo, hi = init_range(name, fan_in, kind)
+        n = int(np.prod(shape)) if shape else 1
+        u = splitmix64_uniform(seed, k, n)
+        k += n
+        out[name] = (lo + (hi - lo) * u).astype(np.float32).reshape(shape)
+    return out
+
+
+def build_model(widths, weights, nbt=0):
+    m = DeepLSDNet(widths)
+    sd = m.state_dict()
+    assert [k for k in sd if not k.endswith('num_batches_tracked')] == list(weights), 'key order differs'
+    for k in sd:
+        sd[k] = torch.tensor(nbt, dtype=torch.int64) if k.endswith('num_batches_tracked') else \
+            torch.from_numpy(weights[k].copy())
+    m.load_state_dict(sd)
+    return m.eval()
+
+
+# ----------------------------------------------------------------------------- .dlsd writer
+def write_dlsd(path, widths, r, weights, dtype):
+    """The .dlsd format of docs/net.md (version 1); dtype 'f32' or 'f16'."""
+    code, esize, npdt = (1, 4, '<f4') if dtype == 'f32' else (2, 2, '<f2')
+    table = bytearray()
+    off = 0
+    for name, a in weights.items():
+        table += struct.pack('<H', len(name)) + name.encode() + struct.pack('<B', a.ndim)
+        table += b''.join(struct.pack('<q', d) for d in a.shape) + struct.pack('<Q', off)
+        off += (a.size * esize + 63) // 64 * 64
+    data_offset = (64 + len(table) + 63) // 64 * 64
+    file_size = data_offset + off + 4
+    head = b'DLSDNET\0' + struct.pack('<II4ifIQQ', 1, code, *widths, r, len(weights), file_size, data_offset)
+    buf = bytearray(head.ljust(64, b'\0')) + table
+    buf += b'\0' * (data_offset - len(buf))
+    for a in weights.values():
+        raw = a.astype(npdt).tobytes()
+        buf += raw + b'\0' * ((-len(raw)) % 64)
+    buf += struct.pack('<I', zlib.crc32(bytes(buf)))
+    assert len(buf) == file_size
+    with open(path, 'wb') as f:
+        f.write(buf)
+
+
+# ----------------------------------------------------------------------------- inputs and cases
+def test_image(h, w, seed):
+    """A uint8 / 255 image with lines, a blob and noise (so DF/AF vary)."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+    img = 0.3 + 0.4 * ((xx * 0.8 + yy * 0.5) % 11 < 5) + 0.2 * np.exp(-((xx - w / 3)**2 + (yy - h / 2)**2) / 30)
+    img += rng.normal(0, 0.05, (h, w))
+    return (np.clip(np.round(img * 255), 0, 255) / 255).astype(np.float32)
+
+
+def save_f32(path, a):
+    np.ascontiguousarray(a, dtype='<f4').tofile(path)
+
+
+def run_case(out_dir, name, widths, seed, h, w, trace_layers=False):
+    weights = random_weights(widths, seed, 'fixture')
+    img = test_image(h, w, seed)
+    x = torch.from_numpy(img)[None, None]
+    m64 = build_model(widths, weights).double()
+    trace = OrderedDict() if trace_layers else None
+    with torch.no_grad():
+        df, af = m64(x.double(), trace)
+        df32, af32 = build_model(widths, weights)(x)
+    files = {'input': f'{name}_input.f32', 'df': f'{name}_df.f32', 'af': f'{name}_af.f32'}
+    save_f32(os.path.join(out_dir, files['input']), img)
+    save_f32(os.path.join(out_dir, files['df']), df[0, 0].numpy())
+    save_f32(os.path.join(out_dir, files['af']), af[0, 0].numpy())
+    case = {'name': name, 'widths': list(widths), 'r': 5.0, 'seed': seed, 'init': 'fixture', 'height': h,
+            'width': w, 'files': files,
+            'torch_fp32_vs_fp64_max_abs': {'df': float((df32.double() - df).abs().max()),
+                                           'af': float((af32.double() - af).abs().max())},
+            'stats': {'df_min': float(df.min()), 'df_max': float(df.max()), 'df_mean': float(df.mean()),
+                      'af_min': float(af.min()), 'af_max': float(af.max()), 'af_std': float(af.std())}}
+    if trace is not None:
+        case['trace'] = {}
+        for lname, t in trace.items():
+            fn = f'{name}_{lname}.f32'
+            save_f32(os.path.join(out_dir, fn), t[0].numpy())
+            case['trace'][lname] = {'file': fn, 'shape': list(t.shape)}
+    print(f'{name}: widths {widths} {w}x{h}: DF [{case["stats"]["df_min"]:.3f}, {case["stats"]["df_max"]:.3f}]'
+          f' mean {case["stats"]["df_mean"]:.3f}, AF [{case["stats"]["af_min"]:.3f}, {case["stats"]["af_max"]:.3f}]'
+          f' std {case["stats"]["af_std"]:.3f}; torch fp32 vs fp64 {case["torch_fp32_vs_fp64_max_abs"]}')
+    return case
+
+
+def write_checkpoint(path, widths, seed, prefix=''):
+    """torch.save of a training-style checkpoint (facts 2): the state_dict under 'model' plus the
+    other keys train.py writes, with tensors outside 'model' too (optimizer state)."""
+    weights = random_weights(widths, seed, 'fixture')
+    model = build_model(widths, weights, nbt=1234)
+    sd = OrderedDict((prefix + k, v) for k, v in model.state_dict().items())
+    if prefix:  # keep the _metadata attribute that state_dict() attaches, under the prefixed names
+        sd._metadata = OrderedDict((prefix + k, v) for k, v in model.state_dict()._metadata.items())
+    first = next(iter(model.parameters()))
+    ckpt = {
+        'model': sd,
+        'optimizer': {'state': {0: {'step': torch.tensor(10.0), 'exp_avg': torch.zeros_like(first[:1]),
+                                    'exp_avg_sq': torch.full((2, 3), 0.5, dtype=torch.float64)}},
+                      'param_groups': [{'lr': 1e-3, 'betas': (0.9, 0.999), 'eps': 1e-8, 'weight_decay': 0,
+                                        'amsgrad': False, 'maximize': False, 'foreach': None,
+                                        'capturable': False, 'params': list(range(5))}]},
+        'lr_scheduler': {'factor': 0.1, 'best': float('inf'), 'mode': 'min', 'patience': 10,
+                         'cooldown_counter': 0, 'last_epoch': 3, '_last_lr': [1e-3]},
+        'conf': {'data': {'name': 'wireframe_ha', 'resize': [333, 333], 'photometric_augmentation':
+                          {'enable': True, 'primitives': ['random_brightness', 'motion_blur']}},
+                 'model': {'name': 'deeplsd', 'tiny': False, 'sharpen': True, 'line_neighborhood': 5,
+                           'loss_weights': {'df': 1.0, 'angle': 1.0}},
+                 'train': {'seed': 0, 'epochs': 300, 'lr': 0.001, 'big_int': 2**40, 'neg': -7,
+                           'unicode': 'caf\u00e9', 'none': None, 'bytes': b'\x00\x01'}},
+        'epoch': 3,
+        'losses': {'total': 0.75, 'df': 0.5, 'angle': 0.25, 'history': [1.0, 0.9, 0.8]},
+        'eval': {'loss/total': 0.7},
+    }
+    torch.save(ckpt, path)
+
+
+def main():
+    out_dir = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), '..', 'tests',
+                                                                   'fixtures', 'net')
+    os.makedirs(out_dir, exist_ok=True)
+    torch.set_num_threads(2)
+    micro, tiny, full = (4, 8, 16, 32), (32, 64, 128, 256), (64, 128, 256, 512)
+    cases = [
+        run_case(out_dir, 'micro_33x41', micro, 14, 41, 33, trace_layers=True),
+        run_case(out_dir, 'micro_9x8', micro, 15, 8, 9),
+        run_case(out_dir, 'tiny_37x29', tiny, 11, 29, 37),
+        run_case(out_dir, 'tiny_64x48', tiny, 19, 48, 64),
+        run_case(out_dir, 'full_35x27', full, 13, 27, 35),
+    ]
+    mw = random_weights(micro, 14, 'fixture')
+    write_dlsd(os.path.join(out_dir, 'micro_fp16.dlsd'), micro, 5.0, mw, 'f16')
+    write_checkpoint(os.path.join(out_dir, 'ckpt_micro.tar'), micro, 14)
+    write_checkpoint(os.path.join(out_dir, 'ckpt_module_prefix.tar'), (2, 2, 2, 2), 16, prefix='module.')
+    # Spot values of the seeded generator, so the C++ test pins the two implementations together.
+    tw = random_weights(tiny, 11, 'fixture')
+    spots = {n: [float(tw[n].reshape(-1)[i]) for i in (0, tw[n].size - 1)]
+             for n in ('backbone.block1.0.weight', 'backbone.deblock3.2.running_var', 'angle_head.6.bias')}
+    pw = random_weights(tiny, 11, 'pytorch')
+    spots['pytorch:backbone.block2.3.weight'] = [float(pw['backbone.block2.3.weight'].reshape(-1)[i])
+                                                 for i in (0, 7)]
+    manifest = {'generator': 'tools/make_net_fixtures.py', 'torch': torch.__version__, 'cases': cases,
+                'micro_fp16': {'file': 'micro_fp16.dlsd', 'widths': list(micro), 'seed': 14, 'init': 'fixture'},
+                'checkpoints': [{'file': 'ckpt_micro.tar', 'widths': list(micro), 'seed': 14, 'prefix': ''},
+                                {'file': 'ckpt_module_prefix.tar', 'widths': [2, 2, 2, 2], 'seed': 16,
+                                 'prefix': 'module.'}],
+                'spot_values_tiny_seed11': spots}
+    with open(os.path.join(out_dir, 'manifest.json'), 'w') as f:
+        json.dump(manifest, f, indent=1)
+
+
+if __name__ == '__main__':
+    main()
