@@ -2,11 +2,15 @@
 // from the published algorithm, plus the extension DeepLSD needs: detection on an external
 // gradient magnitude/angle field (the variant of pytlsd, see docs/deeplsd-facts.md section 4).
 //
-// Thread safety: detect() keeps no state between calls; any number of threads may call it.
+// Thread safety: the free detect() functions keep no state between calls (each thread reuses
+// its own thread_local buffers); any number of threads may call them at once. A Detector object
+// owns its buffers and must be used by one thread at a time.
 //
 // CONTRACT (other modules code against these declarations; extend, do not break).
 #pragma once
 
+#include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "dlsd/image.hpp"
@@ -22,6 +26,14 @@ enum class Variant {
   Pytlsd,  // pytlsd's variant used by DeepLSD: backward gradient, no refine, no +0.5 (facts 4.4)
 };
 
+// Pixel convention of the returned endpoints (docs/lsd.md).
+enum class Coords {
+  Native,       // exactly what the reference program of the variant prints:
+                //   Ipol16 -> PixelCenter; Pytlsd -> raw / scale (= PixelCorner at scale 1)
+  PixelCenter,  // integer coordinates are pixel centres (LSD 1.6 and OpenCV's LSD print this)
+  PixelCorner,  // integer coordinates are pixel top-left corners (PixelCenter + 0.5)
+};
+
 struct Options {
   Variant variant = Variant::Ipol16;
   double scale = 0.8;        // Gaussian sub-sampling factor (1 = none)
@@ -32,13 +44,19 @@ struct Options {
   double density_th = 0.7;   // minimal density of aligned points in the rectangle (Ipol16 only)
   int n_bins = 1024;         // bins of the gradient pseudo-ordering
   bool grad_nfa = false;     // external-gradient mode: validate NFA with the real image gradient
+  Coords coords = Coords::Native;
+  int threads = 1;  // >1: the per-pixel stages (sub-sampling, gradient) run in bands
 };
 
+// pytlsd's settings as DeepLSD uses them (facts 3.2 step 4, 4.1): Variant::Pytlsd, density 0.
+// For detect(image, field, opt) the scale is irrelevant (fields are used at scale 1).
+Options pytlsd_options(bool grad_nfa = false);
+
 struct Detection {
-  Segment seg;          // endpoints (x, y); convention of the chosen variant (see README)
-  double width = 0;     // rectangle width in pixels
-  double p = 0;         // angle precision (fraction of pi)
-  double log_nfa = 0;   // -log10(NFA)
+  Segment seg;         // endpoints (x, y); convention given by Options::coords
+  double width = 0;    // rectangle width in pixels (of the input image)
+  double p = 0;        // angle precision (fraction of pi)
+  double log_nfa = 0;  // -log10(NFA)
 };
 
 struct Result {
@@ -54,9 +72,36 @@ struct GradientField {
 
 // Classic detection on a gray image (values 0..255 as in the references).
 Result detect(ImageView<const float> image, const Options& opt = {});
+Result detect(ImageView<const std::uint8_t> image, const Options& opt = {});
 
-// DeepLSD mode: region growing on `field`; `image` is only read when opt.grad_nfa is true.
-// The field must have the image's size and is used at scale 1 (opt.scale is ignored).
+// DeepLSD mode: region growing on `field`; `image` is only read when opt.grad_nfa is true
+// (it may be empty otherwise). The field must have the image's size and is used at scale 1
+// (opt.scale is ignored).
 Result detect(ImageView<const float> image, const GradientField& field, const Options& opt);
+
+struct Workspace;  // reusable buffers (internal)
+
+// Caller-owned detector: keeps its buffers between calls (no page faults from fresh
+// allocations). Not thread-safe: use one per thread.
+class Detector {
+ public:
+  explicit Detector(const Options& opt = {});
+  ~Detector();
+  Detector(Detector&&) noexcept;
+  Detector& operator=(Detector&&) noexcept;
+  Detector(const Detector&) = delete;
+  Detector& operator=(const Detector&) = delete;
+
+  const Options& options() const { return opt_; }
+  Result detect(ImageView<const float> image);
+  Result detect(ImageView<const float> image, const GradientField& field);
+
+ private:
+  Options opt_;
+  std::unique_ptr<Workspace> ws_;
+};
+
+// Throws dlsd::Error(Usage) naming the bad parameter (NaN, out of range).
+void validate(const Options& opt);
 
 }  // namespace dlsd::lsd

@@ -1,0 +1,93 @@
+// Internal building blocks of the LSD (not installed). Every function works on caller-owned
+// buffers so that the driver (lsd.cpp) can reuse them between calls.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "dlsd/lsd/lsd.hpp"
+
+namespace dlsd::lsd::detail {
+
+// Internal NOTDEF marker of angle images (the same value as the public kNotDef).
+inline constexpr double kNotDefD = -1024.0;
+// The constants of the published code's isaligned(): 3pi/2 and 2pi written to 11 decimals.
+inline constexpr double k3Pi2 = 4.71238898038;
+inline constexpr double k2Pi = 6.28318530718;
+inline constexpr double kPi = 3.14159265358979323846;
+
+struct Pt {
+  int x, y;
+};
+
+// Rectangle of a line-support region (IPOL 2012, section "Rectangle approximation").
+struct Rect {
+  double x1, y1, x2, y2;  // end points of the central line
+  double width;
+  double x, y;    // centre
+  double theta;   // angle
+  double dx, dy;  // (cos, sin) of theta
+  double prec;    // tolerance angle
+  double p;       // probability of a point being aligned (prec / pi)
+};
+
+// A field of level-line angles (kNotDefD = undefined) and gradient magnitudes, row-major.
+struct Field {
+  int w = 0, h = 0;
+  const double* ang = nullptr;
+  const double* mag = nullptr;
+  double angle(int x, int y) const { return ang[std::size_t(y) * w + x]; }
+};
+
+// True when the angle at (x, y) is defined and within prec of theta (both in radians).
+inline bool aligned(double a, double theta, double prec) {
+  if (a == kNotDefD) return false;
+  double d = theta - a;
+  if (d < 0) d = -d;
+  if (d > k3Pi2) {
+    d -= k2Pi;
+    if (d < 0) d = -d;
+  }
+  return d <= prec;
+}
+
+// --- gaussian.cpp ----------------------------------------------------------------------------
+// Gaussian sub-sampling by `scale` (IPOL 2012 section 3.1): separable, kernel re-centred per
+// output sample, symmetric boundary. out is resized to ceil(w*scale) x ceil(h*scale).
+void gaussian_sample(const double* in, int w, int h, double scale, double sigma_scale,
+                     std::vector<double>& aux, std::vector<double>& out, int& ow, int& oh, int threads);
+
+// --- gradient.cpp ----------------------------------------------------------------------------
+// 2x2 gradient: Ipol16 uses the forward window (NOTDEF on the last row/column), Pytlsd the
+// backward window (NOTDEF on row 0 and column 0). Angles with |g| <= threshold are NOTDEF.
+void gradient(const double* img, int w, int h, Variant v, double threshold, std::vector<double>& ang,
+              std::vector<double>& mag, int threads);
+
+// Pseudo-ordering: indices y*w+x of the pixels with a defined angle and x < w-1, y < h-1,
+// by decreasing bin of magnitude (n_bins bins up to the maximum), inside a bin by increasing x,
+// then y (the order of the published code).
+void pseudo_order(const Field& f, int n_bins, std::vector<std::uint16_t>& bins,
+                  std::vector<std::uint32_t>& counts, std::vector<std::uint32_t>& list);
+
+// --- region.cpp ------------------------------------------------------------------------------
+inline constexpr std::uint8_t kNotUsed = 0, kUsed = 1;
+
+// Grows the region of (x, y): 8-connected pixels aligned with the running mean angle.
+void region_grow(int x, int y, const Field& f, std::vector<Pt>& reg, int& reg_size, double& reg_angle,
+                 std::uint8_t* used, double prec);
+// Rectangle approximation of a region (magnitude-weighted centre and principal axis).
+void region2rect(const Pt* reg, int reg_size, const Field& f, double reg_angle, double prec, double p,
+                 Rect& rec);
+// Density refinement of LSD 1.6 (reduce tolerance, then radius). False: region rejected.
+bool refine(std::vector<Pt>& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p,
+            Rect& rec, std::uint8_t* used, double density_th);
+
+// --- nfa.cpp ---------------------------------------------------------------------------------
+// -log10(NFA) of n points of which k aligned, with probability p, for logNT tests.
+double nfa(int n, int k, double p, double logNT);
+// -log10(NFA) of the rectangle, alignment counted in `ang` (w x h).
+double rect_nfa(const Rect& r, const Field& nf, double logNT);
+// Tries finer precisions and narrower / shifted rectangles; returns the best -log10(NFA).
+double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps);
+
+}  // namespace dlsd::lsd::detail

@@ -1,0 +1,185 @@
+// Validation (IPOL 2012, sections 3.6 "NFA computation" and 3.7 "Rectangle improvement").
+// NFA = N_tests * B(n, k, p): n pixels in the rectangle, k of them aligned at precision p,
+// N_tests = (XY)^(5/2) * 11. B is the binomial tail, summed from k until the remaining terms
+// are bounded by 10% of the running result (the truncation of the published program).
+#include <cmath>
+#include <limits>
+
+#include "dlsd/error.hpp"
+#include "internal.hpp"
+
+namespace dlsd::lsd::detail {
+namespace {
+
+// log Gamma(x): Lanczos' series for x <= 15, Windschitl's formula above (as in IPOL 2012).
+double log_gamma_lanczos(double x) {
+  static constexpr double q[7] = {75122.6331530, 80916.6278952, 36308.2951477, 8687.24529705,
+                                  1168.92649479, 83.8676043424, 2.50662827511};
+  double a = (x + 0.5) * std::log(x + 5.5) - (x + 5.5);
+  double b = 0.0;
+  double xn = 1.0;
+  for (int n = 0; n < 7; ++n) {
+    a -= std::log(x + double(n));
+    b += q[n] * xn;
+    xn *= x;
+  }
+  return a + std::log(b);
+}
+
+double log_gamma_windschitl(double x) {
+  return 0.918938533204673 + (x - 0.5) * std::log(x) - x +
+         0.5 * x * std::log(x * std::sinh(1.0 / x) + 1.0 / (810.0 * std::pow(x, 6.0)));
+}
+
+double log_gamma(double x) {
+  return x > 15.0 ? log_gamma_windschitl(x) : log_gamma_lanczos(x);
+}
+
+bool near_zero(double a) {
+  return std::fabs(a) <=
+             100.0 * std::numeric_limits<double>::epsilon() * std::numeric_limits<double>::min() ||
+         a == 0.0;
+}
+
+// Linear interpolation of the y of segment (x1,y1)-(x2,y2) at x; for a vertical segment the
+// lower (lo) or higher (!lo) end.
+double inter_y(double x, double x1, double y1, double x2, double y2, bool lo) {
+  const double d = std::fabs(x1 - x2);
+  const double m = std::max(std::fabs(x1), std::fabs(x2));
+  const bool vertical = x1 == x2 || d / std::max(m, std::numeric_limits<double>::min()) <=
+                                        100.0 * std::numeric_limits<double>::epsilon();
+  if (vertical) {
+    if (y1 < y2) return lo ? y1 : y2;
+    if (y1 > y2) return lo ? y2 : y1;
+  }
+  return y1 + (x - x1) * (y2 - y1) / (x2 - x1);
+}
+
+// Pixels (x, y) with integer coordinates inside the rectangle, column by column: for each
+// integer x in [ceil(vx[0]), vx[2]] the y from ceil(lower side) to the upper side.
+// Vertices are ordered so that 0 is the leftmost, 1 the one of largest y, 2 the rightmost and
+// 3 the one of smallest y.
+template <class Fn>
+void for_rect_pixels(const Rect& r, Fn&& fn) {
+  const double hw = r.width / 2.0;
+  double vx[4], vy[4];
+  const double cx[4] = {r.x1 - r.dy * hw, r.x2 - r.dy * hw, r.x2 + r.dy * hw, r.x1 + r.dy * hw};
+  const double cy[4] = {r.y1 + r.dx * hw, r.y2 + r.dx * hw, r.y2 - r.dx * hw, r.y1 - r.dx * hw};
+  int offset;
+  if (r.x1 < r.x2 && r.y1 <= r.y2)
+    offset = 0;
+  else if (r.x1 >= r.x2 && r.y1 < r.y2)
+    offset = 1;
+  else if (r.x1 > r.x2 && r.y1 >= r.y2)
+    offset = 2;
+  else
+    offset = 3;
+  for (int n = 0; n < 4; ++n) {
+    vx[n] = cx[(offset + n) % 4];
+    vy[n] = cy[(offset + n) % 4];
+  }
+  for (int x = int(std::ceil(vx[0])); double(x) <= vx[2]; ++x) {
+    const double xd = x;
+    const double ys = xd < vx[3] ? inter_y(xd, vx[0], vy[0], vx[3], vy[3], true)
+                                 : inter_y(xd, vx[3], vy[3], vx[2], vy[2], true);
+    const double ye = xd < vx[1] ? inter_y(xd, vx[0], vy[0], vx[1], vy[1], false)
+                                 : inter_y(xd, vx[1], vy[1], vx[2], vy[2], false);
+    for (int y = int(std::ceil(ys)); double(y) <= ye; ++y) fn(x, y);
+  }
+}
+
+}  // namespace
+
+double nfa(int n, int k, double p, double logNT) {
+  if (n < 0 || k < 0 || k > n || p <= 0 || p >= 1) fail(ErrorKind::Internal, "lsd: nfa: bad arguments");
+  if (n == 0 || k == 0) return -logNT;
+  if (n == k) return -logNT - double(n) * std::log10(p);
+  const double p_term = p / (1.0 - p);
+  const double log1term = log_gamma(double(n) + 1.0) - log_gamma(double(k) + 1.0) -
+                          log_gamma(double(n - k) + 1.0) + double(k) * std::log(p) +
+                          double(n - k) * std::log(1.0 - p);
+  double term = std::exp(log1term);
+  if (near_zero(term)) {
+    // Underflow: the first term is then a good approximation of the tail.
+    if (double(k) > double(n) * p) return -log1term / std::log(10.0) - logNT;
+    return -logNT;
+  }
+  double bin_tail = term;
+  constexpr double tolerance = 0.1;
+  for (int i = k + 1; i <= n; ++i) {
+    const double bin_term = double(n - i + 1) / double(i);
+    const double mult_term = bin_term * p_term;
+    term *= mult_term;
+    bin_tail += term;
+    if (bin_term < 1.0) {
+      // The remaining terms are bounded by a geometric series of ratio mult_term.
+      const double err = term * ((1.0 - std::pow(mult_term, double(n - i + 1))) / (1.0 - mult_term) - 1.0);
+      if (err < tolerance * std::fabs(-std::log10(bin_tail) - logNT) * bin_tail) break;
+    }
+  }
+  return -std::log10(bin_tail) - logNT;
+}
+
+double rect_nfa(const Rect& r, const Field& nf, double logNT) {
+  int pts = 0, alg = 0;
+  const int w = nf.w, h = nf.h;
+  for_rect_pixels(r, [&](int x, int y) {
+    if (x < 0 || y < 0 || x >= w || y >= h) return;
+    ++pts;
+    if (aligned(nf.ang[std::size_t(y) * w + x], r.theta, r.prec)) ++alg;
+  });
+  return nfa(pts, alg, r.p, logNT);
+}
+
+double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps) {
+  constexpr double delta = 0.5, delta_2 = delta / 2.0;
+  double log_nfa = rect_nfa(rec, nf, logNT);
+  if (log_nfa > log_eps) return log_nfa;
+  auto try_better = [&](Rect& r) {
+    const double v = rect_nfa(r, nf, logNT);
+    if (v > log_nfa) {
+      log_nfa = v;
+      rec = r;
+    }
+  };
+  auto finer_precision = [&] {
+    Rect r = rec;
+    for (int n = 0; n < 5; ++n) {
+      r.p /= 2.0;
+      r.prec = r.p * kPi;
+      try_better(r);
+    }
+  };
+  // 1. finer precisions
+  finer_precision();
+  if (log_nfa > log_eps) return log_nfa;
+  // 2. narrower rectangle
+  {
+    Rect r = rec;
+    for (int n = 0; n < 5; ++n)
+      if (r.width - delta >= 0.5) {
+        r.width -= delta;
+        try_better(r);
+      }
+  }
+  if (log_nfa > log_eps) return log_nfa;
+  // 3. and 4. move one side, then the other, inwards by delta/2 (width - delta)
+  for (const double sgn : {1.0, -1.0}) {
+    Rect r = rec;
+    for (int n = 0; n < 5; ++n)
+      if (r.width - delta >= 0.5) {
+        r.x1 += -r.dy * delta_2 * sgn;
+        r.y1 += r.dx * delta_2 * sgn;
+        r.x2 += -r.dy * delta_2 * sgn;
+        r.y2 += r.dx * delta_2 * sgn;
+        r.width -= delta;
+        try_better(r);
+      }
+    if (log_nfa > log_eps) return log_nfa;
+  }
+  // 5. even finer precisions
+  finer_precision();
+  return log_nfa;
+}
+
+}  // namespace dlsd::lsd::detail
