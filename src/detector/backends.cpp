@@ -1,0 +1,86 @@
+// Backend selection and the default model location.
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+
+#include "dlsd/detector/detector.hpp"
+#include "dlsd/error.hpp"
+#include "dlsd/net/reference.hpp"
+#ifdef DLSD_HAVE_CPU
+#include "dlsd/cpu/backend.hpp"
+#endif
+#ifdef DLSD_HAVE_VKNET
+#include "dlsd/vknet/backend.hpp"
+#endif
+
+namespace fs = std::filesystem;
+
+namespace dlsd {
+namespace {
+
+constexpr const char* kModelFile = "models/deeplsd.dlsd";
+
+fs::path executable_dir() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? fs::path() : exe.parent_path();
+}
+
+std::unique_ptr<net::Backend> cpu_backend(const net::Weights& w, int threads) {
+#ifdef DLSD_HAVE_CPU
+  cpu::CpuOptions o;
+  o.threads = threads;
+  return cpu::make_cpu_backend(w, o);
+#else
+  (void)threads;
+  return net::make_reference_backend(w);
+#endif
+}
+
+}  // namespace
+
+std::string default_model_path() {
+  if (const char* env = std::getenv("DLSD_MODEL"); env && *env) {
+    if (!fs::is_regular_file(env)) fail(ErrorKind::Input, std::string("DLSD_MODEL=") + env + ": no such file");
+    return env;
+  }
+  std::vector<fs::path> candidates;
+  const fs::path exe = executable_dir();
+  if (!exe.empty()) {
+    candidates.push_back(exe.parent_path() / kModelFile);               // build/deeplsd -> models/
+    candidates.push_back(exe.parent_path() / "share/deeplsd-vk" / kModelFile);  // installed
+  }
+#ifdef DLSD_SOURCE_DIR
+  candidates.push_back(fs::path(DLSD_SOURCE_DIR) / kModelFile);
+#endif
+  for (const auto& c : candidates)
+    if (fs::is_regular_file(c)) return c.string();
+  std::string msg = "no default model found (tried";
+  for (const auto& c : candidates) msg.append(" ").append(c.string());
+  msg.append("); pass --weights FILE or set DLSD_MODEL");
+  fail(ErrorKind::Input, msg);
+}
+
+std::unique_ptr<net::Backend> make_backend(const net::Weights& w, const std::string& device, int threads,
+                                           bool verbose) {
+  if (device == "reference") return net::make_reference_backend(w);
+  if (device == "cpu") return cpu_backend(w, threads);
+  const bool vulkan = device == "vulkan" || device.rfind("vulkan:", 0) == 0;
+  if (!vulkan && device != "auto")
+    fail(ErrorKind::Usage, "unknown device '" + device + "' (use auto, cpu, reference, vulkan or vulkan:<index|name>)");
+#ifdef DLSD_HAVE_VKNET
+  const std::string selector = device.rfind("vulkan:", 0) == 0 ? device.substr(7) : "";
+  if (vulkan) return vknet::make_vulkan_backend(w, selector, verbose);
+  // auto: a real GPU if there is one; on a CPU-only Vulkan (lavapipe) the native CPU engine is
+  // several times faster (docs/detect.md), so use it instead and say so.
+  if (vknet::has_gpu_device()) return vknet::make_vulkan_backend(w, selector, verbose);
+  if (verbose) std::cerr << "deeplsd: no Vulkan GPU found; using the CPU engine (lavapipe is slower)\n";
+  return cpu_backend(w, threads);
+#else
+  if (vulkan) fail(ErrorKind::Device, "this build has no Vulkan network backend");
+  if (verbose) std::cerr << "deeplsd: using the CPU engine\n";
+  return cpu_backend(w, threads);
+#endif
+}
+
+}  // namespace dlsd

@@ -1,0 +1,179 @@
+#include "dlsd/detector/detector.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <opencv2/imgproc.hpp>
+
+#include "dlsd/error.hpp"
+#include "dlsd/net/weights_io.hpp"
+
+namespace dlsd {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+cv::Mat as_mat(ImageView<const std::uint8_t> g) {
+  return cv::Mat(g.height, g.width, CV_8UC1, const_cast<std::uint8_t*>(g.data), std::size_t(g.stride));
+}
+cv::Mat as_mat(const Image<float>& f) {
+  return cv::Mat(f.height(), f.width(), CV_32FC1, const_cast<float*>(f.data()));
+}
+Image<float> from_mat(const cv::Mat& m) {
+  Image<float> out(m.cols, m.rows);
+  for (int y = 0; y < m.rows; ++y) std::copy_n(m.ptr<float>(y), m.cols, out.data() + std::size_t(y) * m.cols);
+  return out;
+}
+
+// The image the network sees: the input, or its INTER_AREA reduction to max_side.
+Image<std::uint8_t> processing_image(ImageView<const std::uint8_t> gray, int max_side) {
+  cv::Mat src = as_mat(gray), dst;
+  const int side = std::max(gray.width, gray.height);
+  if (max_side > 0 && side > max_side) {
+    const double s = double(max_side) / side;
+    const int w = std::max(1, int(gray.width * s)), h = std::max(1, int(gray.height * s));
+    cv::resize(src, dst, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  } else {
+    dst = src;
+  }
+  Image<std::uint8_t> out(dst.cols, dst.rows);
+  for (int y = 0; y < dst.rows; ++y) std::copy_n(dst.ptr<std::uint8_t>(y), dst.cols, out.data() + std::size_t(y) * dst.cols);
+  return out;
+}
+
+Image<float> to_unit(const cv::Mat& u8) {
+  Image<float> out(u8.cols, u8.rows);
+  for (int y = 0; y < u8.rows; ++y)
+    for (int x = 0; x < u8.cols; ++x) out(x, y) = float(u8.at<std::uint8_t>(y, x)) / 255.0f;
+  return out;
+}
+
+}  // namespace
+
+void DetectorOptions::validate() const {
+  lines.validate();
+  if (max_side < 0 || (max_side > 0 && max_side < 16))
+    fail(ErrorKind::Usage, "max_side must be 0 (native) or >= 16, got " + std::to_string(max_side));
+  if (!std::isfinite(min_length) || min_length < 0) fail(ErrorKind::Usage, "min_length must be >= 0");
+  if (max_lines < 0) fail(ErrorKind::Usage, "max_lines must be >= 0");
+  if (threads < 0 || threads > 1024) fail(ErrorKind::Usage, "threads must be in [0, 1024]");
+  if (multiscale) {
+    if (scales.empty() || scales.size() > 8) fail(ErrorKind::Usage, "multiscale needs 1 to 8 scales");
+    for (double s : scales)
+      if (!std::isfinite(s) || s < 0.25 || s > 4)
+        fail(ErrorKind::Usage, "scales must lie in [0.25, 4], got " + std::to_string(s));
+  }
+}
+
+struct Detector::Impl {
+  DetectorOptions opt;
+  std::unique_ptr<net::Backend> backend;
+  std::string name;
+
+  // One forward at scale s of the processing image, resized back to its size (facts 1.6).
+  net::Fields forward_at(const cv::Mat& u8, double s) {
+    if (s == 1.0) return backend->forward(to_unit(u8).view());
+    cv::Mat scaled;
+    const int w = std::max(1, int(std::floor(u8.cols * s))), h = std::max(1, int(std::floor(u8.rows * s)));
+    cv::resize(u8, scaled, cv::Size(w, h), 0, 0, cv::INTER_LINEAR);
+    net::Fields f = backend->forward(to_unit(scaled).view());
+    cv::Mat df, af;
+    cv::resize(as_mat(f.df), df, u8.size(), 0, 0, cv::INTER_LINEAR);
+    cv::resize(as_mat(f.af), af, u8.size(), 0, 0, cv::INTER_NEAREST);
+    return {from_mat(df), from_mat(af)};
+  }
+
+  net::Fields forward(const Image<std::uint8_t>& img) {
+    const cv::Mat u8(img.height(), img.width(), CV_8UC1, const_cast<std::uint8_t*>(img.data()));
+    if (!opt.multiscale) return forward_at(u8, 1.0);
+    std::vector<net::Fields> all;
+    for (double s : opt.scales) all.push_back(forward_at(u8, s));
+    // DF = mean over scales; AF = torch.median over scales, i.e. the lower middle value
+    // (index (n - 1) / 2 of the sorted values; the min for two scales, facts 1.6 QUIRK).
+    net::Fields out{Image<float>(img.width(), img.height()), Image<float>(img.width(), img.height())};
+    std::vector<float> v(all.size());
+    for (std::size_t i = 0; i < out.df.size(); ++i) {
+      double sum = 0;
+      for (std::size_t k = 0; k < all.size(); ++k) {
+        sum += all[k].df.data()[i];
+        v[k] = all[k].af.data()[i];
+      }
+      std::nth_element(v.begin(), v.begin() + long((v.size() - 1) / 2), v.end());
+      out.df.data()[i] = float(sum / double(all.size()));
+      out.af.data()[i] = v[(v.size() - 1) / 2];
+    }
+    return out;
+  }
+};
+
+Detector::Detector(const DetectorOptions& options) : impl_(std::make_unique<Impl>()) {
+  options.validate();
+  impl_->opt = options;
+  const std::string path = options.weights.empty() ? default_model_path() : options.weights;
+  const net::Weights w = net::load_weights(path);
+  impl_->opt.lines.r = w.config.r;
+  impl_->backend = make_backend(w, options.device, options.threads, options.verbose);
+  impl_->name = impl_->backend->name();
+}
+
+Detector::~Detector() = default;
+
+const std::string& Detector::backend_name() const { return impl_->name; }
+const DetectorOptions& Detector::options() const { return impl_->opt; }
+
+DetectResult Detector::fields(ImageView<const std::uint8_t> gray) {
+  if (gray.empty()) fail(ErrorKind::Input, "detect: empty image");
+  DetectResult r;
+  r.width = gray.width;
+  r.height = gray.height;
+  auto t0 = Clock::now();
+  const Image<std::uint8_t> img = processing_image(gray, impl_->opt.max_side);
+  r.scale = double(img.width()) / gray.width;
+  r.timings.push_back({"resize", ms_since(t0)});
+  t0 = Clock::now();
+  r.fields = impl_->forward(img);
+  r.timings.push_back({"network", ms_since(t0)});
+  return r;
+}
+
+void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const {
+  const auto& opt = impl_->opt;
+  auto t0 = Clock::now();
+  const Image<std::uint8_t> img = processing_image(gray, opt.max_side);
+  if (img.width() != r.fields.df.width() || img.height() != r.fields.df.height())
+    fail(ErrorKind::Internal, "Detector::lines: fields do not match the image");
+  const detector::FieldLines fl = detector::lines_from_fields(img.view(), r.fields.df.view(), r.fields.af.view(), opt.lines);
+  r.timings.push_back({"lines", ms_since(t0)});
+  // Pixel-corner coordinates scale exactly by the per-axis size ratio.
+  const double sx = double(gray.width) / img.width(), sy = double(gray.height) / img.height();
+  std::vector<std::size_t> keep;
+  for (std::size_t i = 0; i < fl.lines.size(); ++i) {
+    const Segment& s = fl.lines[i];
+    const Segment t{s.x1 * sx, s.y1 * sy, s.x2 * sx, s.y2 * sy};
+    if (t.length() >= opt.min_length) keep.push_back(i);
+  }
+  if (opt.max_lines > 0 && int(keep.size()) > opt.max_lines) {
+    std::stable_sort(keep.begin(), keep.end(), [&](auto a, auto b) { return fl.nfa[a] > fl.nfa[b]; });
+    keep.resize(std::size_t(opt.max_lines));
+    std::sort(keep.begin(), keep.end());
+  }
+  r.lines.clear();
+  r.scores.clear();
+  for (auto i : keep) {
+    const Segment& s = fl.lines[i];
+    r.lines.push_back({s.x1 * sx, s.y1 * sy, s.x2 * sx, s.y2 * sy});
+    r.scores.push_back(fl.nfa[i]);
+  }
+}
+
+DetectResult Detector::detect(ImageView<const std::uint8_t> gray) {
+  DetectResult r = fields(gray);
+  lines(gray, r);
+  return r;
+}
+
+}  // namespace dlsd

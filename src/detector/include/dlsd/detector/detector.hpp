@@ -1,0 +1,81 @@
+// The DeepLSD detector: image -> UNet (Vulkan or CPU) -> DF/AF -> surrogate gradient -> LSD ->
+// DF/AF inlier filter -> segments (deeplsd-facts.md section 3).
+//
+// Threading contract: a Detector owns one network backend and is NOT safe to call from several
+// threads at once; make one per thread (they share nothing mutable). lines() is const and
+// thread-safe, so a pipeline may run fields() of image k+1 on one thread while another runs
+// lines() of image k.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dlsd/detector/lines_from_fields.hpp"
+#include "dlsd/image.hpp"
+#include "dlsd/net/model.hpp"
+#include "dlsd/segment.hpp"
+
+namespace dlsd {
+
+struct DetectorOptions {
+  std::string weights;          // .dlsd file; empty = the bundled default model
+  std::string device = "auto";  // auto | cpu | reference | vulkan | vulkan:<index or name part>
+  detector::LineOptions lines;  // grad_thresh, grad_nfa, filtering
+  bool multiscale = false;      // fuse the fields of several scales (facts 1.6)
+  std::vector<double> scales{1.0, 1.5};
+  int max_side = 0;             // downscale (INTER_AREA) so that max(W, H) <= max_side; 0 = native
+  double min_length = 0;        // drop segments shorter than this (input pixels)
+  int max_lines = 0;            // keep the best-scoring lines; 0 = all
+  int threads = 0;              // CPU backend threads; 0 = all
+  bool verbose = false;         // say on stderr which device/backend was chosen and why
+  void validate() const;        // throws dlsd::Error(Usage)
+};
+
+struct StageTime {
+  std::string stage;
+  double ms = 0;
+};
+
+struct DetectResult {
+  int width = 0, height = 0;    // input image size
+  Segments lines;               // input-image pixels, pixel-corner origin (docs/detect.md)
+  std::vector<double> scores;   // -log10(NFA) of each segment (higher = more significant)
+  net::Fields fields;           // DF/AF at the processing resolution (see `scale`)
+  double scale = 1.0;           // processing size / input size
+  std::vector<StageTime> timings;
+};
+
+// Where the bundled default model lives: $DLSD_MODEL, else models/deeplsd.dlsd next to the
+// executable's parent (build/../models) or in the source tree. Throws Error(Input) when absent.
+std::string default_model_path();
+
+// The network backend for a device string (see DetectorOptions::device).
+std::unique_ptr<net::Backend> make_backend(const net::Weights& weights, const std::string& device,
+                                           int threads = 0, bool verbose = false);
+
+class Detector {
+ public:
+  explicit Detector(const DetectorOptions& options);
+  ~Detector();
+  Detector(const Detector&) = delete;
+  Detector& operator=(const Detector&) = delete;
+
+  // The whole pipeline on a grayscale image.
+  DetectResult detect(ImageView<const std::uint8_t> gray);
+
+  // The two halves, for pipelining: the network stage (not thread-safe) ...
+  DetectResult fields(ImageView<const std::uint8_t> gray);
+  // ... and the CPU stage, which completes `r` (const, thread-safe).
+  void lines(ImageView<const std::uint8_t> gray, DetectResult& r) const;
+
+  const std::string& backend_name() const;
+  const DetectorOptions& options() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace dlsd

@@ -1,0 +1,58 @@
+// DF/AF -> segments: the CPU half of DeepLSD detection (deeplsd-facts.md 3.2 steps 1-6).
+// Knows nothing of the network or of Vulkan: it works on fields from any source (the UNet, the
+// pseudo ground truth, a rasterizer).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "dlsd/image.hpp"
+#include "dlsd/segment.hpp"
+
+namespace dlsd::detector {
+
+enum class Filtering {
+  Off,
+  Normal,  // DF < 1.5 px and angle within pi/9 (20 deg) at > 50 % of 50 samples
+  Strict,  // DF < 1.0 px and angle within pi/12 (15 deg)
+};
+Filtering parse_filtering(const std::string& s);  // "off" | "normal" | "strict"
+const char* to_string(Filtering f);
+
+struct LineOptions {
+  double grad_thresh = 3.0;  // surrogate magnitude r - DF below this is undefined (DF > r - 3)
+  bool grad_nfa = true;      // validate segments against the real image gradient (off: night/fog/blur)
+  Filtering filtering = Filtering::Normal;
+  double r = 5.0;            // line neighbourhood: the DF saturation of the model (5 px)
+  // Throws dlsd::Error(Usage) for NaN or out-of-range values.
+  void validate() const;
+};
+
+struct FieldLines {
+  Segments lines;            // pixel-corner convention, see docs/detect.md
+  std::vector<double> nfa;   // -log10(NFA) from LSD (the score)
+  std::vector<double> inlier_fraction;  // of the DF/AF filter (1 when the filter is off)
+  int lsd_count = 0;         // segments before filtering
+};
+
+// The surrogate gradient (facts 3.2 steps 1-3): magnitude max(r - DF, 0); angle = AF - pi/2
+// oriented by the image gradient, as a level-line angle in [0, 2 pi); kNotDef (-1024) where the
+// magnitude is below grad_thresh and on row 0 / column 0.
+struct SurrogateGradient {
+  Image<float> magnitude;
+  Image<float> angle;
+};
+SurrogateGradient surrogate_gradient(ImageView<const std::uint8_t> gray, ImageView<const float> df,
+                                     ImageView<const float> af, const LineOptions& opt);
+
+// Fraction of the 50 samples of `s` that are DF/AF inliers (facts 3.2 step 5), given the
+// oriented field O (no mask) in [0, 2 pi).
+double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<const float> oriented,
+                       Filtering mode);
+
+// Steps 1-5: surrogate gradient, LSD in DeepLSD mode, inlier filter.
+FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const float> df,
+                             ImageView<const float> af, const LineOptions& opt);
+
+}  // namespace dlsd::detector

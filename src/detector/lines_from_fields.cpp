@@ -1,0 +1,122 @@
+#include "dlsd/detector/lines_from_fields.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "dlsd/error.hpp"
+#include "dlsd/fields/orientation.hpp"
+#include "dlsd/lsd/lsd.hpp"
+
+namespace dlsd::detector {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+void check_same_size(ImageView<const std::uint8_t> gray, ImageView<const float> df, ImageView<const float> af) {
+  if (gray.empty()) fail(ErrorKind::Input, "lines_from_fields: empty image");
+  if (df.width != gray.width || df.height != gray.height || af.width != gray.width || af.height != gray.height)
+    fail(ErrorKind::Internal, "lines_from_fields: DF/AF size differs from the image size");
+}
+
+// Bilinear DF read with neighbours clipped to the image. The reference gives weight 0 to a
+// sample exactly on the last row/column (facts 3.2 step 5 QUIRK); we read the border value.
+double read_bilinear(ImageView<const float> img, double x, double y) {
+  x = std::clamp(x, 0.0, double(img.width - 1));
+  y = std::clamp(y, 0.0, double(img.height - 1));
+  const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+  const int x1 = std::min(x0 + 1, img.width - 1), y1 = std::min(y0 + 1, img.height - 1);
+  const double fx = x - x0, fy = y - y0;
+  return (1 - fy) * ((1 - fx) * img(x0, y0) + fx * img(x1, y0)) + fy * ((1 - fx) * img(x0, y1) + fx * img(x1, y1));
+}
+
+// Circular distance of two angles (any range), in [0, pi]. The reference's min(|d|, 2 pi - |d|)
+// goes negative when |d| > 2 pi and then accepts the sample (facts 3.2 QUIRK); we wrap properly.
+double angle_distance(double a, double b) {
+  double d = std::fmod(std::fabs(a - b), 2 * kPi);
+  return std::min(d, 2 * kPi - d);
+}
+
+}  // namespace
+
+Filtering parse_filtering(const std::string& s) {
+  if (s == "off" || s == "none") return Filtering::Off;
+  if (s == "normal") return Filtering::Normal;
+  if (s == "strict") return Filtering::Strict;
+  fail(ErrorKind::Usage, "unknown filtering '" + s + "' (use off, normal or strict)");
+}
+
+const char* to_string(Filtering f) {
+  switch (f) {
+    case Filtering::Off: return "off";
+    case Filtering::Normal: return "normal";
+    case Filtering::Strict: return "strict";
+  }
+  return "?";
+}
+
+void LineOptions::validate() const {
+  if (!std::isfinite(r) || r <= 0 || r > 100) fail(ErrorKind::Usage, "r must be in (0, 100], got " + std::to_string(r));
+  if (!std::isfinite(grad_thresh) || grad_thresh <= 0 || grad_thresh >= r)
+    fail(ErrorKind::Usage, "grad_thresh must be in (0, r = " + std::to_string(r) + "), got " + std::to_string(grad_thresh));
+}
+
+SurrogateGradient surrogate_gradient(ImageView<const std::uint8_t> gray, ImageView<const float> df,
+                                     ImageView<const float> af, const LineOptions& opt) {
+  check_same_size(gray, df, af);
+  SurrogateGradient g;
+  g.magnitude = Image<float>(gray.width, gray.height);
+  g.angle = fields::oriented_level_angle(af, gray, /*mask=*/true);
+  for (int y = 0; y < gray.height; ++y)
+    for (int x = 0; x < gray.width; ++x) {
+      const double m = std::max(opt.r - double(df(x, y)), 0.0);  // facts 3.2 step 1
+      g.magnitude(x, y) = float(m);
+      if (m < opt.grad_thresh) g.angle(x, y) = lsd::kNotDef;  // step 3
+    }
+  return g;
+}
+
+double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<const float> oriented,
+                       Filtering mode) {
+  if (mode == Filtering::Off) return 1.0;
+  const double df_th = mode == Filtering::Strict ? 1.0 : 1.5;
+  const double ang_th = mode == Filtering::Strict ? kPi / 12 : kPi / 9;
+  const double ori = fields::line_orientation(s, oriented);
+  constexpr int kSamples = 50;
+  int inliers = 0;
+  for (int i = 0; i < kSamples; ++i) {
+    const double t = double(i) / (kSamples - 1);
+    const double x = s.x1 + t * (s.x2 - s.x1), y = s.y1 + t * (s.y2 - s.y1);
+    const bool ok_df = read_bilinear(df, x, y) < df_th;
+    const bool ok_ang = angle_distance(fields::read_nearest(oriented, x, y), ori) < ang_th;
+    inliers += ok_df && ok_ang;
+  }
+  return double(inliers) / kSamples;
+}
+
+FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const float> df,
+                             ImageView<const float> af, const LineOptions& opt) {
+  opt.validate();
+  const SurrogateGradient g = surrogate_gradient(gray, df, af, opt);
+  Image<float> img(gray.width, gray.height);
+  for (int y = 0; y < gray.height; ++y)
+    for (int x = 0; x < gray.width; ++x) img(x, y) = gray(x, y);
+  lsd::Options lo;
+  lo.variant = lsd::Variant::Pytlsd;
+  lo.scale = 1.0;
+  lo.grad_nfa = opt.grad_nfa;
+  const lsd::Result res = lsd::detect(img.view(), lsd::GradientField{g.magnitude.view(), g.angle.view()}, lo);
+  FieldLines out;
+  out.lsd_count = int(res.lines.size());
+  const Image<float> oriented = fields::oriented_level_angle(af, gray, /*mask=*/false);
+  for (const auto& d : res.lines) {
+    const double f = inlier_fraction(d.seg, df, oriented.view(), opt.filtering);
+    if (opt.filtering != Filtering::Off && !(f > 0.5)) continue;  // strictly more than half
+    out.lines.push_back(d.seg);
+    out.nfa.push_back(d.log_nfa);
+    out.inlier_fraction.push_back(f);
+  }
+  return out;
+}
+
+}  // namespace dlsd::detector

@@ -1,0 +1,93 @@
+// Detector facade: weights handling, option validation, coordinates in input pixels.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "dlsd/detector/detector.hpp"
+#include "dlsd/error.hpp"
+#include "dlsd/net/architecture.hpp"
+#include "dlsd/net/weights_io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path tmpdir() {
+  auto d = fs::temp_directory_path() / ("dlsd_detector_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+
+std::string tiny_weights() {
+  const auto p = (tmpdir() / "tiny.dlsd").string();
+  if (!fs::exists(p)) dlsd::net::save_weights(p, dlsd::net::random_weights(dlsd::net::NetConfig::tiny(), 7));
+  return p;
+}
+
+dlsd::ErrorKind error_kind(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const dlsd::Error& e) {
+    return e.kind();
+  }
+  return dlsd::ErrorKind::Internal;  // "no error" is reported as a mismatch below
+}
+
+}  // namespace
+
+TEST(Detector, MissingOrCorruptWeightsAreInputErrors) {
+  dlsd::DetectorOptions o;
+  o.weights = (tmpdir() / "none.dlsd").string();
+  EXPECT_EQ(error_kind([&] { dlsd::Detector d(o); }), dlsd::ErrorKind::Input);
+  const auto bad = tmpdir() / "bad.dlsd";
+  std::ofstream(bad) << "not a weight file";
+  o.weights = bad.string();
+  EXPECT_EQ(error_kind([&] { dlsd::Detector d(o); }), dlsd::ErrorKind::Input);
+}
+
+TEST(Detector, BadOptionsAreUsageErrors) {
+  dlsd::DetectorOptions o;
+  o.weights = tiny_weights();
+  o.device = "tpu";
+  EXPECT_EQ(error_kind([&] { dlsd::Detector d(o); }), dlsd::ErrorKind::Usage);
+  o.device = "cpu";
+  o.max_side = 3;
+  EXPECT_EQ(error_kind([&] { dlsd::Detector d(o); }), dlsd::ErrorKind::Usage);
+  o.max_side = 0;
+  o.min_length = -1;
+  EXPECT_EQ(error_kind([&] { dlsd::Detector d(o); }), dlsd::ErrorKind::Usage);
+}
+
+TEST(Detector, EmptyImageIsInputError) {
+  dlsd::DetectorOptions o;
+  o.weights = tiny_weights();
+  o.device = "cpu";
+  dlsd::Detector d(o);
+  dlsd::Image<std::uint8_t> empty;
+  EXPECT_EQ(error_kind([&] { d.detect(empty.view()); }), dlsd::ErrorKind::Input);
+}
+
+TEST(Detector, MaxSideKeepsInputCoordinatesAndFieldSize) {
+  dlsd::DetectorOptions o;
+  o.weights = tiny_weights();
+  o.device = "cpu";
+  o.max_side = 40;
+  o.lines.filtering = dlsd::detector::Filtering::Off;
+  dlsd::Detector d(o);
+  dlsd::Image<std::uint8_t> img(100, 60, 30);
+  for (int y = 20; y < 45; ++y)
+    for (int x = 15; x < 80; ++x) img(x, y) = 220;
+  const auto r = d.detect(img.view());
+  EXPECT_EQ(r.width, 100);
+  EXPECT_EQ(r.height, 60);
+  EXPECT_EQ(r.fields.df.width(), 40);
+  EXPECT_EQ(r.fields.df.height(), 24);
+  EXPECT_EQ(r.lines.size(), r.scores.size());
+  for (const auto& s : r.lines) {
+    EXPECT_GE(std::min(s.x1, s.x2), -1.0);
+    EXPECT_LE(std::max(s.x1, s.x2), 101.0);
+    EXPECT_LE(std::max(s.y1, s.y2), 61.0);
+  }
+  ASSERT_FALSE(r.timings.empty());
+}

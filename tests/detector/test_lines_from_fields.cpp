@@ -1,0 +1,134 @@
+// The DF/AF -> LSD path on fields rasterized from known segments, with an image whose edges are
+// exactly those segments: every true segment must come back within 0.5 px (issue 7).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "dlsd/detector/lines_from_fields.hpp"
+#include "dlsd/error.hpp"
+#include "dlsd/gt/rasterize.hpp"
+
+namespace {
+
+using dlsd::Segment;
+using dlsd::Segments;
+
+struct Poly {
+  std::vector<dlsd::Point2> v;  // convex, any orientation
+};
+
+bool inside(const Poly& p, double x, double y) {
+  int sign = 0;
+  for (std::size_t i = 0; i < p.v.size(); ++i) {
+    const auto& a = p.v[i];
+    const auto& b = p.v[(i + 1) % p.v.size()];
+    const double c = (b.x - a.x) * (y - a.y) - (b.y - a.y) * (x - a.x);
+    const int s = c > 0 ? 1 : -1;
+    if (sign == 0) sign = s;
+    else if (s != sign) return false;
+  }
+  return true;
+}
+
+// Pixel (x, y) covers [x - 0.5, x + 0.5] x [y - 0.5, y + 0.5]: value = polygon coverage
+// (8 x 8 supersampling), bright polygon on a dark background.
+dlsd::Image<std::uint8_t> render(const Poly& p, int w, int h) {
+  dlsd::Image<std::uint8_t> img(w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      int in = 0;
+      for (int j = 0; j < 8; ++j)
+        for (int i = 0; i < 8; ++i) in += inside(p, x - 0.5 + (i + 0.5) / 8, y - 0.5 + (j + 0.5) / 8);
+      img(x, y) = std::uint8_t(40 + 160 * in / 64);
+    }
+  return img;
+}
+
+Segments edges(const Poly& p) {
+  Segments s;
+  for (std::size_t i = 0; i < p.v.size(); ++i) {
+    const auto& a = p.v[i];
+    const auto& b = p.v[(i + 1) % p.v.size()];
+    s.push_back({a.x, a.y, b.x, b.y});
+  }
+  return s;
+}
+
+double point_line_dist(double x, double y, const Segment& l) {
+  const double dx = l.x2 - l.x1, dy = l.y2 - l.y1;
+  return std::fabs(dy * (x - l.x1) - dx * (y - l.y1)) / std::hypot(dx, dy);
+}
+
+double angle_diff_deg(const Segment& a, const Segment& b) {
+  double d = std::fmod(std::fabs(a.angle() - b.angle()), std::numbers::pi);
+  d = std::min(d, std::numbers::pi - d);
+  return d * 180 / std::numbers::pi;
+}
+
+}  // namespace
+
+class FieldsToLines : public ::testing::TestWithParam<double> {};
+
+TEST_P(FieldsToLines, RecoversEveryEdge) {
+  const double rot = GetParam() * std::numbers::pi / 180;
+  const double cx = 80.3, cy = 60.7, hw = 45, hh = 30;
+  Poly p;
+  for (auto [sx, sy] : {std::pair{-1, -1}, {1, -1}, {1, 1}, {-1, 1}}) {
+    const double x = sx * hw, y = sy * hh;
+    p.v.push_back({cx + x * std::cos(rot) - y * std::sin(rot), cy + x * std::sin(rot) + y * std::cos(rot)});
+  }
+  const int w = 160, h = 120;
+  const auto img = render(p, w, h);
+  const Segments truth = edges(p);
+  dlsd::gt::RasterOptions ro;
+  ro.max_dist = 5;
+  const auto field = dlsd::gt::rasterize(truth, w, h, ro);
+  dlsd::detector::LineOptions opt;
+  const auto res = dlsd::detector::lines_from_fields(img.view(), field.df.view(), field.af.view(), opt);
+  ASSERT_EQ(res.lines.size(), truth.size()) << "rotation " << GetParam();
+  for (const auto& t : truth) {
+    bool found = false;
+    for (const auto& d : res.lines) {
+      const double e = std::max(point_line_dist(d.x1, d.y1, t), point_line_dist(d.x2, d.y2, t));
+      if (e < 0.5 && angle_diff_deg(d, t) < 0.5 && d.length() > 0.8 * t.length()) found = true;
+    }
+    EXPECT_TRUE(found) << "edge (" << t.x1 << "," << t.y1 << ")-(" << t.x2 << "," << t.y2 << ") at rotation "
+                       << GetParam();
+  }
+  for (double f : res.inlier_fraction) EXPECT_GT(f, 0.5);
+}
+
+INSTANTIATE_TEST_SUITE_P(Rotations, FieldsToLines, ::testing::Values(0.0, 12.5, 30.0, 71.0));
+
+TEST(FieldsToLines, FilterDropsLinesTheFieldsContradict) {
+  // Fields of a line where the image has none: with grad_nfa off LSD finds it on the fields,
+  // and the filter keeps it (DF and AF agree); with the AF rotated by 90 degrees the filter drops it.
+  const int w = 96, h = 64;
+  dlsd::Image<std::uint8_t> img(w, h, 100);
+  const Segments truth{{10, 32.2, 85, 30.1}};
+  dlsd::gt::RasterOptions ro;
+  ro.max_dist = 5;
+  auto field = dlsd::gt::rasterize(truth, w, h, ro);
+  dlsd::detector::LineOptions opt;
+  opt.grad_nfa = false;
+  const auto good = dlsd::detector::lines_from_fields(img.view(), field.df.view(), field.af.view(), opt);
+  ASSERT_EQ(good.lines.size(), 1u);
+  // With grad_nfa on, the flat image does not support the line.
+  opt.grad_nfa = true;
+  EXPECT_EQ(dlsd::detector::lines_from_fields(img.view(), field.df.view(), field.af.view(), opt).lines.size(), 0u);
+  // The filter alone, on a contradicting AF.
+  dlsd::Image<float> oriented(w, h, float(std::numbers::pi / 2));
+  EXPECT_LT(dlsd::detector::inlier_fraction(good.lines[0], field.df.view(), oriented.view(),
+                                            dlsd::detector::Filtering::Normal),
+            0.5);
+}
+
+TEST(FieldsToLines, RejectsAbsurdOptions) {
+  dlsd::detector::LineOptions opt;
+  opt.grad_thresh = std::nan("");
+  EXPECT_THROW(opt.validate(), dlsd::Error);
+  opt.grad_thresh = 6;  // >= r: nothing could ever be defined
+  EXPECT_THROW(opt.validate(), dlsd::Error);
+  EXPECT_THROW(dlsd::detector::parse_filtering("lenient"), dlsd::Error);
+}
