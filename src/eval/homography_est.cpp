@@ -12,8 +12,6 @@
 namespace dlsd::eval {
 namespace {
 
-using Vec3 = Eigen::Vector3d;
-
 Vec3 hom(double x, double y) {
   return {x, y, 1.0};
 }

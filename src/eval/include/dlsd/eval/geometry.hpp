@@ -13,6 +13,7 @@
 namespace dlsd::eval {
 
 using Mat3 = Eigen::Matrix3d;
+using Vec3 = Eigen::Vector3d;
 
 struct ImageSize {
   int width = 0, height = 0;
