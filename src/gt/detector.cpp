@@ -1,0 +1,67 @@
+// The reference's LSD for homography adaptation: pytlsd with its defaults (facts 4.1, 5.2).
+#include <opencv2/imgproc.hpp>
+#include <vector>
+
+#include "dlsd/gt/ha.hpp"
+#if DLSD_GT_HAVE_LSD
+#include "dlsd/lsd/lsd.hpp"
+#endif
+
+namespace dlsd::gt {
+
+#if DLSD_GT_HAVE_LSD
+
+Detector default_detector() {
+  return [](ImageView<const std::uint8_t> img) {
+    Image<float> f(img.width, img.height);
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x) f(x, y) = img(x, y);
+    lsd::Options o;
+    o.variant = lsd::Variant::Pytlsd;  // scale 0.8, sigma_scale 0.6, quant 2, ang_th 22.5, log_eps 0
+    o.scale = 0.8;
+    o.sigma_scale = 0.6;
+    o.density_th = 0.0;
+    const lsd::Result r = lsd::detect(ImageView<const float>(f.view()), o);
+    // pytlsd's backward 2x2 gradient sits at (x - 0.5, y - 0.5) of the detection grid and its
+    // output drops IPOL's compensation (facts 4.4 points 1 and 5), so every line comes out
+    // shifted by +0.5 / scale px in x and y (+0.625 px at scale 0.8; measured, docs/gt.md).
+    // We undo the shift so that the GT lines lie on the image edges.
+    const double c = 0.5 / o.scale;
+    Segments s;
+    s.reserve(r.lines.size());
+    for (const auto& d : r.lines) s.push_back({d.seg.x1 - c, d.seg.y1 - c, d.seg.x2 - c, d.seg.y2 - c});
+    return s;
+  };
+}
+const char* default_detector_name() {
+  return "dlsd_lsd";
+}
+
+#else
+
+Detector default_detector() {
+  return opencv_detector();
+}
+const char* default_detector_name() {
+  return "opencv";
+}
+
+#endif
+
+// OpenCV's LSD (IPOL 1.6 code) without refinement, at the pytlsd parameters. Its output is
+// already in integer-pixel-centre coordinates (forward gradient + IPOL's 0.5 compensation).
+Detector opencv_detector() {
+  return [](ImageView<const std::uint8_t> img) {
+    const cv::Mat m(img.height, img.width, CV_8UC1, const_cast<std::uint8_t*>(img.data),
+                    std::size_t(img.stride));
+    auto lsd = cv::createLineSegmentDetector(cv::LSD_REFINE_NONE, 0.8, 0.6, 2.0, 22.5, 0.0, 0.0, 1024);
+    std::vector<cv::Vec4f> lines;
+    lsd->detect(m, lines);
+    Segments s;
+    s.reserve(lines.size());
+    for (const auto& l : lines) s.push_back({l[0], l[1], l[2], l[3]});
+    return s;
+  };
+}
+
+}  // namespace dlsd::gt
