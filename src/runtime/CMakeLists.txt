@@ -1,1 +1,7 @@
-add_library(dlsd_runtime INTERFACE)
+# dlsd_runtime: the Vulkan compute runtime (instance, devices, buffers, kernels, command
+# lists). Knows nothing of networks or lines (docs/runtime.md).
+add_library(dlsd_runtime STATIC
+  allocator.cpp buffer.cpp command.cpp context.cpp device.cpp kernel.cpp vk_check.cpp)
+target_include_directories(dlsd_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(dlsd_runtime PUBLIC dlsd_core Vulkan::Vulkan)
+dlsd_enable_warnings(dlsd_runtime)
