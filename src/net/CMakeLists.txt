@@ -2,6 +2,9 @@
 # reference forward and the PyTorch checkpoint converter. No Vulkan.
 add_library(dlsd_net STATIC
   architecture.cpp
+  pickle.cpp
+  torch_checkpoint.cpp
+  zip_reader.cpp
   reference.cpp
   weights_io.cpp)
 target_include_directories(dlsd_net PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -179,6 +179,10 @@ TEST(NetReferenceFixtures, SeededWeightsMatchPython) {
   round_to_fp16(cpp);
   ASSERT_EQ(py.tensors.size(), cpp.tensors.size());
   for (size_t i = 0; i < py.tensors.size(); ++i) EXPECT_EQ(py.tensors[i].data, cpp.tensors[i].data) << i;
+  // The two writers agree byte for byte.
+  EXPECT_EQ(serialize_weights(random_weights(py.config, mf["seed"].get<uint64_t>(), InitKind::Fixture),
+                              WeightDtype::F16),
+            read_file_bytes(dlsd::test::fixture("net/" + mf["file"].get<std::string>())));
 }
 
 TEST(NetReferenceFixtures, ForwardMatchesPyTorch) {
