@@ -100,8 +100,66 @@ TEST_P(Reference, InjectedVpsMatchVpPath) {
     const std::vector<int> lab = test::read_labels(d + (df4 ? "/vp_labels_df4.txt" : "/vp_labels.txt"));
     int same = 0;
     for (std::size_t i = 0; i < lab.size(); ++i) same += lab[i] == r.assignment[i];
-    std::printf("  labels equal: %d/%zu, VPs %zu (reference %zu)\n", same, lab.size(), r.vps.size(),
-                test::read_vps(d + (df4 ? "/vps_df4.txt" : "/vps.txt")).size());
+    const std::vector<Vp> want = test::read_vps(d + (df4 ? "/vps_df4.txt" : "/vps.txt"));
+    ASSERT_EQ(r.vps.size(), want.size());
+    double worst = 0;  // angle between the unit 3-vectors, sign-free
+    for (std::size_t k = 0; k < want.size(); ++k) {
+      double c = 0;
+      for (int q = 0; q < 3; ++q) c += r.vps[k][std::size_t(q)] * want[k][std::size_t(q)];
+      worst = std::max(worst, std::acos(std::min(1.0, std::abs(c))) * 180 / M_PI);
+    }
+    std::printf("  labels equal: %d/%zu, VPs %zu, worst VP difference %.3g deg (3-vector angle)\n", same,
+                lab.size(), r.vps.size(), worst);
+    EXPECT_GE(same, int(lab.size()) * 9 / 10);
+    // DF^(1/4) with lambda_vp 0.5 leaves some VPs poorly determined (11-30 stable rows, README).
+    EXPECT_LT(worst, df4 ? 1.0 : 0.05);
+  }
+}
+
+// With our own VP detection instead of Progressive-X, the VP path ends at least as close to the
+// true segments as the reference's (mean perpendicular distance, README "Results per case").
+// Both detections are random: the reference's value is one seed (its seeds 1-5 give
+// 0.026-0.028 px on synthetic-manhattan), so ours is averaged over seeds 0-4, and every seed must
+// stay within 10 % of the reference.
+TEST_P(Reference, OwnVpsAtLeastAsCloseToTheTruthOnSynthetic) {
+  if (std::string(GetParam()).rfind("synthetic", 0) != 0)
+    GTEST_SKIP() << "true segments only on synthetic cases";
+  const std::string d = ref_dir(GetParam());
+  for (bool df4 : {false, true}) {
+    const Segments ref = test::read_segs(d + (df4 ? "/lines_out_vp_df4.txt" : "/lines_out_vp.txt"));
+    double theirs = 0;
+    for (std::size_t i = 0; i < c_.truth.size(); ++i)
+      theirs += test::perp_dist(ref[i], c_.truth[i]) / double(c_.truth.size());
+    double mean = 0;
+    constexpr int kSeeds = 5;
+    for (int seed = 0; seed < kSeeds; ++seed) {
+      Options o = df4 ? Options::deeplsd_optimize() : Options::line_refiner();
+      o.vp.seed = std::uint64_t(seed);
+      Initial init;
+      init.orientations = c_.ori;
+      const Result r = refine(c_.df.view(), c_.af.view(), c_.in, o, init);
+      double ours = 0;
+      for (std::size_t i = 0; i < c_.truth.size(); ++i)
+        ours += test::perp_dist(r.lines[i], c_.truth[i]) / double(c_.truth.size());
+      mean += ours / kSeeds;
+      EXPECT_LE(ours, 1.1 * theirs + 1e-4) << "seed " << seed;
+      std::printf("%s df4 %d seed %d: mean perpendicular distance %.4f px, %zu VPs", GetParam(), int(df4),
+                  seed, ours, r.vps.size());
+      if (std::string(GetParam()) == "synthetic-manhattan") {
+        std::printf("; true VP errors");
+        for (const Vp& t : test::read_vps(d + "/vps_true.txt")) {
+          double best = 180;
+          for (const Vp& v : r.vps) best = std::min(best, test::vp_angle_deg(t, v, 500, 319.5, 239.5));
+          EXPECT_LT(best, 0.5);
+          std::printf(" %.3f", best);
+        }
+        std::printf(" deg");
+      }
+      std::printf("\n");
+    }
+    std::printf("%s df4 %d: ours %.4f px (mean of %d seeds), reference %.4f px\n", GetParam(), int(df4), mean,
+                kSeeds, theirs);
+    EXPECT_LE(mean, theirs + 1e-4);
   }
 }
 
