@@ -5,6 +5,7 @@ pkg_check_modules(DLSD_OPENBLAS REQUIRED IMPORTED_TARGET openblas)
 
 add_library(dlsd_cpu STATIC
   conv.cpp
+  conv_direct.cpp
   elementwise.cpp
   network.cpp
   backend.cpp

@@ -3,7 +3,6 @@
 #include <chrono>
 #include <cmath>
 
-#include "dlsd/cpu/kernels.hpp"
 #include "dlsd/error.hpp"
 #include "network.hpp"
 
@@ -13,7 +12,7 @@ namespace {
 
 class CpuBackend final : public net::Backend {
  public:
-  CpuBackend(const net::Weights& w, const CpuOptions& opt) : w_(w), net_(w_), threads_(opt.threads) {
+  CpuBackend(const net::Weights& w, const CpuOptions& opt) : w_(w), net_(w_, opt.threads) {
     if (!(w_.config.r > 0) || !std::isfinite(w_.config.r))
       fail(ErrorKind::Input, "cpu backend: NetConfig.r must be > 0, got " + std::to_string(w_.config.r));
   }
@@ -22,7 +21,6 @@ class CpuBackend final : public net::Backend {
 
   net::Fields forward(ImageView<const float> img) override {
     if (img.empty()) fail(ErrorKind::Usage, "cpu backend: forward() got an empty image");
-    set_num_threads(threads_);
     const auto t0 = std::chrono::steady_clock::now();
     in_.resize(std::size_t(img.width) * img.height);
     for (int y = 0; y < img.height; ++y)
@@ -44,7 +42,6 @@ class CpuBackend final : public net::Backend {
  private:
   net::Weights w_;
   UNet net_;
-  int threads_;
   std::vector<float> in_, df_norm_, line_level_;
   std::vector<net::LayerTime> timings_;
 };

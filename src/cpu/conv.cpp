@@ -1,123 +1,171 @@
-// 3x3 and 1x1 convolutions: im2col over bands of rows + OpenBLAS sgemm (threads inside BLAS).
+// 3x3 and 1x1 convolutions. Forward (and the input gradient, a forward with the flipped kernel)
+// run the AVX-512 direct kernel of conv_direct.cpp when the CPU has it, otherwise im2col over
+// bands of rows + OpenBLAS sgemm. The weight gradient is im2col + sgemm (a GEMM whose inner
+// dimension is the pixel count, where sgemm is efficient). OpenBLAS runs single-threaded inside
+// our own threads, each on its own band: no OpenBLAS worker threads spinning between calls.
 #include <cblas.h>
 
 #include <algorithm>
 #include <cstring>
 
+#include "conv_direct.hpp"
 #include "dlsd/cpu/kernels.hpp"
 #include "parallel.hpp"
 
 namespace dlsd::cpu {
 
-void set_num_threads(int n) {
-  if (n <= 0) n = int(std::max(1u, std::thread::hardware_concurrency()));
-  openblas_set_num_threads(n);
-}
-// The thread count lives in OpenBLAS (its own global), so the engine keeps no mutable static.
-int num_threads() {
-  return std::max(1, openblas_get_num_threads());
-}
-
 namespace {
 
-// Floats per im2col band: ~4 MB keeps the band in L2+L3 while giving sgemm long rows.
-constexpr std::size_t kBandFloats = std::size_t(1) << 20;
+// Floats per im2col band: ~2 MB keeps the band in L2 while giving sgemm long rows.
+constexpr std::size_t kBandFloats = std::size_t(1) << 19;
 
 int band_rows(int cin, int h, int w) {
   const std::size_t per_row = std::size_t(cin) * 9 * std::size_t(w);
   return int(std::clamp<std::size_t>(kBandFloats / std::max<std::size_t>(per_row, 1), 1, h));
 }
 
+void single_threaded_blas() {
+  openblas_set_num_threads(1);
+}
+
 // col[k][(r - r0) * W + x] = x[ci, r + ky - 1, x + kx - 1] (zero outside), k = ci * 9 + ky * 3 + kx.
 void im2col_band(const float* x, int cin, int h, int w, int r0, int r1, float* col) {
   const std::size_t hw = std::size_t(h) * w;
   const std::size_t p = std::size_t(r1 - r0) * w;
-  parallel_for(std::size_t(cin) * 9, p, [&](std::size_t kb, std::size_t ke) {
-    for (std::size_t k = kb; k < ke; ++k) {
-      const int ci = int(k / 9), ky = int(k % 9) / 3, kx = int(k % 3);
-      float* dst = col + k * p;
-      for (int r = r0; r < r1; ++r, dst += w) {
-        const int sy = r + ky - 1;
-        if (sy < 0 || sy >= h) {
-          std::memset(dst, 0, sizeof(float) * std::size_t(w));
-          continue;
-        }
-        const float* src = x + ci * hw + std::size_t(sy) * w;
-        if (kx == 1) {
-          std::memcpy(dst, src, sizeof(float) * std::size_t(w));
-        } else if (kx == 0) {
-          dst[0] = 0.f;
-          std::memcpy(dst + 1, src, sizeof(float) * std::size_t(w - 1));
-        } else {
-          std::memcpy(dst, src + 1, sizeof(float) * std::size_t(w - 1));
-          dst[w - 1] = 0.f;
-        }
+  for (std::size_t k = 0; k < std::size_t(cin) * 9; ++k) {
+    const int ci = int(k / 9), ky = int(k % 9) / 3, kx = int(k % 3);
+    float* dst = col + k * p;
+    for (int r = r0; r < r1; ++r, dst += w) {
+      const int sy = r + ky - 1;
+      if (sy < 0 || sy >= h) {
+        std::memset(dst, 0, sizeof(float) * std::size_t(w));
+        continue;
+      }
+      const float* src = x + ci * hw + std::size_t(sy) * w;
+      if (kx == 1) {
+        std::memcpy(dst, src, sizeof(float) * std::size_t(w));
+      } else if (kx == 0) {
+        dst[0] = 0.f;
+        std::memcpy(dst + 1, src, sizeof(float) * std::size_t(w - 1));
+      } else {
+        std::memcpy(dst, src + 1, sizeof(float) * std::size_t(w - 1));
+        dst[w - 1] = 0.f;
       }
     }
-  });
+  }
 }
 
-void add_bias(float* y, int cout, std::size_t hw, const float* bias) {
-  parallel_for(std::size_t(cout), hw, [&](std::size_t b, std::size_t e) {
+float* thread_col(Workspace& ws, int t, std::size_t n) {
+  if (ws.col.size() < std::size_t(ws.threads)) ws.col.resize(std::size_t(ws.threads));
+  auto& v = ws.col[std::size_t(t)];
+  if (v.size() < n) v.resize(n);
+  return v.data();
+}
+
+void sum_planes(const float* dy, Shape s, float* db, int threads) {
+  parallel_for(threads, std::size_t(s.c), std::size_t(s.n) * s.plane(), [&](std::size_t b, std::size_t e) {
     for (std::size_t c = b; c < e; ++c) {
-      float* p = y + c * hw;
-      const float v = bias[c];
-      for (std::size_t i = 0; i < hw; ++i) p[i] = v;
-    }
-  });
-}
-
-void sum_planes(const float* dy, Shape s, float* db) {
-  for (int n = 0; n < s.n; ++n)
-    for (int c = 0; c < s.c; ++c) {
-      const float* p = dy + (std::size_t(n) * s.c + c) * s.plane();
       double acc = 0;
-      for (std::size_t i = 0; i < s.plane(); ++i) acc += p[i];
+      for (int n = 0; n < s.n; ++n) {
+        const float* p = dy + (std::size_t(n) * s.c + c) * s.plane();
+        float part = 0.f;  // float partial per plane row block, double across planes
+        for (std::size_t i = 0; i < s.plane(); ++i) part += p[i];
+        acc += part;
+      }
       db[c] += float(acc);
     }
+  });
+}
+
+// Bands of all images as one work list: item = (image, first row).
+struct Bands {
+  int rows, per_image;
+  std::size_t count;
+};
+Bands bands(Shape xs) {
+  const int rows = band_rows(xs.c, xs.h, xs.w);
+  const int per = (xs.h + rows - 1) / rows;
+  return {rows, per, std::size_t(xs.n) * std::size_t(per)};
+}
+
+void conv3x3_gemm(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
+                  Workspace& ws, const Epilogue& ep) {
+  single_threaded_blas();
+  const int k = xs.c * 9;
+  const std::size_t hw = xs.plane();
+  const Bands B = bands(xs);
+  for (int t = 0; t < ws.threads; ++t) thread_col(ws, t, std::size_t(k) * B.rows * xs.w);
+  parallel_for_t(
+      ws.threads, B.count, std::size_t(k) * B.rows * xs.w * cout, [&](std::size_t b, std::size_t e, int t) {
+        float* col = ws.col[std::size_t(t)].data();
+        for (std::size_t it = b; it < e; ++it) {
+          const int n = int(it / std::size_t(B.per_image));
+          const int r0 = int(it % std::size_t(B.per_image)) * B.rows, r1 = std::min(xs.h, r0 + B.rows);
+          const int p = (r1 - r0) * xs.w;
+          const float* xn = x + std::size_t(n) * xs.c * hw;
+          float* yb = y + std::size_t(n) * cout * hw + std::size_t(r0) * xs.w;
+          im2col_band(xn, xs.c, xs.h, xs.w, r0, r1, col);
+          cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, cout, p, k, 1.f, w, k, col, p, 0.f, yb,
+                      int(hw));
+          for (int c = 0; c < cout; ++c) {
+            float* q = yb + std::size_t(c) * hw;
+            const float bb = bias ? bias[c] : 0.f;
+            const float sc = ep.scale ? ep.scale[c] : 1.f, sh = ep.shift ? ep.shift[c] : 0.f;
+            for (int i = 0; i < p; ++i) {
+              float v = q[i] + bb;
+              if (ep.relu) v = std::max(v, 0.f);
+              q[i] = ep.scale ? v * sc + sh : v;
+            }
+          }
+        }
+      });
 }
 
 }  // namespace
 
 void conv3x3_forward(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
-                     Workspace& ws) {
-  const int k = xs.c * 9;
-  const std::size_t hw = xs.plane();
-  const int rows = band_rows(xs.c, xs.h, xs.w);
-  float* col = ws.cols(std::size_t(k) * std::size_t(rows) * xs.w);
-  for (int n = 0; n < xs.n; ++n) {
-    const float* xn = x + std::size_t(n) * xs.c * hw;
-    float* yn = y + std::size_t(n) * cout * hw;
-    if (bias) add_bias(yn, cout, hw, bias);
-    for (int r0 = 0; r0 < xs.h; r0 += rows) {
-      const int r1 = std::min(xs.h, r0 + rows);
-      const int p = (r1 - r0) * xs.w;
-      im2col_band(xn, xs.c, xs.h, xs.w, r0, r1, col);
-      cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, cout, p, k, 1.f, w, k, col, p, bias ? 1.f : 0.f,
-                  yn + std::size_t(r0) * xs.w, int(hw));
-    }
-  }
+                     Workspace& ws, const Epilogue& ep) {
+  ws.threads = std::max(1, ws.threads);
+  if (!ws.force_gemm && detail::has_avx512())
+    detail::conv3x3_direct(x, xs, w, bias, cout, y, ep, ws);
+  else
+    conv3x3_gemm(x, xs, w, bias, cout, y, ws, ep);
 }
 
 void conv3x3_backward(const float* x, Shape xs, const float* w, int cout, const float* dy, float* dx,
                       float* dw, float* db, Workspace& ws) {
+  ws.threads = std::max(1, ws.threads);
   const int k = xs.c * 9;
   const std::size_t hw = xs.plane();
   const Shape ys{xs.n, cout, xs.h, xs.w};
-  if (db) sum_planes(dy, ys, db);
+  if (db) sum_planes(dy, ys, db, ws.threads);
   if (dw) {
-    const int rows = band_rows(xs.c, xs.h, xs.w);
-    float* col = ws.cols(std::size_t(k) * std::size_t(rows) * xs.w);
-    for (int n = 0; n < xs.n; ++n) {
-      const float* xn = x + std::size_t(n) * xs.c * hw;
-      const float* dyn = dy + std::size_t(n) * cout * hw;
-      for (int r0 = 0; r0 < xs.h; r0 += rows) {
-        const int r1 = std::min(xs.h, r0 + rows);
-        const int p = (r1 - r0) * xs.w;
-        im2col_band(xn, xs.c, xs.h, xs.w, r0, r1, col);
-        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, cout, k, p, 1.f, dyn + std::size_t(r0) * xs.w,
-                    int(hw), col, p, 1.f, dw, k);
-      }
+    // dW = sum over bands of dy_band [Cout x P] * col_band^T [P x K]; one partial sum per thread.
+    single_threaded_blas();
+    const Bands B = bands(xs);
+    const std::size_t nw = std::size_t(cout) * k;
+    ws.dw_part.resize(std::size_t(ws.threads));
+    for (int t = 0; t < ws.threads; ++t) {
+      thread_col(ws, t, std::size_t(k) * B.rows * xs.w);
+      ws.dw_part[std::size_t(t)].assign(nw, 0.f);
+    }
+    parallel_for_t(
+        ws.threads, B.count, std::size_t(k) * B.rows * xs.w * cout, [&](std::size_t b, std::size_t e, int t) {
+          float* col = ws.col[std::size_t(t)].data();
+          float* part = ws.dw_part[std::size_t(t)].data();
+          for (std::size_t it = b; it < e; ++it) {
+            const int n = int(it / std::size_t(B.per_image));
+            const int r0 = int(it % std::size_t(B.per_image)) * B.rows, r1 = std::min(xs.h, r0 + B.rows);
+            const int p = (r1 - r0) * xs.w;
+            im2col_band(x + std::size_t(n) * xs.c * hw, xs.c, xs.h, xs.w, r0, r1, col);
+            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, cout, k, p, 1.f,
+                        dy + std::size_t(n) * cout * hw + std::size_t(r0) * xs.w, int(hw), col, p, 1.f, part,
+                        k);
+          }
+        });
+    for (int t = 0; t < ws.threads; ++t) {
+      const float* part = ws.dw_part[std::size_t(t)].data();
+      for (std::size_t i = 0; i < nw; ++i) dw[i] += part[i];
     }
   }
   if (dx) {
@@ -127,7 +175,8 @@ void conv3x3_backward(const float* x, Shape xs, const float* w, int cout, const 
       for (int ci = 0; ci < xs.c; ++ci)
         for (int t = 0; t < 9; ++t)
           ws.wt[(std::size_t(ci) * cout + co) * 9 + t] = w[(std::size_t(co) * xs.c + ci) * 9 + 8 - t];
-    conv3x3_forward(dy, ys, ws.wt.data(), nullptr, xs.c, dx, ws);
+    const std::vector<float> wt = ws.wt;  // conv3x3_forward may reuse ws buffers
+    conv3x3_forward(dy, ys, wt.data(), nullptr, xs.c, dx, ws);
   }
 }
 
@@ -135,16 +184,16 @@ void conv1x1_forward(const float* x, Shape xs, const float* w, const float* bias
   const std::size_t hw = xs.plane();
   for (int n = 0; n < xs.n; ++n) {
     float* yn = y + std::size_t(n) * cout * hw;
-    if (bias) add_bias(yn, cout, hw, bias);
+    for (int c = 0; c < cout; ++c) std::fill_n(yn + std::size_t(c) * hw, hw, bias ? bias[c] : 0.f);
     cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, cout, int(hw), xs.c, 1.f, w, xs.c,
-                x + std::size_t(n) * xs.c * hw, int(hw), bias ? 1.f : 0.f, yn, int(hw));
+                x + std::size_t(n) * xs.c * hw, int(hw), 1.f, yn, int(hw));
   }
 }
 
 void conv1x1_backward(const float* x, Shape xs, const float* w, int cout, const float* dy, float* dx,
                       float* dw, float* db) {
   const std::size_t hw = xs.plane();
-  if (db) sum_planes(dy, {xs.n, cout, xs.h, xs.w}, db);
+  if (db) sum_planes(dy, {xs.n, cout, xs.h, xs.w}, db, 1);
   for (int n = 0; n < xs.n; ++n) {
     const float* dyn = dy + std::size_t(n) * cout * hw;
     const float* xn = x + std::size_t(n) * xs.c * hw;

@@ -9,9 +9,9 @@
 
 namespace dlsd::cpu {
 
-void relu_affine_inplace(float* y, Shape s, const float* scale, const float* shift) {
+void relu_affine_inplace(float* y, Shape s, const float* scale, const float* shift, int threads) {
   const std::size_t hw = s.plane();
-  parallel_for(std::size_t(s.n) * s.c, hw, [&](std::size_t b, std::size_t e) {
+  parallel_for(threads, std::size_t(s.n) * s.c, hw, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
       const int c = int(i % std::size_t(s.c));
       const float a = scale[c], m = shift[c];
@@ -21,17 +21,17 @@ void relu_affine_inplace(float* y, Shape s, const float* scale, const float* shi
   });
 }
 
-void relu_inplace(float* y, std::size_t n) {
-  parallel_for(n, 1, [&](std::size_t b, std::size_t e) {
+void relu_inplace(float* y, std::size_t n, int threads) {
+  parallel_for(threads, n, 1, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) y[i] = std::max(y[i], 0.f);
   });
 }
 
 void bn_train_forward(const float* a, Shape s, const float* gamma, const float* beta, float eps, float* out,
-                      float* mean, float* var, float* invstd) {
+                      float* mean, float* var, float* invstd, int threads) {
   const std::size_t hw = s.plane();
   const double m = double(s.n) * double(hw);
-  parallel_for(std::size_t(s.c), std::size_t(s.n) * hw, [&](std::size_t cb, std::size_t ce) {
+  parallel_for(threads, std::size_t(s.c), std::size_t(s.n) * hw, [&](std::size_t cb, std::size_t ce) {
     for (std::size_t c = cb; c < ce; ++c) {
       double sum = 0, sq = 0;
       for (int n = 0; n < s.n; ++n) {
@@ -62,10 +62,10 @@ void bn_train_forward(const float* a, Shape s, const float* gamma, const float* 
 }
 
 void bn_train_backward(const float* a, Shape s, const float* gamma, const float* mean, const float* invstd,
-                       const float* dy, float* da, float* dgamma, float* dbeta, bool relu_mask) {
+                       const float* dy, float* da, float* dgamma, float* dbeta, bool relu_mask, int threads) {
   const std::size_t hw = s.plane();
   const double m = double(s.n) * double(hw);
-  parallel_for(std::size_t(s.c), std::size_t(s.n) * hw, [&](std::size_t cb, std::size_t ce) {
+  parallel_for(threads, std::size_t(s.c), std::size_t(s.n) * hw, [&](std::size_t cb, std::size_t ce) {
     for (std::size_t c = cb; c < ce; ++c) {
       const float mu = mean[c], is = invstd[c];
       double sdy = 0, sdyx = 0;
@@ -93,9 +93,9 @@ void bn_train_backward(const float* a, Shape s, const float* gamma, const float*
   });
 }
 
-void avgpool2_forward(const float* x, Shape xs, float* y) {
+void avgpool2_forward(const float* x, Shape xs, float* y, int threads) {
   const int ho = xs.h / 2, wo = xs.w / 2;
-  parallel_for(std::size_t(xs.n) * xs.c, xs.plane(), [&](std::size_t b, std::size_t e) {
+  parallel_for(threads, std::size_t(xs.n) * xs.c, xs.plane(), [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
       const float* p = x + i * xs.plane();
       float* q = y + i * std::size_t(ho) * wo;
@@ -109,9 +109,9 @@ void avgpool2_forward(const float* x, Shape xs, float* y) {
   });
 }
 
-void avgpool2_backward(Shape xs, const float* dy, float* dx) {
+void avgpool2_backward(Shape xs, const float* dy, float* dx, int threads) {
   const int ho = xs.h / 2, wo = xs.w / 2;
-  parallel_for(std::size_t(xs.n) * xs.c, xs.plane(), [&](std::size_t b, std::size_t e) {
+  parallel_for(threads, std::size_t(xs.n) * xs.c, xs.plane(), [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
       float* p = dx + i * xs.plane();
       const float* q = dy + i * std::size_t(ho) * wo;
@@ -153,11 +153,11 @@ std::vector<Tap> taps(int in, int out) {
 
 }  // namespace
 
-void upsample_bilinear_forward(const float* x, Shape xs, int ho, int wo, float* y,
-                               std::size_t y_batch_stride) {
+void upsample_bilinear_forward(const float* x, Shape xs, int ho, int wo, float* y, std::size_t y_batch_stride,
+                               int threads) {
   const auto ty = taps(xs.h, ho), tx = taps(xs.w, wo);
   const std::size_t ohw = std::size_t(ho) * wo;
-  parallel_for(std::size_t(xs.n) * xs.c, ohw, [&](std::size_t b, std::size_t e) {
+  parallel_for(threads, std::size_t(xs.n) * xs.c, ohw, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
       const std::size_t n = i / std::size_t(xs.c), c = i % std::size_t(xs.c);
       const float* p = x + i * xs.plane();
@@ -177,10 +177,10 @@ void upsample_bilinear_forward(const float* x, Shape xs, int ho, int wo, float* 
 }
 
 void upsample_bilinear_backward(Shape xs, int ho, int wo, const float* dy, std::size_t dy_batch_stride,
-                                float* dx) {
+                                float* dx, int threads) {
   const auto ty = taps(xs.h, ho), tx = taps(xs.w, wo);
   const std::size_t ohw = std::size_t(ho) * wo;
-  parallel_for(std::size_t(xs.n) * xs.c, ohw, [&](std::size_t b, std::size_t e) {
+  parallel_for(threads, std::size_t(xs.n) * xs.c, ohw, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
       const std::size_t n = i / std::size_t(xs.c), c = i % std::size_t(xs.c);
       float* p = dx + i * xs.plane();
@@ -208,9 +208,9 @@ void copy_channels(const float* x, Shape xs, float* y, int cy, int c0) {
     std::memcpy(y + (std::size_t(n) * cy + c0) * xs.plane(), x + std::size_t(n) * blk, sizeof(float) * blk);
 }
 
-void add_channels_back(const float* dy, int cy, int c0, Shape xs, float* dx) {
+void add_channels_back(const float* dy, int cy, int c0, Shape xs, float* dx, int threads) {
   const std::size_t blk = std::size_t(xs.c) * xs.plane();
-  parallel_for(std::size_t(xs.n) * blk, 1, [&](std::size_t b, std::size_t e) {
+  parallel_for(threads, std::size_t(xs.n) * blk, 1, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
       const std::size_t n = i / blk, j = i % blk;
       dx[i] += dy[(n * std::size_t(cy) + std::size_t(c0)) * xs.plane() + j];

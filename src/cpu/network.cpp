@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <thread>
 
 #include "dlsd/error.hpp"
 
@@ -61,7 +62,9 @@ float sigmoid(float z) {
 
 }  // namespace
 
-UNet::UNet(net::Weights& w) : w_(w) {
+UNet::UNet(net::Weights& w, int threads) : w_(w) {
+  threads_ = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  ws_.threads = threads_;
   int c = 1;
   for (int k = 0; k < 4; ++k) {
     bind_block(w, enc_[std::size_t(k)], "backbone.block" + std::to_string(k + 1), c);
@@ -95,18 +98,16 @@ void UNet::convbn_forward(ConvBn& L, const float* x, Shape xs, bool train) {
       L.invstd[i] = g[i] / std::sqrt(rv[i] + eps_);  // scale
       L.mean[i] = be[i] - rm[i] * L.invstd[i];       // shift
     }
-    conv3x3_forward(x, xs, p(L.w), p(L.b), L.cout, L.out.data(), ws_);
-    relu_affine_inplace(L.out.data(), L.out_shape, L.invstd.data(), L.mean.data());
+    conv3x3_forward(x, xs, p(L.w), p(L.b), L.cout, L.out.data(), ws_, {true, L.invstd.data(), L.mean.data()});
     return;
   }
   L.act.resize(n);
   L.mean.resize(c);
   L.var.resize(c);
   L.invstd.resize(c);
-  conv3x3_forward(x, xs, p(L.w), p(L.b), L.cout, L.act.data(), ws_);
-  relu_inplace(L.act.data(), n);
+  conv3x3_forward(x, xs, p(L.w), p(L.b), L.cout, L.act.data(), ws_, {true, nullptr, nullptr});
   bn_train_forward(L.act.data(), L.out_shape, p(L.gamma), p(L.beta), eps_, L.out.data(), L.mean.data(),
-                   L.var.data(), L.invstd.data());
+                   L.var.data(), L.invstd.data(), threads_);
   // Running statistics: PyTorch uses the unbiased batch variance here.
   const double m = double(xs.n) * double(L.out_shape.plane());
   const float unbias = m > 1 ? float(m / (m - 1)) : 1.f;
@@ -144,7 +145,7 @@ void UNet::forward(const float* x, int n, int h, int w, bool train, std::vector<
   for (std::size_t k = 1; k < 4; ++k) {
     const Shape ps{n, enc_shape_[k - 1].c, enc_shape_[k - 1].h / 2, enc_shape_[k - 1].w / 2};
     pool_[k - 1].resize(ps.numel());
-    avgpool2_forward(enc_[k - 1].b.out.data(), enc_shape_[k - 1], pool_[k - 1].data());
+    avgpool2_forward(enc_[k - 1].b.out.data(), enc_shape_[k - 1], pool_[k - 1].data(), threads_);
     block_forward(enc_[k], pool_[k - 1].data(), ps, train);
     enc_shape_[k] = enc_[k].b.out_shape;
   }
@@ -158,7 +159,7 @@ void UNet::forward(const float* x, int n, int h, int w, bool train, std::vector<
     cat.resize(cs.numel());
     // Concatenation order [upsampled decoder tensor, encoder skip] (facts 1.2).
     upsample_bilinear_forward(up.out.data(), up.out_shape, sk.h, sk.w, cat.data(),
-                              std::size_t(cs.c) * cs.plane());
+                              std::size_t(cs.c) * cs.plane(), threads_);
     copy_channels(enc_[3 - j].b.out.data(), sk, cat.data(), cs.c, up.cout);
     block_forward(dec_[j], cat.data(), cs, train);
   }
@@ -178,7 +179,7 @@ void UNet::convbn_backward(ConvBn& L, const float* x, Shape xs, const float* dou
                            std::vector<std::vector<float>>& g) {
   float* dz = grow(scratch_dz_, L.out_shape.numel());
   bn_train_backward(L.act.data(), L.out_shape, p(L.gamma), L.mean.data(), L.invstd.data(), dout, dz,
-                    g[std::size_t(L.gamma)].data(), g[std::size_t(L.beta)].data(), true);
+                    g[std::size_t(L.gamma)].data(), g[std::size_t(L.beta)].data(), true, threads_);
   conv3x3_backward(x, xs, p(L.w), L.cout, dz, dx, g[std::size_t(L.w)].data(), g[std::size_t(L.b)].data(),
                    ws_);
 }
@@ -231,8 +232,8 @@ void UNet::backward(const std::vector<float>& g_df_norm, const std::vector<float
     const ConvBn& up = dec_[j - 1].b;
     float* dup = grow(d_dec_[j - 1], up.out_shape.numel());
     std::fill_n(dup, up.out_shape.numel(), 0.f);
-    upsample_bilinear_backward(up.out_shape, cs.h, cs.w, dcat, std::size_t(cs.c) * cs.plane(), dup);
-    add_channels_back(dcat, cs.c, up.cout, enc_shape_[3 - j], d_enc_[3 - j].data());
+    upsample_bilinear_backward(up.out_shape, cs.h, cs.w, dcat, std::size_t(cs.c) * cs.plane(), dup, threads_);
+    add_channels_back(dcat, cs.c, up.cout, enc_shape_[3 - j], d_enc_[3 - j].data(), threads_);
   }
   block_backward(dec_[0], enc_[3].b.out.data(), enc_shape_[3], d_dec_[0].data(),
                  grow(d_enc_[3], enc_shape_[3].numel()), grads);
@@ -241,7 +242,7 @@ void UNet::backward(const std::vector<float>& g_df_norm, const std::vector<float
                    enc_shape_[k - 1].w / 2};
     float* dp = grow(d_pool_, ps.numel());
     block_backward(enc_[k], pool_[k - 1].data(), ps, d_enc_[k].data(), dp, grads);
-    avgpool2_backward(enc_shape_[k - 1], dp, d_enc_[k - 1].data());
+    avgpool2_backward(enc_shape_[k - 1], dp, d_enc_[k - 1].data(), threads_);
   }
   block_backward(enc_[0], x_.data(), {enc_shape_[0].n, 1, enc_shape_[0].h, enc_shape_[0].w}, d_enc_[0].data(),
                  nullptr, grads);
@@ -273,7 +274,9 @@ void UNet::release() {
   drop(scratch_dz_);
   drop(scratch_mid_);
   drop(x_);
-  std::vector<float>().swap(ws_.col);
+  const int t = ws_.threads;
+  ws_ = Workspace{};
+  ws_.threads = t;
 }
 
 }  // namespace dlsd::cpu

@@ -36,7 +36,8 @@ struct Head {
 class UNet {
  public:
   // Binds to `w` (kept by reference: the owner keeps it alive and may update values in place).
-  explicit UNet(net::Weights& w);
+  // threads: for every kernel (0 = all hardware threads).
+  UNet(net::Weights& w, int threads);
 
   // Runs the network on x [N, 1, H, W]. Fills df_norm (= relu(z_df)) and line_level
   // (= pi * sigmoid(z_af)), each [N, H, W]. Train mode updates the running statistics
@@ -66,6 +67,7 @@ class UNet {
 
   net::Weights& w_;
   bool last_train_ = false;
+  int threads_ = 1;
   float momentum_ = 0.1f, eps_ = 1e-5f;
   std::array<Block, 4> enc_;  // block1..block4
   std::array<Block, 4> dec_;  // deblock4, deblock3, deblock2, deblock1

@@ -43,11 +43,10 @@ void check_batch(const TrainBatch& b) {
 }  // namespace
 
 struct Trainer::Impl {
-  Impl(const net::Weights& w, const AdamOptions& o, int t) : weights(w), net(weights), adam(o), threads(t) {}
+  Impl(const net::Weights& w, const AdamOptions& o, int t) : weights(w), net(weights, t), adam(o) {}
   net::Weights weights;
   UNet net;
   AdamOptions adam;
-  int threads;
   std::vector<std::vector<float>> grads;
   AdamState state;
   std::vector<float> df_norm, line_level, g_df, g_ll;
@@ -75,7 +74,6 @@ Trainer::~Trainer() = default;
 
 LossValues Trainer::forward_backward(const TrainBatch& b) {
   check_batch(b);
-  set_num_threads(d_->threads);
   auto& D = *d_;
   D.net.forward(b.images, b.n, b.h, b.w, true, D.df_norm, D.line_level);
   const std::size_t hw = std::size_t(b.h) * b.w;
@@ -106,7 +104,6 @@ LossValues Trainer::train_step(const TrainBatch& b) {
 
 LossValues Trainer::evaluate(const TrainBatch& b) {
   check_batch(b);
-  set_num_threads(d_->threads);
   auto& D = *d_;
   D.net.forward(b.images, b.n, b.h, b.w, false, D.df_norm, D.line_level);
   return deeplsd_loss(b.n, std::size_t(b.h) * b.w, D.df_norm.data(), D.line_level.data(), b.gt_df, b.gt_af,

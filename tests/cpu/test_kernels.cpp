@@ -78,25 +78,49 @@ struct ConvCase {
 
 TEST(CpuKernels, Conv3x3ForwardMatchesNaive) {
   std::mt19937 g(1);
-  Workspace ws;
-  // The last case is wide enough to split the im2col into several bands of rows.
-  for (const ConvCase& cc : {ConvCase{{2, 3, 7, 9}, 5}, ConvCase{{1, 1, 5, 4}, 3}, ConvCase{{2, 2, 1, 3}, 2},
-                             ConvCase{{1, 64, 20, 200}, 4}}) {
-    const Shape s = cc.s;
-    auto x = rnd(s.numel(), g), w = rnd(std::size_t(cc.cout) * s.c * 9, g), b = rnd(std::size_t(cc.cout), g);
-    std::vector<float> y(std::size_t(s.n) * cc.cout * s.plane());
-    conv3x3_forward(x.data(), s, w.data(), b.data(), cc.cout, y.data(), ws);
-    const auto ref = naive_conv3x3(x, s, w, b, cc.cout);
-    double max_err = 0;
-    for (std::size_t i = 0; i < y.size(); ++i) max_err = std::max(max_err, std::abs(y[i] - ref[i]));
-    EXPECT_LT(max_err, 1e-4) << "shape " << s.n << "x" << s.c << "x" << s.h << "x" << s.w;
-  }
+  // Both paths (direct AVX-512 where available, im2col + sgemm) on 1 and 2 threads. The cases
+  // cover Cin = 1, rows narrower than a vector, every tile width, channel-block remainders, and a
+  // wide image that splits the im2col into several bands of rows.
+  const ConvCase cases[] = {{{2, 3, 7, 9}, 5},    {{1, 1, 5, 4}, 3},   {{2, 2, 1, 3}, 2},
+                            {{1, 5, 6, 40}, 13},  {{1, 4, 3, 70}, 25}, {{2, 3, 4, 33}, 8},
+                            {{1, 64, 20, 200}, 4}};
+  for (const bool gemm : {false, true})
+    for (const int threads : {1, 2}) {
+      Workspace ws;
+      ws.threads = threads;
+      ws.force_gemm = gemm;
+      for (const ConvCase& cc : cases) {
+        const Shape s = cc.s;
+        auto x = rnd(s.numel(), g), w = rnd(std::size_t(cc.cout) * s.c * 9, g),
+             b = rnd(std::size_t(cc.cout), g);
+        std::vector<float> y(std::size_t(s.n) * cc.cout * s.plane());
+        conv3x3_forward(x.data(), s, w.data(), b.data(), cc.cout, y.data(), ws);
+        const auto ref = naive_conv3x3(x, s, w, b, cc.cout);
+        double max_err = 0;
+        for (std::size_t i = 0; i < y.size(); ++i) max_err = std::max(max_err, std::abs(y[i] - ref[i]));
+        EXPECT_LT(max_err, 1e-4) << "shape " << s.n << "x" << s.c << "x" << s.h << "x" << s.w << " cout "
+                                 << cc.cout << (gemm ? " gemm" : " direct") << " threads " << threads;
+        // Fused epilogue: relu then affine.
+        std::vector<float> sc = rnd(std::size_t(cc.cout), g), sh = rnd(std::size_t(cc.cout), g);
+        conv3x3_forward(x.data(), s, w.data(), b.data(), cc.cout, y.data(), ws, {true, sc.data(), sh.data()});
+        max_err = 0;
+        for (std::size_t i = 0; i < y.size(); ++i) {
+          const std::size_t c = (i / s.plane()) % std::size_t(cc.cout);
+          max_err = std::max(max_err, std::abs(y[i] - (std::max(ref[i], 0.0) * sc[c] + sh[c])));
+        }
+        EXPECT_LT(max_err, 1e-4) << "epilogue" << (gemm ? " gemm" : " direct");
+      }
+    }
 }
 
-TEST(CpuKernels, Conv3x3BackwardMatchesFiniteDifferences) {
+class Conv3x3Backward : public ::testing::TestWithParam<int> {};
+
+TEST_P(Conv3x3Backward, MatchesFiniteDifferences) {
   std::mt19937 g(2);
   Workspace ws;
-  const Shape s{2, 3, 6, 5};
+  ws.threads = GetParam() == 0 ? 1 : 2;
+  ws.force_gemm = GetParam() == 2;
+  const Shape s{2, 3, 6, 21};
   const int cout = 4;
   auto x = rnd(s.numel(), g), w = rnd(std::size_t(cout) * s.c * 9, g), b = rnd(std::size_t(cout), g);
   const auto R = rnd(std::size_t(s.n) * cout * s.plane(), g);
@@ -111,6 +135,9 @@ TEST(CpuKernels, Conv3x3BackwardMatchesFiniteDifferences) {
   check_fd(w, dw, loss, 1e-2f, 2e-3, g, w.size());
   check_fd(b, db, loss, 1e-2f, 2e-3, g, b.size());
 }
+
+// 0: 1 thread; 1: 2 threads; 2: 2 threads, im2col + sgemm forced.
+INSTANTIATE_TEST_SUITE_P(CpuKernels, Conv3x3Backward, ::testing::Values(0, 1, 2));
 
 TEST(CpuKernels, Conv1x1ForwardBackward) {
   std::mt19937 g(3);

@@ -17,24 +17,29 @@ struct Shape {
   bool operator==(const Shape&) const = default;
 };
 
-// Reusable scratch memory (im2col columns, transposed weights). Not thread-safe.
+// Scratch memory of the convolutions (padded inputs, packed weights, im2col bands) and the
+// number of threads they may use. Not thread-safe: one per network instance.
 struct Workspace {
-  std::vector<float> col;
-  std::vector<float> wt;
-  float* cols(std::size_t n) {
-    if (col.size() < n) col.resize(n);
-    return col.data();
-  }
+  int threads = 1;
+  bool force_gemm = false;  // use im2col + sgemm even where the AVX-512 direct kernel runs
+  std::vector<float> wt, wpk, bpk, xpad;
+  std::vector<std::vector<float>> col, dw_part;  // per thread
 };
 
-// Sets the number of threads of the engine (GEMM and elementwise loops); 0 = hardware count.
-void set_num_threads(int n);
-int num_threads();
+// What a convolution applies to each output before storing it: optional ReLU, then an optional
+// per-channel affine y * scale[c] + shift[c] (eval-mode BatchNorm after the ReLU, facts 1.5).
+struct Epilogue {
+  bool relu = false;
+  const float* scale = nullptr;
+  const float* shift = nullptr;
+};
+
+// `threads` arguments: how many threads a kernel may use (the caller's choice; >= 1).
 
 // 3x3 convolution, stride 1, zero padding 1: y[n,co] = b[co] + sum w[co,ci,ky,kx] x[n,ci,.+ky-1,.+kx-1].
 // w is PyTorch's [Cout, Cin, 3, 3]; bias may be null. y has shape {N, Cout, H, W}.
 void conv3x3_forward(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
-                     Workspace& ws);
+                     Workspace& ws, const Epilogue& ep = {});
 // Backward of conv3x3_forward given dy {N, Cout, H, W}: dw (+=, [Cout,Cin,3,3]), db (+=, [Cout]),
 // dx (overwritten, may be null when the input needs no gradient). dx is the 3x3 convolution of dy
 // with the transposed, spatially flipped kernel.
@@ -47,38 +52,39 @@ void conv1x1_backward(const float* x, Shape xs, const float* w, int cout, const 
                       float* dw, float* db);
 
 // In place y = relu(y) * scale[c] + shift[c]  (ReLU then eval-mode BatchNorm, facts 1.2 / 1.5).
-void relu_affine_inplace(float* y, Shape s, const float* scale, const float* shift);
+void relu_affine_inplace(float* y, Shape s, const float* scale, const float* shift, int threads = 1);
 // In place y = relu(y).
-void relu_inplace(float* y, std::size_t n);
+void relu_inplace(float* y, std::size_t n, int threads = 1);
 
 // Training-mode BatchNorm (facts 1.5): per channel batch mean and biased variance over N,H,W;
 // out = gamma * (a - mean) * invstd + beta, invstd = 1/sqrt(var + eps). Writes mean, var (biased)
 // and invstd [C]. Statistics accumulate in double.
 void bn_train_forward(const float* a, Shape s, const float* gamma, const float* beta, float eps, float* out,
-                      float* mean, float* var, float* invstd);
+                      float* mean, float* var, float* invstd, int threads = 1);
 // Backward of bn_train_forward through the batch statistics:
 // da = gamma*invstd/M * (M*dy - sum(dy) - xhat*sum(dy*xhat)), dgamma += sum(dy*xhat),
 // dbeta += sum(dy). When relu_mask is set, da is multiplied by [a > 0] (the ReLU before BN).
 void bn_train_backward(const float* a, Shape s, const float* gamma, const float* mean, const float* invstd,
-                       const float* dy, float* da, float* dgamma, float* dbeta, bool relu_mask);
+                       const float* dy, float* da, float* dgamma, float* dbeta, bool relu_mask,
+                       int threads = 1);
 
 // Average pool 2x2, stride 2, floor: out {N, C, H/2, W/2}.
-void avgpool2_forward(const float* x, Shape xs, float* y);
+void avgpool2_forward(const float* x, Shape xs, float* y, int threads = 1);
 // dx (+=) from dy; rows/columns dropped by the floor get nothing.
-void avgpool2_backward(Shape xs, const float* dy, float* dx);
+void avgpool2_backward(Shape xs, const float* dy, float* dx, int threads = 1);
 
 // Bilinear resize, align_corners=False, to (ho, wo) (PyTorch rule with the output size given:
 // src = max((dst + 0.5) * in / out - 0.5, 0), upper neighbour clamped). Writes y[n] at
 // y + n * y_batch_stride (so the result can land in a channel slice of a concat buffer).
-void upsample_bilinear_forward(const float* x, Shape xs, int ho, int wo, float* y,
-                               std::size_t y_batch_stride);
+void upsample_bilinear_forward(const float* x, Shape xs, int ho, int wo, float* y, std::size_t y_batch_stride,
+                               int threads = 1);
 // Backward: dx (+=) from dy (read at dy + n * dy_batch_stride).
 void upsample_bilinear_backward(Shape xs, int ho, int wo, const float* dy, std::size_t dy_batch_stride,
-                                float* dx);
+                                float* dx, int threads = 1);
 
 // Copies x {N, C, H, W} into channels [c0, c0 + C) of y {N, Cy, H, W}.
 void copy_channels(const float* x, Shape xs, float* y, int cy, int c0);
 // dx (+=) from channels [c0, c0 + C) of dy {N, Cy, H, W}.
-void add_channels_back(const float* dy, int cy, int c0, Shape xs, float* dx);
+void add_channels_back(const float* dy, int cy, int c0, Shape xs, float* dx, int threads = 1);
 
 }  // namespace dlsd::cpu

@@ -1,0 +1,9 @@
+# bench_cpu: forward and forward+backward timings of the CPU engine (issue 5), with the ratio to
+# PyTorch CPU measured in the same run when /usr/bin/python3 has torch.
+if(TARGET dlsd_cpu AND TARGET dlsd_net)
+  add_executable(bench_cpu bench_cpu.cpp)
+  target_link_libraries(bench_cpu PRIVATE dlsd_cpu dlsd_net)
+  target_compile_definitions(bench_cpu PRIVATE
+    DLSD_BENCH_TORCH_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/torch_bench.py")
+  dlsd_enable_warnings(bench_cpu)
+endif()

@@ -1,0 +1,139 @@
+// bench_cpu: timings of the CPU engine (issue 5). For each width (full, tiny), crop size and
+// batch: eval forward (Backend-equivalent, batch via the UNet) and one training step
+// (forward + loss + backward + Adam). GFLOP/s count 353.1 GFLOP per full 512x512 forward
+// (127 tiny, facts 1.7) and 3x that for a training step (forward, input and weight gradients).
+// With --torch, PyTorch CPU (2 threads, NCHW and channels_last) runs the same shapes in the same
+// run via /usr/bin/python3 (skipped when unavailable).
+//
+// Usage: bench_cpu [--widths full,tiny] [--sizes 256,512] [--batches 1,4] [--modes fwd,train]
+//                  [--repeats 3] [--threads 2] [--torch]
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "dlsd/cpu/kernels.hpp"
+#include "dlsd/cpu/trainer.hpp"
+#include "dlsd/net/architecture.hpp"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string t; std::getline(ss, t, ',');) out.push_back(t);
+  return out;
+}
+
+// Best of `reps` PyTorch timings per memory format, or empty on failure.
+std::vector<std::pair<std::string, double>> torch_time(const std::string& width, int size, int batch,
+                                                       const std::string& mode, int reps) {
+  const std::string cmd = std::string("/usr/bin/python3 ") + DLSD_BENCH_TORCH_SCRIPT + " " + width + " " +
+                          std::to_string(size) + " " + std::to_string(batch) + " " + mode + " " +
+                          std::to_string(reps) + " 2>/dev/null";
+  std::vector<std::pair<std::string, double>> out;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return out;
+  char name[64];
+  double t = 0;
+  while (std::fscanf(p, "%63s %lf", name, &t) == 2) out.emplace_back(name, t);
+  pclose(p);
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> widths{"tiny", "full"}, modes{"fwd", "train"};
+  std::vector<int> sizes{256, 512}, batches{1, 4};
+  int reps = 3, threads = 2;
+  bool torch = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
+    if (a == "--widths")
+      widths = split(next());
+    else if (a == "--modes")
+      modes = split(next());
+    else if (a == "--sizes") {
+      sizes.clear();
+      for (auto& s : split(next())) sizes.push_back(std::stoi(s));
+    } else if (a == "--batches") {
+      batches.clear();
+      for (auto& s : split(next())) batches.push_back(std::stoi(s));
+    } else if (a == "--repeats")
+      reps = std::max(1, std::stoi(next()));
+    else if (a == "--threads")
+      threads = std::stoi(next());
+    else if (a == "--torch")
+      torch = true;
+    else {
+      std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      return 1;
+    }
+  }
+  std::printf("%-5s %5s %5s %-6s %10s %9s %9s %14s %14s\n", "width", "size", "batch", "mode", "seconds",
+              "cpu_s", "GFLOP/s", "torch_nchw", "torch_cl");
+  for (const auto& wname : widths) {
+    const dlsd::net::NetConfig cfg =
+        wname == "full" ? dlsd::net::NetConfig::full() : dlsd::net::NetConfig::tiny();
+    const auto w0 = dlsd::net::random_weights(cfg, 1);
+    const double gflop512 = wname == "full" ? 353.1 : 127.0;
+    for (int size : sizes)
+      for (int batch : batches)
+        for (const auto& mode : modes) {
+          const std::size_t n = std::size_t(batch) * size * size;
+          std::mt19937 g(3);
+          std::uniform_real_distribution<float> u(0.f, 1.f);
+          std::vector<float> img(n), gdf(n), gaf(n);
+          for (std::size_t i = 0; i < n; ++i) {
+            img[i] = u(g);
+            gdf[i] = 8.f * u(g);
+            gaf[i] = 3.14159f * u(g);
+          }
+          const dlsd::cpu::TrainBatch b{batch, size, size, img.data(), gdf.data(), gaf.data(), nullptr};
+          dlsd::cpu::Trainer tr(w0, {}, threads);
+          double best = 1e30, best_cpu = 1e30;
+          for (int r = 0; r < reps + 1; ++r) {  // the first run warms the buffers up
+            const auto t0 = Clock::now();
+            const double c0 = cpu_seconds();
+            if (mode == "fwd")
+              tr.evaluate(b);
+            else
+              tr.train_step(b);
+            const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+            if (r > 0) {
+              best = std::min(best, s);
+              best_cpu = std::min(best_cpu, cpu_seconds() - c0);
+            }
+          }
+          const double flop =
+              gflop512 * batch * (double(size) * size) / (512.0 * 512.0) * (mode == "fwd" ? 1 : 3);
+          std::string tn = "-", tc = "-";
+          if (torch) {
+            for (const auto& [fmt, t] : torch_time(wname, size, batch, mode, reps)) {
+              char buf[64];
+              std::snprintf(buf, sizeof buf, "%.3fs(%.2fx)", t, best / t);
+              (fmt == "nchw" ? tn : tc) = buf;
+            }
+          }
+          std::printf("%-5s %5d %5d %-6s %10.3f %9.3f %9.1f %14s %14s\n", wname.c_str(), size, batch,
+                      mode.c_str(), best, best_cpu, flop / best, tn.c_str(), tc.c_str());
+          std::fflush(stdout);
+        }
+  }
+  return 0;
+}
