@@ -1,0 +1,166 @@
+// deeplsd detect INPUT... -o OUT: DeepLSD line detection on one image or a whole collection.
+#include <filesystem>
+#include <future>
+#include <iostream>
+#include <optional>
+
+#include "batch.hpp"
+#include "command.hpp"
+#include "dlsd/detector/detector.hpp"
+#include "dlsd/detector/viz.hpp"
+#include "dlsd/error.hpp"
+#include "dlsd/io/image_io.hpp"
+#include "dlsd/io/lines_io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace dlsd::cli {
+namespace {
+
+struct DetectArgs {
+  std::vector<std::string> inputs;
+  std::string out, draw, fields, format = "json", shard = "0/1", filtering = "normal";
+  bool overwrite = false, recursive = false, timings = false, no_grad_nfa = false, quiet = false;
+  DetectorOptions opt;
+};
+
+void check_writable(const std::string& path, bool overwrite) {
+  if (!overwrite && fs::exists(path))
+    fail(ErrorKind::Usage, "'" + path + "' exists; pass --overwrite to replace it");
+}
+
+void write_result(const DetectResult& r, const std::string& out_path) {
+  io::LinesFile f;
+  f.width = r.width;
+  f.height = r.height;
+  f.lines = r.lines;
+  f.scores = r.scores;
+  io::write_lines(out_path, f);
+}
+
+void print_timings(const std::string& name, const DetectResult& r) {
+  std::cerr << name << ":";
+  for (const auto& t : r.timings) std::cerr << " " << t.stage << " " << t.ms << " ms";
+  std::cerr << " (" << r.lines.size() << " lines)\n";
+}
+
+// The CPU half (lines, files, pictures) of one image; runs beside the next image's network stage.
+void finish_one(const Detector& det, const Image<std::uint8_t>& img, DetectResult r, const std::string& out,
+                const std::string& draw, const std::string& fields, bool timings, const std::string& name) {
+  det.lines(img.view(), r);
+  write_result(r, out);
+  if (!draw.empty()) viz::save_overlay(draw, img.view(), r.lines);
+  if (!fields.empty()) viz::save_fields(fields, r.fields.df.view(), r.fields.af.view(), float(det.options().lines.r));
+  if (timings) print_timings(name, r);
+}
+
+int run_single(DetectArgs& a, const std::string& input) {
+  if (!io::is_lines_extension(a.out))
+    fail(ErrorKind::Usage, "-o " + a.out + ": use a .json, .csv, .txt or .npy file (or a folder for several inputs)");
+  check_writable(a.out, a.overwrite);
+  if (!a.draw.empty()) check_writable(a.draw, a.overwrite);
+  if (!a.fields.empty()) check_writable(a.fields, a.overwrite);
+  const Image<std::uint8_t> img = io::load_gray(input);
+  Detector det(a.opt);
+  DetectResult r = det.fields(img.view());
+  finish_one(det, img, std::move(r), a.out, a.draw, a.fields, a.timings, input);
+  if (!a.quiet) std::cerr << "deeplsd: " << input << " -> " << a.out << " (" << det.backend_name() << ")\n";
+  return 0;
+}
+
+int run_batch(DetectArgs& a, std::vector<std::string> files) {
+  files = apply_shard(files, parse_shard(a.shard));
+  fs::create_directories(a.out);
+  const auto outs = output_paths(files, a.out, "." + a.format);
+  const auto draws = a.draw.empty() ? std::vector<std::string>() : output_paths(files, a.draw, ".png");
+  const auto fviz = a.fields.empty() ? std::vector<std::string>() : output_paths(files, a.fields, "_fields.png");
+  if (!a.draw.empty()) fs::create_directories(a.draw);
+  if (!a.fields.empty()) fs::create_directories(a.fields);
+  Detector det(a.opt);
+  std::cerr << "deeplsd: " << files.size() << " images, backend " << det.backend_name() << "\n";
+  Progress progress("detect", files.size());
+  std::future<void> pending;
+  std::size_t failed = 0;
+  auto wait_pending = [&] {
+    if (!pending.valid()) return;
+    try {
+      pending.get();
+      progress.tick();
+    } catch (const std::exception& e) {
+      std::cerr << "\ndeeplsd: error: " << e.what() << "\n";
+      ++failed;
+      progress.tick(1, true);
+    }
+  };
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    if (!a.overwrite && fs::exists(outs[i])) {  // resumable: finished images are skipped
+      progress.tick();
+      continue;
+    }
+    try {
+      auto img = std::make_shared<Image<std::uint8_t>>(io::load_gray(files[i]));
+      DetectResult r = det.fields(img->view());  // network stage of image i ...
+      wait_pending();                            // ... overlapped with the CPU stage of i - 1
+      const std::string d = draws.empty() ? "" : draws[i], f = fviz.empty() ? "" : fviz[i];
+      pending = std::async(std::launch::async, [&det, img, r = std::move(r), o = outs[i], d, f, t = a.timings,
+                                                n = files[i]]() mutable { finish_one(det, *img, std::move(r), o, d, f, t, n); });
+    } catch (const Error& e) {
+      if (e.kind() == ErrorKind::Device || e.kind() == ErrorKind::Usage) throw;
+      wait_pending();
+      std::cerr << "\ndeeplsd: skipping " << files[i] << ": " << e.what() << "\n";
+      ++failed;
+      progress.tick(1, true);
+    }
+  }
+  wait_pending();
+  progress.finish();
+  if (failed) {
+    std::cerr << "deeplsd: " << failed << " of " << files.size() << " images failed\n";
+    return int(ErrorKind::Input);
+  }
+  return 0;
+}
+
+Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with overlays", [](CLI::App& app) -> Runner {
+  auto a = std::make_shared<DetectArgs>();
+  app.add_option("inputs", a->inputs, "images, folders, glob patterns or list files")->required();
+  app.add_option("-o,--output", a->out, "output file (.json .csv .txt .npy) for one image, or a folder")->required();
+  app.add_option("--weights", a->opt.weights, "model weights (.dlsd); default: the bundled model");
+  app.add_option("--device", a->opt.device, "auto | cpu | reference | vulkan | vulkan:<index|name>")->capture_default_str();
+  app.add_option("--filtering", a->filtering, "DF/AF inlier filter: normal | strict | off")->capture_default_str();
+  app.add_flag("--no-grad-nfa", a->no_grad_nfa, "validate segments on the fields only (night, fog, blur)");
+  app.add_option("--grad-thresh", a->opt.lines.grad_thresh, "surrogate gradient threshold (DF > r - t is undefined)")->capture_default_str();
+  app.add_flag("--multiscale", a->opt.multiscale, "fuse the fields of scales 1 and 1.5");
+  app.add_option("--max-side", a->opt.max_side, "downscale images whose longer side exceeds this (0 = native)")->capture_default_str();
+  app.add_option("--min-length", a->opt.min_length, "drop shorter segments (input pixels)")->capture_default_str();
+  app.add_option("--max-lines", a->opt.max_lines, "keep the N best-scoring segments (0 = all)")->capture_default_str();
+  app.add_option("--threads", a->opt.threads, "CPU threads (0 = all)")->capture_default_str();
+  app.add_option("--format", a->format, "file format in batch mode: json | csv | txt | npy")->capture_default_str();
+  app.add_option("--draw", a->draw, "overlay PNG (a folder in batch mode)");
+  app.add_option("--fields", a->fields, "DF/AF picture PNG (a folder in batch mode)");
+  app.add_flag("--timings", a->timings, "print per-stage times");
+  app.add_flag("--overwrite", a->overwrite, "replace existing outputs (batch: otherwise finished images are skipped)");
+  app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8 (Slurm arrays)")->capture_default_str();
+  app.add_flag("-r,--recursive", a->recursive, "descend into sub-folders");
+  app.add_flag("-q,--quiet", a->quiet, "less output");
+  return [a]() {
+    a->opt.lines.filtering = detector::parse_filtering(a->filtering);
+    a->opt.lines.grad_nfa = !a->no_grad_nfa;
+    a->opt.verbose = !a->quiet;
+    if (a->format != "json" && a->format != "csv" && a->format != "txt" && a->format != "npy")
+      fail(ErrorKind::Usage, "--format must be json, csv, txt or npy");
+    auto files = expand_inputs(a->inputs, a->recursive);
+    // One image named directly with a segment-file output: single mode; anything else: a batch
+    // into the folder -o.
+    const bool single = a->inputs.size() == 1 && files.size() == 1 && files[0] == a->inputs[0] &&
+                        io::is_lines_extension(a->out);
+    if (single) return run_single(*a, files[0]);
+    if (io::is_lines_extension(a->out))
+      fail(ErrorKind::Usage, "-o " + a->out + " names a file, but the inputs are " + std::to_string(files.size()) +
+                                 " images: give a folder");
+    return run_batch(*a, std::move(files));
+  };
+}};
+
+}  // namespace
+}  // namespace dlsd::cli

@@ -1,0 +1,37 @@
+// Training data: (image, pseudo-GT) pairs, batches with augmentation, a fixed validation set.
+#pragma once
+
+#include <random>
+#include <string>
+#include <vector>
+
+#include "dlsd/cpu/trainer.hpp"
+#include "dlsd/train/augment.hpp"
+
+namespace dlsd::train {
+
+struct Pair {
+  std::string image, gt;
+};
+
+// Images under `images` (recursive) that have a GT file under `gt` (gt::gt_relative_path).
+// Throws Error(Input) when none has one.
+std::vector<Pair> list_pairs(const std::string& images, const std::string& gt);
+
+// A batch in the layout cpu::Trainer wants, owning its arrays.
+struct Batch {
+  int n = 0, h = 0, w = 0;
+  std::vector<float> images, df, af, valid;
+  cpu::TrainBatch view() const { return {n, h, w, images.data(), df.data(), af.data(), valid.data()}; }
+};
+
+// Loads one pair: the gray image and its GT DF/AF (throws Error(Input) on a bad file).
+Example load_pair(const Pair& p);
+
+// `n` random examples from `pairs`, augmented.
+Batch random_batch(const std::vector<Pair>& pairs, int n, const AugmentOptions& opt, std::mt19937_64& rng);
+
+// Deterministic validation batches: centre crops without augmentation, `per_batch` each.
+std::vector<Batch> validation_batches(const std::vector<Pair>& pairs, int crop, int per_batch);
+
+}  // namespace dlsd::train

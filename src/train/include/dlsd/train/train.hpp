@@ -1,0 +1,48 @@
+// The trainer behind `deeplsd train` (issue 10): pseudo-GT data, augmentation, Adam with
+// ReduceLROnPlateau, checkpoints every few minutes, resume, CSV log and a PNG of the curves.
+//
+// Files written next to the output model OUT (e.g. model.dlsd):
+//   OUT                 best weights so far by validation loss (fp16 unless --fp32)
+//   OUT.ckpt/weights.dlsd, OUT.ckpt/adam.bin, OUT.ckpt/state.json   the resumable checkpoint
+//   OUT.log.csv         one row per validation: step, time, lr, train and val losses
+//   OUT.curves.png      training and validation loss curves
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "dlsd/net/model.hpp"
+#include "dlsd/train/augment.hpp"
+
+namespace dlsd::train {
+
+struct TrainConfig {
+  std::string images, gt;          // training images (recursive) and their `deeplsd gt` folder
+  std::string val_images, val_gt;  // validation set (same layout); empty = hold out 5 % of train
+  std::string out;                 // output model path (.dlsd)
+  std::string init;                // optional initial weights (.dlsd); default random (seeded)
+  bool resume = false;             // continue from OUT.ckpt
+  bool overwrite = false;          // allow replacing an existing OUT when not resuming
+  net::NetConfig net = net::NetConfig::tiny();
+  int batch = 4;
+  double lr = 1e-3;
+  int64_t max_steps = 200000;
+  double max_hours = 0;            // stop after this wall time (0 = no limit); resumable
+  int val_every = 250;             // steps between validations (ReduceLROnPlateau steps there)
+  int val_max = 64;                // validation images used (centre crops, no augmentation)
+  int patience = 10;               // ReduceLROnPlateau patience (validations), factor 0.1
+  double min_lr = 1e-6;            // stop when the learning rate falls below this
+  double checkpoint_minutes = 5;
+  bool fp16 = true;                // dtype of OUT
+  uint64_t seed = 0;
+  int threads = 0;
+  int log_every = 10;              // steps between progress lines
+  AugmentOptions aug;
+  void validate() const;           // throws Error(Usage)
+};
+
+// Runs until max_steps, max_hours, min_lr or SIGINT/SIGTERM (which checkpoints first).
+// Returns the number of steps done in total (including resumed ones).
+int64_t run_training(const TrainConfig& cfg);
+
+}  // namespace dlsd::train

@@ -1,0 +1,182 @@
+#include "dlsd/train/train.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <iostream>
+#include <sstream>
+
+#include "checkpoint.hpp"
+#include "data.hpp"
+#include "dlsd/error.hpp"
+#include "dlsd/net/architecture.hpp"
+#include "dlsd/net/weights_io.hpp"
+#include "plot.hpp"
+
+namespace fs = std::filesystem;
+
+namespace dlsd::train {
+namespace {
+
+std::atomic<bool> g_stop{false};  // set by SIGINT/SIGTERM: checkpoint, then stop
+extern "C" void on_signal(int) { g_stop = true; }
+
+using Clock = std::chrono::steady_clock;
+
+double mean_val_loss(cpu::Trainer& t, const std::vector<Batch>& val) {
+  double sum = 0;
+  int n = 0;
+  for (const auto& b : val) {
+    sum += t.evaluate(b.view()).total * b.n;
+    n += b.n;
+  }
+  return n ? sum / n : 0;
+}
+
+std::vector<CurvePoint> read_log(const std::string& csv) {
+  std::vector<CurvePoint> pts;
+  std::ifstream f(csv);
+  std::string line;
+  std::getline(f, line);  // header
+  while (std::getline(f, line)) {
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream ss(line);
+    double step, time, lr, train, val;
+    if (ss >> step >> time >> lr >> train >> val) pts.push_back({step, train, val});
+  }
+  return pts;
+}
+
+std::string rng_state(const std::mt19937_64& r) {
+  std::ostringstream s;
+  s << r;
+  return s.str();
+}
+
+}  // namespace
+
+void TrainConfig::validate() const {
+  net::validate_config(net);
+  if (out.empty()) fail(ErrorKind::Usage, "train: -o OUT is required");
+  if (batch < 1 || batch > 256) fail(ErrorKind::Usage, "batch must be in [1, 256]");
+  if (aug.crop < 32 || aug.crop > 2048) fail(ErrorKind::Usage, "crop must be in [32, 2048]");
+  if (!(lr > 0 && lr < 1)) fail(ErrorKind::Usage, "lr must be in (0, 1)");
+  if (max_steps < 1 || val_every < 1 || patience < 0 || log_every < 1) fail(ErrorKind::Usage, "bad step counts");
+  if (!(checkpoint_minutes > 0) || !(max_hours >= 0)) fail(ErrorKind::Usage, "bad time limits");
+}
+
+int64_t run_training(const TrainConfig& cfg) {
+  cfg.validate();
+  const std::string ckpt = cfg.out + ".ckpt", csv = cfg.out + ".log.csv", png = cfg.out + ".curves.png";
+  if (!cfg.resume && !cfg.overwrite && (fs::exists(cfg.out) || fs::exists(ckpt)))
+    fail(ErrorKind::Usage, "'" + cfg.out + "' or its checkpoint exists: pass --resume to continue or --overwrite");
+  std::vector<Pair> pairs = list_pairs(cfg.images, cfg.gt), val_pairs;
+  if (!cfg.val_images.empty()) {
+    val_pairs = list_pairs(cfg.val_images, cfg.val_gt.empty() ? cfg.gt : cfg.val_gt);
+  } else if (pairs.size() >= 2) {  // hold out every 20th image (at least one)
+    const std::size_t every = std::min<std::size_t>(20, pairs.size());
+    std::vector<Pair> tr;
+    for (std::size_t i = 0; i < pairs.size(); ++i) (i % every == every - 1 ? val_pairs : tr).push_back(pairs[i]);
+    pairs.swap(tr);
+  } else {
+    val_pairs = pairs;  // a single image: validate on it
+  }
+  if (int(val_pairs.size()) > cfg.val_max) val_pairs.resize(std::size_t(cfg.val_max));
+  const std::vector<Batch> val = validation_batches(val_pairs, cfg.aug.crop, cfg.batch);
+  std::cerr << "train: " << pairs.size() << " training images, " << val_pairs.size() << " validation, width "
+            << (cfg.net.is_tiny() ? "tiny" : "full") << ", crop " << cfg.aug.crop << ", batch " << cfg.batch << "\n";
+
+  const net::Weights init = cfg.init.empty() ? net::random_weights(cfg.net, cfg.seed) : net::load_weights(cfg.init);
+  cpu::AdamOptions adam;
+  adam.lr = cfg.lr;
+  cpu::Trainer trainer(init, adam, cfg.threads);
+  LoopState st;
+  st.lr = cfg.lr;
+  std::mt19937_64 rng(cfg.seed);
+  if (cfg.resume) {
+    st = load_checkpoint(ckpt, trainer);
+    std::istringstream(st.rng) >> rng;
+    std::cerr << "train: resumed at step " << st.step << ", lr " << st.lr << ", best val " << st.best_val << "\n";
+  } else {
+    std::ofstream(csv) << "step,elapsed_s,lr,train_loss,val_loss,train_df,train_angle\n";
+  }
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+
+  const auto t_start = Clock::now();
+  const double elapsed0 = st.elapsed_s;
+  auto elapsed = [&] { return elapsed0 + std::chrono::duration<double>(Clock::now() - t_start).count(); };
+  auto last_ckpt = Clock::now();
+  // Prefetch: the next batch is prepared on another thread during the current step. The
+  // checkpoint stores the generator state from before the pending batch's seed was drawn, so a
+  // resumed run draws exactly the batches an uninterrupted one would.
+  std::string rng_before_pending;
+  auto prefetch = [&] {
+    rng_before_pending = rng_state(rng);
+    return std::async(std::launch::async, [&, seed = rng()] {
+      std::mt19937_64 r(seed);
+      return random_batch(pairs, cfg.batch, cfg.aug, r);
+    });
+  };
+  auto next = prefetch();
+  double run_loss = 0, run_df = 0, run_ang = 0;
+  int run_n = 0;
+  const int64_t first_step = st.step;
+  while (st.step < cfg.max_steps && !g_stop) {
+    Batch b = next.get();
+    next = prefetch();
+    const cpu::LossValues lv = trainer.train_step(b.view());
+    if (!std::isfinite(lv.total)) fail(ErrorKind::Internal, "training diverged (loss is not finite) at step " + std::to_string(st.step));
+    ++st.step;
+    run_loss += lv.total, run_df += lv.df, run_ang += lv.angle, ++run_n;
+    if (st.step % cfg.log_every == 0) {
+      const double rate = double(st.step - first_step) / std::max(1e-9, elapsed() - elapsed0);
+      std::cerr << "step " << st.step << "  loss " << run_loss / run_n << " (df " << run_df / run_n << ", angle "
+                << run_ang / run_n << ")  lr " << st.lr << "  " << 1.0 / rate << " s/step  ETA "
+                << (cfg.max_steps - st.step) / rate / 3600 << " h\n";
+    }
+    const bool hours_up = cfg.max_hours > 0 && elapsed() > cfg.max_hours * 3600;
+    if (st.step % cfg.val_every == 0 || st.step == cfg.max_steps || hours_up) {
+      const double v = mean_val_loss(trainer, val);
+      // ReduceLROnPlateau(mode min, threshold 1e-4 rel, patience, factor 0.1), facts 6.3.
+      if (v < st.best_val * (1 - 1e-4)) {
+        st.best_val = v;
+        st.bad_validations = 0;
+        net::save_weights(cfg.out, trainer.weights(), cfg.fp16 ? net::WeightDtype::F16 : net::WeightDtype::F32, true);
+      } else if (++st.bad_validations > cfg.patience) {
+        st.lr *= 0.1;
+        st.bad_validations = 0;
+        trainer.set_learning_rate(st.lr);
+        std::cerr << "train: validation plateau, lr -> " << st.lr << "\n";
+      }
+      std::ofstream(csv, std::ios::app) << st.step << ',' << elapsed() << ',' << st.lr << ',' << run_loss / std::max(1, run_n)
+                                        << ',' << v << ',' << run_df / std::max(1, run_n) << ',' << run_ang / std::max(1, run_n) << "\n";
+      std::cerr << "validation at step " << st.step << ": " << v << " (best " << st.best_val << ")\n";
+      plot_curves(png, read_log(csv));
+      run_loss = run_df = run_ang = 0;
+      run_n = 0;
+    }
+    if (Clock::now() - last_ckpt > std::chrono::duration<double>(cfg.checkpoint_minutes * 60) || hours_up ||
+        st.lr < cfg.min_lr) {
+      st.elapsed_s = elapsed();
+      st.rng = rng_before_pending;
+      save_checkpoint(ckpt, trainer, st);
+      last_ckpt = Clock::now();
+    }
+    if (hours_up || st.lr < cfg.min_lr) break;
+  }
+  next.wait();
+  st.elapsed_s = elapsed();
+  st.rng = rng_before_pending;
+  save_checkpoint(ckpt, trainer, st);
+  std::cerr << "train: stopped at step " << st.step << (g_stop ? " (signal)" : "") << ", best validation loss "
+            << st.best_val << "; checkpoint " << ckpt << "\n";
+  return st.step;
+}
+
+}  // namespace dlsd::train

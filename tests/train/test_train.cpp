@@ -1,0 +1,179 @@
+// Trainer: augmentation keeps image and fields consistent; training lowers the loss on a
+// synthetic dataset; an interrupted + resumed run equals an uninterrupted one bit for bit.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "dlsd/error.hpp"
+#include "dlsd/gt/gt_io.hpp"
+#include "dlsd/gt/rasterize.hpp"
+#include "dlsd/io/image_io.hpp"
+#include "dlsd/net/weights_io.hpp"
+#include "dlsd/train/augment.hpp"
+#include "dlsd/train/train.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path tmpdir(const std::string& name) {
+  auto d = fs::temp_directory_path() / ("dlsd_train_" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+// A synthetic photo: random bright bars on a dark background, and its exact GT fields.
+void make_sample(const fs::path& img_dir, const fs::path& gt_dir, int idx, int w, int h) {
+  std::mt19937_64 rng(idx);
+  std::uniform_real_distribution<double> ux(4, w - 4), uy(4, h - 4);
+  dlsd::Segments segs;
+  dlsd::Image<std::uint8_t> img(w, h, 40);
+  for (int k = 0; k < 4; ++k) {
+    const dlsd::Segment s{ux(rng), uy(rng), ux(rng), uy(rng)};
+    if (s.length() < 15) continue;
+    segs.push_back(s);
+  }
+  const auto ras = dlsd::gt::rasterize(segs, w, h, {16.0, dlsd::gt::AngleMode::Segment});
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (ras.df(x, y) < 1.0f) img(x, y) = 210;  // a 2 px bar on each segment
+  const std::string name = "img" + std::to_string(idx);
+  dlsd::io::save_image((img_dir / (name + ".png")).string(), img.data(), w, h, 1);
+  dlsd::gt::GtFields g;
+  g.df = ras.df;
+  g.af = ras.af;
+  g.count = dlsd::Image<std::uint8_t>(w, h, 100);
+  g.hits = dlsd::Image<std::uint8_t>(w, h, 0);
+  dlsd::gt::save_gt((gt_dir / (name + ".gt.png")).string(), g);
+}
+
+dlsd::train::TrainConfig small_config(const fs::path& root) {
+  const auto img = root / "images", gt = root / "gt";
+  fs::create_directories(img);
+  fs::create_directories(gt);
+  for (int i = 0; i < 6; ++i) make_sample(img, gt, i, 72, 56);
+  dlsd::train::TrainConfig c;
+  c.images = img.string();
+  c.gt = gt.string();
+  c.out = (root / "model.dlsd").string();
+  c.net = dlsd::net::NetConfig::tiny();
+  c.batch = 2;
+  c.aug.crop = 48;
+  c.val_every = 5;
+  c.log_every = 100;
+  c.threads = 1;  // deterministic reductions
+  c.fp16 = false;
+  return c;
+}
+
+double mean_abs_diff(const dlsd::net::Weights& a, const dlsd::net::Weights& b) {
+  double s = 0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < a.tensors.size(); ++i)
+    for (std::size_t k = 0; k < a.tensors[i].data.size(); ++k, ++n) s += std::fabs(a.tensors[i].data[k] - b.tensors[i].data[k]);
+  return s / double(n);
+}
+
+}  // namespace
+
+TEST(Augment, ResizeScalesDistances) {
+  // A vertical line at x = 20 in a 40 x 30 field; upscaling x2 must double the distances.
+  const dlsd::Segments segs{{20, 0, 20, 29}};
+  const auto ras = dlsd::gt::rasterize(segs, 40, 30, {16.0, dlsd::gt::AngleMode::Segment});
+  dlsd::Image<std::uint8_t> img(40, 30, 0);
+  dlsd::train::AugmentOptions o;
+  o.crop = 60;  // short side 30 -> 60: scale 2
+  o.max_upscale = 1.0;
+  std::mt19937_64 rng(1);
+  const auto ex = dlsd::train::resize_and_crop(img.view(), ras.df.view(), ras.af.view(), o, rng);
+  ASSERT_EQ(ex.df.width(), 60);
+  // The resized line sits near x = 2 * 20 + 0.5 within the crop's frame; check the max-min spread.
+  float dmax = 0;
+  for (int x = 0; x < ex.df.width(); ++x) dmax = std::max(dmax, ex.df(x, 30));
+  EXPECT_GT(dmax, 16.0f * 0.99f);  // far pixels clip at max_dist
+  // AF keeps the vertical direction pi/2 (nearest resampling).
+  EXPECT_NEAR(ex.af(30, 30), float(M_PI / 2), 1e-5);
+  // A pixel at source distance 3 px (x = 17) lands at about 6 px.
+  bool found = false;
+  for (int x = 0; x < ex.df.width(); ++x)
+    if (std::fabs(ex.df(x, 30) - 6.0f) < 0.8f) found = true;
+  EXPECT_TRUE(found);
+}
+
+TEST(Augment, PhotometricKeepsSizeAndRange) {
+  dlsd::Image<std::uint8_t> img(64, 48, 120);
+  dlsd::train::AugmentOptions o;
+  for (int seed = 0; seed < 20; ++seed) {
+    std::mt19937_64 rng(seed);
+    auto copy = img;
+    dlsd::train::photometric_augment(copy, o, rng);
+    ASSERT_EQ(copy.width(), 64);
+    ASSERT_EQ(copy.height(), 48);
+  }
+}
+
+TEST(Train, LossDecreasesOnSyntheticLines) {
+  auto c = small_config(tmpdir("decrease"));
+  c.max_steps = 40;
+  c.val_every = 40;
+  c.aug.photometric = false;
+  dlsd::train::run_training(c);
+  // The CSV has the first validation at step 40; compare the trained model's validation loss
+  // with a fresh random model through a second (1-step) run's first validation.
+  std::ifstream f(c.out + ".log.csv");
+  std::string header, row;
+  std::getline(f, header);
+  std::getline(f, row);
+  ASSERT_FALSE(row.empty());
+  double step, t, lr, train_loss, val_loss;
+  char comma;
+  std::istringstream ss(row);
+  ss >> step >> comma >> t >> comma >> lr >> comma >> train_loss >> comma >> val_loss;
+  auto c0 = small_config(tmpdir("baseline"));
+  c0.max_steps = 1;
+  c0.val_every = 1;
+  c0.lr = 1e-9;  // effectively untrained
+  dlsd::train::run_training(c0);
+  std::ifstream f0(c0.out + ".log.csv");
+  std::getline(f0, header);
+  std::getline(f0, row);
+  std::istringstream s0(row);
+  double v0;
+  s0 >> step >> comma >> t >> comma >> lr >> comma >> train_loss >> comma >> v0;
+  EXPECT_LT(val_loss, 0.8 * v0) << "trained " << val_loss << " vs untrained " << v0;
+  EXPECT_TRUE(fs::exists(c.out + ".curves.png"));
+}
+
+TEST(Train, ResumeEqualsUninterrupted) {
+  auto a = small_config(tmpdir("straight"));
+  a.max_steps = 6;
+  dlsd::train::run_training(a);
+  auto b = small_config(tmpdir("resumed"));
+  b.max_steps = 3;
+  dlsd::train::run_training(b);
+  b.max_steps = 6;
+  b.resume = true;
+  EXPECT_EQ(dlsd::train::run_training(b), 6);
+  const auto wa = dlsd::net::load_weights(a.out + ".ckpt/weights.dlsd");
+  const auto wb = dlsd::net::load_weights(b.out + ".ckpt/weights.dlsd");
+  EXPECT_EQ(mean_abs_diff(wa, wb), 0.0);
+}
+
+TEST(Train, RefusesToOverwriteAndRejectsBadConfig) {
+  auto c = small_config(tmpdir("refuse"));
+  c.max_steps = 1;
+  dlsd::train::run_training(c);
+  EXPECT_THROW(dlsd::train::run_training(c), dlsd::Error);  // OUT exists, no --resume
+  c.overwrite = true;
+  c.batch = 0;
+  EXPECT_THROW(dlsd::train::run_training(c), dlsd::Error);
+  auto e = small_config(tmpdir("empty"));
+  fs::remove_all(e.gt);
+  fs::create_directories(e.gt);
+  EXPECT_THROW(dlsd::train::run_training(e), dlsd::Error);  // no GT files
+}
