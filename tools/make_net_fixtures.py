@@ -18,6 +18,7 @@ writes:
 
 Weights are never committed for the tiny and full widths: the C++ tests regenerate them from the
 seed. Run:  /usr/bin/python3 tools/make_net_fixtures.py [out_dir]   (torch 1.13, numpy)
+       /usr/bin/python3 tools/make_net_fixtures.py --full-checkpoint out.tar   (full width, 34 MB)
 """
 import json
 import math
@@ -282,6 +283,12 @@ def write_checkpoint(path, widths, seed, prefix=''):
 
 
 def main():
+    if len(sys.argv) == 3 and sys.argv[1] == '--full-checkpoint':
+        # Test-only slow path (tests/net, label slow): a full-width official-style checkpoint
+        # (34 MB, never committed) with seed 13, converted by the C++ test and compared with
+        # random_weights(full, 13, Fixture).
+        write_checkpoint(sys.argv[2], (64, 128, 256, 512), 13)
+        return
     out_dir = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), '..', 'tests',
                                                                    'fixtures', 'net')
     os.makedirs(out_dir, exist_ok=True)

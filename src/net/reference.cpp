@@ -102,12 +102,19 @@ void batchnorm_inplace(NCHW& x, const Tensor& gamma, const Tensor& beta, const T
     }
 }
 
-NCHW conv3x3_relu_bn(const NCHW& x, const Weights& w, const std::string& conv, const std::string& bn) {
-  NCHW y = conv2d(x, w.at(conv + ".weight"), w.at(conv + ".bias"));
+NCHW conv3x3_relu_bn(const NCHW& x, const Tensor& weight, const Tensor& bias, const Tensor& gamma,
+                     const Tensor& beta, const Tensor& mean, const Tensor& var) {
+  check(weight.shape.size() == 4 && weight.shape[2] == 3 && weight.shape[3] == 3,
+        "conv3x3_relu_bn: '" + weight.name + "' is not a 3x3 kernel");
+  NCHW y = conv2d(x, weight, bias);
   relu_inplace(y);
-  batchnorm_inplace(y, w.at(bn + ".weight"), w.at(bn + ".bias"), w.at(bn + ".running_mean"),
-                    w.at(bn + ".running_var"), kBnEps);
+  batchnorm_inplace(y, gamma, beta, mean, var, kBnEps);
   return y;
+}
+
+NCHW conv3x3_relu_bn(const NCHW& x, const Weights& w, const std::string& conv, const std::string& bn) {
+  return conv3x3_relu_bn(x, w.at(conv + ".weight"), w.at(conv + ".bias"), w.at(bn + ".weight"),
+                         w.at(bn + ".bias"), w.at(bn + ".running_mean"), w.at(bn + ".running_var"));
 }
 
 NCHW avgpool2(const NCHW& x) {

@@ -3,3 +3,4 @@ dlsd_add_test(test_net_reference SOURCES test_reference.cpp LIBS dlsd_net nlohma
 dlsd_add_test(test_net_checkpoint SOURCES test_torch_checkpoint.cpp LIBS dlsd_net nlohmann_json::nlohmann_json LABELS net)
 # The fuzz test drives the internal unpickler and ZIP reader directly.
 target_include_directories(test_net_checkpoint PRIVATE ${PROJECT_SOURCE_DIR}/src/net)
+dlsd_add_test(test_net_checkpoint_slow SOURCES test_torch_checkpoint_slow.cpp LIBS dlsd_net LABELS net slow)

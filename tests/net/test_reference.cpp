@@ -232,6 +232,21 @@ TEST(NetReferenceFixtures, ForwardMatchesPyTorch) {
   }
 }
 
+TEST(NetReferenceFixtures, BatchEqualsSingles) {
+  const Weights w = random_weights(NetConfig{{4, 8, 16, 32}, 5.0f}, 9, InitKind::Fixture);
+  std::mt19937 rng(3);
+  NCHW a = random_nchw(1, 1, 11, 13, rng), b = random_nchw(1, 1, 11, 13, rng);
+  NCHW ab(2, 1, 11, 13);
+  std::copy(a.data.begin(), a.data.end(), ab.data.begin());
+  std::copy(b.data.begin(), b.data.end(), ab.data.begin() + std::ptrdiff_t(a.size()));
+  const auto [df, af] = ref::forward_nchw(w, ab);
+  const auto [dfb, afb] = ref::forward_nchw(w, b);
+  ASSERT_EQ(df.n, 2);
+  EXPECT_EQ(std::vector<float>(df.data.begin() + std::ptrdiff_t(dfb.size()), df.data.end()), dfb.data);
+  EXPECT_EQ(std::vector<float>(af.data.begin() + std::ptrdiff_t(afb.size()), af.data.end()), afb.data);
+  EXPECT_EQ(ref::df_transform(df, 1.0f, 1).vec().size(), size_t(11 * 13));
+}
+
 TEST(NetReferenceFixtures, RejectsBadInput) {
   const Weights w = random_weights(NetConfig{{4, 8, 16, 32}, 5.0f}, 1);
   std::vector<float> img(7 * 20, 0.5f);

@@ -69,7 +69,8 @@ struct LayerTime {
   double ms = 0;
 };
 
-// Inference backend. Input: grayscale in [0, 1] (uint8 / 255), any H x W >= 1.
+// Inference backend. Input: grayscale in [0, 1] (uint8 / 255), any H x W >= 8 (not only multiples
+// of 8; below 8 the three floor-pools leave an empty tensor, as in PyTorch: reject with Error(Input)).
 // A Backend is NOT thread-safe: use one per thread (they may share nothing mutable).
 class Backend {
  public:

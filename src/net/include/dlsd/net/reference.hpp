@@ -41,6 +41,9 @@ void batchnorm_inplace(NCHW& x, const Tensor& gamma, const Tensor& beta, const T
 // conv3x3 + ReLU + BN, the unit of every block. `conv` and `bn` are state_dict prefixes, e.g.
 // "backbone.block1.0" and "backbone.block1.2".
 NCHW conv3x3_relu_bn(const NCHW& x, const Weights& w, const std::string& conv, const std::string& bn);
+// The same with the tensors given directly.
+NCHW conv3x3_relu_bn(const NCHW& x, const Tensor& weight, const Tensor& bias, const Tensor& gamma,
+                     const Tensor& beta, const Tensor& mean, const Tensor& var);
 // AvgPool2d(2, 2): floor(h / 2) x floor(w / 2), no padding.
 NCHW avgpool2(const NCHW& x);
 // F.interpolate(mode='bilinear', align_corners=False, size=(oh, ow)):
