@@ -1,0 +1,12 @@
+// Activation layout of the UNet shaders (docs/vknet.md): a tensor of C channels at H x W is
+// ceil(C/4) planes of RGBA32F texels (4 channels per texel), each plane (H+2) x (W+2) with a
+// one-texel zero border, so 3x3 taps need no bounds checks. Texel (c4, y, x) of the padded
+// plane lives at base + c4 * (H+2)*(W+2) + y * (W+2) + x; `base` skips a small slack region
+// that absorbs the over-reads of the last lanes of a row.
+#ifndef DLSD_TENSOR_GLSL
+#define DLSD_TENSOR_GLSL
+
+int plane_size(int w, int h) { return (w + 2) * (h + 2); }
+bool is_border(int x, int y, int w, int h) { return x == 0 || y == 0 || x == w + 1 || y == h + 1; }
+
+#endif

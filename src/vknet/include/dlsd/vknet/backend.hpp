@@ -1,0 +1,45 @@
+// The DeepLSD UNet on the Vulkan compute runtime (docs/vknet.md): a dlsd::net::Backend whose
+// layers are the GLSL compute shaders of shaders/unet.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "dlsd/net/model.hpp"
+#include "dlsd/runtime/context.hpp"
+
+namespace dlsd::vknet {
+
+struct VulkanOptions {
+  // Device selector: "" = best (discrete > integrated > virtual > CPU), index or name substring.
+  std::string device;
+  // Print the chosen device (and a note when it is a CPU implementation) to stderr.
+  bool verbose = false;
+  // Validation layers (tests); messages go to `validation_log` when set.
+  bool validation = false;
+  std::shared_ptr<rt::ValidationLog> validation_log;
+};
+
+// Copies what it needs from `w` (validated: dlsd::Error(Input) on a malformed set) and creates
+// the pipelines. Throws dlsd::Error(Device) when no device matches `options.device`.
+std::unique_ptr<net::Backend> make_vulkan_backend(const net::Weights& w, const VulkanOptions& options);
+std::unique_ptr<net::Backend> make_vulkan_backend(const net::Weights& w, const std::string& device = "",
+                                                  bool verbose = false);
+
+// True when a Vulkan device other than a CPU implementation (lavapipe) offers compute.
+bool has_gpu_device();
+
+// Device memory of one forward pass at W x H, planned without a device: the activation arena
+// (after reuse), the same activations without reuse, the packed weights and the input/output
+// buffers, in bytes.
+struct MemoryReport {
+  uint64_t activations = 0;
+  uint64_t activations_no_reuse = 0;
+  uint64_t weights = 0;
+  uint64_t io = 0;
+  uint64_t total() const { return activations + weights + io; }
+};
+MemoryReport plan_memory(const net::NetConfig& config, int width, int height);
+
+}  // namespace dlsd::vknet

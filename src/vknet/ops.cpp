@@ -1,0 +1,94 @@
+#include "ops.hpp"
+
+#include "dlsd/error.hpp"
+#include "dlsd_shaders_unet/spirv.hpp"
+
+namespace dlsd::vknet {
+
+namespace {
+using rt::Arg;
+using rt::Binding;
+constexpr Binding kTex = Binding::UniformTexelBuffer;
+constexpr Binding kImg = Binding::StorageTexelBuffer;
+constexpr uint32_t kLinear = 64;
+
+uint32_t u(int v) {
+  return static_cast<uint32_t>(v);
+}
+int plane(int w, int h) {
+  return (w + 2) * (h + 2);
+}
+}  // namespace
+
+Kernels::Kernels(const rt::Context& ctx)
+    : conv_lanes(ctx.info().is_cpu() ? std::max<uint32_t>(ctx.info().subgroup_size, 1) : 64) {
+  conv = rt::Kernel(ctx, shaders::conv3x3(),
+                    {"conv3x3", {kTex, kTex, kTex, kImg}, sizeof(ConvPush), {conv_lanes, 1, 1}, {}});
+  pool =
+      rt::Kernel(ctx, shaders::avgpool2(), {"avgpool2", {kTex, kImg}, sizeof(PoolPush), {kLinear, 1, 1}, {}});
+  upcat = rt::Kernel(ctx, shaders::upcat(),
+                     {"upcat", {kTex, kTex, kImg}, sizeof(UpcatPush), {kLinear, 1, 1}, {}});
+  input = rt::Kernel(ctx, shaders::pack_input(),
+                     {"pack_input", {Binding::StorageBuffer, kImg}, sizeof(InputPush), {kLinear, 1, 1}, {}});
+  heads = rt::Kernel(
+      ctx, shaders::heads_out(),
+      {"heads_out", {kTex, kTex, kTex, Binding::StorageBuffer}, sizeof(HeadsPush), {kLinear, 1, 1}, {}});
+}
+
+DevTensor make_tensor(const rt::Context& ctx, const rt::Buffer& arena, uint64_t offset, int c4, int w,
+                      int h) {
+  DevTensor t;
+  t.w = w;
+  t.h = h;
+  t.c4 = c4;
+  const uint64_t bytes = tensor_bytes(c4, w, h);
+  t.read = rt::TexelView(ctx, arena, offset, bytes);
+  t.write = rt::TexelView(ctx, arena, offset, bytes);
+  return t;
+}
+
+void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, const DevTensor& out,
+                 const ConvParams& p, const std::string& label) {
+  if (in.w != out.w || in.h != out.h || in.c4 != p.cin4 || out.c4 != p.cout4)
+    fail(ErrorKind::Internal, "record_conv " + label + ": tensor shapes do not match the layer");
+  const ConvPush push{in.w, in.h, p.cin4, p.cout4, kSlackTexels, kSlackTexels, p.relu_bn ? 1 : 0};
+  const uint32_t lanes_x = u((in.w + 2 + 3) / 4);
+  const std::array<uint32_t, 3> groups{(lanes_x + k.conv_lanes - 1) / k.conv_lanes, u(in.h + 2),
+                                       u((p.cout4 + 1) / 2)};
+  cl.dispatch(k.conv, {Arg::in(in.read), Arg::in(*p.weights), Arg::in(*p.epilogue), Arg::out(out.write)},
+              push, groups, label);
+}
+
+void record_pool(rt::CommandList& cl, const Kernels& k, const DevTensor& in, const DevTensor& out,
+                 const std::string& label) {
+  if (out.w != in.w / 2 || out.h != in.h / 2 || in.c4 != out.c4)
+    fail(ErrorKind::Internal, "record_pool " + label + ": bad shapes");
+  const PoolPush push{in.w, in.h, out.w, out.h, out.c4, kSlackTexels, kSlackTexels};
+  cl.dispatch(k.pool, {Arg::in(in.read), Arg::out(out.write)}, push,
+              k.pool.groups_for(u(out.c4 * plane(out.w, out.h))), label);
+}
+
+void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, const DevTensor& skip,
+                  const DevTensor& out, const std::string& label) {
+  if (out.w != skip.w || out.h != skip.h || out.c4 != dec.c4 + skip.c4)
+    fail(ErrorKind::Internal, "record_upcat " + label + ": bad shapes");
+  const UpcatPush push{dec.w,   dec.h,        skip.w,       skip.h,      dec.c4,
+                       skip.c4, kSlackTexels, kSlackTexels, kSlackTexels};
+  cl.dispatch(k.upcat, {Arg::in(dec.read), Arg::in(skip.read), Arg::out(out.write)}, push,
+              k.upcat.groups_for(u(out.c4 * plane(out.w, out.h))), label);
+}
+
+void record_input(rt::CommandList& cl, const Kernels& k, const rt::Buffer& image, const DevTensor& out) {
+  const InputPush push{out.w, out.h, kSlackTexels};
+  cl.dispatch(k.input, {Arg::in(image), Arg::out(out.write)}, push,
+              k.input.groups_for(u(plane(out.w, out.h))), "input");
+}
+
+void record_heads(rt::CommandList& cl, const Kernels& k, const DevTensor& df, const DevTensor& af,
+                  const rt::TexelView& weights, const rt::Buffer& out, float r) {
+  const HeadsPush push{df.w, df.h, df.c4, kSlackTexels, kSlackTexels, r};
+  cl.dispatch(k.heads, {Arg::in(df.read), Arg::in(af.read), Arg::in(weights), Arg::out(out)}, push,
+              k.heads.groups_for(u(df.w * df.h)), "heads.1x1+transforms");
+}
+
+}  // namespace dlsd::vknet

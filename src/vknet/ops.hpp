@@ -1,0 +1,67 @@
+// The UNet's layers as recorded dispatches (one shader each, shaders/unet/*.comp) and the push
+// blocks that mirror the shaders' `layout(push_constant)` structs.
+#pragma once
+
+#include <string>
+
+#include "dlsd/runtime/runtime.hpp"
+#include "pack.hpp"
+
+namespace dlsd::vknet {
+
+struct ConvPush {
+  int32_t w, h, cin4, cout4, in_base, out_base, relu_bn;
+};
+static_assert(sizeof(ConvPush) == 28, "mirrors conv3x3.comp");
+struct PoolPush {
+  int32_t wi, hi, wo, ho, c4, in_base, out_base;
+};
+static_assert(sizeof(PoolPush) == 28, "mirrors avgpool2.comp");
+struct UpcatPush {
+  int32_t wi, hi, wo, ho, c4_dec, c4_skip, dec_base, skip_base, out_base;
+};
+static_assert(sizeof(UpcatPush) == 36, "mirrors upcat.comp");
+struct InputPush {
+  int32_t w, h, out_base;
+};
+static_assert(sizeof(InputPush) == 12, "mirrors pack_input.comp");
+struct HeadsPush {
+  int32_t w, h, c4, df_base, af_base;
+  float r;
+};
+static_assert(sizeof(HeadsPush) == 24, "mirrors heads_out.comp");
+
+// The five pipelines. Convolutions use one subgroup-sized workgroup on CPU implementations
+// (lavapipe: 8 lanes = one AVX2 vector, issue 4's measured recipe) and 64 lanes elsewhere.
+struct Kernels {
+  explicit Kernels(const rt::Context& ctx);
+  rt::Kernel conv, pool, upcat, input, heads;
+  uint32_t conv_lanes = 8;
+};
+
+// An activation tensor inside the arena: texel views for reading and writing.
+struct DevTensor {
+  int w = 0, h = 0, c4 = 0;
+  rt::TexelView read, write;
+};
+DevTensor make_tensor(const rt::Context& ctx, const rt::Buffer& arena, uint64_t offset, int c4, int w, int h);
+
+struct ConvParams {
+  const rt::TexelView* weights = nullptr;
+  const rt::TexelView* epilogue = nullptr;
+  int cin4 = 0, cout4 = 0;
+  bool relu_bn = true;
+};
+
+void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, const DevTensor& out,
+                 const ConvParams& p, const std::string& label);
+void record_pool(rt::CommandList& cl, const Kernels& k, const DevTensor& in, const DevTensor& out,
+                 const std::string& label);
+void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, const DevTensor& skip,
+                  const DevTensor& out, const std::string& label);
+void record_input(rt::CommandList& cl, const Kernels& k, const rt::Buffer& image, const DevTensor& out);
+// `out` holds df (w*h floats) then af.
+void record_heads(rt::CommandList& cl, const Kernels& k, const DevTensor& df, const DevTensor& af,
+                  const rt::TexelView& weights, const rt::Buffer& out, float r);
+
+}  // namespace dlsd::vknet

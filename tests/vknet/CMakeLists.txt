@@ -1,0 +1,8 @@
+dlsd_add_test(test_vknet
+  SOURCES test_layers.cpp test_network.cpp
+  LIBS dlsd_vknet dlsd_net nlohmann_json::nlohmann_json
+  LABELS vknet)
+# Same ICD choice as the runtime tests (tests/runtime/CMakeLists.txt: DLSD_TEST_VK_ICD).
+if(DLSD_TEST_VK_ICD)
+  set_property(TEST test_vknet APPEND PROPERTY ENVIRONMENT_MODIFICATION "VK_ICD_FILENAMES=set:${DLSD_TEST_VK_ICD}")
+endif()

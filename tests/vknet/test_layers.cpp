@@ -1,0 +1,138 @@
+// Every Vulkan layer against the naive CPU reference (dlsd/net/reference.hpp) over random
+// shapes, odd sizes and channel counts that are not multiples of 4 or 8 included. The
+// arena is NaN-filled first, so a border or padded channel a shader forgets shows up.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <sstream>
+
+#include "../runtime/vk_test.hpp"
+#include "dlsd/net/reference.hpp"
+#include "dlsd/vknet/layers.hpp"
+
+namespace dlsd::test {
+namespace {
+
+using net::ref::NCHW;
+
+NCHW random_nchw(int c, int h, int w, std::mt19937& rng) {
+  NCHW x(1, c, h, w);
+  std::uniform_real_distribution<float> u(-1, 1);
+  for (auto& v : x.data) v = u(rng);
+  return x;
+}
+
+net::Tensor random_tensor(std::vector<int64_t> shape, std::mt19937& rng, float lo = -1, float hi = 1) {
+  net::Tensor t{"t", std::move(shape), {}};
+  t.data.resize(static_cast<size_t>(t.numel()));
+  std::uniform_real_distribution<float> u(lo, hi);
+  for (auto& v : t.data) v = u(rng);
+  return t;
+}
+
+// max |a - b| / (1 + |b|), NaN counts as infinite.
+double max_rel(const std::vector<float>& a, const std::vector<float>& b) {
+  if (a.size() != b.size()) return INFINITY;
+  double m = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    const double d = std::fabs(double(a[i]) - double(b[i])) / (1.0 + std::fabs(double(b[i])));
+    if (!(d == d)) return INFINITY;
+    m = std::max(m, d);
+  }
+  return m;
+}
+
+class LayerTest : public VkTest {
+ protected:
+  vknet::LayerRunner run{ctx};
+  std::mt19937 rng{1234};
+};
+
+struct ConvCase {
+  int cin, cout, h, w;
+  bool bn;
+};
+std::ostream& operator<<(std::ostream& o, const ConvCase& c) {
+  return o << "cin=" << c.cin << " cout=" << c.cout << " h=" << c.h << " w=" << c.w << " bn=" << c.bn;
+}
+
+class ConvTest : public LayerTest, public ::testing::WithParamInterface<ConvCase> {};
+
+TEST_P(ConvTest, MatchesReference) {
+  const ConvCase c = GetParam();
+  const NCHW x = random_nchw(c.cin, c.h, c.w, rng);
+  const net::Tensor wt = random_tensor({c.cout, c.cin, 3, 3}, rng), b = random_tensor({c.cout}, rng);
+  const net::Tensor g = random_tensor({c.cout}, rng, 0.5f, 1.5f), be = random_tensor({c.cout}, rng),
+                    mu = random_tensor({c.cout}, rng), var = random_tensor({c.cout}, rng, 0.5f, 2.0f);
+  NCHW want = net::ref::conv2d(x, wt, b);
+  const vknet::BnParams bn{&g, &be, &mu, &var};
+  if (c.bn) {
+    net::ref::relu_inplace(want);
+    net::ref::batchnorm_inplace(want, g, be, mu, var);
+  }
+  const NCHW got = run.conv3x3(x, wt, b, c.bn ? &bn : nullptr);
+  EXPECT_LT(max_rel(got.data, want.data), 2e-5) << c;
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, ConvTest,
+                         ::testing::Values(ConvCase{1, 8, 9, 7, true}, ConvCase{1, 4, 1, 1, true},
+                                           ConvCase{3, 5, 2, 3, false}, ConvCase{4, 4, 8, 8, true},
+                                           ConvCase{5, 12, 13, 6, true}, ConvCase{16, 16, 3, 17, true},
+                                           ConvCase{7, 9, 11, 33, false}, ConvCase{12, 20, 10, 10, true},
+                                           ConvCase{32, 24, 5, 31, true}, ConvCase{64, 64, 6, 5, true}));
+
+struct PoolCase {
+  int c, h, w;
+};
+class PoolTest : public LayerTest, public ::testing::WithParamInterface<PoolCase> {};
+
+TEST_P(PoolTest, MatchesReference) {
+  const PoolCase c = GetParam();
+  const NCHW x = random_nchw(c.c, c.h, c.w, rng);
+  const NCHW got = run.avgpool2(x), want = net::ref::avgpool2(x);
+  ASSERT_EQ(got.h, want.h);
+  ASSERT_EQ(got.w, want.w);
+  EXPECT_LT(max_rel(got.data, want.data), 1e-6) << "c=" << c.c << " h=" << c.h << " w=" << c.w;
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, PoolTest,
+                         ::testing::Values(PoolCase{1, 2, 2}, PoolCase{3, 5, 7}, PoolCase{8, 9, 8},
+                                           PoolCase{6, 33, 3}, PoolCase{16, 10, 41}));
+
+struct UpCase {
+  int cd, hd, wd, cs, hs, ws;
+};
+class UpcatTest : public LayerTest, public ::testing::WithParamInterface<UpCase> {};
+
+TEST_P(UpcatTest, MatchesReference) {
+  const UpCase c = GetParam();
+  const NCHW dec = random_nchw(c.cd, c.hd, c.wd, rng), skip = random_nchw(c.cs, c.hs, c.ws, rng);
+  const NCHW got = run.upsample_concat(dec, skip), want = net::ref::upsample_concat(dec, skip);
+  EXPECT_LT(max_rel(got.data, want.data), 1e-5)
+      << "dec " << c.cd << "x" << c.hd << "x" << c.wd << " skip " << c.cs << "x" << c.hs << "x" << c.ws;
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, UpcatTest,
+                         ::testing::Values(UpCase{4, 4, 3, 4, 9, 7}, UpCase{3, 5, 4, 5, 10, 8},
+                                           UpCase{8, 1, 1, 4, 2, 3}, UpCase{16, 20, 16, 8, 41, 33},
+                                           UpCase{5, 2, 2, 7, 5, 5}));
+
+TEST_F(LayerTest, HeadsMatchReference) {
+  for (int c : {64, 6}) {
+    const NCHW df = random_nchw(c, 7, 9, rng), af = random_nchw(c, 7, 9, rng);
+    const net::Tensor dw = random_tensor({1, c, 1, 1}, rng), db = random_tensor({1}, rng);
+    const net::Tensor aw = random_tensor({1, c, 1, 1}, rng), ab = random_tensor({1}, rng);
+    NCHW dn = net::ref::conv2d(df, dw, db);
+    net::ref::relu_inplace(dn);
+    const NCHW an = net::ref::conv2d(af, aw, ab);
+    const auto want_df = net::ref::df_transform(dn, 5.0f), want_af = net::ref::af_transform(an);
+    const auto [got_df, got_af] = run.heads(df, af, dw, db, aw, ab, 5.0f);
+    EXPECT_LT(max_rel(got_df.vec(), want_df.vec()), 1e-5) << "c=" << c;
+    EXPECT_LT(max_rel(got_af.vec(), want_af.vec()), 1e-5) << "c=" << c;
+  }
+}
+
+}  // namespace
+}  // namespace dlsd::test

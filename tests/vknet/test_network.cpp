@@ -1,0 +1,135 @@
+// The whole Vulkan UNet against the PyTorch fixtures of tools/make_net_fixtures.py (the net
+// module's): same seeded weights, same input, DF within 1e-3 px and AF within 1e-4 rad.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "../runtime/vk_test.hpp"
+#include "dlsd/error.hpp"
+#include "dlsd/net/architecture.hpp"
+#include "dlsd/net/reference.hpp"
+#include "dlsd/net/weights_io.hpp"
+#include "dlsd/vknet/backend.hpp"
+#include "support/test_paths.hpp"
+
+namespace dlsd::test {
+namespace {
+
+using json = nlohmann::json;
+
+std::vector<float> read_f32(const std::string& rel) {
+  const auto b = net::read_file_bytes(fixture("net/" + rel));
+  std::vector<float> v(b.size() / 4);
+  std::memcpy(v.data(), b.data(), v.size() * 4);
+  return v;
+}
+
+double max_abs(const std::vector<float>& a, const std::vector<float>& b) {
+  if (a.size() != b.size()) return INFINITY;
+  double m = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    const double d = std::fabs(double(a[i]) - double(b[i]));
+    if (!(d == d)) return INFINITY;
+    m = std::max(m, d);
+  }
+  return m;
+}
+
+std::unique_ptr<net::Backend> backend(const net::Weights& w, const std::shared_ptr<rt::ValidationLog>& log) {
+  vknet::VulkanOptions o;
+  o.validation = true;
+  o.validation_log = log;
+  return vknet::make_vulkan_backend(w, o);
+}
+
+TEST(VkNet, ForwardMatchesPyTorchFixtures) {
+  std::ifstream f(fixture("net/manifest.json"));
+  ASSERT_TRUE(f.good()) << "tests/fixtures/net/manifest.json missing";
+  const json m = json::parse(f);
+  auto log = std::make_shared<rt::ValidationLog>();
+  for (const auto& c : m["cases"]) {
+    const std::string name = c["name"];
+    net::NetConfig cfg;
+    for (int i = 0; i < 4; ++i) cfg.widths[static_cast<size_t>(i)] = c["widths"][i].get<int>();
+    cfg.r = c["r"].get<float>();
+    ASSERT_EQ(c["init"].get<std::string>(), "fixture") << name;
+    const net::Weights w = net::random_weights(cfg, c["seed"].get<uint64_t>(), net::InitKind::Fixture);
+    const int h = c["height"], wd = c["width"];
+    const auto input = read_f32(c["files"]["input"]);
+    const auto df = read_f32(c["files"]["df"]), af = read_f32(c["files"]["af"]);
+    ASSERT_EQ(input.size(), static_cast<size_t>(h) * wd);
+    auto be = backend(w, log);
+    const auto t0 = std::chrono::steady_clock::now();
+    const net::Fields out = be->forward({input.data(), wd, h});
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double edf = max_abs(out.df.vec(), df), eaf = max_abs(out.af.vec(), af);
+    std::printf(
+        "%-12s %3dx%-3d widths %d..%d: max|DF - torch| = %.2e px, max|AF - torch| = %.2e rad, %.0f ms\n",
+        name.c_str(), wd, h, cfg.widths[0], cfg.widths[3], edf, eaf, ms);
+    EXPECT_LT(edf, 1e-3) << name;
+    EXPECT_LT(eaf, 1e-4) << name;
+  }
+  EXPECT_TRUE(log->empty()) << joined(*log);
+}
+
+TEST(VkNet, SizesChangeAndRepeatAndMatchReference) {
+  // Micro widths (not multiples of 8, one of 4): any width works; odd sizes.
+  const net::NetConfig cfg{{4, 12, 8, 20}, 5.0f};
+  const net::Weights w = net::random_weights(cfg, 3, net::InitKind::Fixture);
+  auto log = std::make_shared<rt::ValidationLog>();
+  auto be = backend(w, log);
+  EXPECT_NE(be->name().find("vulkan:"), std::string::npos);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0, 1);
+  for (auto [wd, h] : std::vector<std::pair<int, int>>{{8, 8}, {19, 23}, {8, 8}, {40, 9}}) {
+    Image<float> img(wd, h);
+    for (auto& v : img.vec()) v = u(rng);
+    const net::Fields want = net::reference_forward(w, img.view());
+    const net::Fields a = be->forward(img.view());
+    const net::Fields b = be->forward(img.view());
+    EXPECT_LT(max_abs(a.df.vec(), want.df.vec()), 1e-4) << wd << "x" << h;
+    EXPECT_LT(max_abs(a.af.vec(), want.af.vec()), 1e-5) << wd << "x" << h;
+    EXPECT_EQ(a.df.vec(), b.df.vec());
+    const auto t = be->last_timings();
+    EXPECT_FALSE(t.empty());
+  }
+  EXPECT_TRUE(log->empty()) << joined(*log);
+  Image<float> tiny(7, 30);
+  EXPECT_THROW(be->forward(tiny.view()), Error);
+  Image<float> bad(9, 9);
+  bad(3, 4) = NAN;
+  EXPECT_THROW(be->forward(bad.view()), Error);
+}
+
+TEST(VkNet, MemoryPlanReusesActivations) {
+  for (auto cfg : {net::NetConfig::full(), net::NetConfig::tiny()}) {
+    const auto r = vknet::plan_memory(cfg, 512, 512);
+    EXPECT_LT(r.activations, r.activations_no_reuse / 2);
+    // At least the two largest simultaneous full-resolution tensors (block1 skip + a decoder
+    // conv input) must fit.
+    EXPECT_GT(r.activations, 2ull * 512 * 512 * cfg.widths[0] * 4);
+    // Weights: the parameter count in fp32 plus packing padding (< 10 %).
+    const double params = static_cast<double>(net::parameter_count(cfg)) * 4;
+    EXPECT_GT(static_cast<double>(r.weights), params * 0.9);
+    EXPECT_LT(static_cast<double>(r.weights), params * 1.1);
+  }
+}
+
+TEST(VkNet, MissingDeviceIsADeviceError) {
+  const net::Weights w = net::random_weights(net::NetConfig{{4, 4, 4, 4}, 5.0f}, 1);
+  try {
+    vknet::make_vulkan_backend(w, "no-such-device-xyz");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::Device);
+  }
+}
+
+}  // namespace
+}  // namespace dlsd::test
