@@ -1,0 +1,5 @@
+if(TARGET dlsd)
+  add_executable(example_detect_lines detect_lines.cpp)
+  target_link_libraries(example_detect_lines PRIVATE dlsd dlsd_io)
+  dlsd_enable_warnings(example_detect_lines)
+endif()

@@ -1,0 +1,31 @@
+// The smallest use of the library: detect DeepLSD segments in an image and print them.
+//   build/example_detect_lines photo.jpg [weights.dlsd]
+#include <cstdio>
+#include <exception>
+
+#include "dlsd/detector/detector.hpp"
+#include "dlsd/io/image_io.hpp"
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: %s IMAGE [WEIGHTS]\n", argv[0]);
+    return 1;
+  }
+  try {
+    dlsd::DetectorOptions opt;            // reference defaults: grad_nfa on, normal filtering
+    if (argc > 2) opt.weights = argv[2];  // empty = the bundled model
+    dlsd::Detector detector(opt);         // one per thread
+    const auto gray = dlsd::io::load_gray(argv[1]);
+    const dlsd::DetectResult r = detector.detect(gray.view());
+    std::printf("%zu segments (%s); x1 y1 x2 y2 score, pixel-corner origin\n", r.lines.size(),
+                detector.backend_name().c_str());
+    for (std::size_t i = 0; i < r.lines.size(); ++i) {
+      const auto& s = r.lines[i];
+      std::printf("%.2f %.2f %.2f %.2f %.1f\n", s.x1, s.y1, s.x2, s.y2, r.scores[i]);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}
