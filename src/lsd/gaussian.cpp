@@ -10,7 +10,7 @@
 #include "internal.hpp"
 #include "parallel.hpp"
 
-namespace dlsd::lsd::detail {
+namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {
 
 struct Taps {
@@ -93,4 +93,4 @@ void gaussian_sample(const double* in, int w, int h, double scale, double sigma_
   });
 }
 
-}  // namespace dlsd::lsd::detail
+}  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

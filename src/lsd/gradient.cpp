@@ -6,7 +6,7 @@
 #include "internal.hpp"
 #include "parallel.hpp"
 
-namespace dlsd::lsd::detail {
+namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {
 
 // One row of the 2x2 gradient. (a, b) are the upper row pixels x and x+1 of the window,
@@ -102,4 +102,4 @@ void pseudo_order(const Field& f, int n_bins, std::vector<std::uint16_t>& bins,
     }
 }
 
-}  // namespace dlsd::lsd::detail
+}  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

@@ -1,13 +1,23 @@
 // Internal building blocks of the LSD (not installed). Every function works on caller-owned
 // buffers so that the driver (lsd.cpp) can reuse them between calls.
+//
+// These sources are compiled twice (src/lsd/CMakeLists.txt), into namespaces
+// detail::generic (strict IEEE, no contraction) and, on x86-64, detail::fma (-mfma
+// -ffp-contract=fast: a*b+c fused, as the reference binaries were built; docs/lsd.md
+// "Exactness"). lsd.cpp picks one at run time.
 #pragma once
 
 #include <cstdint>
 #include <vector>
 
 #include "dlsd/lsd/lsd.hpp"
+#include "workspace.hpp"
 
-namespace dlsd::lsd::detail {
+#ifndef DLSD_LSD_ARCH
+#error "DLSD_LSD_ARCH must name the implementation namespace (generic or fma)"
+#endif
+
+namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 
 // Internal NOTDEF marker of angle images (the same value as the public kNotDef).
 inline constexpr double kNotDefD = -1024.0;
@@ -15,10 +25,6 @@ inline constexpr double kNotDefD = -1024.0;
 inline constexpr double k3Pi2 = 4.71238898038;
 inline constexpr double k2Pi = 6.28318530718;
 inline constexpr double kPi = 3.14159265358979323846;
-
-struct Pt {
-  int x, y;
-};
 
 // Rectangle of a line-support region (IPOL 2012, section "Rectangle approximation").
 struct Rect {
@@ -90,4 +96,11 @@ double rect_nfa(const Rect& r, const Field& nf, double logNT);
 // Tries finer precisions and narrower / shifted rectangles; returns the best -log10(NFA).
 double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps);
 
-}  // namespace dlsd::lsd::detail
+// --- core.cpp --------------------------------------------------------------------------------
+// Classic detection on ws.img (w x h, doubles): scale, gradient, detect.
+Result detect_classic(Workspace& ws, int w, int h, const Options& opt);
+// External field in ws.mag / ws.ang (w x h); with opt.grad_nfa the NFA uses the gradient of
+// ws.img (same size).
+Result detect_field(Workspace& ws, int w, int h, const Options& opt);
+
+}  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

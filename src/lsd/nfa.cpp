@@ -8,7 +8,7 @@
 #include "dlsd/error.hpp"
 #include "internal.hpp"
 
-namespace dlsd::lsd::detail {
+namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {
 
 // log Gamma(x): Lanczos' series for x <= 15, Windschitl's formula above (as in IPOL 2012).
@@ -182,4 +182,4 @@ double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps) {
   return log_nfa;
 }
 
-}  // namespace dlsd::lsd::detail
+}  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

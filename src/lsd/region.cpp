@@ -7,7 +7,7 @@
 #include "dlsd/error.hpp"
 #include "internal.hpp"
 
-namespace dlsd::lsd::detail {
+namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {
 
 double dist(double x1, double y1, double x2, double y2) {
@@ -177,4 +177,4 @@ bool refine(std::vector<Pt>& reg, int& reg_size, const Field& f, double reg_angl
   return true;
 }
 
-}  // namespace dlsd::lsd::detail
+}  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

@@ -72,8 +72,9 @@ struct Totals {
 };
 
 // Compares one image and checks the per-image criterion.
+// strict: the FMA build on classic mode reproduces the references bit for bit (docs/lsd.md).
 void compare(const std::string& label, const std::vector<Segment>& ref, const std::vector<Segment>& ours,
-             Totals& t) {
+             Totals& t, bool strict = false) {
   const double fr = dlsd::lsd::test::matched_fraction(ref, ours);
   const double fo = dlsd::lsd::test::matched_fraction(ours, ref);
   const double ident = dlsd::lsd::test::identical_fraction(ref, ours);
@@ -81,6 +82,10 @@ void compare(const std::string& label, const std::vector<Segment>& ref, const st
   EXPECT_GE(fr, 0.95) << label << ": reference segments with a counterpart";
   EXPECT_GE(fo, 0.95) << label << ": our segments with a counterpart";
   EXPECT_LE(cnt, 0.03) << label << ": ours " << ours.size() << " vs reference " << ref.size();
+  if (strict) {
+    EXPECT_EQ(ours.size(), ref.size()) << label;
+    EXPECT_EQ(ident, 1.0) << label << ": identical to 1e-3 px";
+  }
   t.ref += ref.size();
   t.ours += ours.size();
   ++t.images;
@@ -91,9 +96,9 @@ void compare(const std::string& label, const std::vector<Segment>& ref, const st
 
 void report(const char* what, const Totals& t) {
   std::printf(
-      "[%s] %zu images: %zu reference / %zu ours segments; worst per-image match %.4f (ref->ours) "
+      "[%s, %s build] %zu images: %zu reference / %zu ours segments; worst per-image match %.4f (ref->ours) "
       "%.4f (ours->ref); mean identical (1e-3 px) %.4f\n",
-      what, t.images, t.ref, t.ours, t.worst_ref, t.worst_ours,
+      what, arch(), t.images, t.ref, t.ours, t.worst_ref, t.worst_ours,
       t.sum_ident / std::max<std::size_t>(1, t.images));
 }
 
@@ -104,7 +109,7 @@ void run_classic(const std::string& folder, const Options& opt) {
     ASSERT_FALSE(img.empty()) << "no image for reference " << name;
     const auto ref = dlsd::lsd::test::read_ref(ref_dir() + "/" + folder + "/" + name + ".txt");
     const Image<float> f = load_ref_gray(img);
-    compare(folder + "/" + name, segs(ref), segs(detect(f.view(), opt)), t);
+    compare(folder + "/" + name, segs(ref), segs(detect(f.view(), opt)), t, std::string(arch()) == "fma");
   }
   EXPECT_GT(t.images, 0u);
   report(folder.c_str(), t);

@@ -104,4 +104,9 @@ class Detector {
 // Throws dlsd::Error(Usage) naming the bad parameter (NaN, out of range).
 void validate(const Options& opt);
 
+// Which build of the implementation runs: "fma" (x86-64 with FMA: fused multiply-adds like the
+// reference binaries, bit-identical to ../shared/data/lsd-reference in classic mode) or
+// "generic" (strict IEEE). Set DLSD_LSD_NO_FMA=1 to force "generic". See docs/lsd.md.
+const char* arch();
+
 }  // namespace dlsd::lsd

@@ -1,0 +1,97 @@
+// LSD driver (IPOL 2012, Algorithm 1 "LSD"): scale, gradient, pseudo-order, then for each seed
+// grow a region, approximate it by a rectangle, optionally refine it (LSD 1.6 density test),
+// improve and validate it by its NFA.
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+#include "internal.hpp"
+
+namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
+namespace {
+
+// Endpoints and width in the requested convention (docs/lsd.md "Pixel conventions").
+Detection make_detection(const Rect& r, double log_nfa, const Options& opt, double scale) {
+  // Offset that maps the raw gradient-grid coordinate to pixel-centre coordinates of the
+  // sub-sampled image: the forward 2x2 window sits at +0.5, the backward one at -0.5.
+  const double to_center = opt.variant == Variant::Ipol16 ? 0.5 : -0.5;
+  double pre = to_center, post = 0.0;
+  if (opt.coords == Coords::PixelCorner) post = 0.5;
+  if (opt.coords == Coords::Native && opt.variant == Variant::Pytlsd) pre = 0.0;
+  Detection d;
+  d.seg = {(r.x1 + pre) / scale + post, (r.y1 + pre) / scale + post, (r.x2 + pre) / scale + post,
+           (r.y2 + pre) / scale + post};
+  d.width = r.width / scale;
+  d.p = r.p;
+  d.log_nfa = log_nfa;
+  return d;
+}
+
+// Seeds in pseudo-order -> validated segments. `f` drives growing and rectangles, `nf` the NFA.
+Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, double scale) {
+  const double prec = kPi * opt.ang_th / 180.0;
+  const double p = opt.ang_th / 180.0;
+  const double logNT = 5.0 * (std::log10(double(f.w)) + std::log10(double(f.h))) / 2.0 + std::log10(11.0);
+  const int min_reg_size = int(-logNT / std::log10(p));
+  const bool do_refine = opt.variant == Variant::Ipol16 && opt.density_th > 0;
+  pseudo_order(f, opt.n_bins, ws.bins, ws.counts, ws.list);
+  const std::size_t n = std::size_t(f.w) * f.h;
+  ws.used.assign(n, kNotUsed);
+  if (ws.reg.size() < n) ws.reg.resize(n);
+  Result res;
+  Rect rec{};
+  for (const std::uint32_t idx : ws.list) {
+    if (ws.used[idx] != kNotUsed) continue;
+    const int x = int(idx % std::uint32_t(f.w)), y = int(idx / std::uint32_t(f.w));
+    int reg_size = 0;
+    double reg_angle = 0;
+    region_grow(x, y, f, ws.reg, reg_size, reg_angle, ws.used.data(), prec);
+    if (reg_size < min_reg_size) continue;
+    region2rect(ws.reg.data(), reg_size, f, reg_angle, prec, p, rec);
+    if (do_refine && !refine(ws.reg, reg_size, f, reg_angle, prec, p, rec, ws.used.data(), opt.density_th))
+      continue;
+    const double log_nfa = rect_improve(rec, nf, logNT, opt.log_eps);
+    if (log_nfa <= opt.log_eps) continue;
+    res.lines.push_back(make_detection(rec, log_nfa, opt, scale));
+  }
+  return res;
+}
+
+// rho = quant / sin(ang_th) (IPOL 2012 section 3.2; pytlsd hard-codes the same value).
+double grad_threshold(const Options& opt) {
+  return opt.quant / std::sin(kPi * opt.ang_th / 180.0);
+}
+
+int thread_count(const Options& o) {
+  if (o.threads > 0) return o.threads;
+  return int(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+}  // namespace
+
+Result detect_classic(Workspace& ws, int w, int h, const Options& opt) {
+  if (w < 2 || h < 2) return {};
+  const int thr = thread_count(opt);
+  const double* src = ws.img.data();
+  int sw = w, sh = h;
+  if (opt.scale != 1.0) {
+    gaussian_sample(ws.img.data(), w, h, opt.scale, opt.sigma_scale, ws.aux, ws.scaled, sw, sh, thr);
+    src = ws.scaled.data();
+  }
+  if (sw < 2 || sh < 2) return {};
+  gradient(src, sw, sh, opt.variant, grad_threshold(opt), ws.ang, ws.mag, thr);
+  const Field f{sw, sh, ws.ang.data(), ws.mag.data()};
+  return run(ws, f, f, opt, opt.scale);
+}
+
+Result detect_field(Workspace& ws, int w, int h, const Options& opt) {
+  if (w < 2 || h < 2) return {};
+  const Field f{w, h, ws.ang.data(), ws.mag.data()};
+  if (!opt.grad_nfa) return run(ws, f, f, opt, 1.0);
+  // grad_nfa: the NFA counts alignment in the real image's gradient at scale 1 (facts 4.3).
+  gradient(ws.img.data(), w, h, opt.variant, grad_threshold(opt), ws.nang, ws.nmag, thread_count(opt));
+  const Field nf{w, h, ws.nang.data(), ws.nmag.data()};
+  return run(ws, f, nf, opt, 1.0);
+}
+
+}  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH
