@@ -50,8 +50,9 @@ std::string message_of(const std::vector<uint8_t>& bytes) {
 }  // namespace
 
 TEST(NetTorchCheckpoint, ConvertsExactly) {
-  ASSERT_EQ(manifest()["checkpoints"].size(), 2u);
-  for (const auto& c : manifest()["checkpoints"]) {
+  const nlohmann::json m = manifest();  // named: a range-for over a temporary's member would dangle
+  ASSERT_EQ(m["checkpoints"].size(), 2u);
+  for (const auto& c : m["checkpoints"]) {
     const std::string path = dlsd::test::fixture("net/" + c["file"].get<std::string>());
     CheckpointInfo info;
     const Weights w = load_torch_checkpoint(path, &info);
