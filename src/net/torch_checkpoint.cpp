@@ -195,4 +195,10 @@ Weights load_torch_checkpoint(const std::string& path, CheckpointInfo* info) {
   return parse_torch_checkpoint(bytes, path, info);
 }
 
+Weights load_any_weights(const std::string& path) {
+  const auto bytes = read_file_bytes(path);
+  if (bytes.size() >= 8 && std::memcmp(bytes.data(), kWeightMagic, 8) == 0) return parse_weights(bytes, path);
+  return parse_torch_checkpoint(bytes, path);
+}
+
 }  // namespace dlsd::net

@@ -67,6 +67,7 @@ TEST(NetTorchCheckpoint, ConvertsExactly) {
     EXPECT_FALSE(info.archive_prefix.empty());
     // convert -> .dlsd -> load gives the same weights (the convert-weights round trip).
     expect_equal(parse_weights(serialize_weights(w)), w);
+    expect_equal(load_any_weights(path), w);
   }
 }
 
@@ -82,6 +83,8 @@ TEST(NetTorchCheckpoint, RejectsBadFiles) {
   auto bad = good;
   bad[good.size() / 2] ^= 1;
   EXPECT_FALSE(message_of(bad).empty());
+  // load_any_weights reads .dlsd files too.
+  EXPECT_EQ(load_any_weights(dlsd::test::fixture("net/micro_fp16.dlsd")).config.widths[3], 32);
 }
 
 TEST(NetTorchCheckpoint, FuzzOnlyThrowsDlsdErrors) {

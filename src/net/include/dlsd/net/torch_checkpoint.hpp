@@ -31,4 +31,8 @@ Weights parse_torch_checkpoint(std::span<const uint8_t> bytes, const std::string
                                CheckpointInfo* info = nullptr);
 Weights load_torch_checkpoint(const std::string& path, CheckpointInfo* info = nullptr);
 
+// Either format, chosen by content: a .dlsd file (magic "DLSDNET\0") or a torch.save checkpoint
+// (converted in memory), e.g. for `--weights deeplsd_md.tar`.
+Weights load_any_weights(const std::string& path);
+
 }  // namespace dlsd::net
