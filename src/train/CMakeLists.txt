@@ -1,6 +1,6 @@
 # dlsd_train: the trainer (data, augmentation, loop, checkpoints) on the CPU engine.
-if(NOT TARGET dlsd_cpu OR NOT TARGET dlsd_gt)
-  message(STATUS "train: needs dlsd_cpu and dlsd_gt, skipped")
+if(NOT TARGET dlsd_cpu OR NOT TARGET dlsd_gt OR NOT EXISTS ${PROJECT_SOURCE_DIR}/src/gt/include/dlsd/gt/gt_io.hpp)
+  message(STATUS "train: needs dlsd_cpu and dlsd_gt (with gt_io), skipped")
   return()
 endif()
 add_library(dlsd_train STATIC augment.cpp data.cpp checkpoint.cpp plot.cpp train.cpp)
