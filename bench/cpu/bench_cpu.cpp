@@ -6,7 +6,7 @@
 // run via /usr/bin/python3 (skipped when unavailable).
 //
 // Usage: bench_cpu [--widths full,tiny] [--sizes 256,512] [--batches 1,4] [--modes fwd,train]
-//                  [--repeats 3] [--threads 2] [--torch]
+//                  [--repeats 3] [--threads 2] [--torch] [--gemm] [--winograd-min PIXELS]
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -60,7 +60,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> widths{"tiny", "full"}, modes{"fwd", "train"};
   std::vector<int> sizes{256, 512}, batches{1, 4};
   int reps = 3, threads = 2;
-  bool torch = false;
+  bool torch = false, gemm = false;
+  std::size_t winograd_min = dlsd::cpu::CpuOptions{}.winograd_min_pixels;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
@@ -105,7 +106,11 @@ int main(int argc, char** argv) {
             gaf[i] = 3.14159f * u(g);
           }
           const dlsd::cpu::TrainBatch b{batch, size, size, img.data(), gdf.data(), gaf.data(), nullptr};
-          dlsd::cpu::Trainer tr(w0, {}, threads);
+          dlsd::cpu::CpuOptions eo;
+          eo.threads = threads;
+          eo.winograd_min_pixels = winograd_min;
+          eo.force_gemm = gemm;
+          dlsd::cpu::Trainer tr(w0, {}, eo);
           double best = 1e30, best_cpu = 1e30;
           for (int r = 0; r < reps + 1; ++r) {  // the first run warms the buffers up
             const auto t0 = Clock::now();

@@ -6,6 +6,7 @@ pkg_check_modules(DLSD_OPENBLAS REQUIRED IMPORTED_TARGET openblas)
 add_library(dlsd_cpu STATIC
   conv.cpp
   conv_direct.cpp
+  conv_winograd.cpp
   elementwise.cpp
   network.cpp
   backend.cpp

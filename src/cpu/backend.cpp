@@ -12,7 +12,7 @@ namespace {
 
 class CpuBackend final : public net::Backend {
  public:
-  CpuBackend(const net::Weights& w, const CpuOptions& opt) : w_(w), net_(w_, opt.threads) {
+  CpuBackend(const net::Weights& w, const CpuOptions& opt) : w_(w), net_(w_, opt) {
     if (!(w_.config.r > 0) || !std::isfinite(w_.config.r))
       fail(ErrorKind::Input, "cpu backend: NetConfig.r must be > 0, got " + std::to_string(w_.config.r));
   }

@@ -126,9 +126,12 @@ void conv3x3_gemm(const float* x, Shape xs, const float* w, const float* bias, i
 void conv3x3_forward(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
                      Workspace& ws, const Epilogue& ep) {
   ws.threads = std::max(1, ws.threads);
-  if (!ws.force_gemm && detail::has_avx512())
-    detail::conv3x3_direct(x, xs, w, bias, cout, y, ep, ws);
-  else
+  if (!ws.force_gemm && detail::has_avx512()) {
+    if (ws.winograd_min_pixels > 0 && xs.plane() >= ws.winograd_min_pixels)
+      detail::conv3x3_winograd(x, xs, w, bias, cout, y, ep, ws);
+    else
+      detail::conv3x3_direct(x, xs, w, bias, cout, y, ep, ws);
+  } else
     conv3x3_gemm(x, xs, w, bias, cout, y, ws, ep);
 }
 

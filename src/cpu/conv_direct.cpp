@@ -3,10 +3,11 @@
 // runs over input channels and the 9 taps: NV unaligned loads of a zero-padded input row and CB
 // broadcast weights feed CB * NV FMAs. Zero padding is a padded copy of each input image
 // ([Cin][H + 2][Wp]), so the kernel has no border cases. Work is split over (channel block, row).
-#include "conv_direct.hpp"
-
 // GCC 12 flags the intentionally undefined lanes inside avx512fintrin.h (a known false positive).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#include "conv_direct.hpp"
+
 #include <immintrin.h>
 
 #include <algorithm>

@@ -11,4 +11,8 @@ bool has_avx512();
 void conv3x3_direct(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
                     const Epilogue& ep, Workspace& ws);
 
+// Winograd F(4x4, 3x3) (conv_winograd.cpp), same contract; AVX-512F only.
+void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
+                      const Epilogue& ep, Workspace& ws);
+
 }  // namespace dlsd::cpu::detail

@@ -62,9 +62,11 @@ float sigmoid(float z) {
 
 }  // namespace
 
-UNet::UNet(net::Weights& w, int threads) : w_(w) {
-  threads_ = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
+UNet::UNet(net::Weights& w, const CpuOptions& o) : w_(w) {
+  threads_ = o.threads > 0 ? o.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   ws_.threads = threads_;
+  ws_.winograd_min_pixels = o.winograd_min_pixels;
+  ws_.force_gemm = o.force_gemm;
   int c = 1;
   for (int k = 0; k < 4; ++k) {
     bind_block(w, enc_[std::size_t(k)], "backbone.block" + std::to_string(k + 1), c);
@@ -274,9 +276,11 @@ void UNet::release() {
   drop(scratch_dz_);
   drop(scratch_mid_);
   drop(x_);
-  const int t = ws_.threads;
-  ws_ = Workspace{};
-  ws_.threads = t;
+  Workspace fresh;
+  fresh.threads = ws_.threads;
+  fresh.winograd_min_pixels = ws_.winograd_min_pixels;
+  fresh.force_gemm = ws_.force_gemm;
+  ws_ = std::move(fresh);
 }
 
 }  // namespace dlsd::cpu

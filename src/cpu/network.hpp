@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "dlsd/cpu/backend.hpp"
 #include "dlsd/cpu/kernels.hpp"
 #include "dlsd/net/model.hpp"
 
@@ -36,8 +37,7 @@ struct Head {
 class UNet {
  public:
   // Binds to `w` (kept by reference: the owner keeps it alive and may update values in place).
-  // threads: for every kernel (0 = all hardware threads).
-  UNet(net::Weights& w, int threads);
+  UNet(net::Weights& w, const CpuOptions& options);
 
   // Runs the network on x [N, 1, H, W]. Fills df_norm (= relu(z_df)) and line_level
   // (= pi * sigmoid(z_af)), each [N, H, W]. Train mode updates the running statistics

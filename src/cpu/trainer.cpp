@@ -43,7 +43,8 @@ void check_batch(const TrainBatch& b) {
 }  // namespace
 
 struct Trainer::Impl {
-  Impl(const net::Weights& w, const AdamOptions& o, int t) : weights(w), net(weights, t), adam(o) {}
+  Impl(const net::Weights& w, const AdamOptions& o, const CpuOptions& t)
+      : weights(w), net(weights, t), adam(o) {}
   net::Weights weights;
   UNet net;
   AdamOptions adam;
@@ -52,11 +53,13 @@ struct Trainer::Impl {
   std::vector<float> df_norm, line_level, g_df, g_ll;
 };
 
-Trainer::Trainer(const net::Weights& init, const AdamOptions& adam, int threads) {
+Trainer::Trainer(const net::Weights& init, const AdamOptions& adam, const CpuOptions& engine) {
   if (!(adam.lr >= 0) || !(adam.beta1 >= 0 && adam.beta1 < 1) || !(adam.beta2 >= 0 && adam.beta2 < 1) ||
       !(adam.eps > 0))
     fail(ErrorKind::Usage, "cpu trainer: invalid Adam options (lr " + std::to_string(adam.lr) + ")");
-  d_ = std::make_unique<Impl>(init, adam, threads);
+  if (engine.threads < 0)
+    fail(ErrorKind::Usage, "cpu trainer: threads must be >= 0, got " + std::to_string(engine.threads));
+  d_ = std::make_unique<Impl>(init, adam, engine);
   const auto& t = d_->weights.tensors;
   d_->grads.resize(t.size());
   d_->state.m.resize(t.size());

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <numbers>
 #include <random>
@@ -84,11 +85,13 @@ TEST(CpuKernels, Conv3x3ForwardMatchesNaive) {
   const ConvCase cases[] = {{{2, 3, 7, 9}, 5},    {{1, 1, 5, 4}, 3},   {{2, 2, 1, 3}, 2},
                             {{1, 5, 6, 40}, 13},  {{1, 4, 3, 70}, 25}, {{2, 3, 4, 33}, 8},
                             {{1, 64, 20, 200}, 4}};
-  for (const bool gemm : {false, true})
+  for (const int mode : {0, 1, 2})  // direct, Winograd, im2col + sgemm
     for (const int threads : {1, 2}) {
+      const bool gemm = mode == 2;
       Workspace ws;
       ws.threads = threads;
       ws.force_gemm = gemm;
+      ws.winograd_min_pixels = mode == 1 ? 1 : 0;
       for (const ConvCase& cc : cases) {
         const Shape s = cc.s;
         auto x = rnd(s.numel(), g), w = rnd(std::size_t(cc.cout) * s.c * 9, g),
@@ -96,10 +99,16 @@ TEST(CpuKernels, Conv3x3ForwardMatchesNaive) {
         std::vector<float> y(std::size_t(s.n) * cc.cout * s.plane());
         conv3x3_forward(x.data(), s, w.data(), b.data(), cc.cout, y.data(), ws);
         const auto ref = naive_conv3x3(x, s, w, b, cc.cout);
-        double max_err = 0;
-        for (std::size_t i = 0; i < y.size(); ++i) max_err = std::max(max_err, std::abs(y[i] - ref[i]));
-        EXPECT_LT(max_err, 1e-4) << "shape " << s.n << "x" << s.c << "x" << s.h << "x" << s.w << " cout "
-                                 << cc.cout << (gemm ? " gemm" : " direct") << " threads " << threads;
+        double max_err = 0, max_ref = 0;
+        for (std::size_t i = 0; i < y.size(); ++i) {
+          max_err = std::max(max_err, std::abs(y[i] - ref[i]));
+          max_ref = std::max(max_ref, std::abs(ref[i]));
+        }
+        // Winograd F(4x4, 3x3) rounds a little more (its transforms scale values by up to ~10).
+        const double tol = mode == 1 ? 1e-5 + 3e-5 * max_ref : 1e-4;
+        EXPECT_LT(max_err, tol) << "shape " << s.n << "x" << s.c << "x" << s.h << "x" << s.w << " cout "
+                                << cc.cout << " mode " << mode << " threads " << threads << " err "
+                                << max_err;
         // Fused epilogue: relu then affine.
         std::vector<float> sc = rnd(std::size_t(cc.cout), g), sh = rnd(std::size_t(cc.cout), g);
         conv3x3_forward(x.data(), s, w.data(), b.data(), cc.cout, y.data(), ws, {true, sc.data(), sh.data()});
@@ -108,7 +117,7 @@ TEST(CpuKernels, Conv3x3ForwardMatchesNaive) {
           const std::size_t c = (i / s.plane()) % std::size_t(cc.cout);
           max_err = std::max(max_err, std::abs(y[i] - (std::max(ref[i], 0.0) * sc[c] + sh[c])));
         }
-        EXPECT_LT(max_err, 1e-4) << "epilogue" << (gemm ? " gemm" : " direct");
+        EXPECT_LT(max_err, tol) << "epilogue, mode " << mode;
       }
     }
 }
@@ -120,6 +129,7 @@ TEST_P(Conv3x3Backward, MatchesFiniteDifferences) {
   Workspace ws;
   ws.threads = GetParam() == 0 ? 1 : 2;
   ws.force_gemm = GetParam() == 2;
+  ws.winograd_min_pixels = GetParam() == 3 ? 1 : 0;
   const Shape s{2, 3, 6, 21};
   const int cout = 4;
   auto x = rnd(s.numel(), g), w = rnd(std::size_t(cout) * s.c * 9, g), b = rnd(std::size_t(cout), g);
@@ -136,8 +146,8 @@ TEST_P(Conv3x3Backward, MatchesFiniteDifferences) {
   check_fd(b, db, loss, 1e-2f, 2e-3, g, b.size());
 }
 
-// 0: 1 thread; 1: 2 threads; 2: 2 threads, im2col + sgemm forced.
-INSTANTIATE_TEST_SUITE_P(CpuKernels, Conv3x3Backward, ::testing::Values(0, 1, 2));
+// 0: 1 thread; 1: 2 threads; 2: 2 threads, im2col + sgemm forced; 3: 2 threads, Winograd.
+INSTANTIATE_TEST_SUITE_P(CpuKernels, Conv3x3Backward, ::testing::Values(0, 1, 2, 3));
 
 TEST(CpuKernels, Conv1x1ForwardBackward) {
   std::mt19937 g(3);

@@ -40,18 +40,23 @@ TEST(CpuNetFixtures, ForwardMatchesPyTorch) {
     const auto in = read_f32(dir + c.at("files").at("input").get<std::string>(), hw);
     const auto df = read_f32(dir + c.at("files").at("df").get<std::string>(), hw);
     const auto af = read_f32(dir + c.at("files").at("af").get<std::string>(), hw);
-    auto be = make_cpu_backend(wts);
-    const net::Fields f = be->forward(ImageView<const float>(in.data(), w, h));
-    double edf = 0, eaf = 0;
-    for (std::size_t i = 0; i < hw; ++i) {
-      edf = std::max(edf, double(std::abs(f.df.data()[i] - df[i])));
-      eaf = std::max(eaf, double(std::abs(f.af.data()[i] - af[i])));
+    for (const std::size_t wino : {std::size_t(128 * 128), std::size_t(1)}) {
+      CpuOptions o;
+      o.winograd_min_pixels = wino;  // default, and Winograd on every layer
+      auto be = make_cpu_backend(wts, o);
+      const net::Fields f = be->forward(ImageView<const float>(in.data(), w, h));
+      double edf = 0, eaf = 0;
+      for (std::size_t i = 0; i < hw; ++i) {
+        edf = std::max(edf, double(std::abs(f.df.data()[i] - df[i])));
+        eaf = std::max(eaf, double(std::abs(f.af.data()[i] - af[i])));
+      }
+      const std::string name = c.at("name");
+      EXPECT_LT(edf, 1e-3) << name;
+      EXPECT_LT(eaf, 1e-4) << name;
+      std::printf("%s%s: max |dDF| %.3g px, max |dAF| %.3g rad\n", name.c_str(),
+                  wino == 1 ? " (winograd)" : "", edf, eaf);
+      ++done;
     }
-    const std::string name = c.at("name");
-    EXPECT_LT(edf, 1e-3) << name;
-    EXPECT_LT(eaf, 1e-4) << name;
-    std::printf("%s: max |dDF| %.3g px, max |dAF| %.3g rad\n", name.c_str(), edf, eaf);
-    ++done;
   }
   EXPECT_GT(done, 0);
 }

@@ -50,15 +50,28 @@ double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
   return m;
 }
 
+// Engine variants: 0 default (2 threads), 1 Winograd on every 3x3 conv, 2 im2col + sgemm,
+// 3 one thread, direct kernels only.
+CpuOptions variant(int v) {
+  CpuOptions o;
+  o.threads = v == 3 ? 1 : 2;
+  if (v == 1) o.winograd_min_pixels = 1;
+  if (v == 2) o.force_gemm = true;
+  if (v == 3) o.winograd_min_pixels = 0;
+  return o;
+}
+
+class CpuNetVariant : public ::testing::TestWithParam<int> {};
+
 double max_abs(const std::vector<float>& a) {
   double m = 0;
   for (float v : a) m = std::max(m, double(std::abs(v)));
   return m;
 }
 
-TEST(CpuNet, EvalForwardMatchesPyTorch) {
+TEST_P(CpuNetVariant, EvalForwardMatchesPyTorch) {
   const Fixture F;
-  auto be = make_cpu_backend(F.w0);
+  auto be = make_cpu_backend(F.w0, variant(GetParam()));
   EXPECT_EQ(be->name(), "cpu");
   const std::size_t hw = std::size_t(F.h) * F.w;
   for (int i = 0; i < F.n; ++i) {
@@ -73,9 +86,9 @@ TEST(CpuNet, EvalForwardMatchesPyTorch) {
   }
 }
 
-TEST(CpuNet, TrainStepMatchesPyTorch) {
+TEST_P(CpuNetVariant, TrainStepMatchesPyTorch) {
   const Fixture F;
-  Trainer tr(F.w0);
+  Trainer tr(F.w0, {}, variant(GetParam()));
   const LossValues l = tr.forward_backward(F.batch());
   const auto& ref_loss = F.fx.at("train/loss").data;
   EXPECT_NEAR(l.total, ref_loss[0], 1e-5 * std::abs(ref_loss[0]));
@@ -92,7 +105,7 @@ TEST(CpuNet, TrainStepMatchesPyTorch) {
     // Relative to the largest gradient of the tensor: float summation order differs.
     const double scale = std::max(max_abs(ref), 1e-6);
     worst = std::max(worst, max_abs_diff(tr.gradients()[i], ref) / scale);
-    EXPECT_LT(max_abs_diff(tr.gradients()[i], ref) / scale, 1e-4)
+    EXPECT_LT(max_abs_diff(tr.gradients()[i], ref) / scale, GetParam() == 1 ? 3e-4 : 1e-4)
         << ws[i].name << " (max |g| " << scale << ")";
     ++checked;
   }
@@ -107,6 +120,8 @@ TEST(CpuNet, TrainStepMatchesPyTorch) {
     EXPECT_LT(max_abs_diff(ws[i].data, ref), 2e-5) << ws[i].name;
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(CpuNet, CpuNetVariant, ::testing::Values(0, 1, 2, 3));
 
 TEST(CpuNet, EvaluateUsesRunningStatisticsAndLeavesThemAlone) {
   const Fixture F;

@@ -2,6 +2,7 @@
 // Vulkan backend, BatchNorm in eval mode (running statistics).
 #pragma once
 
+#include <cstddef>
 #include <memory>
 
 #include "dlsd/net/model.hpp"
@@ -9,7 +10,11 @@
 namespace dlsd::cpu {
 
 struct CpuOptions {
-  int threads = 0;  // threads for GEMMs and elementwise loops; 0 = all hardware threads
+  int threads = 0;  // threads of every kernel; 0 = all hardware threads
+  // Winograd F(4x4, 3x3) for 3x3 convolutions on images of at least this many pixels (0 = never);
+  // smaller ones use the direct kernel (measured crossover, docs/cpu.md). AVX-512 CPUs only.
+  std::size_t winograd_min_pixels = 128 * 128;
+  bool force_gemm = false;  // im2col + OpenBLAS sgemm everywhere (the non-AVX-512 path)
 };
 
 // Backend named "cpu". The weights are copied; shapes are checked (throws dlsd::Error(Input)

@@ -21,7 +21,10 @@ struct Shape {
 // number of threads they may use. Not thread-safe: one per network instance.
 struct Workspace {
   int threads = 1;
-  bool force_gemm = false;  // use im2col + sgemm even where the AVX-512 direct kernel runs
+  bool force_gemm = false;  // use im2col + sgemm even where the AVX-512 kernels run
+  // Winograd F(4x4, 3x3) for images with at least this many pixels (0 = never); smaller images
+  // (few tiles per weight) use the direct kernel. Chosen by measurement (docs/cpu.md).
+  std::size_t winograd_min_pixels = 128 * 128;
   std::vector<float> wt, wpk, bpk, xpad;
   std::vector<std::vector<float>> col, dw_part;  // per thread
 };

@@ -6,6 +6,7 @@
 #include <memory>
 #include <vector>
 
+#include "dlsd/cpu/backend.hpp"
 #include "dlsd/cpu/loss.hpp"
 #include "dlsd/net/model.hpp"
 
@@ -47,7 +48,7 @@ void adam_update(float* p, const float* g, float* m, float* v, std::size_t n, in
 // steps of the same batch shape.
 class Trainer {
  public:
-  explicit Trainer(const net::Weights& init, const AdamOptions& adam = {}, int threads = 0);
+  explicit Trainer(const net::Weights& init, const AdamOptions& adam = {}, const CpuOptions& engine = {});
   ~Trainer();
   Trainer(const Trainer&) = delete;
   Trainer& operator=(const Trainer&) = delete;

@@ -1,0 +1,258 @@
+// Winograd F(4x4, 3x3) convolution (Lavin & Gray 2016), NCHW, AVX-512. Per chunk of 32 output
+// tiles of 4x4 pixels (one tile per vector lane, two vectors): the 6x6 input patches are
+// gathered from a zero-padded copy of the image and transformed (V = B^T d B), then 36
+// independent products M_t[co][tile] = sum_ci U_t[co][ci] V_t[ci][tile] run in register tiles
+// (12 output channels x 32 tiles), and the output transform Y = A^T M A with the fused epilogue
+// scatters 4x4 pixels per lane. U = G g G^T is computed once per call in double.
+// GCC 12 flags the intentionally undefined lanes inside avx512fintrin.h (a known false positive).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#include <immintrin.h>
+
+#include <algorithm>
+#include <cstring>
+
+#include "conv_direct.hpp"
+#include "parallel.hpp"
+
+namespace dlsd::cpu::detail {
+
+namespace {
+
+constexpr int kNV = 2, kCB = 12, kTC = 16 * kNV;
+
+#define DLSD_AVX512 __attribute__((target("avx512f"), always_inline)) inline
+
+// o = B^T d for the 6 points (0, 1, -1, 2, -2, inf).
+DLSD_AVX512 void bt6(const __m512 d[6], __m512 o[6]) {
+  const __m512 c4 = _mm512_set1_ps(4.f), c5 = _mm512_set1_ps(5.f), c2 = _mm512_set1_ps(2.f);
+  const __m512 t0 = _mm512_fnmadd_ps(c5, d[2], _mm512_fmadd_ps(c4, d[0], d[4]));  // 4d0 - 5d2 + d4
+  const __m512 a = _mm512_fnmadd_ps(c4, d[2], d[4]);                              // d4 - 4d2
+  const __m512 b = _mm512_fnmadd_ps(c4, d[1], d[3]);                              // d3 - 4d1
+  const __m512 c = _mm512_sub_ps(d[4], d[2]);                                     // d4 - d2
+  const __m512 e = _mm512_mul_ps(c2, _mm512_sub_ps(d[3], d[1]));                  // 2(d3 - d1)
+  o[0] = t0;
+  o[1] = _mm512_add_ps(a, b);                                          // -4d1 - 4d2 + d3 + d4
+  o[2] = _mm512_sub_ps(a, b);                                          // 4d1 - 4d2 - d3 + d4
+  o[3] = _mm512_add_ps(c, e);                                          // -2d1 - d2 + 2d3 + d4
+  o[4] = _mm512_sub_ps(c, e);                                          // 2d1 - d2 - 2d3 + d4
+  o[5] = _mm512_fnmadd_ps(c5, d[3], _mm512_fmadd_ps(c4, d[1], d[5]));  // 4d1 - 5d3 + d5
+}
+
+// o = A^T m (4 outputs from 6).
+DLSD_AVX512 void at6(const __m512 m[6], __m512 o[4]) {
+  const __m512 s12 = _mm512_add_ps(m[1], m[2]), d12 = _mm512_sub_ps(m[1], m[2]);
+  const __m512 s34 = _mm512_add_ps(m[3], m[4]), d34 = _mm512_sub_ps(m[3], m[4]);
+  o[0] = _mm512_add_ps(_mm512_add_ps(m[0], s12), s34);
+  o[1] = _mm512_fmadd_ps(_mm512_set1_ps(2.f), d34, d12);
+  o[2] = _mm512_fmadd_ps(_mm512_set1_ps(4.f), s34, s12);
+  o[3] = _mm512_add_ps(_mm512_fmadd_ps(_mm512_set1_ps(8.f), d34, d12), m[5]);
+}
+
+struct Plan {
+  int cin, cout, h, w, ty, tx, hp, wp, ncob;
+  std::size_t plane_p, tiles;
+};
+
+// Lane data of one vector of tiles: input offsets, output offsets, validity.
+struct Lanes {
+  __m512i in_off, oy, ox;
+  __mmask16 valid;
+};
+
+__attribute__((target("avx512f"))) Lanes lanes(const Plan& P, std::size_t t0) {
+  alignas(64) int in_off[16], oy[16], ox[16];
+  __mmask16 valid = 0;
+  for (int l = 0; l < 16; ++l) {
+    const std::size_t t = t0 + std::size_t(l);
+    if (t < P.tiles) {
+      const int ty = int(t / std::size_t(P.tx)), tx = int(t % std::size_t(P.tx));
+      oy[l] = 4 * ty;
+      ox[l] = 4 * tx;
+      in_off[l] = 4 * ty * P.wp + 4 * tx;
+      valid = __mmask16(valid | (1u << l));
+    } else {
+      oy[l] = ox[l] = in_off[l] = 0;
+    }
+  }
+  return {_mm512_load_si512(in_off), _mm512_load_si512(oy), _mm512_load_si512(ox), valid};
+}
+
+__attribute__((target("avx512f"))) void input_transform(const Plan& P, const float* xpad, const Lanes& L,
+                                                        int g, float* V) {
+  for (int ci = 0; ci < P.cin; ++ci) {
+    const float* base = xpad + std::size_t(ci) * P.plane_p;
+    __m512 tmp[6][6];
+    for (int j = 0; j < 6; ++j) {
+      __m512 col[6];
+      for (int i = 0; i < 6; ++i)
+        col[i] = _mm512_i32gather_ps(_mm512_add_epi32(L.in_off, _mm512_set1_epi32(i * P.wp + j)), base, 4);
+      __m512 o[6];
+      bt6(col, o);
+      for (int i = 0; i < 6; ++i) tmp[i][j] = o[i];
+    }
+    for (int i = 0; i < 6; ++i) {
+      __m512 o[6];
+      bt6(tmp[i], o);
+      for (int j = 0; j < 6; ++j)
+        _mm512_store_ps(V + ((std::size_t(i * 6 + j) * P.cin + ci) * kTC + 16 * g), o[j]);
+    }
+  }
+}
+
+__attribute__((target("avx512f"))) void products(const Plan& P, const float* U, const float* V, float* M) {
+  const int coutp = P.ncob * kCB;
+  for (int t = 0; t < 36; ++t)
+    for (int cb = 0; cb < P.ncob; ++cb) {
+      __m512 acc[kCB][kNV];
+#pragma GCC unroll 12
+      for (int c = 0; c < kCB; ++c)
+        for (int v = 0; v < kNV; ++v) acc[c][v] = _mm512_setzero_ps();
+      const float* vt = V + std::size_t(t) * P.cin * kTC;
+      const float* ut = U + (std::size_t(t) * P.ncob + cb) * P.cin * kCB;
+      for (int ci = 0; ci < P.cin; ++ci) {
+        const __m512 v0 = _mm512_load_ps(vt + std::size_t(ci) * kTC);
+        const __m512 v1 = _mm512_load_ps(vt + std::size_t(ci) * kTC + 16);
+        const float* u = ut + std::size_t(ci) * kCB;
+#pragma GCC unroll 12
+        for (int c = 0; c < kCB; ++c) {
+          const __m512 b = _mm512_set1_ps(u[c]);
+          acc[c][0] = _mm512_fmadd_ps(v0, b, acc[c][0]);
+          acc[c][1] = _mm512_fmadd_ps(v1, b, acc[c][1]);
+        }
+      }
+#pragma GCC unroll 12
+      for (int c = 0; c < kCB; ++c) {
+        float* m = M + (std::size_t(t) * coutp + std::size_t(cb * kCB + c)) * kTC;
+        _mm512_store_ps(m, acc[c][0]);
+        _mm512_store_ps(m + 16, acc[c][1]);
+      }
+    }
+}
+
+__attribute__((target("avx512f"))) void output_transform(const Plan& P, const float* M, const Lanes& L, int g,
+                                                         const float* bias, const Epilogue& ep, float* y) {
+  const int coutp = P.ncob * kCB;
+  const std::size_t hw = std::size_t(P.h) * P.w;
+  const __m512i out_base = _mm512_add_epi32(_mm512_mullo_epi32(L.oy, _mm512_set1_epi32(P.w)), L.ox);
+  __mmask16 row_ok[4], col_ok[4];
+  for (int i = 0; i < 4; ++i) {
+    row_ok[i] = _mm512_cmplt_epi32_mask(_mm512_add_epi32(L.oy, _mm512_set1_epi32(i)), _mm512_set1_epi32(P.h));
+    col_ok[i] = _mm512_cmplt_epi32_mask(_mm512_add_epi32(L.ox, _mm512_set1_epi32(i)), _mm512_set1_epi32(P.w));
+  }
+  const __m512 zero = _mm512_setzero_ps();
+  for (int co = 0; co < P.cout; ++co) {
+    __m512 tmp[4][6];
+    for (int j = 0; j < 6; ++j) {
+      __m512 col[6];
+      for (int i = 0; i < 6; ++i)
+        col[i] = _mm512_load_ps(M + (std::size_t(i * 6 + j) * coutp + std::size_t(co)) * kTC + 16 * g);
+      __m512 o[4];
+      at6(col, o);
+      for (int i = 0; i < 4; ++i) tmp[i][j] = o[i];
+    }
+    const __m512 b = _mm512_set1_ps(bias ? bias[co] : 0.f);
+    const __m512 sc = _mm512_set1_ps(ep.scale ? ep.scale[co] : 1.f);
+    const __m512 sh = _mm512_set1_ps(ep.shift ? ep.shift[co] : 0.f);
+    float* yc = y + std::size_t(co) * hw;
+    for (int i = 0; i < 4; ++i) {
+      __m512 o[4];
+      at6(tmp[i], o);
+      for (int j = 0; j < 4; ++j) {
+        __m512 r = _mm512_add_ps(o[j], b);
+        if (ep.relu) r = _mm512_max_ps(r, zero);
+        if (ep.scale) r = _mm512_fmadd_ps(r, sc, sh);
+        const __mmask16 m = __mmask16(L.valid & row_ok[i] & col_ok[j]);
+        const __m512i idx = _mm512_add_epi32(out_base, _mm512_set1_epi32(i * P.w + j));
+        _mm512_mask_i32scatter_ps(yc, m, idx, r, 4);
+      }
+    }
+  }
+}
+
+// U[t][cob][ci][CB] = (G g G^T)[t] for each (co, ci), zero for padded channels.
+void transform_weights(const Plan& P, const float* w, std::vector<float>& U) {
+  static constexpr double G[6][3] = {{1.0 / 4, 0, 0},
+                                     {-1.0 / 6, -1.0 / 6, -1.0 / 6},
+                                     {-1.0 / 6, 1.0 / 6, -1.0 / 6},
+                                     {1.0 / 24, 1.0 / 12, 1.0 / 6},
+                                     {1.0 / 24, -1.0 / 12, 1.0 / 6},
+                                     {0, 0, 1}};
+  U.assign(std::size_t(36) * P.ncob * P.cin * kCB, 0.f);
+  for (int co = 0; co < P.cout; ++co)
+    for (int ci = 0; ci < P.cin; ++ci) {
+      const float* g = w + (std::size_t(co) * P.cin + ci) * 9;
+      double gt[6][3];  // G g
+      for (int i = 0; i < 6; ++i)
+        for (int k = 0; k < 3; ++k)
+          gt[i][k] = G[i][0] * g[0 * 3 + k] + G[i][1] * g[1 * 3 + k] + G[i][2] * g[2 * 3 + k];
+      for (int i = 0; i < 6; ++i)
+        for (int j = 0; j < 6; ++j) {
+          const double u = gt[i][0] * G[j][0] + gt[i][1] * G[j][1] + gt[i][2] * G[j][2];
+          const int t = i * 6 + j, cb = co / kCB, cc = co % kCB;
+          U[((std::size_t(t) * P.ncob + cb) * P.cin + ci) * kCB + cc] = float(u);
+        }
+    }
+}
+
+}  // namespace
+
+void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
+                      const Epilogue& ep, Workspace& ws) {
+  Plan P{};
+  P.cin = xs.c;
+  P.cout = cout;
+  P.h = xs.h;
+  P.w = xs.w;
+  P.ty = (xs.h + 3) / 4;
+  P.tx = (xs.w + 3) / 4;
+  P.hp = 4 * P.ty + 2;
+  P.wp = 4 * P.tx + 2;
+  P.ncob = (cout + kCB - 1) / kCB;
+  P.plane_p = std::size_t(P.hp) * P.wp;
+  P.tiles = std::size_t(P.ty) * P.tx;
+  transform_weights(P, w, ws.wpk);
+  ws.xpad.resize(std::size_t(P.cin) * P.plane_p);
+  const std::size_t hw = xs.plane();
+  const std::size_t chunks = (P.tiles + kTC - 1) / kTC;
+  const std::size_t vsize = std::size_t(36) * P.cin * kTC, msize = std::size_t(36) * P.ncob * kCB * kTC;
+  if (ws.col.size() < std::size_t(ws.threads)) ws.col.resize(std::size_t(ws.threads));
+  if (ws.dw_part.size() < std::size_t(ws.threads)) ws.dw_part.resize(std::size_t(ws.threads));
+  for (int t = 0; t < ws.threads; ++t) {
+    // +16 floats so the buffers can be 64-byte aligned.
+    if (ws.col[std::size_t(t)].size() < vsize + 16) ws.col[std::size_t(t)].resize(vsize + 16);
+    if (ws.dw_part[std::size_t(t)].size() < msize + 16) ws.dw_part[std::size_t(t)].resize(msize + 16);
+  }
+  auto aligned = [](std::vector<float>& v) {
+    auto p = reinterpret_cast<std::uintptr_t>(v.data());
+    return reinterpret_cast<float*>((p + 63) & ~std::uintptr_t(63));
+  };
+  for (int n = 0; n < xs.n; ++n) {
+    const float* xn = x + std::size_t(n) * xs.c * hw;
+    float* xp = ws.xpad.data();
+    parallel_for(ws.threads, std::size_t(P.cin), P.plane_p, [&](std::size_t b, std::size_t e) {
+      for (std::size_t ci = b; ci < e; ++ci) {
+        float* p = xp + ci * P.plane_p;
+        std::memset(p, 0, sizeof(float) * P.plane_p);
+        for (int r = 0; r < xs.h; ++r)
+          std::memcpy(p + std::size_t(r + 1) * P.wp + 1, xn + ci * hw + std::size_t(r) * xs.w,
+                      sizeof(float) * std::size_t(xs.w));
+      }
+    });
+    float* yn = y + std::size_t(n) * cout * hw;
+    parallel_for_t(ws.threads, chunks, vsize * std::size_t(cout), [&](std::size_t b, std::size_t e, int t) {
+      float* V = aligned(ws.col[std::size_t(t)]);
+      float* M = aligned(ws.dw_part[std::size_t(t)]);
+      for (std::size_t c = b; c < e; ++c) {
+        const Lanes L0 = lanes(P, c * kTC), L1 = lanes(P, c * kTC + 16);
+        input_transform(P, xp, L0, 0, V);
+        input_transform(P, xp, L1, 1, V);
+        products(P, ws.wpk.data(), V, M);
+        output_transform(P, M, L0, 0, bias, ep, yn);
+        if (L1.valid) output_transform(P, M, L1, 1, bias, ep, yn);
+      }
+    });
+  }
+}
+
+}  // namespace dlsd::cpu::detail
