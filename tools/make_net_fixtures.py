@@ -15,6 +15,7 @@ writes:
   ckpt_micro.tar                torch.save checkpoint {'model', 'optimizer', 'lr_scheduler', 'conf',
                                 'epoch', 'losses', 'eval'} of the micro weights (fp32)
   ckpt_module_prefix.tar        a DataParallel-style checkpoint ('module.' prefix), widths [2,2,2,2]
+  ckpt_legacy_fp16.pt           torch's pre-1.6 stream format, a bare fp16 state_dict, widths [1,1,1,1]
 
 Weights are never committed for the tiny and full widths: the C++ tests regenerate them from the
 seed. Run:  /usr/bin/python3 tools/make_net_fixtures.py [out_dir]   (torch 1.13, numpy)
@@ -251,7 +252,7 @@ def run_case(out_dir, name, widths, seed, h, w, trace_layers=False):
     return case
 
 
-def write_checkpoint(path, widths, seed, prefix=''):
+def write_checkpoint(path, widths, seed, prefix='', legacy=False):
     """torch.save of a training-style checkpoint (facts 2): the state_dict under 'model' plus the
     other keys train.py writes, with tensors outside 'model' too (optimizer state)."""
     weights = random_weights(widths, seed, 'fixture')
@@ -279,7 +280,11 @@ def write_checkpoint(path, widths, seed, prefix=''):
         'losses': {'total': 0.75, 'df': 0.5, 'angle': 0.25, 'history': [1.0, 0.9, 0.8]},
         'eval': {'loss/total': 0.7},
     }
-    torch.save(ckpt, path)
+    if legacy:  # torch < 1.6 stream format; bare state_dict with fp16 storages to cover that path
+        torch.save(OrderedDict((k, v.half() if v.is_floating_point() else v) for k, v in sd.items()), path,
+                   _use_new_zipfile_serialization=False)
+    else:
+        torch.save(ckpt, path)
 
 
 def main():
@@ -305,6 +310,7 @@ def main():
     write_dlsd(os.path.join(out_dir, 'micro_fp16.dlsd'), micro, 5.0, mw, 'f16')
     write_checkpoint(os.path.join(out_dir, 'ckpt_micro.tar'), micro, 14)
     write_checkpoint(os.path.join(out_dir, 'ckpt_module_prefix.tar'), (2, 2, 2, 2), 16, prefix='module.')
+    write_checkpoint(os.path.join(out_dir, 'ckpt_legacy_fp16.pt'), (1, 1, 1, 1), 17, legacy=True)
     # Spot values of the seeded generator, so the C++ test pins the two implementations together.
     tw = random_weights(tiny, 11, 'fixture')
     spots = {n: [float(tw[n].reshape(-1)[i]) for i in (0, tw[n].size - 1)]
@@ -317,6 +323,9 @@ def main():
                 'checkpoints': [{'file': 'ckpt_micro.tar', 'widths': list(micro), 'seed': 14, 'prefix': ''},
                                 {'file': 'ckpt_module_prefix.tar', 'widths': [2, 2, 2, 2], 'seed': 16,
                                  'prefix': 'module.'}],
+                'legacy_checkpoint': {'file': 'ckpt_legacy_fp16.pt', 'widths': [1, 1, 1, 1], 'seed': 17,
+                                      'format': 'torch legacy (_use_new_zipfile_serialization=False), '
+                                                'bare state_dict, fp16 storages'},
                 'spot_values_tiny_seed11': spots}
     with open(os.path.join(out_dir, 'manifest.json'), 'w') as f:
         json.dump(manifest, f, indent=1)

@@ -39,6 +39,7 @@ class Unpickler {
   Unpickler(std::span<const uint8_t> b, const std::string& src, std::vector<Py>& arena)
       : b_(b), src_(src), arena_(arena) {}
   Py run();
+  size_t pos() const { return pos_; }
 
  private:
   std::span<const uint8_t> b_;
@@ -166,10 +167,12 @@ std::vector<int64_t> int_tuple(const PyObj& t, bool& ok) {
 }
 
 Py Unpickler::persistent(const Py& pid) {
-  // torch.save: ('storage', <storage class global>, key str, location str, numel int).
+  // torch.save: ('storage', <storage class global>, key str, location str, numel int); the legacy
+  // format appends view_metadata (None).
   const auto& it = pid->items;
-  if (pid->type != PyType::Tuple || it.size() != 5 || it[0]->type != PyType::Str || it[0]->s != "storage" ||
-      it[1]->type != PyType::Global || it[2]->type != PyType::Str || it[4]->type != PyType::Int)
+  if (pid->type != PyType::Tuple || it.size() < 5 || it.size() > 6 || it[0]->type != PyType::Str ||
+      it[0]->s != "storage" || it[1]->type != PyType::Global || it[2]->type != PyType::Str ||
+      it[4]->type != PyType::Int)
     bad("unsupported persistent id (expected torch's ('storage', type, key, location, numel))");
   Py s = make(PyType::Storage);
   s->dtype = it[1]->s.starts_with("torch.") ? it[1]->s.substr(6) : it[1]->s;
@@ -448,11 +451,24 @@ Py Unpickler::run() {
 
 }  // namespace
 
-Pickle unpickle(std::span<const uint8_t> bytes, const std::string& source) {
+Pickle unpickle(std::span<const uint8_t> bytes, const std::string& source, size_t* consumed) {
   Pickle p;
   Unpickler u(bytes, source, p.arena_);
   p.root_ = u.run();
+  if (consumed) {
+    *consumed = u.pos();
+  } else if (u.pos() != bytes.size()) {
+    fail(ErrorKind::Input, source + ": data.pkl: " + std::to_string(bytes.size() - u.pos()) +
+                               " unexpected bytes after the STOP opcode");
+  }
   return p;
+}
+
+std::vector<const PyObj*> Pickle::storages() const {
+  std::vector<const PyObj*> out;
+  for (const auto& o : arena_)
+    if (o->type == PyType::Storage) out.push_back(o.get());
+  return out;
 }
 
 }  // namespace dlsd::net::detail

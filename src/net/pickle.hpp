@@ -48,15 +48,18 @@ class Pickle {
   Pickle& operator=(Pickle&&) = default;
   ~Pickle();
   const PyObj& root() const { return *root_; }
+  // Every storage referenced by a persistent id (torch's legacy format needs their types).
+  std::vector<const PyObj*> storages() const;
 
  private:
-  friend Pickle unpickle(std::span<const uint8_t>, const std::string&);
+  friend Pickle unpickle(std::span<const uint8_t>, const std::string&, size_t*);
   Py root_;
   std::vector<Py> arena_;
 };
 
 // Unpickles `bytes` (the content of data.pkl). Throws dlsd::Error(Input) starting with `source`
-// and naming the opcode and offset on malformed or unsupported input.
-Pickle unpickle(std::span<const uint8_t> bytes, const std::string& source);
+// and naming the opcode and offset on malformed or unsupported input. With `consumed`, bytes may
+// continue after the STOP opcode (a stream of pickles) and *consumed receives the pickle's length.
+Pickle unpickle(std::span<const uint8_t> bytes, const std::string& source, size_t* consumed = nullptr);
 
 }  // namespace dlsd::net::detail

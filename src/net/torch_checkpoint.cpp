@@ -73,7 +73,67 @@ StorageType storage_type(const std::string& cls) {
   if (cls == "FloatStorage") return {4, dec_f32};
   if (cls == "HalfStorage") return {2, dec_f16};
   if (cls == "DoubleStorage") return {8, dec_f64};
+  // Types a checkpoint may hold elsewhere (e.g. int64 num_batches_tracked): sizes only.
+  if (cls == "LongStorage") return {8, nullptr};
+  if (cls == "IntStorage") return {4, nullptr};
+  if (cls == "ShortStorage" || cls == "BFloat16Storage") return {2, nullptr};
+  if (cls == "ByteStorage" || cls == "CharStorage" || cls == "BoolStorage") return {1, nullptr};
   return {};
+}
+
+// torch.save(..., _use_new_zipfile_serialization=False) (torch < 1.6 default): a stream of pickles
+// (magic number, protocol version 1001, sys_info, the object, the sorted storage keys), then per
+// key an int64 element count and the raw little-endian data (torch/serialization.py _legacy_save).
+constexpr uint8_t kLegacyMagic[] = {0x80, 0x02, 0x8a, 0x0a, 0x6c, 0xfc, 0x9c, 0x46,
+                                    0xf9, 0x20, 0x6a, 0xa8, 0x50, 0x19, 0x2e};
+
+bool is_legacy(std::span<const uint8_t> b) {
+  return b.size() >= sizeof kLegacyMagic && std::memcmp(b.data(), kLegacyMagic, sizeof kLegacyMagic) == 0;
+}
+
+detail::Pickle open_legacy(std::span<const uint8_t> bytes, const std::string& src, Archive& a) {
+  size_t pos = sizeof kLegacyMagic, n = 0;
+  const auto next = [&] {
+    detail::Pickle p = detail::unpickle(bytes.subspan(pos), src, &n);
+    pos += n;
+    return p;
+  };
+  {
+    const detail::Pickle version = next();
+    if (version.root().type != PyType::Int || version.root().i != 1001)
+      fail(ErrorKind::Input, src + ": legacy torch file with an unsupported protocol version");
+    const detail::Pickle sys = next();
+    const PyObj* le = sys.root().get("little_endian");
+    if (le && le->type == PyType::Bool && !le->b)
+      fail(ErrorKind::Input, src + ": legacy torch file written on a big-endian machine: not supported");
+  }
+  detail::Pickle obj = next();
+  const detail::Pickle keys = next();
+  if (keys.root().type != PyType::List)
+    fail(ErrorKind::Input, src + ": legacy torch file: no storage key list");
+  std::map<std::string, int> esize;
+  for (const PyObj* st : obj.storages()) esize[st->s] = storage_type(st->dtype).esize;
+  for (const auto& k : keys.root().items) {
+    if (k->type != PyType::Str)
+      fail(ErrorKind::Input, src + ": legacy torch file: a storage key is not a string");
+    const auto it = esize.find(k->s);
+    if (it == esize.end() || it->second == 0)
+      fail(ErrorKind::Input, src + ": legacy torch file: storage '" + k->s + "' has an unknown type");
+    if (bytes.size() - pos < 8) fail(ErrorKind::Input, src + ": truncated (storage '" + k->s + "' header)");
+    int64_t count;
+    std::memcpy(&count, bytes.data() + pos, 8);
+    pos += 8;
+    if (count < 0 || uint64_t(count) > (bytes.size() - pos) / uint64_t(it->second))
+      fail(ErrorKind::Input, src + ": truncated (storage '" + k->s + "' data)");
+    const size_t nbytes = size_t(count) * size_t(it->second);
+    a.entries["data/" + k->s] = bytes.subspan(pos, nbytes);
+    pos += nbytes;
+  }
+  if (pos != bytes.size())
+    fail(ErrorKind::Input,
+         src + ": " + std::to_string(bytes.size() - pos) + " unexpected bytes after the storages");
+  a.prefix = "(legacy torch format)";
+  return obj;
 }
 
 Tensor to_tensor(const std::string& name, const PyObj& t, const Archive& a, const std::string& src) {
@@ -146,9 +206,15 @@ const PyObj& find_state_dict(const PyObj& root, const std::string& src, Checkpoi
 Weights parse_torch_checkpoint(std::span<const uint8_t> bytes, const std::string& src,
                                CheckpointInfo* info_out) {
   CheckpointInfo info;
-  const Archive a = open_archive(bytes, src);
+  Archive a;
+  detail::Pickle pk;
+  if (is_legacy(bytes)) {
+    pk = open_legacy(bytes, src, a);
+  } else {
+    a = open_archive(bytes, src);
+    pk = detail::unpickle(a.entries.at("data.pkl"), src);
+  }
   info.archive_prefix = a.prefix;
-  const detail::Pickle pk = detail::unpickle(a.entries.at("data.pkl"), src);
   const PyObj& sd = find_state_dict(pk.root(), src, info);
   bool all_prefixed = !sd.dict.empty();
   for (const auto& [k, v] : sd.dict)

@@ -36,8 +36,8 @@ std::vector<ZipEntry> read_zip(std::span<const uint8_t> bytes, const std::string
   if (bytes.size() < 22 || r.get<uint32_t>(0, "signature") != kLocalSig)
     fail(ErrorKind::Input,
          src +
-             ": not a ZIP archive (torch.save >= 1.6 writes ZIP files; the legacy "
-             "tar/pickle checkpoint format is not supported: re-save it with a recent torch)");
+             ": not a torch checkpoint (neither a torch.save ZIP archive nor torch's legacy pickle "
+             "stream; the pre-0.4 tar format is not supported)");
   // End of central directory: the last 22 bytes unless there is an archive comment (<= 65535 bytes).
   uint64_t eocd = UINT64_MAX;
   const uint64_t lowest = bytes.size() >= 22 + 65535 ? bytes.size() - 22 - 65535 : 0;

@@ -71,14 +71,43 @@ TEST(NetTorchCheckpoint, ConvertsExactly) {
   }
 }
 
+TEST(NetTorchCheckpoint, LegacyFormatFp16) {
+  const nlohmann::json m = manifest();
+  const auto& c = m["legacy_checkpoint"];
+  CheckpointInfo info;
+  const Weights w = load_torch_checkpoint(dlsd::test::fixture("net/" + c["file"].get<std::string>()), &info);
+  Weights want = random_weights(NetConfig{{1, 1, 1, 1}, 5}, c["seed"].get<uint64_t>(), InitKind::Fixture);
+  round_to_fp16(want);
+  expect_equal(w, want);
+  EXPECT_EQ(info.skipped_num_batches_tracked, 20);
+  EXPECT_TRUE(info.top_level_keys.empty());  // a bare state_dict
+  EXPECT_FALSE(info.r_from_conf);
+  const auto good = read_file_bytes(dlsd::test::fixture("net/" + c["file"].get<std::string>()));
+  for (size_t n : {size_t(20), size_t(1000), good.size() - 1})
+    EXPECT_FALSE(message_of({good.begin(), good.begin() + std::ptrdiff_t(n)}).empty()) << n;
+  auto longer = good;
+  longer.push_back(0);
+  EXPECT_NE(message_of(longer).find("unexpected bytes"), std::string::npos);
+  // Fuzz the legacy path (no CRC protects it).
+  std::mt19937 rng(5);
+  for (int it = 0; it < 500; ++it) {
+    auto b = good;
+    for (int k = 0; k < 1 + int(rng() % 4); ++k) b[rng() % b.size()] = uint8_t(rng());
+    try {
+      parse_torch_checkpoint(b, "fuzz");
+    } catch (const dlsd::Error&) {
+    }
+  }
+}
+
 TEST(NetTorchCheckpoint, RejectsBadFiles) {
   const auto good = read_file_bytes(dlsd::test::fixture("net/ckpt_micro.tar"));
   EXPECT_NE(message_of({good.begin(), good.begin() + 100}).find("truncated"), std::string::npos);
   EXPECT_NE(message_of({good.begin(), good.end() - 30}).find("ckpt"), std::string::npos);
-  EXPECT_NE(message_of(std::vector<uint8_t>(64, 0)).find("not a ZIP"), std::string::npos);
+  EXPECT_NE(message_of(std::vector<uint8_t>(64, 0)).find("not a torch checkpoint"), std::string::npos);
   // A .dlsd file is not a checkpoint.
   const auto dlsd = serialize_weights(random_weights(NetConfig{{4, 8, 16, 32}, 5}, 1));
-  EXPECT_NE(message_of(dlsd).find("not a ZIP"), std::string::npos);
+  EXPECT_NE(message_of(dlsd).find("not a torch checkpoint"), std::string::npos);
   // Corrupting one byte of a storage is caught by the ZIP CRC.
   auto bad = good;
   bad[good.size() / 2] ^= 1;
