@@ -9,4 +9,10 @@
 int plane_size(int w, int h) { return (w + 2) * (h + 2); }
 bool is_border(int x, int y, int w, int h) { return x == 0 || y == 0 || x == w + 1 || y == h + 1; }
 
+// Flat invocation index of a 1D job dispatched as a 2D grid (workgroup counts are limited to
+// 65535 per axis): see linear_groups() in src/vknet/ops.cpp.
+int linear_index() {
+  return int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x + gl_GlobalInvocationID.x);
+}
+
 #endif

@@ -12,7 +12,7 @@ layout(push_constant) uniform Push {
 
 void main() {
   const int pwo = p.wo + 2, planeo = plane_size(p.wo, p.ho);
-  const int idx = int(gl_GlobalInvocationID.x);
+  const int idx = linear_index();
   if (idx >= p.c4 * planeo) return;
   const int c = idx / planeo, r = idx - c * planeo, y = r / pwo, x = r - y * pwo;
   vec4 v = vec4(0);

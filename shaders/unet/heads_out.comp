@@ -13,7 +13,7 @@ layout(std430, binding = 3) writeonly buffer Out { float outv[]; };
 layout(push_constant) uniform Push { int w, h, c4, df_base, af_base; float r; } p;
 
 void main() {
-  const int idx = int(gl_GlobalInvocationID.x);
+  const int idx = linear_index();
   if (idx >= p.w * p.h) return;
   const int y = idx / p.w, x = idx - y * p.w;
   const int plane = plane_size(p.w, p.h), off = (y + 1) * (p.w + 2) + x + 1;

@@ -10,7 +10,7 @@ layout(push_constant) uniform Push { int w, h, out_base; } p;
 
 void main() {
   const int pw = p.w + 2;
-  const int idx = int(gl_GlobalInvocationID.x);
+  const int idx = linear_index();
   if (idx >= plane_size(p.w, p.h)) return;
   const int y = idx / pw, x = idx - y * pw;
   const float v = is_border(x, y, p.w, p.h) ? 0.0 : img[(y - 1) * p.w + (x - 1)];

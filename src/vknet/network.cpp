@@ -220,4 +220,18 @@ MemoryReport plan_memory(const net::NetConfig& config, int width, int height) {
   return r;
 }
 
+std::vector<std::pair<std::string, double>> layer_flops(const net::NetConfig& config, int width, int height) {
+  const Program prog = build_program(config, width, height);
+  const auto convs = conv_specs(config);
+  std::vector<std::pair<std::string, double>> out;
+  for (const Step& s : prog.steps) {
+    if (s.kind != StepKind::Conv) continue;
+    const auto& c = convs[static_cast<size_t>(s.conv)];
+    const auto& t = prog.tensors[static_cast<size_t>(s.out)];
+    out.emplace_back(s.label, 2.0 * 9.0 * c.cin * c.cout * t.w * t.h);
+  }
+  out.emplace_back("heads.1x1+transforms", 2.0 * 2.0 * net::kHeadWidth * width * height);
+  return out;
+}
+
 }  // namespace dlsd::vknet

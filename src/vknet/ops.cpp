@@ -1,5 +1,7 @@
 #include "ops.hpp"
 
+#include <algorithm>
+
 #include "dlsd/error.hpp"
 #include "dlsd_shaders_unet/spirv.hpp"
 
@@ -11,12 +13,21 @@ using rt::Binding;
 constexpr Binding kTex = Binding::UniformTexelBuffer;
 constexpr Binding kImg = Binding::StorageTexelBuffer;
 constexpr uint32_t kLinear = 64;
+constexpr int kConvPixels = 8;  // pixels per lane of conv3x3.comp
 
 uint32_t u(int v) {
   return static_cast<uint32_t>(v);
 }
 int plane(int w, int h) {
   return (w + 2) * (h + 2);
+}
+
+// A 1D job of n invocations as an x*y grid of workgroups within the per-axis limit (shaders:
+// linear_index()). Invocations past n return early.
+std::array<uint32_t, 3> linear_groups(const rt::Kernel& k, int n) {
+  const uint32_t groups = (u(n) + k.desc().local_size[0] - 1) / k.desc().local_size[0];
+  const uint32_t gx = std::min<uint32_t>(std::max<uint32_t>(groups, 1), 32768);
+  return {gx, (groups + gx - 1) / gx, 1};
 }
 }  // namespace
 
@@ -52,7 +63,7 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
   if (in.w != out.w || in.h != out.h || in.c4 != p.cin4 || out.c4 != p.cout4)
     fail(ErrorKind::Internal, "record_conv " + label + ": tensor shapes do not match the layer");
   const ConvPush push{in.w, in.h, p.cin4, p.cout4, kSlackTexels, kSlackTexels, p.relu_bn ? 1 : 0};
-  const uint32_t lanes_x = u((in.w + 2 + 3) / 4);
+  const uint32_t lanes_x = u((in.w + 2 + kConvPixels - 1) / kConvPixels);
   const std::array<uint32_t, 3> groups{(lanes_x + k.conv_lanes - 1) / k.conv_lanes, u(in.h + 2),
                                        u((p.cout4 + 1) / 2)};
   cl.dispatch(k.conv, {Arg::in(in.read), Arg::in(*p.weights), Arg::in(*p.epilogue), Arg::out(out.write)},
@@ -65,7 +76,7 @@ void record_pool(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
     fail(ErrorKind::Internal, "record_pool " + label + ": bad shapes");
   const PoolPush push{in.w, in.h, out.w, out.h, out.c4, kSlackTexels, kSlackTexels};
   cl.dispatch(k.pool, {Arg::in(in.read), Arg::out(out.write)}, push,
-              k.pool.groups_for(u(out.c4 * plane(out.w, out.h))), label);
+              linear_groups(k.pool, out.c4 * plane(out.w, out.h)), label);
 }
 
 void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, const DevTensor& skip,
@@ -75,20 +86,20 @@ void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, c
   const UpcatPush push{dec.w,   dec.h,        skip.w,       skip.h,      dec.c4,
                        skip.c4, kSlackTexels, kSlackTexels, kSlackTexels};
   cl.dispatch(k.upcat, {Arg::in(dec.read), Arg::in(skip.read), Arg::out(out.write)}, push,
-              k.upcat.groups_for(u(out.c4 * plane(out.w, out.h))), label);
+              linear_groups(k.upcat, out.c4 * plane(out.w, out.h)), label);
 }
 
 void record_input(rt::CommandList& cl, const Kernels& k, const rt::Buffer& image, const DevTensor& out) {
   const InputPush push{out.w, out.h, kSlackTexels};
   cl.dispatch(k.input, {Arg::in(image), Arg::out(out.write)}, push,
-              k.input.groups_for(u(plane(out.w, out.h))), "input");
+              linear_groups(k.input, plane(out.w, out.h)), "input");
 }
 
 void record_heads(rt::CommandList& cl, const Kernels& k, const DevTensor& df, const DevTensor& af,
                   const rt::TexelView& weights, const rt::Buffer& out, float r) {
   const HeadsPush push{df.w, df.h, df.c4, kSlackTexels, kSlackTexels, r};
   cl.dispatch(k.heads, {Arg::in(df.read), Arg::in(af.read), Arg::in(weights), Arg::out(out)}, push,
-              k.heads.groups_for(u(df.w * df.h)), "heads.1x1+transforms");
+              linear_groups(k.heads, df.w * df.h), "heads.1x1+transforms");
 }
 
 }  // namespace dlsd::vknet

@@ -10,7 +10,7 @@
 
 namespace dlsd::vknet {
 
-inline constexpr int kSlackTexels = 8;  // before and after every activation tensor
+inline constexpr int kSlackTexels = 16;  // before and after every activation tensor
 
 inline int c4_of(int channels) {
   return (channels + 3) / 4;

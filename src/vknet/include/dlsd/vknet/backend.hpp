@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "dlsd/net/model.hpp"
 #include "dlsd/runtime/context.hpp"
@@ -41,5 +43,10 @@ struct MemoryReport {
   uint64_t total() const { return activations + weights + io; }
 };
 MemoryReport plan_memory(const net::NetConfig& config, int width, int height);
+
+// FLOPs (2 per multiply-add) of every convolution dispatch of a forward pass at W x H, labelled
+// like Backend::last_timings() (e.g. "backbone.block1.0"); the heads' 1x1 convs are under
+// "heads.1x1+transforms". Their sum at 512 x 512 with full widths is 353.1 GFLOP (facts 1.7).
+std::vector<std::pair<std::string, double>> layer_flops(const net::NetConfig& config, int width, int height);
 
 }  // namespace dlsd::vknet

@@ -1,0 +1,142 @@
+// bench_vknet: forward time of the Vulkan UNet (issue 4) at 512x512 and 640x480, full and tiny
+// widths, with achieved GFLOP/s and, with --torch, the ratio to PyTorch CPU (2 threads, same
+// architecture and size) measured in the same run. --layers prints every conv dispatch's GPU
+// time and GFLOP/s (timestamps).
+//   bench_vknet [--sizes 512x512,640x480] [--widths full,tiny] [--repeats 2] [--device SEL]
+//               [--torch] [--layers]
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "dlsd/error.hpp"
+#include "dlsd/net/architecture.hpp"
+#include "dlsd/vknet/backend.hpp"
+
+namespace {
+
+using namespace dlsd;
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');) out.push_back(item);
+  return out;
+}
+
+// CPU seconds of this process (lavapipe's worker threads included).
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+}
+
+double torch_seconds(const std::string& widths, int w, int h, int reps) {
+  const std::string cmd = std::string("/usr/bin/python3 ") + DLSD_BENCH_TORCH_SCRIPT + " " + widths + " " +
+                          std::to_string(w) + " " + std::to_string(h) + " " + std::to_string(reps) +
+                          " 2>/dev/null";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return -1;
+  double s = -1;
+  if (std::fscanf(p, "%lf", &s) != 1) s = -1;
+  pclose(p);
+  return s;
+}
+
+int run(int argc, char** argv) {
+  std::vector<std::string> sizes = {"512x512", "640x480"}, widths = {"full", "tiny"};
+  int repeats = 2;
+  std::string device;
+  bool torch = false, layers = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) fail(ErrorKind::Usage, a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "--sizes")
+      sizes = split(next());
+    else if (a == "--widths")
+      widths = split(next());
+    else if (a == "--repeats")
+      repeats = std::max(1, std::atoi(next().c_str()));
+    else if (a == "--device")
+      device = next();
+    else if (a == "--torch")
+      torch = true;
+    else if (a == "--layers")
+      layers = true;
+    else
+      fail(ErrorKind::Usage, "unknown option " + a);
+  }
+  std::printf("%-5s %-8s %10s %9s %10s %12s %10s %8s %9s\n", "net", "size", "vulkan_ms", "GFLOP/s", "cpu_s",
+              "GFLOP/cpu_s", "torch_ms", "ratio", "act_MiB");
+  for (const auto& wname : widths) {
+    const net::NetConfig cfg = wname == "tiny" ? net::NetConfig::tiny() : net::NetConfig::full();
+    const net::Weights wts = net::random_weights(cfg, 1);
+    auto be = vknet::make_vulkan_backend(wts, device, false);
+    for (const auto& sz : sizes) {
+      int w = 0, h = 0;
+      if (std::sscanf(sz.c_str(), "%dx%d", &w, &h) != 2) fail(ErrorKind::Usage, "bad size " + sz);
+      Image<float> img(w, h);
+      std::mt19937 rng(1);
+      std::uniform_real_distribution<float> u(0, 1);
+      for (auto& v : img.vec()) v = u(rng);
+      be->forward(img.view());  // plans memory, records the command list, warms up
+      double best = 1e30, best_cpu = 1e30;
+      for (int r = 0; r < repeats; ++r) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const double c0 = cpu_seconds();
+        be->forward(img.view());
+        best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        best_cpu = std::min(best_cpu, cpu_seconds() - c0);
+      }
+      const auto flops = vknet::layer_flops(cfg, w, h);
+      double total = 0;
+      for (const auto& [n, f] : flops) total += f;
+      const double ts = torch ? torch_seconds(wname, w, h, repeats) : -1;
+      const auto mem = vknet::plan_memory(cfg, w, h);
+      std::printf("%-5s %-8s %10.0f %9.1f %10.2f %12.1f %10s %8s %9.1f\n", wname.c_str(), sz.c_str(),
+                  best * 1e3, total / best * 1e-9, best_cpu, total / best_cpu * 1e-9,
+                  ts > 0 ? std::to_string(static_cast<int>(ts * 1e3)).c_str() : "-",
+                  ts > 0 ? (std::to_string(ts / best).substr(0, 5) + "x").c_str() : "-",
+                  static_cast<double>(mem.activations) / (1 << 20));
+      if (layers) {
+        std::map<std::string, double> fl(flops.begin(), flops.end());
+        for (const auto& t : be->last_timings()) {
+          const auto it = fl.find(t.name);
+          if (it == fl.end())
+            std::printf("    %-28s %9.2f ms\n", t.name.c_str(), t.ms);
+          else
+            std::printf("    %-28s %9.2f ms %7.1f GFLOP/s\n", t.name.c_str(), t.ms,
+                        it->second / (t.ms * 1e-3) * 1e-9);
+        }
+      }
+      std::fflush(stdout);
+    }
+  }
+  std::printf(
+      "(ratio = torch_ms / vulkan_ms: > 1 means the Vulkan backend is faster; best of %d;\n"
+      " GFLOP/cpu_s = FLOPs per CPU second of this process, lavapipe threads included)\n",
+      repeats);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const dlsd::Error& e) {
+    std::fprintf(stderr, "bench_vknet: %s\n", e.what());
+    return e.exit_code();
+  }
+}
