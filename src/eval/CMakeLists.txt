@@ -1,8 +1,17 @@
 # dlsd_eval: the paper's evaluation metrics and protocols (docs/eval.md, deeplsd-facts.md 8).
 add_library(dlsd_eval STATIC
   geometry.cpp distances.cpp assignment.cpp line_metrics.cpp homography_est.cpp lbd.cpp vp_metrics.cpp
-  york_urban.cpp)
+  york_urban.cpp detectors.cpp protocols.cpp runner.cpp report.cpp)
 target_include_directories(dlsd_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dlsd_eval PUBLIC dlsd_core Eigen3::Eigen
-  PRIVATE opencv_core opencv_imgproc opencv_line_descriptor)
+target_link_libraries(dlsd_eval PUBLIC dlsd_core Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE dlsd_io dlsd_gt opencv_core opencv_imgproc opencv_imgcodecs opencv_line_descriptor)
+# Optional modules (added before src/eval): our LSD as a detector, the refine VP detector.
+if(TARGET dlsd_lsd)
+  target_link_libraries(dlsd_eval PRIVATE dlsd_lsd)
+  target_compile_definitions(dlsd_eval PRIVATE DLSD_EVAL_HAVE_LSD=1)
+endif()
+if(TARGET dlsd_refine)
+  target_link_libraries(dlsd_eval PRIVATE dlsd_refine)
+  target_compile_definitions(dlsd_eval PRIVATE DLSD_EVAL_HAVE_REFINE=1)
+endif()
 dlsd_enable_warnings(dlsd_eval)

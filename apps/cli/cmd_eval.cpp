@@ -1,0 +1,268 @@
+// deeplsd eval INPUT... [-o OUT]: the paper's line-detection and VP metrics for several detectors
+// side by side (docs/eval.md). Each INPUT is a folder:
+//   - York Urban layout (images/, gt/, camera.txt): synthetic pairs on its images + VP metrics;
+//   - HPatches layout (<seq>/1.ppm, <seq>/H_1_k): real pairs (1, k);
+//   - any other folder of images: synthetic pairs (seeded random homography + photometric variant).
+// Output: Markdown tables (stdout and OUT/eval.md), OUT/eval.json, OUT/*.png plots.
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "batch.hpp"
+#include "command.hpp"
+#include "dlsd/error.hpp"
+#include "dlsd/eval/report.hpp"
+#include "dlsd/eval/runner.hpp"
+#include "dlsd/io/image_io.hpp"
+#if __has_include("dlsd/detector/detector.hpp")
+#include "dlsd/detector/detector.hpp"
+#define DLSD_EVAL_HAVE_DEEPLSD 1
+#endif
+
+namespace fs = std::filesystem;
+
+namespace dlsd::cli {
+namespace {
+
+struct EvalArgs {
+  std::vector<std::string> inputs, lines_dirs;
+  std::string out, detectors = "opencv-lsd,lsd", variants = "clean,illumination,dark-noisy",
+                   protocol = "auto";
+  std::string export_pairs, device = "auto", weights;
+  std::uint64_t seed = 0;
+  int max_images = 0, hpatches_max_side = 1200;
+  bool no_hest = false, no_vp = false, lbd_on_image1 = false, overwrite = false, quiet = false,
+       per_pair = true;
+};
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+// Detectors of the application: the built-in ones plus DeepLSD when the facade is built. One
+// line per detector.
+eval::DetectorRegistry make_registry(const EvalArgs& a) {
+  eval::DetectorRegistry reg;
+#ifdef DLSD_EVAL_HAVE_DEEPLSD
+  reg.add("deeplsd", "DeepLSD (this project; --device, --weights)", [a] {
+    DetectorOptions o;
+    o.device = a.device;
+    o.weights = a.weights;
+    auto det = std::make_shared<Detector>(o);
+    // The facade returns pixel-corner coordinates; the metrics use pixel centres.
+    return eval::NamedDetector{"deeplsd", [det](ImageView<const std::uint8_t> g, const std::string&) {
+                                 Segments s = det->detect(g).lines;
+                                 for (Segment& l : s) l.x1 -= 0.5, l.y1 -= 0.5, l.x2 -= 0.5, l.y2 -= 0.5;
+                                 return s;
+                               }};
+  });
+#else
+  (void)a;
+#endif
+  return reg;
+}
+
+std::vector<eval::NamedDetector> make_detectors(const EvalArgs& a) {
+  const eval::DetectorRegistry reg = make_registry(a);
+  std::vector<eval::NamedDetector> dets;
+  for (const std::string& n : split(a.detectors)) {
+    // Our LSD is optional at build time: skip it with a note rather than fail the default list.
+    if ((n == "lsd" || n == "lsd-pytlsd") && !reg.has(n)) {
+      std::cerr << "deeplsd eval: note: '" << n << "' is not built (no src/lsd); skipped\n";
+      continue;
+    }
+    dets.push_back(reg.make(n));
+  }
+  for (const std::string& spec : a.lines_dirs) {
+    const auto eq = spec.find('=');
+    if (eq == std::string::npos || eq == 0)
+      fail(ErrorKind::Usage, "--lines wants NAME=DIR (got '" + spec + "')");
+    dets.push_back(eval::lines_from_files(spec.substr(0, eq), spec.substr(eq + 1)));
+  }
+  if (dets.empty()) fail(ErrorKind::Usage, "no detector selected (--detectors, --lines)");
+  return dets;
+}
+
+void check_writable(const std::string& path, bool overwrite) {
+  if (!overwrite && fs::exists(path))
+    fail(ErrorKind::Usage, "'" + path + "' exists; pass --overwrite to replace it");
+}
+
+void export_pairs(const std::vector<eval::PairSpec>& pairs, const std::string& dir, bool overwrite) {
+  fs::create_directories(dir);
+  Progress progress("export pairs", pairs.size());
+  for (const eval::PairSpec& s : pairs) {
+    const eval::EvalPair p = eval::load_pair(s);
+    const std::string base = dir + "/" + p.name;
+    for (int k = 0; k < 2; ++k) {
+      const std::string path = base + "_" + std::to_string(k) + ".png";
+      check_writable(path, overwrite);
+      const auto& img = k == 0 ? p.img0 : p.img1;
+      io::save_image(path, img.data(), img.width(), img.height(), 1);
+    }
+    check_writable(base + "_H.txt", overwrite);
+    std::ofstream f(base + "_H.txt");
+    f.precision(17);
+    for (int r = 0; r < 3; ++r) f << p.H(r, 0) << ' ' << p.H(r, 1) << ' ' << p.H(r, 2) << '\n';
+    progress.tick();
+  }
+  progress.finish();
+}
+
+std::string safe(std::string s) {
+  for (char& c : s)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_') c = '_';
+  return s;
+}
+
+int run(const EvalArgs& a) {
+  const std::vector<eval::NamedDetector> dets = make_detectors(a);
+  std::vector<eval::Photometric> variants;
+  for (const std::string& v : split(a.variants)) variants.push_back(eval::parse_photometric(v));
+  if (variants.empty()) fail(ErrorKind::Usage, "--variants is empty");
+  if (a.protocol != "auto" && a.protocol != "synthetic" && a.protocol != "hpatches" &&
+      a.protocol != "york-urban")
+    fail(ErrorKind::Usage,
+         "--protocol must be auto, synthetic, hpatches or york-urban (got '" + a.protocol + "')");
+  if (a.max_images < 0) fail(ErrorKind::Usage, "--max-images must be >= 0");
+  eval::RunOptions opt;
+  opt.h_estimation = !a.no_hest;
+  opt.lbd_on_image1 = a.lbd_on_image1;
+  opt.ransac.seed = a.seed;
+  if (!a.out.empty()) {
+    for (const char* f : {"/eval.md", "/eval.json"}) check_writable(a.out + f, a.overwrite);
+    fs::create_directories(a.out);
+  }
+  std::string md = "# deeplsd eval (seed " + std::to_string(a.seed) + ")\n\n";
+  nlohmann::json js;
+  js["seed"] = a.seed;
+  std::vector<std::string> pngs;
+  for (const std::string& input : a.inputs) {
+    if (!fs::is_directory(input)) fail(ErrorKind::Input, "eval input must be a folder: " + input);
+    const std::string dataset = fs::path(input).lexically_normal().filename().string().empty()
+                                    ? fs::path(input).lexically_normal().parent_path().filename().string()
+                                    : fs::path(input).lexically_normal().filename().string();
+    const bool york =
+        a.protocol == "york-urban" || (a.protocol == "auto" && eval::is_york_urban_layout(input));
+    const bool hp =
+        !york && (a.protocol == "hpatches" || (a.protocol == "auto" && eval::is_hpatches_layout(input)));
+    std::vector<std::vector<eval::PairSpec>> groups;
+    if (hp) {
+      auto pairs = eval::hpatches_pairs(input, a.hpatches_max_side);
+      if (a.max_images > 0 && pairs.size() > std::size_t(a.max_images))
+        pairs.resize(std::size_t(a.max_images));
+      groups.push_back(pairs);
+    } else {
+      auto images = eval::list_images(york ? input + "/images" : input);
+      if (a.max_images > 0 && images.size() > std::size_t(a.max_images))
+        images.resize(std::size_t(a.max_images));
+      if (images.empty()) fail(ErrorKind::Input, "no images in " + input);
+      for (eval::Photometric v : variants) groups.push_back(eval::synthetic_pairs(images, {v}, a.seed));
+    }
+    for (const auto& pairs : groups) {
+      if (!a.export_pairs.empty()) {
+        export_pairs(pairs, a.export_pairs + "/" + safe(dataset), a.overwrite);
+        continue;
+      }
+      const std::string variant = hp ? "hpatches" : eval::to_string(pairs.front().variant);
+      Progress progress("eval " + dataset + "/" + variant, pairs.size());
+      eval::ProtocolRun r = eval::run_pairs(dataset, pairs, dets, opt, [&] { progress.tick(); });
+      progress.finish();
+      if (hp) r.variant = "real pairs";
+      md += eval::markdown_table(r) + "\n";
+      js["line_detection"].push_back(eval::to_json(r, a.per_pair));
+      if (!a.out.empty()) {
+        const std::string png = a.out + "/rep_" + safe(dataset) + "_" + safe(variant) + ".png";
+        check_writable(png, a.overwrite);
+        eval::plot_repeatability(r, png);
+        pngs.push_back(png);
+      }
+    }
+    if (york && !a.no_vp && a.export_pairs.empty()) {
+      const eval::VpEstimator est = eval::default_vp_estimator();
+      if (!est) {
+        std::cerr << "deeplsd eval: note: VP metrics need the refine module (not built); skipped\n";
+        continue;
+      }
+      eval::YorkUrbanSet set = eval::load_york_urban(input);
+      if (a.max_images > 0 && set.images.size() > std::size_t(a.max_images))
+        set.images.resize(std::size_t(a.max_images));
+      Progress progress("eval " + dataset + "/vp", set.images.size());
+      const auto vp = eval::run_vp(set, dets, est, [&] { progress.tick(); });
+      progress.finish();
+      md += eval::markdown_vp_table(vp) + "\n";
+      js["vp"][dataset] = eval::to_json(vp);
+      if (!a.out.empty()) {
+        const std::string png = a.out + "/vp_consistency_" + safe(dataset) + ".png";
+        check_writable(png, a.overwrite);
+        eval::plot_vp_consistency(vp, png);
+        pngs.push_back(png);
+      }
+    }
+  }
+  if (!a.export_pairs.empty()) return 0;
+  std::cout << md;
+  if (!a.out.empty()) {
+    std::ofstream(a.out + "/eval.md") << md;
+    std::ofstream(a.out + "/eval.json") << js.dump(1) << '\n';
+    if (!a.quiet) {
+      std::cerr << "deeplsd eval: wrote " << a.out << "/eval.md, eval.json";
+      for (const auto& p : pngs) std::cerr << ", " << fs::path(p).filename().string();
+      std::cerr << '\n';
+    }
+  }
+  return 0;
+}
+
+const Register reg{
+    "eval", "paper metrics (repeatability, localization, H estimation, VPs) for detectors side by side",
+    [](CLI::App& app) -> Runner {
+      auto a = std::make_shared<EvalArgs>();
+      app.add_option("inputs", a->inputs, "image folders (York Urban / HPatches layouts detected)")
+          ->required();
+      app.add_option("-o,--out", a->out, "output folder: eval.md, eval.json, PNG plots");
+      app.add_option(
+             "--detectors", a->detectors,
+             "comma-separated: " +
+                 [] {
+                   std::string n;
+                   for (const auto& s : eval::DetectorRegistry().names()) n += s + " ";
+                   return n + "(+ deeplsd when built)";
+                 }())
+          ->capture_default_str();
+      app.add_option("--lines", a->lines_dirs,
+                     "NAME=DIR: score segment files DIR/<pair>_<0|1>.{json,csv,txt,npy} as detector NAME "
+                     "(pixel-centre coordinates; see --export-pairs)");
+      app.add_option("--protocol", a->protocol, "auto | synthetic | hpatches | york-urban")
+          ->capture_default_str();
+      app.add_option("--variants", a->variants, "photometric variants of synthetic pairs")
+          ->capture_default_str();
+      app.add_option("--seed", a->seed, "seed of homographies, photometric draws and RANSAC")
+          ->capture_default_str();
+      app.add_option("--max-images", a->max_images, "use the first N images / pairs (0 = all)");
+      app.add_option("--hpatches-max-side", a->hpatches_max_side, "HPatches longer-side cap")
+          ->capture_default_str();
+      app.add_option("--export-pairs", a->export_pairs,
+                     "write the pair images and H to DIR/<dataset>/ instead of evaluating");
+      app.add_option("--device", a->device, "deeplsd detector: device")->capture_default_str();
+      app.add_option("--weights", a->weights, "deeplsd detector: weights (.dlsd)");
+      app.add_flag("--no-hest", a->no_hest, "skip the homography-estimation metric");
+      app.add_flag("--no-vp", a->no_vp, "skip the VP metrics on York Urban folders");
+      app.add_flag("--lbd-on-image1", a->lbd_on_image1,
+                   "describe image-1 lines on image 1 (the reference describes both on image 0)");
+      app.add_flag("!--no-per-pair", a->per_pair, "leave per-pair results out of eval.json");
+      app.add_flag("--overwrite", a->overwrite, "replace existing output files");
+      app.add_flag("-q,--quiet", a->quiet, "no summary line on stderr");
+      return [a] { return run(*a); };
+    }};
+
+}  // namespace
+}  // namespace dlsd::cli
