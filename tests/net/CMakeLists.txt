@@ -4,3 +4,5 @@ dlsd_add_test(test_net_checkpoint SOURCES test_torch_checkpoint.cpp LIBS dlsd_ne
 # The fuzz test drives the internal unpickler and ZIP reader directly.
 target_include_directories(test_net_checkpoint PRIVATE ${PROJECT_SOURCE_DIR}/src/net)
 dlsd_add_test(test_net_checkpoint_slow SOURCES test_torch_checkpoint_slow.cpp LIBS dlsd_net LABELS net slow)
+# Runs build/deeplsd when it exists (skipped otherwise; no build dependency on the whole CLI).
+dlsd_add_test(test_net_cli_convert SOURCES test_cli_convert.cpp LIBS dlsd_net LABELS net)
