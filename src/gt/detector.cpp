@@ -16,20 +16,16 @@ Detector default_detector() {
     Image<float> f(img.width, img.height);
     for (int y = 0; y < img.height; ++y)
       for (int x = 0; x < img.width; ++x) f(x, y) = img(x, y);
-    lsd::Options o;
-    o.variant = lsd::Variant::Pytlsd;  // scale 0.8, sigma_scale 0.6, quant 2, ang_th 22.5, log_eps 0
-    o.scale = 0.8;
-    o.sigma_scale = 0.6;
-    o.density_th = 0.0;
+    // pytlsd's settings (scale 0.8, sigma_scale 0.6, no density refinement), but endpoints in
+    // the integer-pixel-centre convention: pytlsd's raw output sits +0.5 / scale px off in x and
+    // y (+0.625 at scale 0.8; backward gradient without IPOL's compensation, facts 4.4), which
+    // would shift every GT line off its image edge (docs/gt.md).
+    lsd::Options o = lsd::pytlsd_options();
+    o.coords = lsd::Coords::PixelCenter;
     const lsd::Result r = lsd::detect(ImageView<const float>(f.view()), o);
-    // pytlsd's backward 2x2 gradient sits at (x - 0.5, y - 0.5) of the detection grid and its
-    // output drops IPOL's compensation (facts 4.4 points 1 and 5), so every line comes out
-    // shifted by +0.5 / scale px in x and y (+0.625 px at scale 0.8; measured, docs/gt.md).
-    // We undo the shift so that the GT lines lie on the image edges.
-    const double c = 0.5 / o.scale;
     Segments s;
     s.reserve(r.lines.size());
-    for (const auto& d : r.lines) s.push_back({d.seg.x1 - c, d.seg.y1 - c, d.seg.x2 - c, d.seg.y2 - c});
+    for (const auto& d : r.lines) s.push_back(d.seg);
     return s;
   };
 }
