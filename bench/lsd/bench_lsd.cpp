@@ -1,11 +1,15 @@
-// bench_lsd [IMAGE...] [--reps N] [--threads T]: times dlsd::lsd (LSD 1.6 settings, a reused
-// Detector) against OpenCV's LSD with LSD_REFINE_ADV (the same settings and NFA validation)
-// on the same gray images, single-threaded, best of N runs each, and prints the ratio.
-// Default images: the Strecha 1536x1024 images of ../shared/data (first 8).
+// bench_lsd [IMAGE...] [--reps N] [--threads T] [--cpu-time]: times dlsd::lsd (LSD 1.6
+// settings, a reused Detector) against OpenCV's LSD with LSD_REFINE_ADV (the same settings and
+// NFA validation) on the same gray images in the same run, single-threaded, best of N runs
+// each, and prints the ratio. --cpu-time measures thread CPU time instead of wall time for the
+// single-threaded runs (use it on a loaded machine); the T-thread run is always wall time.
+// Default images: the first 8 Strecha images (1536x1024) of ../shared/data.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -19,18 +23,26 @@ namespace fs = std::filesystem;
 
 namespace {
 
-double now_ms() {
+double wall_ms() {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
 
+// CPU time of the calling thread: robust to other processes competing for the cores (the
+// single-threaded runs, ours and OpenCV's with setNumThreads(1), do all their work in it).
+double cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
+}
+
 template <class Fn>
-double best_ms(int reps, Fn&& fn) {
+double best_ms(int reps, bool cpu, Fn&& fn) {
   double best = 1e30;
   for (int i = 0; i < reps; ++i) {
-    const double t0 = now_ms();
+    const double t0 = cpu ? cpu_ms() : wall_ms();
     fn();
-    best = std::min(best, now_ms() - t0);
+    best = std::min(best, (cpu ? cpu_ms() : wall_ms()) - t0);
   }
   return best;
 }
@@ -51,11 +63,14 @@ std::vector<std::string> default_images() {
 int main(int argc, char** argv) {
   std::vector<std::string> images;
   int reps = 5, threads = 1;
+  bool cpu = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--reps") && i + 1 < argc)
       reps = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc)
       threads = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--cpu-time"))
+      cpu = true;
     else
       images.push_back(argv[i]);
   }
@@ -71,7 +86,7 @@ int main(int argc, char** argv) {
   dlsd::lsd::Detector det_mt(mt);
   auto cv_lsd = cv::createLineSegmentDetector(cv::LSD_REFINE_ADV);
   double sum_ours = 0, sum_mt = 0, sum_cv = 0;
-  std::printf("%-40s %9s %9s %9s %7s %7s %7s\n", "image", "ours ms", "oursMT ms", "opencv ms", "ratio",
+  std::printf("%-24s %9s %9s %9s %7s %7s %7s\n", "image", "ours ms", "oursMT ms", "opencv ms", "ratio",
               "n ours", "n cv");
   for (const std::string& path : images) {
     const cv::Mat g = cv::imread(path, cv::IMREAD_GRAYSCALE);
@@ -81,20 +96,22 @@ int main(int argc, char** argv) {
     }
     cv::Mat f;
     g.convertTo(f, CV_32F);
-    const dlsd::ImageView<const float> v(f.ptr<float>(), f.cols, f.rows, f.step1());
+    const dlsd::ImageView<const float> v(f.ptr<float>(), f.cols, f.rows, std::ptrdiff_t(f.step1()));
     dlsd::lsd::Result r;
-    const double t_ours = best_ms(reps, [&] { r = det.detect(v); });
-    const double t_mt = best_ms(reps, [&] { r = det_mt.detect(v); });
+    const double t_ours = best_ms(reps, cpu, [&] { r = det.detect(v); });
+    const double t_mt = threads > 1 ? best_ms(reps, false, [&] { r = det_mt.detect(v); }) : t_ours;
     std::vector<cv::Vec4f> cl;
-    const double t_cv = best_ms(reps, [&] { cv_lsd->detect(g, cl); });
+    const double t_cv = best_ms(reps, cpu, [&] { cv_lsd->detect(g, cl); });
     sum_ours += t_ours, sum_mt += t_mt, sum_cv += t_cv;
-    std::printf("%-40s %9.1f %9.1f %9.1f %7.2f %7zu %7zu\n", fs::path(path).filename().string().c_str(),
-                t_ours, t_mt, t_cv, t_cv / t_ours, r.lines.size(), cl.size());
+    const std::string name = fs::path(path).parent_path().parent_path().filename().string() + "/" +
+                             fs::path(path).filename().string();
+    std::printf("%-24s %9.1f %9.1f %9.1f %7.2f %7zu %7zu\n", name.c_str(), t_ours, t_mt, t_cv, t_cv / t_ours,
+                r.lines.size(), cl.size());
   }
   std::printf(
-      "total: ours %.1f ms, ours %d threads %.1f ms, OpenCV LSD_REFINE_ADV %.1f ms; speed-up %.2fx (1 "
-      "thread), "
-      "%.2fx (%d threads); backend %s\n",
-      sum_ours, threads, sum_mt, sum_cv, sum_cv / sum_ours, sum_cv / sum_mt, threads, dlsd::lsd::arch());
+      "%s time, best of %d. total: ours %.1f ms, ours with %d threads %.1f ms (wall), OpenCV LSD_REFINE_ADV "
+      "%.1f ms; speed-up %.2fx (1 thread), %.2fx (%d threads); implementation build: %s\n",
+      cpu ? "thread CPU" : "wall", reps, sum_ours, threads, sum_mt, sum_cv, sum_cv / sum_ours,
+      sum_cv / sum_mt, threads, dlsd::lsd::arch());
   return 0;
 }

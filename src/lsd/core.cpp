@@ -11,10 +11,11 @@ namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {
 
 // Endpoints and width in the requested convention (docs/lsd.md "Pixel conventions").
-Detection make_detection(const Rect& r, double log_nfa, const Options& opt, double scale) {
-  // Offset that maps the raw gradient-grid coordinate to pixel-centre coordinates of the
-  // sub-sampled image: the forward 2x2 window sits at +0.5, the backward one at -0.5.
-  const double to_center = opt.variant == Variant::Ipol16 ? 0.5 : -0.5;
+// `external`: the field is given per pixel, so raw coordinates are the field's own pixel-centre
+// coordinates; otherwise raw x is the position of a 2x2 window, whose centre sits at x + 0.5
+// (forward window, LSD 1.6) or x - 0.5 (backward window, pytlsd) in pixel-centre coordinates.
+Detection make_detection(const Rect& r, double log_nfa, const Options& opt, double scale, bool external) {
+  const double to_center = external ? 0.0 : opt.variant == Variant::Ipol16 ? 0.5 : -0.5;
   double pre = to_center, post = 0.0;
   if (opt.coords == Coords::PixelCorner) post = 0.5;
   if (opt.coords == Coords::Native && opt.variant == Variant::Pytlsd) pre = 0.0;
@@ -27,20 +28,38 @@ Detection make_detection(const Rect& r, double log_nfa, const Options& opt, doub
   return d;
 }
 
+constexpr std::size_t kPrefetch = 16;
+
+void prefetch_seed(const Field& f, const std::uint8_t* used, std::uint32_t idx) {
+  const std::size_t w = std::size_t(f.w), i = idx;
+  const std::size_t lo = i >= w + 1 ? i - w - 1 : 0;
+  for (std::size_t r = lo; r <= i + w - 1; r += w) {
+    __builtin_prefetch(used + r);
+    if (f.u) __builtin_prefetch(f.u + 2 * r), __builtin_prefetch(f.u + 2 * r + 4);
+  }
+  __builtin_prefetch(f.ang + i);
+}
+
 // Seeds in pseudo-order -> validated segments. `f` drives growing and rectangles, `nf` the NFA.
-Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, double scale) {
+Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, double scale, bool external) {
   const double prec = kPi * opt.ang_th / 180.0;
   const double p = opt.ang_th / 180.0;
   const double logNT = 5.0 * (std::log10(double(f.w)) + std::log10(double(f.h))) / 2.0 + std::log10(11.0);
   const int min_reg_size = int(-logNT / std::log10(p));
   const bool do_refine = opt.variant == Variant::Ipol16 && opt.density_th > 0;
-  pseudo_order(f, opt.n_bins, ws.bins, ws.counts, ws.list);
+  pseudo_order(f, opt.n_bins, ws.order, ws.list);
   const std::size_t n = std::size_t(f.w) * f.h;
-  ws.used.assign(n, kNotUsed);
+  ws.used.resize(n);
+  for (std::size_t i = 0; i < n; ++i) ws.used[i] = f.ang[i] == kNotDefD ? kNoAngle : kNotUsed;
   if (ws.reg.size() < n) ws.reg.resize(n);
   Result res;
   Rect rec{};
-  for (const std::uint32_t idx : ws.list) {
+  const std::size_t n_list = ws.list.size();
+  for (std::size_t li = 0; li < n_list; ++li) {
+    // Seeds come in pseudo-random image order: fetch a later seed's neighbourhood now, so
+    // that its cache misses overlap with this seed's work (speed only).
+    if (li + kPrefetch < n_list) prefetch_seed(f, ws.used.data(), ws.list[li + kPrefetch]);
+    const std::uint32_t idx = ws.list[li];
     if (ws.used[idx] != kNotUsed) continue;
     const int x = int(idx % std::uint32_t(f.w)), y = int(idx / std::uint32_t(f.w));
     int reg_size = 0;
@@ -52,7 +71,7 @@ Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, d
       continue;
     const double log_nfa = rect_improve(rec, nf, logNT, opt.log_eps);
     if (log_nfa <= opt.log_eps) continue;
-    res.lines.push_back(make_detection(rec, log_nfa, opt, scale));
+    res.lines.push_back(make_detection(rec, log_nfa, opt, scale, external));
   }
   return res;
 }
@@ -79,19 +98,20 @@ Result detect_classic(Workspace& ws, int w, int h, const Options& opt) {
     src = ws.scaled.data();
   }
   if (sw < 2 || sh < 2) return {};
-  gradient(src, sw, sh, opt.variant, grad_threshold(opt), ws.ang, ws.mag, thr);
-  const Field f{sw, sh, ws.ang.data(), ws.mag.data()};
-  return run(ws, f, f, opt, opt.scale);
+  gradient(src, sw, sh, opt.variant, grad_threshold(opt), ws.ang, ws.mag, &ws.unit, thr);
+  const Field f{sw, sh, ws.ang.data(), ws.mag.data(), ws.unit.data()};
+  return run(ws, f, f, opt, opt.scale, false);
 }
 
 Result detect_field(Workspace& ws, int w, int h, const Options& opt) {
   if (w < 2 || h < 2) return {};
-  const Field f{w, h, ws.ang.data(), ws.mag.data()};
-  if (!opt.grad_nfa) return run(ws, f, f, opt, 1.0);
+  const Field f{w, h, ws.ang.data(), ws.mag.data(), ws.unit.empty() ? nullptr : ws.unit.data()};
+  if (!opt.grad_nfa) return run(ws, f, f, opt, 1.0, true);
   // grad_nfa: the NFA counts alignment in the real image's gradient at scale 1 (facts 4.3).
-  gradient(ws.img.data(), w, h, opt.variant, grad_threshold(opt), ws.nang, ws.nmag, thread_count(opt));
+  gradient(ws.img.data(), w, h, opt.variant, grad_threshold(opt), ws.nang, ws.nmag, nullptr,
+           thread_count(opt));
   const Field nf{w, h, ws.nang.data(), ws.nmag.data()};
-  return run(ws, f, nf, opt, 1.0);
+  return run(ws, f, nf, opt, 1.0, true);
 }
 
 }  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

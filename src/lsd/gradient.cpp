@@ -1,7 +1,7 @@
 // Gradient and pseudo-ordering (IPOL 2012, sections 3.2 "Gradient computation" and 3.3
 // "Gradient pseudo-ordering"; pytlsd's variant in docs/deeplsd-facts.md 4.2 and 4.4).
+#include <algorithm>
 #include <cmath>
-#include <limits>
 
 #include "internal.hpp"
 #include "parallel.hpp"
@@ -9,35 +9,46 @@
 namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {
 
-// One row of the 2x2 gradient. (a, b) are the upper row pixels x and x+1 of the window,
+// One pixel of the 2x2 gradient. (a, b) are the upper row pixels x and x+1 of the window,
 // (c, d) the lower ones: gx = (b + d) - (a + c), gy = (c + d) - (a + b), |g| = |(gx, gy)| / 2.
 // Written with com1 = d - a and com2 = b - c as the published program does (same rounding).
 // The level-line angle is the gradient angle minus 90 degrees: atan2(gx, -gy) for LSD 1.6;
 // pytlsd negates both (atan2(-gx, gy)), which only flips the orientation (facts 4.4 item 2).
+// u (optional) receives the level-line unit vector (cos, sin) of the angle.
 inline void grad_px(double a, double b, double c, double d, bool flip, double threshold, double& ang,
-                    double& mag) {
+                    double& mag, double* u) {
   const double com1 = d - a, com2 = b - c;
-  const double gx = com1 + com2, gy = com1 - com2;
+  double gx = com1 + com2, gy = com1 - com2;
   const double norm = std::sqrt((gx * gx + gy * gy) / 4.0);
   mag = norm;
-  if (norm <= threshold)
+  if (norm <= threshold) {
     ang = kNotDefD;
-  else
-    ang = flip ? std::atan2(-gx, gy) : std::atan2(gx, -gy);
+    return;
+  }
+  if (flip) gx = -gx, gy = -gy;
+  ang = std::atan2(gx, -gy);
+  if (u) {
+    const double r = 2.0 * norm;
+    u[0] = -gy / r;
+    u[1] = gx / r;
+  }
 }
 
 }  // namespace
 
 void gradient(const double* img, int w, int h, Variant v, double threshold, std::vector<double>& ang,
-              std::vector<double>& mag, int threads) {
+              std::vector<double>& mag, std::vector<double>* unit, int threads) {
   const std::size_t n = std::size_t(w) * h;
   ang.resize(n);
   mag.resize(n);
+  if (unit) unit->resize(2 * n);
   const bool pyt = v == Variant::Pytlsd;
   parallel_bands(h, threads, [&](int y0, int y1) {
     for (int y = y0; y < y1; ++y) {
       double* ar = ang.data() + std::size_t(y) * w;
       double* mr = mag.data() + std::size_t(y) * w;
+      double* ur = unit ? unit->data() + 2 * std::size_t(y) * w : nullptr;
+      auto u_at = [ur](int x) { return ur ? ur + 2 * x : nullptr; };
       // Forward window (x..x+1, y..y+1) or backward window (x-1..x, y-1..y).
       const int yt = pyt ? y - 1 : y;
       if (yt < 0 || yt + 1 >= h) {
@@ -49,57 +60,56 @@ void gradient(const double* img, int w, int h, Variant v, double threshold, std:
       if (pyt) {
         ar[0] = kNotDefD, mr[0] = 0.0;
         for (int x = 1; x < w; ++x)
-          grad_px(r0[x - 1], r0[x], r1[x - 1], r1[x], true, threshold, ar[x], mr[x]);
+          grad_px(r0[x - 1], r0[x], r1[x - 1], r1[x], true, threshold, ar[x], mr[x], u_at(x));
       } else {
         for (int x = 0; x + 1 < w; ++x)
-          grad_px(r0[x], r0[x + 1], r1[x], r1[x + 1], false, threshold, ar[x], mr[x]);
+          grad_px(r0[x], r0[x + 1], r1[x], r1[x + 1], false, threshold, ar[x], mr[x], u_at(x));
         ar[w - 1] = kNotDefD, mr[w - 1] = 0.0;
       }
     }
   });
 }
 
-void pseudo_order(const Field& f, int n_bins, std::vector<std::uint16_t>& bins,
-                  std::vector<std::uint32_t>& counts, std::vector<std::uint32_t>& list) {
+void pseudo_order(const Field& f, int n_bins, OrderBuffers& b, std::vector<std::uint32_t>& list) {
   const int w = f.w, h = f.h;
   const std::size_t n = std::size_t(w) * h;
   double max_grad = 0;
   for (std::size_t i = 0; i < n; ++i) max_grad = std::max(max_grad, f.mag[i]);
-  constexpr std::uint16_t kSkip = std::numeric_limits<std::uint16_t>::max();
-  bins.resize(n);
-  counts.assign(std::size_t(n_bins) + 1, 0);
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      const std::size_t i = std::size_t(y) * w + x;
-      // The last row and column are never seeds (published bounds, kept by pytlsd: 4.4 item 8).
-      if (x >= w - 1 || y >= h - 1 || f.ang[i] == kNotDefD) {
-        bins[i] = kSkip;
-        continue;
-      }
-      unsigned b = 0;
+  // Pass 1 (row-major): candidates grouped by column, each column in increasing y. The last row
+  // and column are never seeds (published bounds, kept by pytlsd: facts 4.4 item 8).
+  b.col_start.assign(std::size_t(w) + 1, 0);
+  std::size_t total = 0;
+  for (int y = 0; y + 1 < h; ++y) {
+    const double* ar = f.ang + std::size_t(y) * w;
+    for (int x = 0; x + 1 < w; ++x)
+      if (ar[x] != kNotDefD) ++b.col_start[std::size_t(x) + 1], ++total;
+  }
+  for (int x = 0; x < w; ++x) b.col_start[std::size_t(x) + 1] += b.col_start[std::size_t(x)];
+  b.by_col.resize(total);
+  b.bin.resize(total);
+  b.bin_start.assign(std::size_t(n_bins) + 1, 0);
+  for (int y = 0; y + 1 < h; ++y) {
+    const std::size_t row = std::size_t(y) * w;
+    for (int x = 0; x + 1 < w; ++x) {
+      if (f.ang[row + x] == kNotDefD) continue;
+      unsigned bin = 0;
       if (max_grad > 0) {
-        const double q = f.mag[i] * double(n_bins) / max_grad;
-        b = q >= double(n_bins) ? unsigned(n_bins - 1) : unsigned(q);
-        if (b >= unsigned(n_bins)) b = unsigned(n_bins - 1);
+        const double q = f.mag[row + x] * double(n_bins) / max_grad;
+        bin = q >= double(n_bins - 1) ? unsigned(n_bins - 1) : unsigned(q);
       }
-      bins[i] = std::uint16_t(b);
-      ++counts[b];
+      // Bins counted from the top, so that the stable pass 2 emits the highest bin first.
+      const std::uint32_t key = std::uint32_t(n_bins - 1) - bin;
+      const std::uint32_t pos = b.col_start[std::size_t(x)]++;
+      b.by_col[pos] = std::uint32_t(row + x);
+      b.bin[pos] = std::uint16_t(key);
+      ++b.bin_start[key + 1];
     }
   }
-  // Start offset of each bin, highest bin first.
-  std::uint32_t off = 0;
-  for (int b = n_bins - 1; b >= 0; --b) {
-    const std::uint32_t c = counts[std::size_t(b)];
-    counts[std::size_t(b)] = off;
-    off += c;
-  }
-  list.resize(off);
-  // Column-major scatter: inside a bin, increasing x, then y (published insertion order).
-  for (int x = 0; x + 1 < w; ++x)
-    for (int y = 0; y + 1 < h; ++y) {
-      const std::size_t i = std::size_t(y) * w + x;
-      if (bins[i] != kSkip) list[counts[bins[i]]++] = std::uint32_t(i);
-    }
+  // Pass 2: stable counting sort by bin (highest first): inside a bin, increasing x then y, the
+  // insertion order of the published program.
+  for (int k = 0; k < n_bins; ++k) b.bin_start[std::size_t(k) + 1] += b.bin_start[std::size_t(k)];
+  list.resize(total);
+  for (std::size_t i = 0; i < total; ++i) list[b.bin_start[b.bin[i]]++] = b.by_col[i];
 }
 
 }  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

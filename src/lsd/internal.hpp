@@ -42,6 +42,9 @@ struct Field {
   int w = 0, h = 0;
   const double* ang = nullptr;
   const double* mag = nullptr;
+  // Optional level-line unit vectors (cos, sin), interleaved, for the defined pixels; they let
+  // region growing test alignment without trigonometry (region.cpp). Null: exact path only.
+  const double* u = nullptr;
   double angle(int x, int y) const { return ang[std::size_t(y) * w + x]; }
 };
 
@@ -66,17 +69,19 @@ void gaussian_sample(const double* in, int w, int h, double scale, double sigma_
 // --- gradient.cpp ----------------------------------------------------------------------------
 // 2x2 gradient: Ipol16 uses the forward window (NOTDEF on the last row/column), Pytlsd the
 // backward window (NOTDEF on row 0 and column 0). Angles with |g| <= threshold are NOTDEF.
+// unit (optional) receives the level-line unit vectors of the defined pixels.
 void gradient(const double* img, int w, int h, Variant v, double threshold, std::vector<double>& ang,
-              std::vector<double>& mag, int threads);
+              std::vector<double>& mag, std::vector<double>* unit, int threads);
 
 // Pseudo-ordering: indices y*w+x of the pixels with a defined angle and x < w-1, y < h-1,
 // by decreasing bin of magnitude (n_bins bins up to the maximum), inside a bin by increasing x,
 // then y (the order of the published code).
-void pseudo_order(const Field& f, int n_bins, std::vector<std::uint16_t>& bins,
-                  std::vector<std::uint32_t>& counts, std::vector<std::uint32_t>& list);
+void pseudo_order(const Field& f, int n_bins, OrderBuffers& bufs, std::vector<std::uint32_t>& list);
 
 // --- region.cpp ------------------------------------------------------------------------------
-inline constexpr std::uint8_t kNotUsed = 0, kUsed = 1;
+// States of the `used` image. kNoAngle marks NOTDEF pixels up front so that region growing
+// rejects them (and used ones) from this byte alone.
+inline constexpr std::uint8_t kNotUsed = 0, kUsed = 1, kNoAngle = 2;
 
 // Grows the region of (x, y): 8-connected pixels aligned with the running mean angle.
 void region_grow(int x, int y, const Field& f, std::vector<Pt>& reg, int& reg_size, double& reg_angle,

@@ -71,6 +71,24 @@ void to_double(ImageView<const T> im, std::vector<double>& out, const char* what
   if (!finite) fail(ErrorKind::Input, std::string("lsd: ") + what + " contains NaN or infinity");
 }
 
+// Level-line unit vectors of an external angle field, for the trigonometry-free region growing
+// (region.cpp). Its test equals the published one only for angles in [-pi, 2pi] (the wrap of
+// isaligned); any other value selects the exact path (empty ws.unit).
+void unit_vectors(Workspace& ws) {
+  const std::size_t n = ws.ang.size();
+  ws.unit.resize(2 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = ws.ang[i];
+    if (a == double(kNotDef)) continue;
+    if (!(a >= -3.14159265358979323846 && a <= 2 * 3.14159265358979323846)) {
+      ws.unit.clear();
+      return;
+    }
+    ws.unit[2 * i] = std::cos(a);
+    ws.unit[2 * i + 1] = std::sin(a);
+  }
+}
+
 std::string size_str(int w, int h) {
   return std::to_string(w) + "x" + std::to_string(h);
 }
@@ -90,6 +108,7 @@ Result detect_on_field(Workspace& ws, ImageView<const float> image, const Gradie
   to_double(gf.angle, ws.ang, "gradient angle");
   for (const double m : ws.mag)
     if (m < 0) fail(ErrorKind::Input, "lsd: gradient magnitude has a negative value");
+  unit_vectors(ws);
   if (opt.grad_nfa) to_double(image, ws.img, "image");
   return field(ws, w, h, opt);
 }

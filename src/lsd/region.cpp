@@ -81,16 +81,14 @@ bool reduce_radius(std::vector<Pt>& reg, int& reg_size, const Field& f, double r
 
 }  // namespace
 
-void region_grow(int x, int y, const Field& f, std::vector<Pt>& reg, int& reg_size, double& reg_angle,
-                 std::uint8_t* used, double prec) {
+namespace {
+
+// Region growing with the exact published test: the mean angle atan2(sum sin, sum cos) after
+// every addition, compared with each candidate's angle (used when no unit vectors exist).
+void grow_exact(const Field& f, std::vector<Pt>& reg, int& reg_size, double& reg_angle, std::uint8_t* used,
+                double prec) {
   const int w = f.w, h = f.h;
-  reg_size = 1;
-  reg[0] = {x, y};
-  reg_angle = f.angle(x, y);
   double sumdx = std::cos(reg_angle), sumdy = std::sin(reg_angle);
-  used[std::size_t(y) * w + x] = kUsed;
-  // Neighbours in the published order (xx outer, yy inner): the mean angle is updated after
-  // each addition, so the order decides borderline memberships.
   for (int i = 0; i < reg_size; ++i) {
     const int px = reg[std::size_t(i)].x, py = reg[std::size_t(i)].y;
     for (int xx = px - 1; xx <= px + 1; ++xx) {
@@ -98,7 +96,7 @@ void region_grow(int x, int y, const Field& f, std::vector<Pt>& reg, int& reg_si
       for (int yy = py - 1; yy <= py + 1; ++yy) {
         if (yy < 0 || yy >= h) continue;
         const std::size_t k = std::size_t(yy) * w + xx;
-        if (used[k] == kUsed) continue;
+        if (used[k] != kNotUsed) continue;
         const double a = f.ang[k];
         if (!aligned(a, reg_angle, prec)) continue;
         used[k] = kUsed;
@@ -109,6 +107,68 @@ void region_grow(int x, int y, const Field& f, std::vector<Pt>& reg, int& reg_si
       }
     }
   }
+}
+
+// Same decisions without trigonometry: with S = (sum cos, sum sin) and the candidate's unit
+// vector u, the angle between them is within prec (< pi/2) iff dot(S,u) > 0 and
+// |cross(S,u)| <= dot(S,u) tan(prec). Only when that is within a relative 1e-9 of the border
+// is the published test evaluated (with atan2 of the current sums), so the decisions are the
+// published ones; the sums use u instead of (cos a, sin a), equal to the last bit or two.
+void grow_fast(const Field& f, std::vector<Pt>& reg, int& reg_size, double& reg_angle, std::uint8_t* used,
+               double prec) {
+  const int w = f.w, h = f.h;
+  const double tp = std::tan(prec);
+  const std::size_t k0 = std::size_t(reg[0].y) * w + reg[0].x;
+  double sx = f.u[2 * k0], sy = f.u[2 * k0 + 1];
+  double theta = reg_angle;  // the published mean angle, valid when !stale
+  bool stale = false;
+  for (int i = 0; i < reg_size; ++i) {
+    const int px = reg[std::size_t(i)].x, py = reg[std::size_t(i)].y;
+    for (int xx = px - 1; xx <= px + 1; ++xx) {
+      if (xx < 0 || xx >= w) continue;
+      for (int yy = py - 1; yy <= py + 1; ++yy) {
+        if (yy < 0 || yy >= h) continue;
+        const std::size_t k = std::size_t(yy) * w + xx;
+        if (used[k] != kNotUsed) continue;
+        const double ux = f.u[2 * k], uy = f.u[2 * k + 1];
+        const double dot = sx * ux + sy * uy, cr = sx * uy - sy * ux;
+        const double tol = 1e-9 * (std::fabs(sx) + std::fabs(sy));
+        const double lhs = std::fabs(cr) - dot * tp;
+        bool ok;
+        if (dot < -tol)
+          ok = false;
+        else if (dot > tol && std::fabs(lhs) > tol * (1.0 + tp))
+          ok = lhs < 0;
+        else {
+          if (stale) theta = std::atan2(sy, sx), stale = false;
+          ok = aligned(f.ang[k], theta, prec);
+        }
+        if (!ok) continue;
+        used[k] = kUsed;
+        reg[std::size_t(reg_size++)] = {xx, yy};
+        sx += ux;
+        sy += uy;
+        stale = true;
+      }
+    }
+  }
+  reg_angle = stale ? std::atan2(sy, sx) : theta;
+}
+
+}  // namespace
+
+void region_grow(int x, int y, const Field& f, std::vector<Pt>& reg, int& reg_size, double& reg_angle,
+                 std::uint8_t* used, double prec) {
+  reg_size = 1;
+  reg[0] = {x, y};
+  reg_angle = f.angle(x, y);
+  used[std::size_t(y) * f.w + x] = kUsed;
+  // Neighbours in the published order (xx outer, yy inner): the mean angle is updated after
+  // each addition, so the order decides borderline memberships.
+  if (f.u && prec < 1.4)
+    grow_fast(f, reg, reg_size, reg_angle, used, prec);
+  else
+    grow_exact(f, reg, reg_size, reg_angle, used, prec);
 }
 
 void region2rect(const Pt* reg, int reg_size, const Field& f, double reg_angle, double prec, double p,

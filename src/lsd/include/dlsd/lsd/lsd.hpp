@@ -73,6 +73,14 @@ struct GradientField {
 // Classic detection on a gray image (values 0..255 as in the references).
 Result detect(ImageView<const float> image, const Options& opt = {});
 Result detect(ImageView<const std::uint8_t> image, const Options& opt = {});
+// Exact-match forwarders for mutable views (ImageView's converting constructor is unconstrained,
+// so a mutable view would otherwise match both overloads above).
+inline Result detect(ImageView<float> image, const Options& opt = {}) {
+  return detect(ImageView<const float>(image), opt);
+}
+inline Result detect(ImageView<std::uint8_t> image, const Options& opt = {}) {
+  return detect(ImageView<const std::uint8_t>(image), opt);
+}
 
 // DeepLSD mode: region growing on `field`; `image` is only read when opt.grad_nfa is true
 // (it may be empty otherwise). The field must have the image's size and is used at scale 1
