@@ -151,16 +151,25 @@ Tensor to_tensor(const std::string& name, const PyObj& t, const Archive& a, cons
                                " bytes, fewer than its " + std::to_string(st.i) + " elements");
   Tensor out{name, t.sizes, {}};
   // Highest element index reached through the strides must lie inside the storage.
+  if (t.i < 0 || t.i > st.i)
+    fail(ErrorKind::Input,
+         src + ": tensor '" + name + "' has storage offset " + std::to_string(t.i) + " outside its storage");
   int64_t numel = 1, last = t.i;
   for (size_t d = 0; d < t.sizes.size(); ++d) {
     if (t.sizes[d] < 0 || t.sizes[d] > (int64_t(1) << 32) || t.strides[d] < 0 ||
         t.strides[d] > (int64_t(1) << 40))
       fail(ErrorKind::Input, src + ": tensor '" + name + "' has a bad size or stride");
+    if (t.sizes[d] > 0 && numel > (int64_t(1) << 34) / t.sizes[d])
+      fail(ErrorKind::Input, src + ": tensor '" + name + "' is absurdly large");
     numel *= t.sizes[d];
-    if (numel > (int64_t(1) << 34)) fail(ErrorKind::Input, src + ": tensor '" + name + "' is absurdly large");
-    if (t.sizes[d] > 0) last += (t.sizes[d] - 1) * t.strides[d];
+    // last += (size - 1) * stride, refusing anything that would pass the storage (or overflow).
+    if (t.sizes[d] > 0 && t.strides[d] > 0) {
+      if (t.sizes[d] - 1 > (st.i - last) / t.strides[d])
+        fail(ErrorKind::Input, src + ": tensor '" + name + "' reaches past the end of its storage");
+      last += (t.sizes[d] - 1) * t.strides[d];
+    }
   }
-  if (t.i < 0 || (numel > 0 && last >= st.i))
+  if (numel > 0 && last >= st.i)
     fail(ErrorKind::Input, src + ": tensor '" + name + "' reaches past the end of its storage");
   out.data.resize(size_t(numel));
   // Strided gather in row-major order (state_dict tensors are contiguous, but views need not be).

@@ -227,9 +227,9 @@ Weights parse_weights(std::span<const uint8_t> bytes, const std::string& src, We
       if (dim < 0 || dim > (int64_t(1) << 32))
         fail(ErrorKind::Input, src + ": tensor '" + t.name + "' has dimension " + std::to_string(dim));
       t.shape.push_back(dim);
-      numel *= dim;
-      if (numel > int64_t(1) << 34)
+      if (dim > 0 && numel > (int64_t(1) << 34) / dim)  // checked before multiplying: no overflow
         fail(ErrorKind::Input, src + ": tensor '" + t.name + "' is absurdly large");
+      numel *= dim;
     }
     const uint64_t off = r.get<uint64_t>("a data offset");
     const uint64_t nbytes = uint64_t(numel) * esize;
