@@ -88,7 +88,10 @@ void aggregate_band(const std::vector<Segments>& segs, const std::vector<Homogra
     const std::size_t o = std::size_t(y0) * w + k;
     out.count.data()[o] = std::uint8_t(std::min<std::size_t>(b.vdf.size(), 255));
     out.hits.data()[o] = std::uint8_t(std::min(hits, 255));
-    out.df.data()[o] = b.vdf.empty() ? opt.max_dist : median(b.vdf);
+    // Fast path: when more than half of the values are "far" (= max_dist, the largest
+    // possible), both middle values are max_dist and so is the median.
+    const std::size_t nfar = b.vdf.size() - b.vaf.size();
+    out.df.data()[o] = b.vdf.empty() || 2 * nfar > b.vdf.size() ? opt.max_dist : median(b.vdf);
     out.af.data()[o] = circular_median(b.vaf);
   }
 }

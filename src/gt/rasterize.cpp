@@ -16,8 +16,8 @@ constexpr double kPi = std::numbers::pi;
 
 // Segment prepared for fast point queries.
 struct Prep {
-  double ax, ay, dx, dy, inv_len2;  // inv_len2 = 0 for a degenerate (point) segment
-  double ux, uy, len;               // unit direction (1, 0 when degenerate), length
+  double ax, ay, dx, dy, len2, inv_len2;  // inv_len2 = 0 for a degenerate (point) segment
+  double ux, uy, len;                     // unit direction (1, 0 when degenerate), length
 };
 
 Prep prepare(const Segment& s) {
@@ -27,6 +27,7 @@ Prep prepare(const Segment& s) {
   p.dx = s.x2 - s.x1;
   p.dy = s.y2 - s.y1;
   const double l2 = p.dx * p.dx + p.dy * p.dy;
+  p.len2 = l2;
   p.len = std::sqrt(l2);
   p.inv_len2 = l2 > 0 ? 1.0 / l2 : 0.0;
   p.ux = p.len > 0 ? p.dx / p.len : 1.0;
@@ -143,8 +144,20 @@ void rasterize_rows(const Segments& segs, int width, int height, int y0, int y1,
       const int xb = std::min(width - 1, int(std::floor(std::min(xhi, double(width)) + 1e-9)));
       double* brow = best.data() + std::size_t(y - y0) * width;
       std::int32_t* irow = idx.data() + std::size_t(y - y0) * width;
+      // Same distance as dist2(), split by the side of the projection (no clamp per pixel).
+      const double qy = y - s.ay, tq = qy * s.dy, cq = qy * s.dx, ey = qy - s.dy;
       for (int x = xa; x <= xb; ++x) {
-        const double d2 = dist2(s, x, y, nullptr);
+        const double px = x - s.ax, tn = px * s.dx + tq;
+        double d2;
+        if (tn <= 0 || s.inv_len2 == 0) {
+          d2 = px * px + qy * qy;
+        } else if (tn >= s.len2) {
+          const double ex = px - s.dx;
+          d2 = ex * ex + ey * ey;
+        } else {
+          const double cr = px * s.dy - cq;
+          d2 = cr * cr * s.inv_len2;
+        }
         if (d2 < brow[x]) {  // strict: the first segment wins ties (reference)
           brow[x] = d2;
           irow[x] = std::int32_t(i);
@@ -172,6 +185,8 @@ void rasterize_rows(const Segments& segs, int width, int height, int y0, int y1,
         const Prep& s = prep[i];
         double t;
         dist2(s, x, y, &t);
+        // Beside the segment the offset is perpendicular to it: the angles agree, skip atan2.
+        if (t > 0 && t < 1) continue;
         const double ox = s.ax + t * s.dx - x, oy = s.ay + t * s.dy - y;
         af[k] = angle_mod_pi(std::atan2(oy, ox) + kPi / 2);
       }

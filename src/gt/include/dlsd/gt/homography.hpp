@@ -6,7 +6,7 @@
 // convention of cv::warpPerspective(src, H).
 #pragma once
 
-#include <Eigen/Core>
+#include <Eigen/Dense>  // Homography::inverse() for users
 #include <cstdint>
 #include <random>
 
