@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -21,16 +22,31 @@ using namespace dlsd;
 
 namespace {
 
-double median_ms(int n, const std::function<void()>& f) {
+double cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return 1e3 * double(ts.tv_sec) + 1e-6 * double(ts.tv_nsec);
+}
+
+// Median wall time, and the median process CPU time (all threads) of the same calls: on a
+// loaded machine the CPU time is the load-independent measure.
+struct Timing {
+  double wall = 0, cpu = 0;
+};
+
+Timing median_ms(int n, const std::function<void()>& f) {
   f();  // warm-up
-  std::vector<double> t;
+  std::vector<double> t, c;
   for (int i = 0; i < n; ++i) {
+    const double c0 = cpu_ms();
     const auto a = std::chrono::steady_clock::now();
     f();
     t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
+    c.push_back(cpu_ms() - c0);
   }
   std::sort(t.begin(), t.end());
-  return t[t.size() / 2];
+  std::sort(c.begin(), c.end());
+  return {t[t.size() / 2], c[c.size() / 2]};
 }
 
 struct Scene {
@@ -85,10 +101,16 @@ int main(int argc, char** argv) {
     if (york(id, &s)) scenes.push_back(std::move(s));
   }
   std::printf("median of %d calls (ms); paper: 154 ms without VPs, 542 ms with (goal < 50 / 100 ms)\n", n);
-  std::printf("%-26s %5s | %9s %9s %6s | %9s %9s %6s | %s\n", "scene", "lines", "noVP 1t", "noVP 2t", "x",
-              "VP 1t", "VP 2t", "x", "VP detection alone 1t");
+  std::printf("wall ms, with the CPU ms of all threads in brackets (the load-independent measure)\n");
+  std::printf("%-24s %5s | %17s %17s %5s | %17s %17s %5s | %s\n", "scene", "lines", "noVP 1t", "noVP 2t", "x",
+              "VP 1t", "VP 2t", "x", "VP detection 1t");
+  auto cell = [](const Timing& x) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%7.1f (%7.1f)", x.wall, x.cpu);
+    return std::string(b);
+  };
   for (const Scene& s : scenes) {
-    double t[2][2];
+    Timing t[2][2];
     for (int vp = 0; vp < 2; ++vp)
       for (int th = 0; th < 2; ++th) {
         refine::Options o = refine::Options::line_refiner();
@@ -96,9 +118,10 @@ int main(int argc, char** argv) {
         o.num_threads = th + 1;
         t[vp][th] = median_ms(n, [&] { (void)refine::refine(s.df.view(), s.af.view(), s.in, o); });
       }
-    const double det = median_ms(n, [&] { (void)refine::detect_vps(s.in, {}); });
-    std::printf("%-26s %5zu | %9.1f %9.1f %6.2f | %9.1f %9.1f %6.2f | %.1f\n", s.name.c_str(), s.in.size(),
-                t[0][0], t[0][1], t[0][0] / t[0][1], t[1][0], t[1][1], t[1][0] / t[1][1], det);
+    const Timing det = median_ms(n, [&] { (void)refine::detect_vps(s.in, {}); });
+    std::printf("%-24s %5zu | %s %s %5.2f | %s %s %5.2f | %s\n", s.name.c_str(), s.in.size(),
+                cell(t[0][0]).c_str(), cell(t[0][1]).c_str(), t[0][0].wall / t[0][1].wall,
+                cell(t[1][0]).c_str(), cell(t[1][1]).c_str(), t[1][0].wall / t[1][1].wall, cell(det).c_str());
   }
   return 0;
 }

@@ -1,6 +1,7 @@
 // Alternating line / VP refinement (facts 7.3-7.5), one small Ceres problem per segment.
 #include "dlsd/refine/refine.hpp"
 
+#include <Eigen/Dense>
 #include <atomic>
 #include <cmath>
 #include <exception>
@@ -89,19 +90,93 @@ ceres::Solver::Options solver_options(int max_iterations) {
   return so;
 }
 
+// Levenberg-Marquardt for one 2-parameter block, following Ceres' trust-region minimizer with
+// its LM strategy and default options (Jacobi scaling fixed at the start, radius 1e4, step
+// accepted when the relative decrease > 1e-3, radius / max(1/3, 1 - (2 rho - 1)^3) on success,
+// radius / mu with mu doubling on failure; function 1e-6 (relative), gradient 1e-10 and parameter
+// 1e-8 tolerances), without a Ceres Problem per segment: the same iterates as ceres::Solve up to
+// rounding, at a fraction of the set-up cost. Returns the number of iterations Ceres would report.
+long solve_lm(const LineCost& cost, double* x, int max_iterations) {
+  using Mat = Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor, 21 + 2, 2>;
+  using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 21 + 2, 1>;
+  const int m = cost.num_residuals();
+  Vec f(m), fnew(m);
+  Mat J(m, 2);
+  double* jac[] = {J.data()};
+  auto eval = [&](const double* xx, Vec& r, bool with_j) {
+    const double* pp[] = {xx};
+    return cost.Evaluate(pp, r.data(), with_j ? jac : nullptr);
+  };
+  if (!eval(x, f, true)) return 1;
+  double c = 0.5 * f.squaredNorm();
+  const Eigen::Vector2d scale = (1.0 + J.colwise().norm().array()).inverse().matrix().transpose();
+  Eigen::Vector2d g = J.transpose() * f;  // gradient in the original parameters
+  if (g.lpNorm<Eigen::Infinity>() <= 1e-10) return 1;
+  double radius = 1e4, mu = 2.0;
+  long iterations = 1;
+  for (int it = 0; it < max_iterations; ++it) {
+    ++iterations;
+    const Mat Js = J * scale.asDiagonal();
+    // min |Js d + f|^2 + |D d|^2 / radius, D^2 = clamp(diag(Js^T Js)), via QR of the stacked system.
+    Eigen::Matrix<double, Eigen::Dynamic, 2, 0, 23, 2> A(m + 2, 2);
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 23, 1> b(m + 2);
+    A.topRows(m) = Js;
+    b.head(m) = -f;
+    for (int k = 0; k < 2; ++k) {
+      const double dg = std::clamp(Js.col(k).squaredNorm(), 1e-6, 1e32);
+      A.row(m + k).setZero();
+      A(m + k, k) = std::sqrt(dg / radius);
+      b(m + k) = 0;
+    }
+    const Eigen::Vector2d step_s = A.householderQr().solve(b);
+    const Eigen::Vector2d dx = scale.cwiseProduct(step_s);
+    const Vec model = Js * step_s;
+    const double model_change = -model.dot(f + 0.5 * model);
+    const Eigen::Map<Eigen::Vector2d> xv(x);
+    const double xnorm = xv.norm();
+    if (dx.norm() <= 1e-8 * (xnorm + 1e-8)) break;  // parameter tolerance
+    const Eigen::Vector2d xn = xv + dx;
+    if (!eval(xn.data(), fnew, false)) {
+      radius /= mu, mu *= 2;
+      continue;
+    }
+    const double cn = 0.5 * fnew.squaredNorm();
+    if (std::abs(c - cn) <= 1e-6 * c) break;  // function tolerance
+    const double rho = (c - cn) / model_change;
+    if (model_change > 0 && rho > 1e-3) {
+      x[0] = xn[0], x[1] = xn[1];
+      if (!eval(x, f, true)) break;
+      c = 0.5 * f.squaredNorm();
+      g = J.transpose() * f;
+      const double t = 2 * rho - 1;
+      radius = std::min(1e16, radius / std::max(1.0 / 3.0, 1.0 - t * t * t));
+      mu = 2;
+      if (g.lpNorm<Eigen::Infinity>() <= 1e-10) break;  // gradient tolerance
+    } else {
+      radius /= mu, mu *= 2;
+      if (radius < 1e-32) break;
+    }
+  }
+  return iterations;
+}
+
 // One 2-DOF solve (facts 7.3): centre and length from `cur`, theta from theta0, d from 0.
 Segment solve_line(const Fields& f, const Segment& cur, double theta0, const Vp* vp, const Options& o,
                    const ceres::Solver::Options& so, long* iterations) {
   const double cx = 0.5 * (cur.x1 + cur.x2), cy = 0.5 * (cur.y1 + cur.y2), len = cur.length();
   double x[2] = {0.0, theta0};
   LineCost cost(f, cx, cy, len, o.lambda_df, o.lambda_angle, o.lambda_vp, vp);
-  ceres::Problem::Options po;
-  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(po);
-  problem.AddResidualBlock(&cost, nullptr, x);
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  *iterations = long(summary.iterations.size());
+  if (o.solver == LineSolver::Builtin) {
+    *iterations = solve_lm(cost, x, so.max_num_iterations);
+  } else {
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(po);
+    problem.AddResidualBlock(&cost, nullptr, x);
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    *iterations = long(summary.iterations.size());
+  }
   const double ux = std::cos(x[1]), uy = std::sin(x[1]);
   const double mx = cx - x[0] * uy, my = cy + x[0] * ux, h = 0.5 * len;
   // The reference writes c' + (L/2) u first; we keep the input's endpoint order instead.

@@ -22,6 +22,11 @@
 
 namespace dlsd::refine {
 
+// How each segment's 2-parameter problem is solved. Both run Levenberg-Marquardt with Ceres'
+// defaults (facts 7.4); Builtin replays Ceres' iteration without building a ceres::Problem per
+// segment (several times faster), Ceres calls ceres::Solve (DENSE_QR) exactly like the reference.
+enum class LineSolver { Builtin, Ceres };
+
 struct Options {
   double lambda_df = 1.0;         // lambda_D
   double lambda_angle = 1.0;      // lambda_A (the reference's lambda_grad)
@@ -36,6 +41,7 @@ struct Options {
   // The reference weighs every member line of VP i by the length of line number i (facts 7.5
   // QUIRK). false: each member by its own length (our default); true: reproduce the reference.
   bool reference_vp_weights = false;
+  LineSolver solver = LineSolver::Builtin;
   int num_threads = 2;  // 0 = hardware concurrency
   VpOptions vp;         // initial VP detection (threshold is overwritten by vp_threshold)
 
