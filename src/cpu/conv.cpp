@@ -127,7 +127,7 @@ void conv3x3_forward(const float* x, Shape xs, const float* w, const float* bias
                      Workspace& ws, const Epilogue& ep) {
   ws.threads = std::max(1, ws.threads);
   if (!ws.force_gemm && detail::has_avx512()) {
-    if (ws.winograd_min_pixels > 0 && xs.plane() >= ws.winograd_min_pixels)
+    if (ws.winograd_min_pixels > 0 && std::size_t(xs.n) * xs.plane() >= ws.winograd_min_pixels)
       detail::conv3x3_winograd(x, xs, w, bias, cout, y, ep, ws);
     else
       detail::conv3x3_direct(x, xs, w, bias, cout, y, ep, ws);
@@ -142,7 +142,11 @@ void conv3x3_backward(const float* x, Shape xs, const float* w, int cout, const 
   const std::size_t hw = xs.plane();
   const Shape ys{xs.n, cout, xs.h, xs.w};
   if (db) sum_planes(dy, ys, db, ws.threads);
-  if (dw) {
+  const bool wino = !ws.force_gemm && detail::has_avx512() && ws.winograd_min_pixels > 0 &&
+                    std::size_t(xs.n) * hw >= ws.winograd_min_pixels;
+  if (dw && wino) {
+    detail::conv3x3_winograd_dweight(x, xs, cout, dy, dw, ws);
+  } else if (dw) {
     // dW = sum over bands of dy_band [Cout x P] * col_band^T [P x K]; one partial sum per thread.
     single_threaded_blas();
     const Bands B = bands(xs);
@@ -178,8 +182,7 @@ void conv3x3_backward(const float* x, Shape xs, const float* w, int cout, const 
       for (int ci = 0; ci < xs.c; ++ci)
         for (int t = 0; t < 9; ++t)
           ws.wt[(std::size_t(ci) * cout + co) * 9 + t] = w[(std::size_t(co) * xs.c + ci) * 9 + 8 - t];
-    const std::vector<float> wt = ws.wt;  // conv3x3_forward may reuse ws buffers
-    conv3x3_forward(dy, ys, wt.data(), nullptr, xs.c, dx, ws);
+    conv3x3_forward(dy, ys, ws.wt.data(), nullptr, xs.c, dx, ws);  // no conv path touches ws.wt
   }
 }
 

@@ -21,6 +21,24 @@ bool has_avx512() {
   return __builtin_cpu_supports("avx512f");
 }
 
+void pad_image(const float* x, int c, int h, int w, float* xp, int hp, int wp, int threads) {
+  const std::size_t plane_p = std::size_t(hp) * std::size_t(wp), hw = std::size_t(h) * std::size_t(w);
+  parallel_for(threads, std::size_t(c), plane_p, [&](std::size_t b, std::size_t e) {
+    for (std::size_t ci = b; ci < e; ++ci) {
+      float* p = xp + ci * plane_p;
+      std::memset(p, 0, sizeof(float) * std::size_t(wp));  // top border row
+      for (int r = 0; r < h; ++r) {
+        float* row = p + std::size_t(r + 1) * std::size_t(wp);
+        row[0] = 0.f;
+        std::memcpy(row + 1, x + ci * hw + std::size_t(r) * std::size_t(w), sizeof(float) * std::size_t(w));
+        std::memset(row + 1 + w, 0, sizeof(float) * std::size_t(wp - 1 - w));
+      }
+      std::memset(p + std::size_t(h + 1) * std::size_t(wp), 0,
+                  sizeof(float) * std::size_t(hp - h - 1) * std::size_t(wp));
+    }
+  });
+}
+
 namespace {
 
 struct Geometry {
@@ -96,19 +114,7 @@ void run(const float* x, Shape xs, const float* w, const float* bias, int cout, 
   for (int n = 0; n < xs.n; ++n) {
     const float* xn = x + std::size_t(n) * xs.c * hw;
     float* xp = ws.xpad.data();
-    parallel_for(ws.threads, std::size_t(xs.c), g.plane_p, [&](std::size_t b, std::size_t e) {
-      for (std::size_t ci = b; ci < e; ++ci) {
-        float* p = xp + ci * g.plane_p;
-        std::memset(p, 0, sizeof(float) * std::size_t(wp));
-        std::memset(p + std::size_t(xs.h + 1) * wp, 0, sizeof(float) * std::size_t(wp));
-        for (int r = 0; r < xs.h; ++r) {
-          float* row = p + std::size_t(r + 1) * wp;
-          row[0] = 0.f;
-          std::memcpy(row + 1, xn + ci * hw + std::size_t(r) * xs.w, sizeof(float) * std::size_t(xs.w));
-          std::memset(row + 1 + xs.w, 0, sizeof(float) * std::size_t(wp - 1 - xs.w));
-        }
-      }
-    });
+    pad_image(xn, xs.c, xs.h, xs.w, xp, xs.h + 2, wp, ws.threads);
     float* yn = y + std::size_t(n) * cout * hw;
     const std::size_t items = std::size_t(ncob) * std::size_t(xs.h);
     const std::size_t cost = std::size_t(xs.c) * 9 * CB * std::size_t(wp);

@@ -7,9 +7,11 @@
 // GCC 12 flags the intentionally undefined lanes inside avx512fintrin.h (a known false positive).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #pragma GCC diagnostic ignored "-Wuninitialized"
+#include <cblas.h>
 #include <immintrin.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <cstring>
 
 #include "conv_direct.hpp"
@@ -78,8 +80,9 @@ __attribute__((target("avx512f"))) Lanes lanes(const Plan& P, std::size_t t0) {
   return {_mm512_load_si512(in_off), _mm512_load_si512(oy), _mm512_load_si512(ox), valid};
 }
 
+// V[t][ci][16 g + lane] for one vector of tiles; `ld` = floats per V row (tiles per chunk).
 __attribute__((target("avx512f"))) void input_transform(const Plan& P, const float* xpad, const Lanes& L,
-                                                        int g, float* V) {
+                                                        int g, float* V, int ld = kTC) {
   for (int ci = 0; ci < P.cin; ++ci) {
     const float* base = xpad + std::size_t(ci) * P.plane_p;
     __m512 tmp[6][6];
@@ -95,7 +98,8 @@ __attribute__((target("avx512f"))) void input_transform(const Plan& P, const flo
       __m512 o[6];
       bt6(tmp[i], o);
       for (int j = 0; j < 6; ++j)
-        _mm512_store_ps(V + ((std::size_t(i * 6 + j) * P.cin + ci) * kTC + 16 * g), o[j]);
+        _mm512_store_ps(V + ((std::size_t(i * 6 + j) * P.cin + ci) * std::size_t(ld) + 16 * std::size_t(g)),
+                        o[j]);
     }
   }
 }
@@ -170,29 +174,44 @@ __attribute__((target("avx512f"))) void output_transform(const Plan& P, const fl
   }
 }
 
-// U[t][cob][ci][CB] = (G g G^T)[t] for each (co, ci), zero for padded channels.
-void transform_weights(const Plan& P, const float* w, std::vector<float>& U) {
-  static constexpr double G[6][3] = {{1.0 / 4, 0, 0},
-                                     {-1.0 / 6, -1.0 / 6, -1.0 / 6},
-                                     {-1.0 / 6, 1.0 / 6, -1.0 / 6},
-                                     {1.0 / 24, 1.0 / 12, 1.0 / 6},
-                                     {1.0 / 24, -1.0 / 12, 1.0 / 6},
-                                     {0, 0, 1}};
+// u = G g for 3 values (points 0, 1, -1, 2, -2, inf).
+inline void g6(float g0, float g1, float g2, float u[6]) {
+  const float a = g0 + g2, b = g0 / 24.f + g2 / 6.f;
+  u[0] = g0 / 4.f;
+  u[1] = -(a + g1) / 6.f;
+  u[2] = -(a - g1) / 6.f;
+  u[3] = b + g1 / 12.f;
+  u[4] = b - g1 / 12.f;
+  u[5] = g2;
+}
+
+// U[t][cob][ci][CB] = (G g G^T)[t] for each (co, ci), zero for padded channels. Runs on every
+// call (weights change every training step), so it is kept cheap: two separable passes.
+void transform_weights(const Plan& P, const float* w, std::vector<float>& U, int threads) {
   U.assign(std::size_t(36) * P.ncob * P.cin * kCB, 0.f);
-  for (int co = 0; co < P.cout; ++co)
-    for (int ci = 0; ci < P.cin; ++ci) {
-      const float* g = w + (std::size_t(co) * P.cin + ci) * 9;
-      double gt[6][3];  // G g
-      for (int i = 0; i < 6; ++i)
-        for (int k = 0; k < 3; ++k)
-          gt[i][k] = G[i][0] * g[0 * 3 + k] + G[i][1] * g[1 * 3 + k] + G[i][2] * g[2 * 3 + k];
-      for (int i = 0; i < 6; ++i)
-        for (int j = 0; j < 6; ++j) {
-          const double u = gt[i][0] * G[j][0] + gt[i][1] * G[j][1] + gt[i][2] * G[j][2];
-          const int t = i * 6 + j, cb = co / kCB, cc = co % kCB;
-          U[((std::size_t(t) * P.ncob + cb) * P.cin + ci) * kCB + cc] = float(u);
-        }
-    }
+  // Loop order (channel block, input channel, channel in block): the 12 channels of a block
+  // share the cache lines of their 36 outputs.
+  parallel_for(threads, std::size_t(P.ncob), std::size_t(P.cin) * kCB * 120,
+               [&](std::size_t b, std::size_t e) {
+                 for (std::size_t cb = b; cb < e; ++cb)
+                   for (int ci = 0; ci < P.cin; ++ci)
+                     for (std::size_t cc = 0; cc < std::size_t(kCB); ++cc) {
+                       const std::size_t co = cb * kCB + cc;
+                       if (co >= std::size_t(P.cout)) break;
+                       const float* g = w + (co * std::size_t(P.cin) + std::size_t(ci)) * 9;
+                       float col[3][6];  // G applied to each kernel column
+                       for (int k = 0; k < 3; ++k) g6(g[k], g[3 + k], g[6 + k], col[k]);
+                       for (int i = 0; i < 6; ++i) {
+                         float row[6];
+                         g6(col[0][i], col[1][i], col[2][i], row);
+                         for (int j = 0; j < 6; ++j)
+                           U[((std::size_t(i * 6 + j) * std::size_t(P.ncob) + cb) * std::size_t(P.cin) +
+                              std::size_t(ci)) *
+                                 kCB +
+                             cc] = row[j];
+                       }
+                     }
+               });
 }
 
 }  // namespace
@@ -211,7 +230,7 @@ void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bia
   P.ncob = (cout + kCB - 1) / kCB;
   P.plane_p = std::size_t(P.hp) * P.wp;
   P.tiles = std::size_t(P.ty) * P.tx;
-  transform_weights(P, w, ws.wpk);
+  transform_weights(P, w, ws.wpk, ws.threads);
   ws.xpad.resize(std::size_t(P.cin) * P.plane_p);
   const std::size_t hw = xs.plane();
   const std::size_t chunks = (P.tiles + kTC - 1) / kTC;
@@ -230,15 +249,7 @@ void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bia
   for (int n = 0; n < xs.n; ++n) {
     const float* xn = x + std::size_t(n) * xs.c * hw;
     float* xp = ws.xpad.data();
-    parallel_for(ws.threads, std::size_t(P.cin), P.plane_p, [&](std::size_t b, std::size_t e) {
-      for (std::size_t ci = b; ci < e; ++ci) {
-        float* p = xp + ci * P.plane_p;
-        std::memset(p, 0, sizeof(float) * P.plane_p);
-        for (int r = 0; r < xs.h; ++r)
-          std::memcpy(p + std::size_t(r + 1) * P.wp + 1, xn + ci * hw + std::size_t(r) * xs.w,
-                      sizeof(float) * std::size_t(xs.w));
-      }
-    });
+    pad_image(xn, xs.c, xs.h, xs.w, xp, P.hp, P.wp, std::max(1, ws.threads));
     float* yn = y + std::size_t(n) * cout * hw;
     parallel_for_t(ws.threads, chunks, vsize * std::size_t(cout), [&](std::size_t b, std::size_t e, int t) {
       float* V = aligned(ws.col[std::size_t(t)]);
@@ -253,6 +264,149 @@ void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bia
       }
     });
   }
+}
+
+namespace {
+
+constexpr int kDwChunk = 128;  // tiles per chunk of the weight gradient (the GEMMs' inner size)
+
+// o = A d for the 4 values of one column of a 4x4 output-gradient tile (A = (A^T)^T, 6 x 4).
+DLSD_AVX512 void a6(const __m512 d[4], __m512 o[6]) {
+  const __m512 s02 = _mm512_add_ps(d[0], d[2]), s13 = _mm512_add_ps(d[1], d[3]);
+  const __m512 c2 = _mm512_set1_ps(2.f), c4 = _mm512_set1_ps(4.f), c8 = _mm512_set1_ps(8.f);
+  const __m512 p = _mm512_fmadd_ps(c4, d[2], d[0]), q = _mm512_fmadd_ps(c8, d[3], _mm512_mul_ps(c2, d[1]));
+  o[0] = d[0];
+  o[1] = _mm512_add_ps(s02, s13);
+  o[2] = _mm512_sub_ps(s02, s13);
+  o[3] = _mm512_add_ps(p, q);
+  o[4] = _mm512_sub_ps(p, q);
+  o[5] = d[3];
+}
+
+// D[t][co][16 g + lane] = (A dY A^T)[t] of one vector of tiles; pixels outside the image are 0.
+__attribute__((target("avx512f"))) void grad_transform(const Plan& P, const float* dy, const Lanes& L, int g,
+                                                       float* D, int ld) {
+  const std::size_t hw = std::size_t(P.h) * P.w;
+  const __m512i base = _mm512_add_epi32(_mm512_mullo_epi32(L.oy, _mm512_set1_epi32(P.w)), L.ox);
+  __mmask16 ok[4][4];
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j)
+      ok[i][j] = __mmask16(
+          L.valid &
+          _mm512_cmplt_epi32_mask(_mm512_add_epi32(L.oy, _mm512_set1_epi32(i)), _mm512_set1_epi32(P.h)) &
+          _mm512_cmplt_epi32_mask(_mm512_add_epi32(L.ox, _mm512_set1_epi32(j)), _mm512_set1_epi32(P.w)));
+  for (int co = 0; co < P.cout; ++co) {
+    const float* dc = dy + std::size_t(co) * hw;
+    __m512 tmp[6][4];
+    for (int j = 0; j < 4; ++j) {
+      __m512 col[4];
+      for (int i = 0; i < 4; ++i)
+        col[i] = _mm512_mask_i32gather_ps(_mm512_setzero_ps(), ok[i][j],
+                                          _mm512_add_epi32(base, _mm512_set1_epi32(i * P.w + j)), dc, 4);
+      __m512 o[6];
+      a6(col, o);
+      for (int i = 0; i < 6; ++i) tmp[i][j] = o[i];
+    }
+    for (int i = 0; i < 6; ++i) {
+      __m512 o[6];
+      a6(tmp[i], o);
+      for (int j = 0; j < 6; ++j)
+        _mm512_store_ps(
+            D + ((std::size_t(i * 6 + j) * P.cout + std::size_t(co)) * std::size_t(ld) + 16 * std::size_t(g)),
+            o[j]);
+    }
+  }
+}
+
+float* aligned64(std::vector<float>& v, std::size_t n) {
+  if (v.size() < n + 16) v.resize(n + 16);
+  auto p = reinterpret_cast<std::uintptr_t>(v.data());
+  return reinterpret_cast<float*>((p + 63) & ~std::uintptr_t(63));
+}
+
+}  // namespace
+
+void conv3x3_winograd_dweight(const float* x, Shape xs, int cout, const float* dy, float* dw, Workspace& ws) {
+  Plan P{};
+  P.cin = xs.c;
+  P.cout = cout;
+  P.h = xs.h;
+  P.w = xs.w;
+  P.ty = (xs.h + 3) / 4;
+  P.tx = (xs.w + 3) / 4;
+  P.hp = 4 * P.ty + 2;
+  P.wp = 4 * P.tx + 2;
+  P.ncob = (cout + kCB - 1) / kCB;
+  P.plane_p = std::size_t(P.hp) * P.wp;
+  P.tiles = std::size_t(P.ty) * P.tx;
+  const std::size_t hw = xs.plane();
+  const std::size_t chunks = (P.tiles + kDwChunk - 1) / kDwChunk;
+  const std::size_t vsize = std::size_t(36) * P.cin * kDwChunk, dsize = std::size_t(36) * P.cout * kDwChunk;
+  const std::size_t usize = std::size_t(36) * P.cout * P.cin;
+  const int nt = std::max(1, ws.threads);
+  ws.col.resize(std::max(ws.col.size(), std::size_t(2 * nt)));
+  ws.dw_part.resize(std::max(ws.dw_part.size(), std::size_t(nt)));
+  for (int t = 0; t < nt; ++t) ws.dw_part[std::size_t(t)].assign(usize, 0.f);
+  ws.xpad.resize(std::size_t(P.cin) * P.plane_p);
+  openblas_set_num_threads(1);
+  for (int n = 0; n < xs.n; ++n) {
+    const float* xn = x + std::size_t(n) * xs.c * hw;
+    float* xp = ws.xpad.data();
+    pad_image(xn, xs.c, xs.h, xs.w, xp, P.hp, P.wp, std::max(1, ws.threads));
+    const float* dyn = dy + std::size_t(n) * cout * hw;
+    parallel_for_t(nt, chunks, vsize * std::size_t(cout), [&](std::size_t b, std::size_t e, int t) {
+      float* V = aligned64(ws.col[std::size_t(2 * t)], vsize);
+      float* D = aligned64(ws.col[std::size_t(2 * t + 1)], dsize);
+      float* dU = ws.dw_part[std::size_t(t)].data();
+      for (std::size_t c = b; c < e; ++c) {
+        const std::size_t t0 = c * kDwChunk;
+        const int groups = int(std::min<std::size_t>(kDwChunk, P.tiles - t0) + 15) / 16;
+        for (int g = 0; g < kDwChunk / 16; ++g) {
+          if (g < groups) {
+            const Lanes L = lanes(P, t0 + std::size_t(16 * g));
+            input_transform(P, xp, L, g, V, kDwChunk);
+            grad_transform(P, dyn, L, g, D, kDwChunk);
+          }
+        }
+        const int k = 16 * groups;
+        // dU_t[co][ci] += sum over the chunk's tiles of D_t[co][tile] * V_t[ci][tile].
+        for (int tt = 0; tt < 36; ++tt)
+          cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, P.cout, P.cin, k, 1.f,
+                      D + std::size_t(tt) * P.cout * kDwChunk, kDwChunk,
+                      V + std::size_t(tt) * P.cin * kDwChunk, kDwChunk, 1.f,
+                      dU + std::size_t(tt) * P.cout * P.cin, P.cin);
+      }
+    });
+  }
+  // dW[co][ci] += G^T dU G (3x3 from 6x6), summing the per-thread partials.
+  static constexpr float G[6][3] = {{1.f / 4, 0, 0},
+                                    {-1.f / 6, -1.f / 6, -1.f / 6},
+                                    {-1.f / 6, 1.f / 6, -1.f / 6},
+                                    {1.f / 24, 1.f / 12, 1.f / 6},
+                                    {1.f / 24, -1.f / 12, 1.f / 6},
+                                    {0, 0, 1}};
+  parallel_for(nt, std::size_t(cout), std::size_t(P.cin) * 400, [&](std::size_t b, std::size_t e) {
+    for (std::size_t co = b; co < e; ++co)
+      for (int ci = 0; ci < P.cin; ++ci) {
+        float u[6][6];
+        for (int tt = 0; tt < 36; ++tt) {
+          float s = 0.f;
+          for (int t = 0; t < nt; ++t)
+            s += ws.dw_part[std::size_t(t)][(std::size_t(tt) * P.cout + co) * P.cin + std::size_t(ci)];
+          u[tt / 6][tt % 6] = s;
+        }
+        float* out = dw + (co * std::size_t(P.cin) + std::size_t(ci)) * 9;
+        for (int a = 0; a < 3; ++a) {
+          float r[6];  // (G^T u)[a][.]
+          for (int j = 0; j < 6; ++j)
+            r[j] = G[0][a] * u[0][j] + G[1][a] * u[1][j] + G[2][a] * u[2][j] + G[3][a] * u[3][j] +
+                   G[4][a] * u[4][j] + G[5][a] * u[5][j];
+          for (int bb = 0; bb < 3; ++bb)
+            out[a * 3 + bb] += r[0] * G[0][bb] + r[1] * G[1][bb] + r[2] * G[2][bb] + r[3] * G[3][bb] +
+                               r[4] * G[4][bb] + r[5] * G[5][bb];
+        }
+      }
+  });
 }
 
 }  // namespace dlsd::cpu::detail

@@ -212,7 +212,10 @@ void UNet::backward(const std::vector<float>& g_df_norm, const std::vector<float
   if (g_df_norm.size() != total || g_line_level.size() != total)
     fail(ErrorKind::Internal, "cpu engine: backward without a matching train-mode forward");
   constexpr float kPi = std::numbers::pi_v<float>;
-  std::vector<float> dzdf(total), dzaf(total);
+  std::vector<float>& dzdf = df_.dz;
+  std::vector<float>& dzaf = af_.dz;
+  dzdf.resize(total);
+  dzaf.resize(total);
   for (std::size_t i = 0; i < total; ++i) {
     dzdf[i] = df_.z[i] > 0.f ? g_df_norm[i] : 0.f;
     const float sg = sigmoid(af_.z[i]);

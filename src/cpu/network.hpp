@@ -30,8 +30,9 @@ struct Block {
 
 struct Head {
   Block blk;
-  int w1 = -1, b1 = -1;  // the 1x1 conv (".6")
-  std::vector<float> z;  // 1x1 output before the final activation [N, 1, H, W]
+  int w1 = -1, b1 = -1;   // the 1x1 conv (".6")
+  std::vector<float> z;   // 1x1 output before the final activation [N, 1, H, W]
+  std::vector<float> dz;  // its gradient (backward)
 };
 
 class UNet {

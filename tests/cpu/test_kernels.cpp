@@ -149,6 +149,39 @@ TEST_P(Conv3x3Backward, MatchesFiniteDifferences) {
 // 0: 1 thread; 1: 2 threads; 2: 2 threads, im2col + sgemm forced; 3: 2 threads, Winograd.
 INSTANTIATE_TEST_SUITE_P(CpuKernels, Conv3x3Backward, ::testing::Values(0, 1, 2, 3));
 
+// Every conv path gives the same gradients on a larger odd shape (partial 4x4 tiles, several
+// Winograd chunks, channel remainders); the sgemm path is the oracle (checked above by FD).
+TEST(CpuKernels, Conv3x3BackwardPathsAgree) {
+  std::mt19937 g(12);
+  const Shape s{2, 16, 37, 45};
+  const int cout = 20;
+  auto x = rnd(s.numel(), g), w = rnd(std::size_t(cout) * s.c * 9, g);
+  const auto dy = rnd(std::size_t(s.n) * cout * s.plane(), g);
+  std::vector<float> dx_ref(x.size()), dw_ref(w.size(), 0.f), db_ref(std::size_t(cout), 0.f);
+  Workspace ref;
+  ref.force_gemm = true;
+  conv3x3_backward(x.data(), s, w.data(), cout, dy.data(), dx_ref.data(), dw_ref.data(), db_ref.data(), ref);
+  for (const std::size_t wino : {std::size_t(0), std::size_t(1)}) {
+    Workspace ws;
+    ws.threads = 2;
+    ws.winograd_min_pixels = wino;
+    std::vector<float> dx(x.size()), dw(w.size(), 0.f), db(std::size_t(cout), 0.f);
+    conv3x3_backward(x.data(), s, w.data(), cout, dy.data(), dx.data(), dw.data(), db.data(), ws);
+    double edx = 0, mdx = 0, edw = 0, mdw = 0;
+    for (std::size_t i = 0; i < dx.size(); ++i) {
+      edx = std::max(edx, double(std::abs(dx[i] - dx_ref[i])));
+      mdx = std::max(mdx, double(std::abs(dx_ref[i])));
+    }
+    for (std::size_t i = 0; i < dw.size(); ++i) {
+      edw = std::max(edw, double(std::abs(dw[i] - dw_ref[i])));
+      mdw = std::max(mdw, double(std::abs(dw_ref[i])));
+    }
+    EXPECT_LT(edx / mdx, 3e-5) << "winograd " << wino;
+    EXPECT_LT(edw / mdw, 3e-5) << "winograd " << wino;
+    for (int c = 0; c < cout; ++c) EXPECT_NEAR(db[std::size_t(c)], db_ref[std::size_t(c)], 1e-3);
+  }
+}
+
 TEST(CpuKernels, Conv1x1ForwardBackward) {
   std::mt19937 g(3);
   const Shape s{2, 5, 4, 3};

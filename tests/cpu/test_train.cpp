@@ -116,8 +116,18 @@ TEST_P(CpuNetVariant, TrainStepMatchesPyTorch) {
   tr.adam_step();
   for (std::size_t i = 0; i < ws.size(); ++i) {
     const auto& ref = F.fx.at("w1/" + ws[i].name).data;
-    // Adam's first step moves each weight by about lr * sign(g): 2e-5 is 2% of that.
-    EXPECT_LT(max_abs_diff(ws[i].data, ref), 2e-5) << ws[i].name;
+    // Adam's first step moves each weight by lr * g / (|g| + eps), about lr * sign(g): 2e-5 is 2%
+    // of that. With Winograd everywhere (variant 1; in use only on large images) the gradient
+    // rounding (~4e-5 of the tensor's largest) can flip the sign of near-zero entries, so there
+    // only entries with |g| > 1e-3 max |g| are compared.
+    const auto g = F.fx.find("grad/" + ws[i].name);
+    const double gmax = g == F.fx.end() ? 0.0 : max_abs(g->second.data);
+    double err = 0;
+    for (std::size_t j = 0; j < ref.size(); ++j) {
+      if (GetParam() == 1 && g != F.fx.end() && std::abs(g->second.data[j]) < 1e-3 * gmax) continue;
+      err = std::max(err, double(std::abs(ws[i].data[j] - ref[j])));
+    }
+    EXPECT_LT(err, 2e-5) << ws[i].name;
   }
 }
 

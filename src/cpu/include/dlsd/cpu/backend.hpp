@@ -11,9 +11,10 @@ namespace dlsd::cpu {
 
 struct CpuOptions {
   int threads = 0;  // threads of every kernel; 0 = all hardware threads
-  // Winograd F(4x4, 3x3) for 3x3 convolutions on images of at least this many pixels (0 = never);
-  // smaller ones use the direct kernel (measured crossover, docs/cpu.md). AVX-512 CPUs only.
-  std::size_t winograd_min_pixels = 128 * 128;
+  // Winograd F(4x4, 3x3) for 3x3 convolutions whose batch holds at least this many pixels
+  // (N * H * W; 0 = never); smaller ones (few tiles per weight) use the direct kernel. Measured
+  // crossover, docs/cpu.md. AVX-512 CPUs only.
+  std::size_t winograd_min_pixels = 64 * 64;
   bool force_gemm = false;  // im2col + OpenBLAS sgemm everywhere (the non-AVX-512 path)
 };
 

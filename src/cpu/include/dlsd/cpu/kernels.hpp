@@ -22,9 +22,10 @@ struct Shape {
 struct Workspace {
   int threads = 1;
   bool force_gemm = false;  // use im2col + sgemm even where the AVX-512 kernels run
-  // Winograd F(4x4, 3x3) for images with at least this many pixels (0 = never); smaller images
-  // (few tiles per weight) use the direct kernel. Chosen by measurement (docs/cpu.md).
-  std::size_t winograd_min_pixels = 128 * 128;
+  // Winograd F(4x4, 3x3) for 3x3 convolutions whose batch holds at least this many pixels
+  // (N * H * W; 0 = never); smaller ones (few tiles per weight) use the direct kernel. Measured
+  // crossover, docs/cpu.md. AVX-512 CPUs only.
+  std::size_t winograd_min_pixels = 64 * 64;
   std::vector<float> wt, wpk, bpk, xpad;
   std::vector<std::vector<float>> col, dw_part;  // per thread
 };
