@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <string>
 #include <thread>
@@ -23,6 +24,11 @@ namespace {
 
 double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
+}
+// Process CPU seconds: on a shared machine the wall time depends on the other jobs, the CPU
+// time much less; 60 * threads / cpu is the rate with all `threads` cores free.
+double cpu_now() {
+  return double(std::clock()) / CLOCKS_PER_SEC;
 }
 
 std::vector<dlsd::Image<std::uint8_t>> load(const std::string& dir, int k) {
@@ -70,6 +76,7 @@ int main(int argc, char** argv) {
 
   // Baseline: N detector calls per image on the original, spread over the same threads.
   auto t0 = Clock::now();
+  double c0 = cpu_now();
   std::atomic<int> next{0};
   auto base_work = [&] {
     for (int j = next++; j < int(images.size()) * warps; j = next++)
@@ -82,19 +89,23 @@ int main(int argc, char** argv) {
     for (auto& t : pool) t.join();
   }
   const double base = seconds_since(t0) / double(images.size());
+  const double base_cpu = (cpu_now() - c0) / double(images.size());
 
   // HA, one image at a time, warps in parallel.
   dlsd::gt::HaOptions o;
   o.num_warps = warps;
   o.threads = threads;
   t0 = Clock::now();
+  c0 = cpu_now();
   for (const auto& img : images) dlsd::gt::homography_adaptation(img.view(), det, o);
   const double ha = seconds_since(t0) / double(images.size());
+  const double ha_cpu = (cpu_now() - c0) / double(images.size());
 
   // HA, `threads` images at once with one thread each (what `deeplsd gt` does by default).
   o.threads = 1;
   next = 0;
   t0 = Clock::now();
+  c0 = cpu_now();
   auto img_work = [&] {
     for (int j = next++; j < int(images.size()); j = next++)
       dlsd::gt::homography_adaptation(images[std::size_t(j)].view(), det, o);
@@ -106,14 +117,16 @@ int main(int argc, char** argv) {
     for (auto& t : pool) t.join();
   }
   const double ha_img = seconds_since(t0) / double(images.size());
+  const double ha_img_cpu = (cpu_now() - c0) / double(images.size());
 
-  std::printf("baseline  %d detector calls on the original: %6.2f s / image  (%5.1f images / min)\n", warps,
-              base, 60 / base);
-  std::printf(
-      "HA, warps in parallel:                 %6.2f s / image  (%5.1f images / min)  %.2fx baseline\n", ha,
-      60 / ha, ha / base);
-  std::printf(
-      "HA, images in parallel (CLI default):  %6.2f s / image  (%5.1f images / min)  %.2fx baseline\n",
-      ha_img, 60 / ha_img, ha_img / base);
+  auto row = [&](const char* name, double wall, double cpu) {
+    std::printf(
+        "%-40s wall %6.2f s/image (%5.1f /min)  cpu %6.2f s/image (%5.1f /min on %d free cores)  %.2fx "
+        "baseline cpu\n",
+        name, wall, 60 / wall, cpu, 60.0 * threads / cpu, threads, cpu / base_cpu);
+  };
+  row("baseline: N detector calls, no warps", base, base_cpu);
+  row("HA, warps in parallel", ha, ha_cpu);
+  row("HA, images in parallel (CLI default)", ha_img, ha_img_cpu);
   return 0;
 }
