@@ -178,3 +178,145 @@ TEST(NetTorchCheckpoint, FuzzUnpickler) {
   }
   EXPECT_GT(errors, 600);
 }
+
+namespace {
+
+// Hand-made protocol-2 pickles and stored ZIP archives, for hostile tensor metadata.
+struct Pkl {
+  std::vector<uint8_t> b;
+  Pkl() { op(0x80).op(2); }  // PROTO 2
+  Pkl& op(uint8_t o) {
+    b.push_back(o);
+    return *this;
+  }
+  Pkl& str(const std::string& s) {
+    op('X');
+    const uint32_t n = uint32_t(s.size());
+    for (int k = 0; k < 4; ++k) b.push_back(uint8_t(n >> (8 * k)));
+    b.insert(b.end(), s.begin(), s.end());
+    return *this;
+  }
+  Pkl& num(int32_t v) {
+    op('J');
+    for (int k = 0; k < 4; ++k) b.push_back(uint8_t(uint32_t(v) >> (8 * k)));
+    return *this;
+  }
+  Pkl& global(const std::string& m, const std::string& n) {
+    op('c');
+    const std::string s = m + "\n" + n + "\n";
+    b.insert(b.end(), s.begin(), s.end());
+    return *this;
+  }
+  Pkl& tuple(const std::vector<int32_t>& v) {
+    op('(');
+    for (int32_t x : v) num(x);
+    return op('t');
+  }
+  // _rebuild_tensor_v2(('storage', torch.<type>, '0', 'cpu', numel), offset, sizes, strides, False, {})
+  Pkl& tensor(const std::string& type, int32_t numel, int32_t offset, const std::vector<int32_t>& sizes,
+              const std::vector<int32_t>& strides) {
+    global("torch._utils", "_rebuild_tensor_v2").op('(').op('(').str("storage").global("torch", type);
+    str("0").str("cpu").num(numel).op('t').op('Q').num(offset).tuple(sizes).tuple(strides);
+    return op(0x89).op('}').op('t').op('R');
+  }
+};
+
+void put32(std::vector<uint8_t>& b, uint32_t v) {
+  for (int k = 0; k < 4; ++k) b.push_back(uint8_t(v >> (8 * k)));
+}
+void put16(std::vector<uint8_t>& b, uint16_t v) {
+  b.push_back(uint8_t(v));
+  b.push_back(uint8_t(v >> 8));
+}
+
+std::vector<uint8_t> make_zip(const std::vector<std::pair<std::string, std::vector<uint8_t>>>& files) {
+  std::vector<uint8_t> z, cd;
+  for (const auto& [name, data] : files) {
+    const uint32_t off = uint32_t(z.size()), crc = crc32(data), n = uint32_t(data.size());
+    for (auto* out : {&z, &cd}) {
+      const bool central = out == &cd;
+      put32(*out, central ? 0x02014b50 : 0x04034b50);
+      if (central) put16(*out, 20);
+      put16(*out, 20), put16(*out, 0), put16(*out, 0), put16(*out, 0), put16(*out, 0);
+      put32(*out, crc), put32(*out, n), put32(*out, n);
+      put16(*out, uint16_t(name.size())), put16(*out, 0);
+      if (central) put16(*out, 0), put16(*out, 0), put16(*out, 0), put32(*out, 0), put32(*out, off);
+      out->insert(out->end(), name.begin(), name.end());
+      if (!central) out->insert(out->end(), data.begin(), data.end());
+    }
+  }
+  const uint32_t cd_off = uint32_t(z.size());
+  z.insert(z.end(), cd.begin(), cd.end());
+  put32(z, 0x06054b50), put16(z, 0), put16(z, 0), put16(z, uint16_t(files.size())),
+      put16(z, uint16_t(files.size()));
+  put32(z, uint32_t(cd.size())), put32(z, cd_off), put16(z, 0);
+  return z;
+}
+
+// {'model': {name: <value pickled by f>}} with storage data/0 of `storage_bytes` bytes.
+template <class F>
+std::vector<uint8_t> ckpt_with(const std::string& name, F&& value, size_t storage_bytes = 64) {
+  Pkl p;
+  p.op('}').op('(').str("model").op('}').op('(').str(name);
+  value(p);
+  p.op('u').op('u').op('.');
+  return make_zip(
+      {{"a/data.pkl", p.b}, {"a/data/0", std::vector<uint8_t>(storage_bytes, 0)}, {"a/version", {'3'}}});
+}
+
+}  // namespace
+
+TEST(NetTorchCheckpoint, HostileTensorMetadata) {
+  const std::string w0 = "backbone.block1.0.weight";
+  auto msg = [](const std::vector<uint8_t>& b) { return message_of(b); };
+  auto has = [](const std::string& m, const char* part) {
+    return m.find(part) != std::string::npos ? ::testing::AssertionSuccess()
+                                             : ::testing::AssertionFailure() << m;
+  };
+  // A well-formed tensor parses; the checkpoint then lacks the other layers.
+  EXPECT_TRUE(has(msg(ckpt_with(w0,
+                                [](Pkl& p) {
+                                  p.tensor("FloatStorage", 16, 0, {4, 1, 2, 2}, {4, 4, 2, 1});
+                                })),
+                  "backbone.block2.0.weight' is absent"));
+  EXPECT_TRUE(has(msg(ckpt_with(w0,
+                                [](Pkl& p) {
+                                  p.tensor("FloatStorage", 16, 0, {1 << 30, 1 << 30}, {0, 0});
+                                })),
+                  "absurdly large"));
+  EXPECT_TRUE(
+      has(msg(ckpt_with(w0, [](Pkl& p) { p.tensor("FloatStorage", 16, -1, {4}, {1}); })), "storage offset"));
+  EXPECT_TRUE(has(msg(ckpt_with(w0,
+                                [](Pkl& p) {
+                                  p.tensor("FloatStorage", 16, 0, {4, 4}, {4, 2});
+                                })),
+                  "past the end of its storage"));
+  EXPECT_TRUE(has(msg(ckpt_with(w0,
+                                [](Pkl& p) {
+                                  p.tensor("FloatStorage", 16, 0, {2, 1 << 30}, {1 << 30, 1 << 30});
+                                })),
+                  "past the end of its storage"));
+  EXPECT_TRUE(has(msg(ckpt_with(w0, [](Pkl& p) { p.tensor("FloatStorage", 17, 0, {4}, {1}); })),
+                  "fewer than its 17 elements"));
+  EXPECT_TRUE(has(msg(ckpt_with(w0, [](Pkl& p) { p.tensor("LongStorage", 4, 0, {4}, {1}); })),
+                  "storage type LongStorage"));
+  EXPECT_TRUE(has(msg(ckpt_with(w0, [](Pkl& p) { p.num(3); })), "is a int, expected a tensor"));
+  {
+    Pkl p;
+    p.op('}').op('(').str("epoch").num(3).op('u').op('.');
+    EXPECT_TRUE(has(msg(make_zip({{"a/data.pkl", p.b}})), "no 'model' state_dict (top-level keys: epoch)"));
+  }
+  {
+    Pkl p;
+    p.op('}').op('(').str("model").op('}').op('(').str(w0);
+    p.tensor("FloatStorage", 16, 0, {16}, {1});
+    p.op('u').op('u').op('.');
+    EXPECT_TRUE(has(msg(make_zip({{"a/data.pkl", p.b}})), "missing storage data/0"));
+  }
+  {  // unknown globals outside the state_dict are fine, inside they are not tensors
+    Pkl p;
+    p.op('}').op('(').str("model").op('}').op('(').str(w0).global("numpy", "dtype").op(')').op('R');
+    p.op('u').op('u').op('.');
+    EXPECT_TRUE(has(msg(make_zip({{"a/data.pkl", p.b}})), "is a object, expected a tensor"));
+  }
+}
