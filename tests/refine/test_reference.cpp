@@ -99,7 +99,7 @@ TEST_P(Reference, InjectedVpsMatchVpPath) {
     int stable = 0;
     const int bad =
         compare(r.lines, df4 ? "lines_out_vp_df4.txt" : "lines_out_vp.txt", df4 ? 3 : 1, 0.01, &stable);
-    EXPECT_LE(bad, stable / 20) << "more than 5 % of the well-conditioned rows differ";
+    EXPECT_LE(bad, stable / 50) << "more than 2 % of the well-conditioned rows differ";  // observed: 0
     const std::vector<int> lab = test::read_labels(d + (df4 ? "/vp_labels_df4.txt" : "/vp_labels.txt"));
     int same = 0;
     for (std::size_t i = 0; i < lab.size(); ++i) same += lab[i] == r.assignment[i];
