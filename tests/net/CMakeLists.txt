@@ -6,3 +6,8 @@ target_include_directories(test_net_checkpoint PRIVATE ${PROJECT_SOURCE_DIR}/src
 dlsd_add_test(test_net_checkpoint_slow SOURCES test_torch_checkpoint_slow.cpp LIBS dlsd_net LABELS net slow)
 # Runs build/deeplsd when it exists (skipped otherwise; no build dependency on the whole CLI).
 dlsd_add_test(test_net_cli_convert SOURCES test_cli_convert.cpp LIBS dlsd_net LABELS net)
+# Fuzzing driver (not a test): see the comment at the top of fuzz_net_parsers.cpp.
+add_executable(fuzz_net_parsers fuzz_net_parsers.cpp)
+target_link_libraries(fuzz_net_parsers PRIVATE dlsd_net)
+target_include_directories(fuzz_net_parsers PRIVATE ${PROJECT_SOURCE_DIR}/src/net)
+dlsd_enable_warnings(fuzz_net_parsers)
