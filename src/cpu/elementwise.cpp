@@ -27,26 +27,70 @@ void relu_inplace(float* y, std::size_t n, int threads) {
   });
 }
 
+namespace {
+
+// sum += sum_j x[j], dot += sum_j x[j] * y[j], with 16 float lanes per block of 256 values.
+void lane_sums(const float* x, const float* y, std::size_t n, double& sum, double& dot) {
+  constexpr std::size_t L = 16, B = 256;
+  for (std::size_t j0 = 0; j0 < n; j0 += B) {
+    const std::size_t j1 = std::min(n, j0 + B);
+    float s[L] = {}, d[L] = {};
+    std::size_t j = j0;
+    for (; j + L <= j1; j += L)
+      for (std::size_t l = 0; l < L; ++l) {
+        s[l] += x[j + l];
+        d[l] += x[j + l] * y[j + l];
+      }
+    for (; j < j1; ++j) {
+      s[0] += x[j];
+      d[0] += x[j] * y[j];
+    }
+    for (std::size_t l = 0; l < L; ++l) {
+      sum += s[l];
+      dot += d[l];
+    }
+  }
+}
+
+// sum += sum_j dy[j], dot += sum_j dy[j] * (a[j] - mu) * is (same blocking as lane_sums).
+void lane_sums_xhat(const float* dy, const float* a, std::size_t n, float mu, float is, double& sum,
+                    double& dot) {
+  constexpr std::size_t L = 16, B = 256;
+  for (std::size_t j0 = 0; j0 < n; j0 += B) {
+    const std::size_t j1 = std::min(n, j0 + B);
+    float s[L] = {}, d[L] = {};
+    std::size_t j = j0;
+    for (; j + L <= j1; j += L)
+      for (std::size_t l = 0; l < L; ++l) {
+        s[l] += dy[j + l];
+        d[l] += dy[j + l] * ((a[j + l] - mu) * is);
+      }
+    for (; j < j1; ++j) {
+      s[0] += dy[j];
+      d[0] += dy[j] * ((a[j] - mu) * is);
+    }
+    for (std::size_t l = 0; l < L; ++l) {
+      sum += s[l];
+      dot += d[l];
+    }
+  }
+}
+
+}  // namespace
+
 void bn_train_forward(const float* a, Shape s, const float* gamma, const float* beta, float eps, float* out,
                       float* mean, float* var, float* invstd, int threads) {
   const std::size_t hw = s.plane();
   const double m = double(s.n) * double(hw);
   parallel_for(threads, std::size_t(s.c), std::size_t(s.n) * hw, [&](std::size_t cb, std::size_t ce) {
     for (std::size_t c = cb; c < ce; ++c) {
+      // One pass for both moments: 16-lane float partials over blocks of 256 values (vectorized),
+      // accumulated in double.
       double sum = 0, sq = 0;
-      for (int n = 0; n < s.n; ++n) {
-        const float* p = a + (std::size_t(n) * s.c + c) * hw;
-        for (std::size_t j = 0; j < hw; ++j) sum += p[j];
-      }
+      for (int n = 0; n < s.n; ++n)
+        lane_sums(a + (std::size_t(n) * s.c + c) * hw, a + (std::size_t(n) * s.c + c) * hw, hw, sum, sq);
       const double mu = sum / m;
-      for (int n = 0; n < s.n; ++n) {
-        const float* p = a + (std::size_t(n) * s.c + c) * hw;
-        for (std::size_t j = 0; j < hw; ++j) {
-          const double d = p[j] - mu;
-          sq += d * d;
-        }
-      }
-      const double v = sq / m;
+      const double v = std::max(sq / m - mu * mu, 0.0);
       const float is = float(1.0 / std::sqrt(v + double(eps)));
       mean[c] = float(mu);
       var[c] = float(v);
@@ -71,10 +115,7 @@ void bn_train_backward(const float* a, Shape s, const float* gamma, const float*
       double sdy = 0, sdyx = 0;
       for (int n = 0; n < s.n; ++n) {
         const std::size_t off = (std::size_t(n) * s.c + c) * hw;
-        for (std::size_t j = 0; j < hw; ++j) {
-          sdy += dy[off + j];
-          sdyx += double(dy[off + j]) * double((a[off + j] - mu) * is);
-        }
+        lane_sums_xhat(dy + off, a + off, hw, mu, is, sdy, sdyx);
       }
       dgamma[c] += float(sdyx);
       dbeta[c] += float(sdy);
