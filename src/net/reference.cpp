@@ -222,7 +222,11 @@ NCHW block(const Weights& w, const std::string& prefix, const NCHW& x) {
 }
 
 void record(Trace* t, const std::string& name, const NCHW& x) {
-  if (t) t->layers.emplace_back(name, x);
+  if (!t) return;
+  const auto now = std::chrono::steady_clock::now();
+  t->times.push_back({name, std::chrono::duration<double, std::milli>(now - t->mark).count()});
+  t->mark = now;
+  if (t->keep_tensors) t->layers.emplace_back(name, x);
 }
 
 }  // namespace
@@ -300,10 +304,19 @@ class ReferenceBackend final : public Backend {
   explicit ReferenceBackend(Weights w) : w_(std::move(w)) { validate_weights(w_, "reference backend"); }
   std::string name() const override { return "reference"; }
   const NetConfig& config() const override { return w_.config; }
-  Fields forward(ImageView<const float> image01) override { return reference_forward(w_, image01); }
+  Fields forward(ImageView<const float> image01) override {
+    check_image(image01);
+    ref::Trace trace;
+    trace.keep_tensors = false;
+    auto [df, af] = ref::forward_nchw(w_, ref::from_image(image01), &trace);
+    times_ = std::move(trace.times);
+    return {to_image(df), to_image(af)};
+  }
+  std::vector<LayerTime> last_timings() const override { return times_; }
 
  private:
   Weights w_;
+  std::vector<LayerTime> times_;
 };
 
 }  // namespace

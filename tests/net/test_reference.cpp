@@ -224,11 +224,17 @@ TEST(NetReferenceFixtures, ForwardMatchesPyTorch) {
     // The Backend wrapper gives the same fields.
     auto be = make_reference_backend(w);
     EXPECT_EQ(be->name(), "reference");
+    EXPECT_TRUE(be->last_timings().empty());
     const Fields f = be->forward({input.data(), wd, h});
     ASSERT_EQ(f.df.width(), wd);
     ASSERT_EQ(f.df.height(), h);
     EXPECT_EQ(f.df.vec(), std::vector<float>(ydf.data.begin(), ydf.data.end()));
     EXPECT_EQ(f.af.vec(), std::vector<float>(yaf.data.begin(), yaf.data.end()));
+    const auto times = be->last_timings();
+    ASSERT_EQ(times.size(), trace.layers.size());
+    EXPECT_EQ(times.front().name, "block1");
+    EXPECT_EQ(times.back().name, "af");
+    for (const auto& t : times) EXPECT_GE(t.ms, 0.0);
   }
 }
 

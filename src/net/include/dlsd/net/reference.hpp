@@ -3,6 +3,7 @@
 // clarity; the Vulkan and fast CPU backends are tested against these functions.
 #pragma once
 
+#include <chrono>
 #include <cstddef>
 #include <memory>
 #include <string>
@@ -66,8 +67,13 @@ NCHW from_image(ImageView<const float> image01);
 // Intermediate outputs of one forward pass, in execution order, named
 // "block1".."block4", "deblock4".."deblock1" (block outputs), "df_head" (after its ReLU, i.e.
 // df_norm), "angle_head" (logits before the Sigmoid), "df", "af" (1 channel each).
+// `times` holds the milliseconds spent since the previous entry (or since the Trace was made),
+// per entry; with keep_tensors = false only the times are kept (for Backend::last_timings).
 struct Trace {
+  bool keep_tensors = true;
   std::vector<std::pair<std::string, NCHW>> layers;
+  std::vector<LayerTime> times;
+  std::chrono::steady_clock::time_point mark = std::chrono::steady_clock::now();
   const NCHW& get(const std::string& name) const;
 };
 
