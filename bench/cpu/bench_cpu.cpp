@@ -6,7 +6,9 @@
 // run via /usr/bin/python3 (skipped when unavailable).
 //
 // Usage: bench_cpu [--widths full,tiny] [--sizes 256,512] [--batches 1,4] [--modes fwd,train]
-//                  [--repeats 3] [--threads 2] [--torch] [--gemm] [--winograd-min PIXELS]
+//                  [--repeats 3] [--threads 2] [--torch] [--gemm] [--winograd-min PIXELS] [--big]
+// cpu_s is the process CPU time of the best run: on a machine shared with other jobs it, not the
+// wall time, shows the engine's cost (wall ~ cpu_s / threads when the cores are free).
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -60,7 +62,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> widths{"tiny", "full"}, modes{"fwd", "train"};
   std::vector<int> sizes{256, 512}, batches{1, 4};
   int reps = 3, threads = 2;
-  bool torch = false, gemm = false;
+  bool torch = false, gemm = false, big = false;
   std::size_t winograd_min = dlsd::cpu::CpuOptions{}.winograd_min_pixels;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -97,6 +99,12 @@ int main(int argc, char** argv) {
       for (int batch : batches)
         for (const auto& mode : modes) {
           const std::size_t n = std::size_t(batch) * size * size;
+          // A training step keeps every activation: about 8 KB per pixel at full width.
+          if (mode == "train" && n > (std::size_t(1) << 19) && !big) {
+            std::printf("%-5s %5d %5d %-6s   skipped (needs ~%.0f GB; --big runs it)\n", wname.c_str(), size,
+                        batch, mode.c_str(), double(n) * 8.5e3 / 1e9);
+            continue;
+          }
           std::mt19937 g(3);
           std::uniform_real_distribution<float> u(0.f, 1.f);
           std::vector<float> img(n), gdf(n), gaf(n);

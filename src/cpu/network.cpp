@@ -86,10 +86,11 @@ UNet::UNet(net::Weights& w, const CpuOptions& o) : w_(w) {
   }
 }
 
-void UNet::convbn_forward(ConvBn& L, const float* x, Shape xs, bool train) {
+void UNet::convbn_forward(ConvBn& L, const float* x, Shape xs, bool train, std::vector<float>* out_buf) {
   L.out_shape = {xs.n, L.cout, xs.h, xs.w};
   const std::size_t n = L.out_shape.numel();
-  L.out.resize(n);
+  std::vector<float>& out = out_buf ? *out_buf : L.out;
+  if (!out_buf || out.size() < n) out.resize(n);
   const std::size_t c = std::size_t(L.cout);
   if (!train) {
     // Eval BN as a per-channel affine after the ReLU (facts 1.5).
@@ -100,7 +101,7 @@ void UNet::convbn_forward(ConvBn& L, const float* x, Shape xs, bool train) {
       L.invstd[i] = g[i] / std::sqrt(rv[i] + eps_);  // scale
       L.mean[i] = be[i] - rm[i] * L.invstd[i];       // shift
     }
-    conv3x3_forward(x, xs, p(L.w), p(L.b), L.cout, L.out.data(), ws_, {true, L.invstd.data(), L.mean.data()});
+    conv3x3_forward(x, xs, p(L.w), p(L.b), L.cout, out.data(), ws_, {true, L.invstd.data(), L.mean.data()});
     return;
   }
   L.act.resize(n);
@@ -120,17 +121,20 @@ void UNet::convbn_forward(ConvBn& L, const float* x, Shape xs, bool train) {
   }
 }
 
-void UNet::block_forward(Block& B, const float* x, Shape xs, bool train) {
-  convbn_forward(B.a, x, xs, train);
-  convbn_forward(B.b, B.a.out.data(), B.a.out_shape, train);
+const float* UNet::block_forward(Block& B, const float* x, Shape xs, bool train, std::vector<float>* b_out) {
+  // Eval mode keeps no intermediate: conv a writes into a shared scratch buffer.
+  std::vector<float>* mid = train ? nullptr : &eval_mid_;
+  convbn_forward(B.a, x, xs, train, mid);
+  convbn_forward(B.b, mid ? mid->data() : B.a.out.data(), B.a.out_shape, train, train ? nullptr : b_out);
+  return !train && b_out ? b_out->data() : B.b.out.data();
 }
 
 void UNet::head_forward(Head& H, bool train) {
   const ConvBn& last = dec_[3].b;
-  block_forward(H.blk, last.out.data(), last.out_shape, train);
+  const float* hb = block_forward(H.blk, last.out.data(), last.out_shape, train, &eval_head_);
   const Shape s = H.blk.b.out_shape;
   H.z.resize(std::size_t(s.n) * s.plane());
-  conv1x1_forward(H.blk.b.out.data(), s, p(H.w1), p(H.b1), 1, H.z.data());
+  conv1x1_forward(hb, s, p(H.w1), p(H.b1), 1, H.z.data());
 }
 
 void UNet::forward(const float* x, int n, int h, int w, bool train, std::vector<float>& df_norm,
@@ -279,6 +283,8 @@ void UNet::release() {
   drop(scratch_dz_);
   drop(scratch_mid_);
   drop(x_);
+  drop(eval_mid_);
+  drop(eval_head_);
   Workspace fresh;
   fresh.threads = ws_.threads;
   fresh.winograd_min_pixels = ws_.winograd_min_pixels;

@@ -55,8 +55,11 @@ class UNet {
   void release();
 
  private:
-  void convbn_forward(ConvBn& L, const float* x, Shape xs, bool train);
-  void block_forward(Block& B, const float* x, Shape xs, bool train);
+  // out_buf: where the BN output goes instead of L.out (eval-mode scratch).
+  void convbn_forward(ConvBn& L, const float* x, Shape xs, bool train, std::vector<float>* out_buf = nullptr);
+  // Returns the block output (B.b.out, or *b_out in eval mode when given).
+  const float* block_forward(Block& B, const float* x, Shape xs, bool train,
+                             std::vector<float>* b_out = nullptr);
   void convbn_backward(ConvBn& L, const float* x, Shape xs, const float* dout, float* dx,
                        std::vector<std::vector<float>>& g);
   void block_backward(Block& B, const float* x, Shape xs, const float* dout, float* dx,
@@ -81,6 +84,7 @@ class UNet {
   std::array<Shape, 3> cat_shape_;
   Workspace ws_;
   std::vector<float> scratch_dz_, scratch_mid_;
+  std::vector<float> eval_mid_, eval_head_;  // eval-mode scratch (conv a outputs, head outputs)
   // Backward buffers: gradients of block outputs, concat inputs, pooled tensors.
   std::array<std::vector<float>, 4> d_enc_, d_dec_;
   std::vector<float> d_cat_, d_pool_, d_tmp_, head_grad_;

@@ -147,6 +147,20 @@ TEST(CpuNet, EvaluateUsesRunningStatisticsAndLeavesThemAlone) {
   EXPECT_LT(m, 1e-3);
 }
 
+// Buffers are shared between train and eval forwards: alternating them changes nothing (train
+// mode ignores the running statistics, so a second identical step gives identical gradients).
+TEST(CpuNet, TrainEvalTrainIsRepeatable) {
+  const Fixture F;
+  Trainer tr(F.w0);
+  tr.forward_backward(F.batch());
+  const auto g1 = tr.gradients();
+  const auto loss_eval_1 = tr.evaluate(F.batch()).total;
+  tr.forward_backward(F.batch());
+  EXPECT_EQ(g1, tr.gradients());
+  const auto loss_eval_2 = tr.evaluate(F.batch()).total;
+  EXPECT_NE(loss_eval_1, loss_eval_2);  // the running statistics moved (momentum 0.1)
+}
+
 TEST(CpuNet, RejectsBadInput) {
   const Fixture F;
   net::Weights bad = F.w0;
