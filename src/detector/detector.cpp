@@ -147,7 +147,10 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   if (img.width() != r.fields.df.width() || img.height() != r.fields.df.height())
     fail(ErrorKind::Internal, "Detector::lines: fields do not match the image");
   const detector::FieldLines fl = detector::lines_from_fields(img.view(), r.fields.df.view(), r.fields.af.view(), opt.lines);
-  r.timings.push_back({"lines", ms_since(t0)});
+  r.timings.push_back({"gradient", fl.ms_gradient});
+  r.timings.push_back({"lsd", fl.ms_lsd});
+  r.timings.push_back({"filter", fl.ms_filter});
+  r.timings.push_back({"lines", ms_since(t0)});  // the whole CPU stage
   // Pixel-corner coordinates scale exactly by the per-axis size ratio.
   const double sx = double(gray.width) / img.width(), sy = double(gray.height) / img.height();
   std::vector<std::size_t> keep;

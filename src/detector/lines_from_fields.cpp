@@ -1,6 +1,7 @@
 #include "dlsd/detector/lines_from_fields.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 
@@ -97,6 +98,9 @@ double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<co
 FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const float> df,
                              ImageView<const float> af, const LineOptions& opt) {
   opt.validate();
+  using Clock = std::chrono::steady_clock;
+  auto ms = [](Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); };
+  auto t0 = Clock::now();
   const SurrogateGradient g = surrogate_gradient(gray, df, af, opt);
   Image<float> img(gray.width, gray.height);
   for (int y = 0; y < gray.height; ++y)
@@ -105,8 +109,13 @@ FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const
   lo.variant = lsd::Variant::Pytlsd;
   lo.scale = 1.0;
   lo.grad_nfa = opt.grad_nfa;
+  const double ms_gradient = ms(t0);
+  t0 = Clock::now();
   const lsd::Result res = lsd::detect(img.view(), lsd::GradientField{g.magnitude.view(), g.angle.view()}, lo);
   FieldLines out;
+  out.ms_gradient = ms_gradient;
+  out.ms_lsd = ms(t0);
+  t0 = Clock::now();
   out.lsd_count = int(res.lines.size());
   const Image<float> oriented = fields::oriented_level_angle(af, gray, /*mask=*/false);
   for (const auto& d : res.lines) {
@@ -116,6 +125,7 @@ FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const
     out.nfa.push_back(d.log_nfa);
     out.inlier_fraction.push_back(f);
   }
+  out.ms_filter = ms(t0);
   return out;
 }
 

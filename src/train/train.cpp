@@ -94,7 +94,9 @@ int64_t run_training(const TrainConfig& cfg) {
   const net::Weights init = cfg.init.empty() ? net::random_weights(cfg.net, cfg.seed) : net::load_weights(cfg.init);
   cpu::AdamOptions adam;
   adam.lr = cfg.lr;
-  cpu::Trainer trainer(init, adam, cfg.threads);
+  cpu::CpuOptions engine;
+  engine.threads = cfg.threads;
+  cpu::Trainer trainer(init, adam, engine);
   LoopState st;
   st.lr = cfg.lr;
   std::mt19937_64 rng(cfg.seed);

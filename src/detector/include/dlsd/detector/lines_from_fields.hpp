@@ -34,6 +34,7 @@ struct FieldLines {
   std::vector<double> nfa;   // -log10(NFA) from LSD (the score)
   std::vector<double> inlier_fraction;  // of the DF/AF filter (1 when the filter is off)
   int lsd_count = 0;         // segments before filtering
+  double ms_gradient = 0, ms_lsd = 0, ms_filter = 0;  // stage times
 };
 
 // The surrogate gradient (facts 3.2 steps 1-3): magnitude max(r - DF, 0); angle = AF - pi/2
