@@ -40,18 +40,23 @@ std::vector<std::string> split(const std::string& s) {
   return out;
 }
 
+struct TorchTime {
+  std::string format;
+  double wall, cpu;
+};
+
 // Best of `reps` PyTorch timings per memory format, or empty on failure.
-std::vector<std::pair<std::string, double>> torch_time(const std::string& width, int size, int batch,
-                                                       const std::string& mode, int reps) {
+std::vector<TorchTime> torch_time(const std::string& width, int size, int batch, const std::string& mode,
+                                  int reps) {
   const std::string cmd = std::string("/usr/bin/python3 ") + DLSD_BENCH_TORCH_SCRIPT + " " + width + " " +
                           std::to_string(size) + " " + std::to_string(batch) + " " + mode + " " +
                           std::to_string(reps) + " 2>/dev/null";
-  std::vector<std::pair<std::string, double>> out;
+  std::vector<TorchTime> out;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return out;
   char name[64];
-  double t = 0;
-  while (std::fscanf(p, "%63s %lf", name, &t) == 2) out.emplace_back(name, t);
+  double t = 0, c = 0;
+  while (std::fscanf(p, "%63s %lf %lf", name, &t, &c) == 3) out.push_back({name, t, c});
   pclose(p);
   return out;
 }
@@ -88,8 +93,8 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  std::printf("%-5s %5s %5s %-6s %10s %9s %9s %14s %14s\n", "width", "size", "batch", "mode", "seconds",
-              "cpu_s", "GFLOP/s", "torch_nchw", "torch_cl");
+  std::printf("%-5s %5s %5s %-6s %10s %9s %9s %22s %22s\n", "width", "size", "batch", "mode", "seconds",
+              "cpu_s", "GFLOP/s", "torch_nchw(wall ratio/cpu ratio)", "torch_channels_last");
   for (const auto& wname : widths) {
     const dlsd::net::NetConfig cfg =
         wname == "full" ? dlsd::net::NetConfig::full() : dlsd::net::NetConfig::tiny();
@@ -137,13 +142,14 @@ int main(int argc, char** argv) {
               gflop512 * batch * (double(size) * size) / (512.0 * 512.0) * (mode == "fwd" ? 1 : 3);
           std::string tn = "-", tc = "-";
           if (torch) {
-            for (const auto& [fmt, t] : torch_time(wname, size, batch, mode, reps)) {
-              char buf[64];
-              std::snprintf(buf, sizeof buf, "%.3fs(%.2fx)", t, best / t);
-              (fmt == "nchw" ? tn : tc) = buf;
+            for (const auto& t : torch_time(wname, size, batch, mode, reps)) {
+              // wall seconds, our wall / theirs, our CPU time / theirs
+              char buf[96];
+              std::snprintf(buf, sizeof buf, "%.2fs %.2fx/%.2fx", t.wall, best / t.wall, best_cpu / t.cpu);
+              (t.format == "nchw" ? tn : tc) = buf;
             }
           }
-          std::printf("%-5s %5d %5d %-6s %10.3f %9.3f %9.1f %14s %14s\n", wname.c_str(), size, batch,
+          std::printf("%-5s %5d %5d %-6s %10.3f %9.3f %9.1f %22s %22s\n", wname.c_str(), size, batch,
                       mode.c_str(), best, best_cpu, flop / best, tn.c_str(), tc.c_str());
           std::fflush(stdout);
         }

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """PyTorch CPU baseline for bench_cpu: same network (facts 1), 2 threads, NCHW and channels_last.
 Usage: torch_bench.py WIDTH_SET(full|tiny) SIZE BATCH MODE(fwd|train) REPEATS
-Prints one line per memory format: '<format> <best seconds>'."""
+Prints one line per memory format: '<format> <best wall seconds> <CPU seconds of that run>'."""
 import math
 import sys
 import time
@@ -47,9 +47,9 @@ def main():
     for fmt_name, fmt in (('nchw', torch.contiguous_format), ('channels_last', torch.channels_last)):
         net = Net(widths).to(memory_format=fmt)
         x = torch.rand(batch, 1, size, size).to(memory_format=fmt)
-        best = float('inf')
-        for _ in range(reps):
-            t0 = time.perf_counter()
+        best, best_cpu = float('inf'), float('inf')
+        for r in range(reps + 1):  # the first run warms up
+            t0, c0 = time.perf_counter(), time.process_time()
             if mode == 'fwd':
                 net.eval()
                 with torch.no_grad():
@@ -58,8 +58,9 @@ def main():
                 net.train()
                 a, b = net(x)
                 (a.mean() + b.mean()).backward()
-            best = min(best, time.perf_counter() - t0)
-        print(fmt_name, best, flush=True)
+            if r > 0 and time.perf_counter() - t0 < best:
+                best, best_cpu = time.perf_counter() - t0, time.process_time() - c0
+        print(fmt_name, best, best_cpu, flush=True)
 
 
 if __name__ == '__main__':

@@ -34,7 +34,8 @@ class CpuBackend final : public net::Backend {
     }
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    timings_ = {{"forward", ms}};
+    timings_ = net_.timings();
+    timings_.push_back({"total", ms});
     return f;
   }
   std::vector<net::LayerTime> last_timings() const override { return timings_; }

@@ -1,6 +1,7 @@
 #include "network.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <thread>
@@ -145,17 +146,29 @@ void UNet::forward(const float* x, int n, int h, int w, bool train, std::vector<
                                " is too small (need N >= 1, H, W >= 8 for 3 poolings)");
   const Shape s{n, 1, h, w};
   last_train_ = train;
+  timings_.clear();
+  auto t0 = std::chrono::steady_clock::now();
+  auto lap = [&](const char* name) {  // per-block timing (Backend::last_timings)
+    const auto t1 = std::chrono::steady_clock::now();
+    timings_.push_back({name, std::chrono::duration<double, std::milli>(t1 - t0).count()});
+    t0 = t1;
+  };
+  static constexpr const char* kEnc[4] = {"block1", "block2", "block3", "block4"};
+  static constexpr const char* kDec[4] = {"deblock4", "deblock3", "deblock2", "deblock1"};
   x_.assign(x, x + s.numel());
   block_forward(enc_[0], x_.data(), s, train);
   enc_shape_[0] = enc_[0].b.out_shape;
+  lap(kEnc[0]);
   for (std::size_t k = 1; k < 4; ++k) {
     const Shape ps{n, enc_shape_[k - 1].c, enc_shape_[k - 1].h / 2, enc_shape_[k - 1].w / 2};
     pool_[k - 1].resize(ps.numel());
     avgpool2_forward(enc_[k - 1].b.out.data(), enc_shape_[k - 1], pool_[k - 1].data(), threads_);
     block_forward(enc_[k], pool_[k - 1].data(), ps, train);
     enc_shape_[k] = enc_[k].b.out_shape;
+    lap(kEnc[k]);
   }
   block_forward(dec_[0], enc_[3].b.out.data(), enc_shape_[3], train);
+  lap(kDec[0]);
   for (std::size_t j = 1; j < 4; ++j) {
     const ConvBn& up = dec_[j - 1].b;
     const Shape sk = enc_shape_[3 - j];
@@ -168,9 +181,12 @@ void UNet::forward(const float* x, int n, int h, int w, bool train, std::vector<
                               std::size_t(cs.c) * cs.plane(), threads_);
     copy_channels(enc_[3 - j].b.out.data(), sk, cat.data(), cs.c, up.cout);
     block_forward(dec_[j], cat.data(), cs, train);
+    lap(kDec[j]);
   }
   head_forward(df_, train);
+  lap("df_head");
   head_forward(af_, train);
+  lap("angle_head");
   const std::size_t total = std::size_t(n) * s.plane();
   df_norm.resize(total);
   line_level.resize(total);

@@ -51,6 +51,9 @@ class UNet {
                 std::vector<std::vector<float>>& grads);
 
   const net::Weights& weights() const { return w_; }
+  // Wall time of each block in the last forward (block1 .. angle_head; pooling and upsampling
+  // are counted in the block that reads them).
+  const std::vector<net::LayerTime>& timings() const { return timings_; }
   // Releases the activation buffers (they are reallocated by the next forward).
   void release();
 
@@ -71,6 +74,7 @@ class UNet {
 
   net::Weights& w_;
   bool last_train_ = false;
+  std::vector<net::LayerTime> timings_;
   int threads_ = 1;
   float momentum_ = 0.1f, eps_ = 1e-5f;
   std::array<Block, 4> enc_;  // block1..block4

@@ -84,6 +84,11 @@ TEST_P(CpuNetVariant, EvalForwardMatchesPyTorch) {
     EXPECT_LT(max_abs_diff(f.df.vec(), df_ref), 1e-3) << "image " << i;  // DF 1e-3 px
     EXPECT_LT(max_abs_diff(f.af.vec(), af_ref), 1e-4) << "image " << i;  // AF 1e-4 rad
   }
+  const auto t = be->last_timings();
+  ASSERT_EQ(t.size(), 11u);  // 10 blocks + total
+  EXPECT_EQ(t.front().name, "block1");
+  EXPECT_EQ(t[9].name, "angle_head");
+  EXPECT_EQ(t.back().name, "total");
 }
 
 TEST_P(CpuNetVariant, TrainStepMatchesPyTorch) {
