@@ -40,7 +40,8 @@ fs::path common_root(const std::vector<std::string>& files) {
   return root;
 }
 
-// Per-image seed: independent of the order, of sharding and of the other inputs.
+// Per-image seed from the file name: independent of the order, of sharding, of the other
+// inputs and of how the folder was named on the command line.
 std::uint64_t image_seed(std::uint64_t seed, const std::string& rel) {
   std::uint64_t h = 1469598103934665603ull ^ (seed * 0x9E3779B97F4A7C15ull);
   for (unsigned char c : rel) h = (h ^ c) * 1099511628211ull;
@@ -91,7 +92,7 @@ int run(const GtArgs& a) {
         o.border_margin = a.border_margin;
         o.min_counts = a.min_counts;
         o.max_dist = a.max_dist;
-        o.seed = image_seed(a.seed, rel[i]);
+        o.seed = image_seed(a.seed, fs::path(files[i]).filename().string());
         o.threads = std::max(1, threads / images);
         const gt::GtFields f = gt::homography_adaptation(img.view(), det, o);
         const fs::path dst = fs::path(a.out) / gt::gt_relative_path(rel[i]);
@@ -141,7 +142,7 @@ const Register reg{
           ->required();
       app.add_option("--num-warps", a->num_warps, "homographies per image, identity included")
           ->capture_default_str();
-      app.add_option("--seed", a->seed, "random seed (mixed with each image's relative path)")
+      app.add_option("--seed", a->seed, "random seed (mixed with each image's file name)")
           ->capture_default_str();
       app.add_option("--border-margin", a->border_margin, "erosion of each warp's valid mask, px")
           ->capture_default_str();
