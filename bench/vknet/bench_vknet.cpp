@@ -3,7 +3,8 @@
 // architecture and size) measured in the same run. --layers prints every conv dispatch's GPU
 // time and GFLOP/s (timestamps).
 //   bench_vknet [--sizes 512x512,640x480] [--widths full,tiny] [--repeats 2] [--device SEL]
-//               [--torch] [--layers]
+//               [--torch] [--layers] [--memory]
+//   --memory prints the planned device memory per size instead of running.
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -55,7 +56,7 @@ int run(int argc, char** argv) {
   std::vector<std::string> sizes = {"512x512", "640x480"}, widths = {"full", "tiny"};
   int repeats = 2;
   std::string device;
-  bool torch = false, layers = false;
+  bool torch = false, layers = false, memory_only = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -74,8 +75,29 @@ int run(int argc, char** argv) {
       torch = true;
     else if (a == "--layers")
       layers = true;
+    else if (a == "--memory")
+      memory_only = true;
     else
       fail(ErrorKind::Usage, "unknown option " + a);
+  }
+  if (memory_only) {
+    // Planned device memory only (no device needed): activations after reuse, without reuse,
+    // packed weights, input/output buffers.
+    std::printf("%-5s %-9s %12s %16s %12s %8s %10s\n", "net", "size", "act_MiB", "act_noreuse_MiB",
+                "weights_MiB", "io_MiB", "total_MiB");
+    for (const auto& wname : widths)
+      for (const auto& sz : sizes) {
+        int w = 0, h = 0;
+        if (std::sscanf(sz.c_str(), "%dx%d", &w, &h) != 2) fail(ErrorKind::Usage, "bad size " + sz);
+        const auto m =
+            vknet::plan_memory(wname == "tiny" ? net::NetConfig::tiny() : net::NetConfig::full(), w, h);
+        const double mib = 1 << 20;
+        std::printf("%-5s %-9s %12.1f %16.1f %12.1f %8.1f %10.1f\n", wname.c_str(), sz.c_str(),
+                    static_cast<double>(m.activations) / mib,
+                    static_cast<double>(m.activations_no_reuse) / mib, static_cast<double>(m.weights) / mib,
+                    static_cast<double>(m.io) / mib, static_cast<double>(m.total()) / mib);
+      }
+    return 0;
   }
   std::printf("%-5s %-8s %10s %9s %10s %12s %10s %8s %9s\n", "net", "size", "vulkan_ms", "GFLOP/s", "cpu_s",
               "GFLOP/cpu_s", "torch_ms", "ratio", "act_MiB");
