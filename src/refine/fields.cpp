@@ -78,6 +78,11 @@ Fields::Fields(ImageView<const float> df, ImageView<const float> af, bool fourth
 }
 
 void Fields::df(double x, double y, double* f, double* dfdx, double* dfdy) const {
+  // The interpolator converts floor(coordinate) to int: keep NaN and huge values out of it. Beyond
+  // the padded grid every read is clamped to the border anyway, so the clamp changes nothing.
+  constexpr double kFar = 1e7;
+  x = x > -kFar ? std::min(x, kFar) : -kFar;  // NaN goes to -kFar
+  y = y > -kFar ? std::min(y, kFar) : -kFar;
   interp_.Evaluate(y, x, f, dfdy, dfdx);  // the grid is (row, col) = (y, x)
 }
 

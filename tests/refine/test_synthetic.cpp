@@ -178,6 +178,8 @@ TEST(RefineSynthetic, SamplesOutsideTheImageAreHandled) {
   Segments in = truth;
   in.push_back({-50, -50, -10, -20});  // entirely outside
   in.push_back({std::nextafter(0.0, 1.0), 149.5, 199.5, 0.0});
+  in.push_back({1e15, -1e15, 1e15 + 30, -1e15});  // absurdly far
+  in.push_back({60, 70, 60, 70});                 // zero length
   Options o;
   o.use_vps = false;
   const Result res = refine(r.df.view(), r.af.view(), in, o);
@@ -191,6 +193,8 @@ TEST(RefineSynthetic, SamplesOutsideTheImageAreHandled) {
   f.df(-100, -100, &v, &dx, &dy);  // beyond the padding: the outer ring value, flat
   EXPECT_EQ(v, 10);
   EXPECT_EQ(dx, 0);
+  f.df(std::nan(""), 1e300, &v, &dx, &dy);  // no undefined int conversion inside the interpolator
+  EXPECT_EQ(v, 10);
   double c, s;
   f.angle(std::nan(""), 1e9, &c, &s);  // clamped, no out-of-bounds read
   EXPECT_TRUE(std::isfinite(c) && std::isfinite(s));
