@@ -1,9 +1,10 @@
 // Winograd F(4x4, 3x3) convolution (Lavin & Gray 2016), NCHW, AVX-512. Per chunk of 32 output
 // tiles of 4x4 pixels (one tile per vector lane, two vectors): the 6x6 input patches are
-// gathered from a zero-padded copy of the image and transformed (V = B^T d B), then 36
+// gathered from the image with masked gathers (zero padding) and transformed (V = B^T d B), then 36
 // independent products M_t[co][tile] = sum_ci U_t[co][ci] V_t[ci][tile] run in register tiles
 // (12 output channels x 32 tiles), and the output transform Y = A^T M A with the fused epilogue
-// scatters 4x4 pixels per lane. U = G g G^T is computed once per call in double.
+// scatters 4x4 pixels per lane. U = G g G^T is computed once per call.
+
 // GCC 12 flags the intentionally undefined lanes inside avx512fintrin.h (a known false positive).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #pragma GCC diagnostic ignored "-Wuninitialized"
@@ -52,18 +53,18 @@ DLSD_AVX512 void at6(const __m512 m[6], __m512 o[4]) {
 }
 
 struct Plan {
-  int cin, cout, h, w, ty, tx, hp, wp, ncob;
-  std::size_t plane_p, tiles;
+  int cin, cout, h, w, ty, tx, ncob;
+  std::size_t tiles;
 };
 
 // Lane data of one vector of tiles: input offsets, output offsets, validity.
 struct Lanes {
-  __m512i in_off, oy, ox;
+  __m512i oy, ox;
   __mmask16 valid;
 };
 
 __attribute__((target("avx512f"))) Lanes lanes(const Plan& P, std::size_t t0) {
-  alignas(64) int in_off[16], oy[16], ox[16];
+  alignas(64) int oy[16], ox[16];
   __mmask16 valid = 0;
   for (int l = 0; l < 16; ++l) {
     const std::size_t t = t0 + std::size_t(l);
@@ -71,25 +72,42 @@ __attribute__((target("avx512f"))) Lanes lanes(const Plan& P, std::size_t t0) {
       const int ty = int(t / std::size_t(P.tx)), tx = int(t % std::size_t(P.tx));
       oy[l] = 4 * ty;
       ox[l] = 4 * tx;
-      in_off[l] = 4 * ty * P.wp + 4 * tx;
       valid = __mmask16(valid | (1u << l));
     } else {
-      oy[l] = ox[l] = in_off[l] = 0;
+      oy[l] = ox[l] = 0;
     }
   }
-  return {_mm512_load_si512(in_off), _mm512_load_si512(oy), _mm512_load_si512(ox), valid};
+  return {_mm512_load_si512(oy), _mm512_load_si512(ox), valid};
 }
 
 // V[t][ci][16 g + lane] for one vector of tiles; `ld` = floats per V row (tiles per chunk).
-__attribute__((target("avx512f"))) void input_transform(const Plan& P, const float* xpad, const Lanes& L,
-                                                        int g, float* V, int ld = kTC) {
+// V[t][ci][16 g + lane] for one vector of tiles, gathered straight from the unpadded image x
+// [cin][h][w] with masks for the zero padding (no padded copy); `ld` = floats per V row.
+__attribute__((target("avx512f"))) void input_transform(const Plan& P, const float* x, const Lanes& L, int g,
+                                                        float* V, int ld = kTC) {
+  alignas(64) int idx[36][16];
+  __mmask16 ok[36];
+  const __m512i zero_i = _mm512_setzero_si512(), h = _mm512_set1_epi32(P.h), w = _mm512_set1_epi32(P.w);
+  for (int i = 0; i < 6; ++i) {
+    const __m512i iy = _mm512_add_epi32(L.oy, _mm512_set1_epi32(i - 1));
+    const __mmask16 row_ok =
+        __mmask16(L.valid & _mm512_cmpge_epi32_mask(iy, zero_i) & _mm512_cmplt_epi32_mask(iy, h));
+    for (int j = 0; j < 6; ++j) {
+      const __m512i ix = _mm512_add_epi32(L.ox, _mm512_set1_epi32(j - 1));
+      ok[i * 6 + j] =
+          __mmask16(row_ok & _mm512_cmpge_epi32_mask(ix, zero_i) & _mm512_cmplt_epi32_mask(ix, w));
+      _mm512_store_si512(idx[i * 6 + j], _mm512_add_epi32(_mm512_mullo_epi32(iy, w), ix));
+    }
+  }
+  const std::size_t hw = std::size_t(P.h) * std::size_t(P.w);
+  const __m512 zero = _mm512_setzero_ps();
   for (int ci = 0; ci < P.cin; ++ci) {
-    const float* base = xpad + std::size_t(ci) * P.plane_p;
+    const float* base = x + std::size_t(ci) * hw;
     __m512 tmp[6][6];
     for (int j = 0; j < 6; ++j) {
       __m512 col[6];
       for (int i = 0; i < 6; ++i)
-        col[i] = _mm512_i32gather_ps(_mm512_add_epi32(L.in_off, _mm512_set1_epi32(i * P.wp + j)), base, 4);
+        col[i] = _mm512_mask_i32gather_ps(zero, ok[i * 6 + j], _mm512_load_si512(idx[i * 6 + j]), base, 4);
       __m512 o[6];
       bt6(col, o);
       for (int i = 0; i < 6; ++i) tmp[i][j] = o[i];
@@ -225,13 +243,9 @@ void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bia
   P.w = xs.w;
   P.ty = (xs.h + 3) / 4;
   P.tx = (xs.w + 3) / 4;
-  P.hp = 4 * P.ty + 2;
-  P.wp = 4 * P.tx + 2;
   P.ncob = (cout + kCB - 1) / kCB;
-  P.plane_p = std::size_t(P.hp) * P.wp;
   P.tiles = std::size_t(P.ty) * P.tx;
   transform_weights(P, w, ws.wpk, ws.threads);
-  ws.xpad.resize(std::size_t(P.cin) * P.plane_p);
   const std::size_t hw = xs.plane();
   const std::size_t chunks = (P.tiles + kTC - 1) / kTC;
   const std::size_t vsize = std::size_t(36) * P.cin * kTC, msize = std::size_t(36) * P.ncob * kCB * kTC;
@@ -248,16 +262,14 @@ void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bia
   };
   for (int n = 0; n < xs.n; ++n) {
     const float* xn = x + std::size_t(n) * xs.c * hw;
-    float* xp = ws.xpad.data();
-    pad_image(xn, xs.c, xs.h, xs.w, xp, P.hp, P.wp, std::max(1, ws.threads));
     float* yn = y + std::size_t(n) * cout * hw;
     parallel_for_t(ws.threads, chunks, vsize * std::size_t(cout), [&](std::size_t b, std::size_t e, int t) {
       float* V = aligned(ws.col[std::size_t(t)]);
       float* M = aligned(ws.dw_part[std::size_t(t)]);
       for (std::size_t c = b; c < e; ++c) {
         const Lanes L0 = lanes(P, c * kTC), L1 = lanes(P, c * kTC + 16);
-        input_transform(P, xp, L0, 0, V);
-        input_transform(P, xp, L1, 1, V);
+        input_transform(P, xn, L0, 0, V);
+        input_transform(P, xn, L1, 1, V);
         products(P, ws.wpk.data(), V, M);
         output_transform(P, M, L0, 0, bias, ep, yn);
         if (L1.valid) output_transform(P, M, L1, 1, bias, ep, yn);
@@ -334,10 +346,7 @@ void conv3x3_winograd_dweight(const float* x, Shape xs, int cout, const float* d
   P.w = xs.w;
   P.ty = (xs.h + 3) / 4;
   P.tx = (xs.w + 3) / 4;
-  P.hp = 4 * P.ty + 2;
-  P.wp = 4 * P.tx + 2;
   P.ncob = (cout + kCB - 1) / kCB;
-  P.plane_p = std::size_t(P.hp) * P.wp;
   P.tiles = std::size_t(P.ty) * P.tx;
   const std::size_t hw = xs.plane();
   const std::size_t chunks = (P.tiles + kDwChunk - 1) / kDwChunk;
@@ -347,12 +356,9 @@ void conv3x3_winograd_dweight(const float* x, Shape xs, int cout, const float* d
   ws.col.resize(std::max(ws.col.size(), std::size_t(2 * nt)));
   ws.dw_part.resize(std::max(ws.dw_part.size(), std::size_t(nt)));
   for (int t = 0; t < nt; ++t) ws.dw_part[std::size_t(t)].assign(usize, 0.f);
-  ws.xpad.resize(std::size_t(P.cin) * P.plane_p);
   openblas_set_num_threads(1);
   for (int n = 0; n < xs.n; ++n) {
     const float* xn = x + std::size_t(n) * xs.c * hw;
-    float* xp = ws.xpad.data();
-    pad_image(xn, xs.c, xs.h, xs.w, xp, P.hp, P.wp, std::max(1, ws.threads));
     const float* dyn = dy + std::size_t(n) * cout * hw;
     parallel_for_t(nt, chunks, vsize * std::size_t(cout), [&](std::size_t b, std::size_t e, int t) {
       float* V = aligned64(ws.col[std::size_t(2 * t)], vsize);
@@ -364,7 +370,7 @@ void conv3x3_winograd_dweight(const float* x, Shape xs, int cout, const float* d
         for (int g = 0; g < kDwChunk / 16; ++g) {
           if (g < groups) {
             const Lanes L = lanes(P, t0 + std::size_t(16 * g));
-            input_transform(P, xp, L, g, V, kDwChunk);
+            input_transform(P, xn, L, g, V, kDwChunk);
             grad_transform(P, dyn, L, g, D, kDwChunk);
           }
         }
