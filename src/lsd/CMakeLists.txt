@@ -1,7 +1,7 @@
 # dlsd_lsd: Line Segment Detector (classic and external-gradient modes). No Vulkan, no OpenCV.
 #
 # The per-pixel and per-region code is compiled twice: strict IEEE (namespace detail::generic)
-# and, on x86-64, with fused multiply-adds (detail::fma, -mfma -ffp-contract=fast), which is how
+# and, on x86-64, with fused multiply-adds (detail::fma, -mavx2 -mfma -ffp-contract=fast), which is how
 # the reference binaries behind ../shared/data/lsd-reference were built; lsd.cpp picks the FMA
 # build at run time when the CPU has it (docs/lsd.md "Exactness").
 set(_dlsd_lsd_impl gaussian.cpp gradient.cpp region.cpp nfa.cpp core.cpp)
@@ -20,7 +20,7 @@ set(_dlsd_lsd_objs $<TARGET_OBJECTS:dlsd_lsd_generic>)
 set(_dlsd_lsd_fma 0)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   _dlsd_lsd_impl_lib(dlsd_lsd_fma fma)
-  target_compile_options(dlsd_lsd_fma PRIVATE -mavx -mfma -ffp-contract=fast)
+  target_compile_options(dlsd_lsd_fma PRIVATE -mavx2 -mfma -ffp-contract=fast)
   list(APPEND _dlsd_lsd_objs $<TARGET_OBJECTS:dlsd_lsd_fma>)
   set(_dlsd_lsd_fma 1)
 endif()

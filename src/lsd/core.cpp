@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "internal.hpp"
+#include "parallel.hpp"
 
 namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {
@@ -28,6 +29,11 @@ Detection make_detection(const Rect& r, double log_nfa, const Options& opt, doub
   return d;
 }
 
+int thread_count(const Options& o) {
+  if (o.threads > 0) return o.threads;
+  return int(std::max(1u, std::thread::hardware_concurrency()));
+}
+
 constexpr std::size_t kPrefetch = 16;
 
 void prefetch_seed(const Field& f, const std::uint8_t* used, std::uint32_t idx) {
@@ -41,18 +47,21 @@ void prefetch_seed(const Field& f, const std::uint8_t* used, std::uint32_t idx) 
 }
 
 // Seeds in pseudo-order -> validated segments. `f` drives growing and rectangles, `nf` the NFA.
-Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, double scale, bool external) {
+// Two phases: (1) growing, rectangles and refinement, sequential because each region marks
+// its pixels used; (2) rectangle improvement and NFA of every candidate, which reads only the
+// fields (no `used`), so the candidates are independent and run on `threads` threads. The
+// result is the sequential program's, in its order.
+Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, double scale, bool external,
+           int threads) {
   const double prec = kPi * opt.ang_th / 180.0;
   const double p = opt.ang_th / 180.0;
   const double logNT = 5.0 * (std::log10(double(f.w)) + std::log10(double(f.h))) / 2.0 + std::log10(11.0);
   const int min_reg_size = int(-logNT / std::log10(p));
   const bool do_refine = opt.variant == Variant::Ipol16 && opt.density_th > 0;
-  pseudo_order(f, opt.n_bins, ws.order, ws.list);
   const std::size_t n = std::size_t(f.w) * f.h;
-  ws.used.resize(n);
-  for (std::size_t i = 0; i < n; ++i) ws.used[i] = f.ang[i] == kNotDefD ? kNoAngle : kNotUsed;
+  pseudo_order(f, max_magnitude(f.mag, n), opt.n_bins, ws.order, ws.list, ws.used);
   if (ws.reg.size() < n) ws.reg.resize(n);
-  Result res;
+  ws.cands.clear();
   Rect rec{};
   const std::size_t n_list = ws.list.size();
   for (std::size_t li = 0; li < n_list; ++li) {
@@ -69,21 +78,23 @@ Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, d
     region2rect(ws.reg.data(), reg_size, f, reg_angle, prec, p, rec);
     if (do_refine && !refine(ws.reg, reg_size, f, reg_angle, prec, p, rec, ws.used.data(), opt.density_th))
       continue;
-    const double log_nfa = rect_improve(rec, nf, logNT, opt.log_eps);
-    if (log_nfa <= opt.log_eps) continue;
-    res.lines.push_back(make_detection(rec, log_nfa, opt, scale, external));
+    ws.cands.push_back(rec);
   }
+  std::vector<Rect>& cands = ws.cands;
+  ws.cand_nfa.resize(cands.size());
+  parallel_dynamic(int(cands.size()), threads, 16, [&](int i) {
+    ws.cand_nfa[std::size_t(i)] = rect_improve(cands[std::size_t(i)], nf, logNT, opt.log_eps);
+  });
+  Result res;
+  for (std::size_t i = 0; i < cands.size(); ++i)
+    if (ws.cand_nfa[i] > opt.log_eps)
+      res.lines.push_back(make_detection(cands[i], ws.cand_nfa[i], opt, scale, external));
   return res;
 }
 
 // rho = quant / sin(ang_th) (IPOL 2012 section 3.2; pytlsd hard-codes the same value).
 double grad_threshold(const Options& opt) {
   return opt.quant / std::sin(kPi * opt.ang_th / 180.0);
-}
-
-int thread_count(const Options& o) {
-  if (o.threads > 0) return o.threads;
-  return int(std::max(1u, std::thread::hardware_concurrency()));
 }
 
 }  // namespace
@@ -100,18 +111,18 @@ Result detect_classic(Workspace& ws, int w, int h, const Options& opt) {
   if (sw < 2 || sh < 2) return {};
   gradient(src, sw, sh, opt.variant, grad_threshold(opt), ws.ang, ws.mag, &ws.unit, thr);
   const Field f{sw, sh, ws.ang.data(), ws.mag.data(), ws.unit.data()};
-  return run(ws, f, f, opt, opt.scale, false);
+  return run(ws, f, f, opt, opt.scale, false, thr);
 }
 
 Result detect_field(Workspace& ws, int w, int h, const Options& opt) {
   if (w < 2 || h < 2) return {};
   const Field f{w, h, ws.ang.data(), ws.mag.data(), ws.unit.empty() ? nullptr : ws.unit.data()};
-  if (!opt.grad_nfa) return run(ws, f, f, opt, 1.0, true);
+  if (!opt.grad_nfa) return run(ws, f, f, opt, 1.0, true, thread_count(opt));
   // grad_nfa: the NFA counts alignment in the real image's gradient at scale 1 (facts 4.3).
   gradient(ws.img.data(), w, h, opt.variant, grad_threshold(opt), ws.nang, ws.nmag, nullptr,
            thread_count(opt));
   const Field nf{w, h, ws.nang.data(), ws.nmag.data()};
-  return run(ws, f, nf, opt, 1.0, true);
+  return run(ws, f, nf, opt, 1.0, true, thread_count(opt));
 }
 
 }  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

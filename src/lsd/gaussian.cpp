@@ -13,10 +13,12 @@
 namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {
 
+// Tap-major: tap i of output o at [i * out_size + o], so that one tap of consecutive outputs is
+// contiguous (the x pass then vectorises across outputs, keeping each output's tap order).
 struct Taps {
   int n = 0;
-  std::vector<double> k;  // n weights per output sample
-  std::vector<int> idx;   // n source indices per output sample
+  std::vector<double> k;  // weights
+  std::vector<int> idx;   // source indices
 };
 
 // Kernels and (symmetrically folded) source indices of every output sample along one axis.
@@ -31,21 +33,20 @@ Taps make_taps(int in_size, int out_size, double scale, double sigma) {
     const double xx = double(o) / scale;
     const int xc = int(std::floor(xx + 0.5));
     const double mean = double(h) + xx - double(xc);
-    double* k = &t.k[std::size_t(o) * t.n];
-    int* id = &t.idx[std::size_t(o) * t.n];
+    const auto at = [&](int i) { return std::size_t(i) * std::size_t(out_size) + std::size_t(o); };
     double sum = 0;
     for (int i = 0; i < t.n; ++i) {
       const double v = (double(i) - mean) / sigma;
-      k[i] = std::exp(-0.5 * v * v);
-      sum += k[i];
+      t.k[at(i)] = std::exp(-0.5 * v * v);
+      sum += t.k[at(i)];
     }
-    for (int i = 0; i < t.n; ++i) k[i] /= sum;
+    for (int i = 0; i < t.n; ++i) t.k[at(i)] /= sum;
     for (int i = 0; i < t.n; ++i) {
       int j = xc - h + i;
       while (j < 0) j += period;
       while (j >= period) j -= period;
       if (j >= in_size) j = period - 1 - j;
-      id[i] = j;
+      t.idx[at(i)] = j;
     }
   }
   return t;
@@ -53,8 +54,8 @@ Taps make_taps(int in_size, int out_size, double scale, double sigma) {
 
 }  // namespace
 
-void gaussian_sample(const double* in, int w, int h, double scale, double sigma_scale,
-                     std::vector<double>& aux, std::vector<double>& out, int& ow, int& oh, int threads) {
+void gaussian_sample(const double* in, int w, int h, double scale, double sigma_scale, Buf<double>& aux,
+                     Buf<double>& out, int& ow, int& oh, int threads) {
   ow = int(std::ceil(w * scale));
   oh = int(std::ceil(h * scale));
   const double sigma = scale < 1.0 ? sigma_scale / scale : sigma_scale;
@@ -63,15 +64,19 @@ void gaussian_sample(const double* in, int w, int h, double scale, double sigma_
   aux.resize(std::size_t(ow) * h);
   out.resize(std::size_t(ow) * oh);
   const int n = tx.n;
+  const std::size_t stride_x = std::size_t(ow);
   parallel_bands(h, threads, [&](int y0, int y1) {
     for (int y = y0; y < y1; ++y) {
       const double* src = in + std::size_t(y) * w;
       double* dst = aux.data() + std::size_t(y) * ow;
+      // Output-major: each output's taps summed in order; the independent outputs overlap in
+      // the CPU (a tap-major gather loop measured slower).
       for (int x = 0; x < ow; ++x) {
-        const double* k = &tx.k[std::size_t(x) * n];
-        const int* id = &tx.idx[std::size_t(x) * n];
         double s = 0;
-        for (int i = 0; i < n; ++i) s += src[id[i]] * k[i];
+        for (int i = 0; i < n; ++i) {
+          const std::size_t t = std::size_t(i) * stride_x + std::size_t(x);
+          s += src[tx.idx[t]] * tx.k[t];
+        }
         dst[x] = s;
       }
     }
@@ -79,14 +84,13 @@ void gaussian_sample(const double* in, int w, int h, double scale, double sigma_
   const int m = ty.n;
   parallel_bands(oh, threads, [&](int y0, int y1) {
     for (int y = y0; y < y1; ++y) {
-      const double* k = &ty.k[std::size_t(y) * m];
-      const int* id = &ty.idx[std::size_t(y) * m];
       double* dst = out.data() + std::size_t(y) * ow;
       for (int x = 0; x < ow; ++x) dst[x] = 0.0;
       // Row-wise accumulation in tap order: same sums, same order as per-pixel loops.
       for (int i = 0; i < m; ++i) {
-        const double* src = aux.data() + std::size_t(id[i]) * ow;
-        const double ki = k[i];
+        const std::size_t t = std::size_t(i) * std::size_t(oh) + std::size_t(y);
+        const double* src = aux.data() + std::size_t(ty.idx[t]) * ow;
+        const double ki = ty.k[t];
         for (int x = 0; x < ow; ++x) dst[x] += src[x] * ki;
       }
     }

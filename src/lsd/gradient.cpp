@@ -36,8 +36,8 @@ inline void grad_px(double a, double b, double c, double d, bool flip, double th
 
 }  // namespace
 
-void gradient(const double* img, int w, int h, Variant v, double threshold, std::vector<double>& ang,
-              std::vector<double>& mag, std::vector<double>* unit, int threads) {
+void gradient(const double* img, int w, int h, Variant v, double threshold, Buf<double>& ang,
+              Buf<double>& mag, Buf<double>* unit, int threads) {
   const std::size_t n = std::size_t(w) * h;
   ang.resize(n);
   mag.resize(n);
@@ -70,42 +70,58 @@ void gradient(const double* img, int w, int h, Variant v, double threshold, std:
   });
 }
 
-void pseudo_order(const Field& f, int n_bins, OrderBuffers& b, std::vector<std::uint32_t>& list) {
+double max_magnitude(const double* mag, std::size_t n) {
+  double m = 0;
+  for (std::size_t i = 0; i < n; ++i) m = std::max(m, mag[i]);
+  return m;
+}
+
+void pseudo_order(const Field& f, double max_grad, int n_bins, OrderBuffers& b, Buf<std::uint32_t>& list,
+                  Buf<std::uint8_t>& used) {
   const int w = f.w, h = f.h;
   const std::size_t n = std::size_t(w) * h;
-  double max_grad = 0;
-  for (std::size_t i = 0; i < n; ++i) max_grad = std::max(max_grad, f.mag[i]);
-  // Pass 1 (row-major): candidates grouped by column, each column in increasing y. The last row
-  // and column are never seeds (published bounds, kept by pytlsd: facts 4.4 item 8).
+  used.resize(n);
+  // Pass 1 (row-major, the only pass over the images): the `used` states, and the seed
+  // candidates with their bin keys. The last row and column are never seeds (published
+  // bounds, kept by pytlsd: facts 4.4 item 8). Keys count bins from the top, so that sorting by
+  // increasing key emits the highest bin first.
   b.col_start.assign(std::size_t(w) + 1, 0);
+  b.bin_start.assign(std::size_t(n_bins) + 1, 0);
+  b.tmp_idx.resize(n);
+  b.tmp_key.resize(n);
   std::size_t total = 0;
-  for (int y = 0; y + 1 < h; ++y) {
-    const double* ar = f.ang + std::size_t(y) * w;
-    for (int x = 0; x + 1 < w; ++x)
-      if (ar[x] != kNotDefD) ++b.col_start[std::size_t(x) + 1], ++total;
+  for (int y = 0; y < h; ++y) {
+    const std::size_t row = std::size_t(y) * w;
+    const double* ar = f.ang + row;
+    const double* mr = f.mag + row;
+    std::uint8_t* ur = used.data() + row;
+    for (int x = 0; x < w; ++x) ur[x] = ar[x] == kNotDefD ? kNoAngle : kNotUsed;
+    if (y + 1 >= h) break;
+    for (int x = 0; x + 1 < w; ++x) {
+      if (ar[x] == kNotDefD) continue;
+      unsigned bin = 0;
+      if (max_grad > 0) {
+        const double q = mr[x] * double(n_bins) / max_grad;
+        bin = q >= double(n_bins - 1) ? unsigned(n_bins - 1) : unsigned(q);
+      }
+      const auto key = std::uint16_t(unsigned(n_bins - 1) - bin);
+      b.tmp_idx[total] = std::uint32_t(row + x);
+      b.tmp_key[total] = key;
+      ++total;
+      ++b.col_start[std::size_t(x) + 1];
+      ++b.bin_start[std::size_t(key) + 1];
+    }
   }
+  // Pass 2: stable counting sort by column (row-major input: each column in increasing y).
   for (int x = 0; x < w; ++x) b.col_start[std::size_t(x) + 1] += b.col_start[std::size_t(x)];
   b.by_col.resize(total);
   b.bin.resize(total);
-  b.bin_start.assign(std::size_t(n_bins) + 1, 0);
-  for (int y = 0; y + 1 < h; ++y) {
-    const std::size_t row = std::size_t(y) * w;
-    for (int x = 0; x + 1 < w; ++x) {
-      if (f.ang[row + x] == kNotDefD) continue;
-      unsigned bin = 0;
-      if (max_grad > 0) {
-        const double q = f.mag[row + x] * double(n_bins) / max_grad;
-        bin = q >= double(n_bins - 1) ? unsigned(n_bins - 1) : unsigned(q);
-      }
-      // Bins counted from the top, so that the stable pass 2 emits the highest bin first.
-      const std::uint32_t key = std::uint32_t(n_bins - 1) - bin;
-      const std::uint32_t pos = b.col_start[std::size_t(x)]++;
-      b.by_col[pos] = std::uint32_t(row + x);
-      b.bin[pos] = std::uint16_t(key);
-      ++b.bin_start[key + 1];
-    }
+  for (std::size_t i = 0; i < total; ++i) {
+    const std::uint32_t pos = b.col_start[b.tmp_idx[i] % std::uint32_t(w)]++;
+    b.by_col[pos] = b.tmp_idx[i];
+    b.bin[pos] = b.tmp_key[i];
   }
-  // Pass 2: stable counting sort by bin (highest first): inside a bin, increasing x then y, the
+  // Pass 3: stable counting sort by bin (highest first): inside a bin, increasing x then y, the
   // insertion order of the published program.
   for (int k = 0; k < n_bins; ++k) b.bin_start[std::size_t(k) + 1] += b.bin_start[std::size_t(k)];
   list.resize(total);

@@ -26,17 +26,6 @@ inline constexpr double k3Pi2 = 4.71238898038;
 inline constexpr double k2Pi = 6.28318530718;
 inline constexpr double kPi = 3.14159265358979323846;
 
-// Rectangle of a line-support region (IPOL 2012, section "Rectangle approximation").
-struct Rect {
-  double x1, y1, x2, y2;  // end points of the central line
-  double width;
-  double x, y;    // centre
-  double theta;   // angle
-  double dx, dy;  // (cos, sin) of theta
-  double prec;    // tolerance angle
-  double p;       // probability of a point being aligned (prec / pi)
-};
-
 // A field of level-line angles (kNotDefD = undefined) and gradient magnitudes, row-major.
 struct Field {
   int w = 0, h = 0;
@@ -63,20 +52,24 @@ inline bool aligned(double a, double theta, double prec) {
 // --- gaussian.cpp ----------------------------------------------------------------------------
 // Gaussian sub-sampling by `scale` (IPOL 2012 section 3.1): separable, kernel re-centred per
 // output sample, symmetric boundary. out is resized to ceil(w*scale) x ceil(h*scale).
-void gaussian_sample(const double* in, int w, int h, double scale, double sigma_scale,
-                     std::vector<double>& aux, std::vector<double>& out, int& ow, int& oh, int threads);
+void gaussian_sample(const double* in, int w, int h, double scale, double sigma_scale, Buf<double>& aux,
+                     Buf<double>& out, int& ow, int& oh, int threads);
 
 // --- gradient.cpp ----------------------------------------------------------------------------
 // 2x2 gradient: Ipol16 uses the forward window (NOTDEF on the last row/column), Pytlsd the
 // backward window (NOTDEF on row 0 and column 0). Angles with |g| <= threshold are NOTDEF.
 // unit (optional) receives the level-line unit vectors of the defined pixels.
-void gradient(const double* img, int w, int h, Variant v, double threshold, std::vector<double>& ang,
-              std::vector<double>& mag, std::vector<double>* unit, int threads);
+void gradient(const double* img, int w, int h, Variant v, double threshold, Buf<double>& ang,
+              Buf<double>& mag, Buf<double>* unit, int threads);
+
+// Largest magnitude (0 for an empty or all-zero field).
+double max_magnitude(const double* mag, std::size_t n);
 
 // Pseudo-ordering: indices y*w+x of the pixels with a defined angle and x < w-1, y < h-1,
-// by decreasing bin of magnitude (n_bins bins up to the maximum), inside a bin by increasing x,
-// then y (the order of the published code).
-void pseudo_order(const Field& f, int n_bins, OrderBuffers& bufs, std::vector<std::uint32_t>& list);
+// by decreasing bin of magnitude (n_bins bins up to max_grad), inside a bin by increasing x,
+// then y (the order of the published code). Also initialises `used` (kNoAngle / kNotUsed).
+void pseudo_order(const Field& f, double max_grad, int n_bins, OrderBuffers& bufs, Buf<std::uint32_t>& list,
+                  Buf<std::uint8_t>& used);
 
 // --- region.cpp ------------------------------------------------------------------------------
 // States of the `used` image. kNoAngle marks NOTDEF pixels up front so that region growing
@@ -84,14 +77,14 @@ void pseudo_order(const Field& f, int n_bins, OrderBuffers& bufs, std::vector<st
 inline constexpr std::uint8_t kNotUsed = 0, kUsed = 1, kNoAngle = 2;
 
 // Grows the region of (x, y): 8-connected pixels aligned with the running mean angle.
-void region_grow(int x, int y, const Field& f, std::vector<Pt>& reg, int& reg_size, double& reg_angle,
+void region_grow(int x, int y, const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle,
                  std::uint8_t* used, double prec);
 // Rectangle approximation of a region (magnitude-weighted centre and principal axis).
 void region2rect(const Pt* reg, int reg_size, const Field& f, double reg_angle, double prec, double p,
                  Rect& rec);
 // Density refinement of LSD 1.6 (reduce tolerance, then radius). False: region rejected.
-bool refine(std::vector<Pt>& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p,
-            Rect& rec, std::uint8_t* used, double density_th);
+bool refine(Buf<Pt>& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p, Rect& rec,
+            std::uint8_t* used, double density_th);
 
 // --- nfa.cpp ---------------------------------------------------------------------------------
 // -log10(NFA) of n points of which k aligned, with probability p, for logNT tests.

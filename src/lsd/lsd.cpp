@@ -30,7 +30,7 @@ namespace {
 // Decided once per process; immutable afterwards. DLSD_LSD_NO_FMA=1 forces the generic build.
 bool use_fma() {
 #if DLSD_LSD_HAVE_FMA
-  static const bool v = __builtin_cpu_supports("avx") && __builtin_cpu_supports("fma") &&
+  static const bool v = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
                         !(std::getenv("DLSD_LSD_NO_FMA") && std::getenv("DLSD_LSD_NO_FMA")[0] == '1');
   return v;
 #else
@@ -57,7 +57,7 @@ void check(bool ok, const std::string& what) {
 }
 
 template <class T>
-void to_double(ImageView<const T> im, std::vector<double>& out, const char* what) {
+void to_double(ImageView<const T> im, detail::Buf<double>& out, const char* what) {
   out.resize(std::size_t(im.width) * im.height);
   bool finite = true;
   for (int y = 0; y < im.height; ++y) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <atomic>
 #include <thread>
 #include <vector>
 
@@ -24,6 +25,26 @@ void parallel_bands(int n, int threads, Fn&& fn) {
     if (b < e) pool.emplace_back([&fn, b, e] { fn(b, e); });
   }
   fn(0, std::min(n, step));
+}
+
+// Calls fn(i) for i in [0, n) on `threads` threads taking chunks of `chunk` items in turn
+// (work items of very different cost).
+template <class Fn>
+void parallel_dynamic(int n, int threads, int chunk, Fn&& fn) {
+  threads = std::clamp(threads, 1, std::max(1, n / chunk));
+  if (threads <= 1) {
+    for (int i = 0; i < n; ++i) fn(i);
+    return;
+  }
+  std::atomic<int> next{0};
+  auto worker = [&] {
+    for (int b; (b = next.fetch_add(chunk)) < n;)
+      for (int i = b, e = std::min(n, b + chunk); i < e; ++i) fn(i);
+  };
+  std::vector<std::jthread> pool;
+  pool.reserve(std::size_t(threads - 1));
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
 }
 
 }  // namespace dlsd::lsd::detail

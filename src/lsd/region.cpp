@@ -11,7 +11,8 @@ namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {
 
 double dist(double x1, double y1, double x2, double y2) {
-  return std::hypot(x2 - x1, y2 - y1);
+  // sqrt of the sum of squares, as the published dist() (hypot rounds differently and is slower).
+  return std::sqrt((x2 - x1) * (x2 - x1) + (y2 - y1) * (y2 - y1));
 }
 
 // Signed difference a - b wrapped to (-pi, pi].
@@ -57,8 +58,8 @@ double density(int reg_size, const Rect& r) {
 }
 
 // Second refinement: shrink the region around the seed (radius x 0.75 per step) until dense.
-bool reduce_radius(std::vector<Pt>& reg, int& reg_size, const Field& f, double reg_angle, double prec,
-                   double p, Rect& rec, std::uint8_t* used, double density_th) {
+bool reduce_radius(Buf<Pt>& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p,
+                   Rect& rec, std::uint8_t* used, double density_th) {
   double dens = density(reg_size, rec);
   if (dens >= density_th) return true;
   const double xc = reg[0].x, yc = reg[0].y;
@@ -85,7 +86,7 @@ namespace {
 
 // Region growing with the exact published test: the mean angle atan2(sum sin, sum cos) after
 // every addition, compared with each candidate's angle (used when no unit vectors exist).
-void grow_exact(const Field& f, std::vector<Pt>& reg, int& reg_size, double& reg_angle, std::uint8_t* used,
+void grow_exact(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, std::uint8_t* used,
                 double prec) {
   const int w = f.w, h = f.h;
   double sumdx = std::cos(reg_angle), sumdy = std::sin(reg_angle);
@@ -114,7 +115,7 @@ void grow_exact(const Field& f, std::vector<Pt>& reg, int& reg_size, double& reg
 // |cross(S,u)| <= dot(S,u) tan(prec). Only when that is within a relative 1e-9 of the border
 // is the published test evaluated (with atan2 of the current sums), so the decisions are the
 // published ones; the sums use u instead of (cos a, sin a), equal to the last bit or two.
-void grow_fast(const Field& f, std::vector<Pt>& reg, int& reg_size, double& reg_angle, std::uint8_t* used,
+void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, std::uint8_t* used,
                double prec) {
   const int w = f.w, h = f.h;
   const double tp = std::tan(prec);
@@ -135,20 +136,22 @@ void grow_fast(const Field& f, std::vector<Pt>& reg, int& reg_size, double& reg_
         const double tol = 1e-9 * (std::fabs(sx) + std::fabs(sy));
         const double lhs = std::fabs(cr) - dot * tp;
         bool ok;
-        if (dot < -tol)
-          ok = false;
-        else if (dot > tol && std::fabs(lhs) > tol * (1.0 + tp))
+        if (dot > tol && std::fabs(lhs) > tol * (1.0 + tp)) [[likely]]
           ok = lhs < 0;
+        else if (dot < -tol)
+          ok = false;
         else {
           if (stale) theta = std::atan2(sy, sx), stale = false;
           ok = aligned(f.ang[k], theta, prec);
         }
-        if (!ok) continue;
-        used[k] = kUsed;
-        reg[std::size_t(reg_size++)] = {xx, yy};
-        sx += ux;
-        sy += uy;
-        stale = true;
+        // Branch-free addition: the outcome is close to a coin flip for the candidates.
+        const double m = ok ? 1.0 : 0.0;
+        used[k] = ok ? kUsed : kNotUsed;
+        reg[std::size_t(reg_size)] = {xx, yy};
+        reg_size += int(ok);
+        sx += m * ux;
+        sy += m * uy;
+        stale = stale || ok;
       }
     }
   }
@@ -157,7 +160,7 @@ void grow_fast(const Field& f, std::vector<Pt>& reg, int& reg_size, double& reg_
 
 }  // namespace
 
-void region_grow(int x, int y, const Field& f, std::vector<Pt>& reg, int& reg_size, double& reg_angle,
+void region_grow(int x, int y, const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle,
                  std::uint8_t* used, double prec) {
   reg_size = 1;
   reg[0] = {x, y};
@@ -209,8 +212,8 @@ void region2rect(const Pt* reg, int reg_size, const Field& f, double reg_angle, 
   if (rec.width < 1.0) rec.width = 1.0;
 }
 
-bool refine(std::vector<Pt>& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p,
-            Rect& rec, std::uint8_t* used, double density_th) {
+bool refine(Buf<Pt>& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p, Rect& rec,
+            std::uint8_t* used, double density_th) {
   if (density(reg_size, rec) >= density_th) return true;
   // First try: a tolerance of twice the standard deviation of the angles of the pixels near
   // the seed (closer than the rectangle width), then grow again from the same seed.

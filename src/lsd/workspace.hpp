@@ -1,32 +1,87 @@
 // Reusable buffers of one detection (shared by both implementations, see internal.hpp).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <cstdlib>
+#include <new>
 #include <vector>
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #include "dlsd/lsd/lsd.hpp"
 
 namespace dlsd::lsd {
 
 namespace detail {
+
+// Allocator for the per-pixel buffers: blocks of 2 MiB and more are 2 MiB aligned and advised
+// to use transparent huge pages (Linux), which cuts the TLB misses of the random accesses of
+// region growing and the page faults of first use. Speed only.
+template <class T>
+struct HugeAlloc {
+  using value_type = T;
+  HugeAlloc() = default;
+  template <class U>
+  HugeAlloc(const HugeAlloc<U>&) {}
+  T* allocate(std::size_t n) {
+    constexpr std::size_t kHuge = std::size_t(2) << 20;
+    const std::size_t bytes = n * sizeof(T);
+    if (bytes < kHuge) return static_cast<T*>(::operator new(bytes));
+    void* p = std::aligned_alloc(kHuge, (bytes + kHuge - 1) / kHuge * kHuge);
+    if (!p) throw std::bad_alloc();
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    madvise(p, bytes, MADV_HUGEPAGE);
+#endif
+    return static_cast<T*>(p);
+  }
+  void deallocate(T* p, std::size_t n) {
+    if (n * sizeof(T) < (std::size_t(2) << 20))
+      ::operator delete(p);
+    else
+      std::free(p);
+  }
+  template <class U>
+  bool operator==(const HugeAlloc<U>&) const {
+    return true;
+  }
+};
+template <class T>
+using Buf = std::vector<T, HugeAlloc<T>>;
+
+// Rectangle of a line-support region (IPOL 2012, section "Rectangle approximation").
+struct Rect {
+  double x1, y1, x2, y2;  // end points of the central line
+  double width;
+  double x, y;    // centre
+  double theta;   // angle
+  double dx, dy;  // (cos, sin) of theta
+  double prec;    // tolerance angle
+  double p;       // probability of a point being aligned (prec / pi)
+};
+
 struct Pt {
   int x, y;
 };
 struct OrderBuffers {  // pseudo-ordering scratch
-  std::vector<std::uint32_t> col_start, bin_start, by_col;
-  std::vector<std::uint16_t> bin;
+  std::vector<std::uint32_t> col_start, bin_start;
+  Buf<std::uint32_t> tmp_idx, by_col;
+  Buf<std::uint16_t> tmp_key, bin;
 };
 }  // namespace detail
 
 struct Workspace {
-  std::vector<double> img, aux, scaled;  // input as double, x-filtered, sub-sampled
-  std::vector<double> ang, mag;          // field used for growing (and for NFA by default)
-  std::vector<double> unit;              // its level-line unit vectors (cos, sin)
-  std::vector<double> nang, nmag;        // real-image field for grad_nfa
+  detail::Buf<double> img, aux, scaled;  // input as double, x-filtered, sub-sampled
+  detail::Buf<double> ang, mag;          // field used for growing (and for NFA by default)
+  detail::Buf<double> unit;              // its level-line unit vectors (cos, sin)
+  detail::Buf<double> nang, nmag;        // real-image field for grad_nfa
   detail::OrderBuffers order;
-  std::vector<std::uint32_t> list;
-  std::vector<std::uint8_t> used;
-  std::vector<detail::Pt> reg;
+  detail::Buf<std::uint32_t> list;
+  detail::Buf<std::uint8_t> used;
+  detail::Buf<detail::Pt> reg;
+  std::vector<detail::Rect> cands;  // candidates awaiting rect_improve + NFA
+  std::vector<double> cand_nfa;
 };
 
 }  // namespace dlsd::lsd
