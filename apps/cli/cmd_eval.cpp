@@ -31,11 +31,10 @@ struct EvalArgs {
   std::vector<std::string> inputs, lines_dirs;
   std::string out, detectors = "opencv-lsd,lsd", variants = "clean,illumination,dark-noisy",
                    protocol = "auto";
-  std::string export_pairs, device = "auto", weights;
+  std::string export_pairs, device = "auto", weights, hest = "both";
   std::uint64_t seed = 0;
   int max_images = 0, hpatches_max_side = 1200;
-  bool no_hest = false, no_vp = false, lbd_on_image1 = false, overwrite = false, quiet = false,
-       per_pair = true;
+  bool no_vp = false, overwrite = false, quiet = false, per_pair = true;
 };
 
 std::vector<std::string> split(const std::string& s) {
@@ -134,8 +133,10 @@ int run(const EvalArgs& a) {
          "--protocol must be auto, synthetic, hpatches or york-urban (got '" + a.protocol + "')");
   if (a.max_images < 0) fail(ErrorKind::Usage, "--max-images must be >= 0");
   eval::RunOptions opt;
-  opt.h_estimation = !a.no_hest;
-  opt.lbd_on_image1 = a.lbd_on_image1;
+  if (a.hest != "none" && a.hest != "ref" && a.hest != "image1" && a.hest != "both")
+    fail(ErrorKind::Usage, "--hest must be none, ref, image1 or both (got '" + a.hest + "')");
+  opt.h_estimation = a.hest == "ref" || a.hest == "both";
+  opt.h_estimation_image1 = a.hest == "image1" || a.hest == "both";
   opt.ransac.seed = a.seed;
   if (!a.out.empty()) {
     for (const char* f : {"/eval.md", "/eval.json"}) check_writable(a.out + f, a.overwrite);
@@ -254,10 +255,11 @@ const Register reg{
                      "write the pair images and H to DIR/<dataset>/ instead of evaluating");
       app.add_option("--device", a->device, "deeplsd detector: device")->capture_default_str();
       app.add_option("--weights", a->weights, "deeplsd detector: weights (.dlsd)");
-      app.add_flag("--no-hest", a->no_hest, "skip the homography-estimation metric");
+      app.add_option("--hest", a->hest,
+                     "homography estimation: ref (LBD of both sets on image 0, as the reference), image1 "
+                     "(image-1 lines described on image 1), both, none")
+          ->capture_default_str();
       app.add_flag("--no-vp", a->no_vp, "skip the VP metrics on York Urban folders");
-      app.add_flag("--lbd-on-image1", a->lbd_on_image1,
-                   "describe image-1 lines on image 1 (the reference describes both on image 0)");
       app.add_flag("!--no-per-pair", a->per_pair, "leave per-pair results out of eval.json");
       app.add_flag("--overwrite", a->overwrite, "replace existing output files");
       app.add_flag("-q,--quiet", a->quiet, "no summary line on stderr");

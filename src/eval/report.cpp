@@ -107,7 +107,10 @@ std::string markdown_table(const ProtocolRun& run) {
   s += row("Orth-Rep@1 ↑", R, [](const DetectorRun& d) { return d.agg.orth_rep[0]; });
   s += row("Orth-Rep@3 ↑", R, [](const DetectorRun& d) { return d.agg.orth_rep[2]; });
   s += row("Orth-LE@50 ↓", R, [](const DetectorRun& d) { return d.agg.orth_loc[2]; });
-  s += row("H estim. ↑", R, [](const DetectorRun& d) { return d.h_score; });
+  if (!R.empty() && !std::isnan(R.front().h_score))
+    s += row("H estim. ↑", R, [](const DetectorRun& d) { return d.h_score; });
+  if (!R.empty() && !std::isnan(R.front().h_score_image1))
+    s += row("H estim. (LBD on image 1) ↑", R, [](const DetectorRun& d) { return d.h_score_image1; });
   s += row(
       "lines/image", R, [](const DetectorRun& d) { return d.agg.num_lines; }, 1);
   s += row(
@@ -148,7 +151,9 @@ nlohmann::json to_json(const ProtocolRun& run, bool per_pair) {
     r["struct_loc_error"] = arr(d.agg.struct_loc);
     r["orth_rep"] = arr(d.agg.orth_rep);
     r["orth_loc_error"] = arr(d.agg.orth_loc);
-    r["H_estim"] = d.h_score;
+    r["H_estim"] = std::isnan(d.h_score) ? nlohmann::json(nullptr) : nlohmann::json(d.h_score);
+    r["H_estim_lbd_image1"] =
+        std::isnan(d.h_score_image1) ? nlohmann::json(nullptr) : nlohmann::json(d.h_score_image1);
     r["ms_per_image"] = d.ms_per_image;
     if (per_pair) {
       for (const PairSummary& p : d.pairs) {
@@ -161,10 +166,14 @@ nlohmann::json to_json(const ProtocolRun& run, bool per_pair) {
         q["orth_rep"] = arr(p.orth_rep);
         q["struct_loc_error"] = arr(p.struct_loc);
         q["orth_loc_error"] = arr(p.orth_loc);
-        q["H"] = {{"correct", p.h.correct},
-                  {"lbd_matches", p.h.n_matches},
-                  {"inliers", p.h.n_inliers},
-                  {"corner_error", p.h.corner_error}};
+        auto hj = [](const HEstimate& h) {
+          return nlohmann::json{{"correct", h.correct},
+                                {"lbd_matches", h.n_matches},
+                                {"inliers", h.n_inliers},
+                                {"corner_error", h.corner_error}};
+        };
+        q["H"] = hj(p.h);
+        q["H_lbd_image1"] = hj(p.h_image1);
         r["pairs"].push_back(q);
       }
     }

@@ -1,6 +1,7 @@
 #include "dlsd/eval/runner.hpp"
 
 #include <chrono>
+#include <limits>
 #include <numeric>
 
 #include "dlsd/error.hpp"
@@ -21,14 +22,14 @@ Segments keep_longer(Segments s, double min_length) {
   return s;
 }
 
-HEstimate estimate_h(const EvalPair& p, const PairMetrics& m, const RunOptions& opt) {
+HEstimate estimate_h(const EvalPair& p, const PairMetrics& m, const RunOptions& opt, bool on_image1) {
   const ImageSize size0{p.img0.width(), p.img0.height()};
   const CommonLines& c = m.common;
   if (c.lines0.empty() || c.lines1.empty()) return {};
   const LineDescriptors d0 = lbd_describe(p.img0.view(), c.lines0);
   const Segments lines1_img1 = warp_segments(p.H, c.lines1);
   const LineDescriptors d1 =
-      opt.lbd_on_image1 ? lbd_describe(p.img1.view(), lines1_img1) : lbd_describe(p.img0.view(), c.lines1);
+      on_image1 ? lbd_describe(p.img1.view(), lines1_img1) : lbd_describe(p.img0.view(), c.lines1);
   Segments a, b;
   for (auto [i, j] : match_descriptors(d0, d1)) {
     a.push_back(c.lines0[std::size_t(i)]);
@@ -37,7 +38,8 @@ HEstimate estimate_h(const EvalPair& p, const PairMetrics& m, const RunOptions& 
   return evaluate_homography(a, b, p.H, size0, opt.h_thresh, opt.ransac);
 }
 
-PairSummary summarize(const std::string& name, const PairMetrics& m, const HEstimate& h) {
+PairSummary summarize(const std::string& name, const PairMetrics& m, const HEstimate& h,
+                      const HEstimate& h1) {
   PairSummary s;
   s.name = name;
   s.n_lines0 = m.n_lines0, s.n_lines1 = m.n_lines1;
@@ -46,6 +48,7 @@ PairSummary summarize(const std::string& name, const PairMetrics& m, const HEsti
   s.struct_rep = m.structural.rep, s.struct_loc = m.structural.loc;
   s.orth_rep = m.orthogonal.rep, s.orth_loc = m.orthogonal.loc;
   s.h = h;
+  s.h_image1 = h1;
   return s;
 }
 
@@ -86,17 +89,20 @@ ProtocolRun run_pairs(const std::string& dataset, const std::vector<PairSpec>& p
       l0 = keep_longer(std::move(l0), p.min_length);
       l1 = keep_longer(std::move(l1), p.min_length);
       const PairMetrics m = evaluate_pair(l0, l1, p.H, {p.img0.width(), p.img0.height()}, opt.match);
-      const HEstimate h = opt.h_estimation ? estimate_h(p, m, opt) : HEstimate{};
-      run.runs[k].pairs.push_back(summarize(p.name, m, h));
+      const HEstimate h = opt.h_estimation ? estimate_h(p, m, opt, false) : HEstimate{};
+      const HEstimate h1 = opt.h_estimation_image1 ? estimate_h(p, m, opt, true) : HEstimate{};
+      run.runs[k].pairs.push_back(summarize(p.name, m, h, h1));
     }
     if (tick) tick();
   }
   for (std::size_t k = 0; k < detectors.size(); ++k) {
     DetectorRun& r = run.runs[k];
     r.agg = aggregate_summaries(r.pairs);
-    int correct = 0;
-    for (const PairSummary& s : r.pairs) correct += s.h.correct;
-    r.h_score = r.pairs.empty() ? 0 : double(correct) / double(r.pairs.size());
+    int correct = 0, correct1 = 0;
+    for (const PairSummary& s : r.pairs) correct += s.h.correct, correct1 += s.h_image1.correct;
+    const double n = double(r.pairs.size()), nan = std::numeric_limits<double>::quiet_NaN();
+    r.h_score = opt.h_estimation && n > 0 ? correct / n : nan;
+    r.h_score_image1 = opt.h_estimation_image1 && n > 0 ? correct1 / n : nan;
     r.ms_per_image = r.pairs.empty() ? 0 : total_ms[k] / (2.0 * double(r.pairs.size()));
   }
   return run;

@@ -132,6 +132,8 @@ TEST(EvalProtocols, EndToEndWithFilesDetectorAndReports) {
   EXPECT_GT(a.agg.orth_rep[2], 0.3);
   for (std::size_t t = 0; t < 5; ++t) EXPECT_NEAR(a.agg.orth_rep[t], b.agg.orth_rep[t], 1e-6);
   EXPECT_EQ(a.h_score, b.h_score);
+  EXPECT_EQ(a.h_score_image1, b.h_score_image1);
+  EXPECT_EQ(a.h_score, 1.0);  // a clean synthetic pair with plenty of lines
   const std::string md = markdown_table(r);
   EXPECT_NE(md.find("| metric | opencv-lsd | files |"), std::string::npos) << md;
   EXPECT_NE(md.find("Orth-LE@50"), std::string::npos);
@@ -143,6 +145,23 @@ TEST(EvalProtocols, EndToEndWithFilesDetectorAndReports) {
   EXPECT_THROW(lines_from_files("files", (d / "lines").string()).detect(p.img0.view(), "missing"), Error);
   EXPECT_THROW(DetectorRegistry().make("hawp"), Error);
   fs::remove_all(d);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(EvalProtocols, RegisteringADetectorIsOneLine) {
+  dlsd::eval::DetectorRegistry reg;
+  EXPECT_TRUE(reg.has("opencv-lsd"));
+  reg.add("const", "one fixed segment", [] {
+    return dlsd::eval::NamedDetector{"const", [](dlsd::ImageView<const std::uint8_t>, const std::string&) {
+                                       return dlsd::Segments{{0, 0, 10, 0}};
+                                     }};
+  });
+  ASSERT_TRUE(reg.has("const"));
+  EXPECT_EQ(reg.make("const").detect({}, "k").size(), 1u);
+  EXPECT_NE(reg.help().find("one fixed segment"), std::string::npos);
 }
 
 }  // namespace

@@ -17,10 +17,11 @@ namespace dlsd::eval {
 
 struct RunOptions {
   MatchOptions match;
+  // Homography estimation, two flavours: `h_estimation` as the reference (its quirk, facts 8.5:
+  // the LBD descriptors of both line sets are computed on image 0, so appearance changes of
+  // image 1 do not matter), `h_estimation_image1` with the image-1 lines described on image 1.
   bool h_estimation = true;
-  // false (the reference's quirk, facts 8.5): the LBD descriptors of both line sets are computed
-  // on image 0; true: image-1 lines are described on image 1.
-  bool lbd_on_image1 = false;
+  bool h_estimation_image1 = true;
   RansacOptions ransac;
   double h_thresh = 3.0;  // corner error in px for a correct homography
 };
@@ -30,15 +31,16 @@ struct PairSummary {
   int n_lines0 = 0, n_lines1 = 0, n_common0 = 0, n_common1 = 0;
   int struct_matches = 0, orth_matches = 0;
   std::array<double, 5> struct_rep{}, struct_loc{}, orth_rep{}, orth_loc{};
-  HEstimate h;
+  HEstimate h, h_image1;
 };
 
 struct DetectorRun {
   std::string detector;
   std::vector<PairSummary> pairs;
   AggregateMetrics agg;
-  double h_score = 0;       // fraction of pairs with a correct homography
-  double ms_per_image = 0;  // detector wall time
+  double h_score = 0;         // fraction of pairs with a correct homography (NaN: not run)
+  double h_score_image1 = 0;  // the same with LBD of image-1 lines on image 1
+  double ms_per_image = 0;    // detector wall time
 };
 
 struct ProtocolRun {
