@@ -61,6 +61,10 @@ struct Plan {
 struct Lanes {
   __m512i oy, ox;
   __mmask16 valid;
+  // All 16 tiles consecutive in one tile row and fully inside the image: the output can be
+  // written with contiguous stores (tile origin of lane 0 at row oy0, column ox0).
+  bool row_run;
+  int oy0, ox0;
 };
 
 __attribute__((target("avx512f"))) Lanes lanes(const Plan& P, std::size_t t0) {
@@ -77,7 +81,9 @@ __attribute__((target("avx512f"))) Lanes lanes(const Plan& P, std::size_t t0) {
       oy[l] = ox[l] = 0;
     }
   }
-  return {_mm512_load_si512(oy), _mm512_load_si512(ox), valid};
+  const bool run =
+      valid == 0xFFFF && oy[0] == oy[15] && ox[15] == ox[0] + 60 && oy[0] + 4 <= P.h && ox[0] + 64 <= P.w;
+  return {_mm512_load_si512(oy), _mm512_load_si512(ox), valid, run, oy[0], ox[0]};
 }
 
 // V[t][ci][16 g + lane] for one vector of tiles; `ld` = floats per V row (tiles per chunk).
@@ -181,9 +187,28 @@ __attribute__((target("avx512f"))) void output_transform(const Plan& P, const fl
       __m512 o[4];
       at6(tmp[i], o);
       for (int j = 0; j < 4; ++j) {
-        __m512 r = _mm512_add_ps(o[j], b);
-        if (ep.relu) r = _mm512_max_ps(r, zero);
-        if (ep.scale) r = _mm512_fmadd_ps(r, sc, sh);
+        o[j] = _mm512_add_ps(o[j], b);
+        if (ep.relu) o[j] = _mm512_max_ps(o[j], zero);
+        if (ep.scale) o[j] = _mm512_fmadd_ps(o[j], sc, sh);
+      }
+      if (L.row_run) {
+        // Row i of 16 tiles = 64 contiguous pixels, pixel 4l + j = o[j][l]: a 4 x 16 transpose
+        // (unpack, in-lane shuffle, then 128-bit lane shuffles) and 4 stores.
+        const __m512 t0 = _mm512_unpacklo_ps(o[0], o[1]), t1 = _mm512_unpackhi_ps(o[0], o[1]);
+        const __m512 t2 = _mm512_unpacklo_ps(o[2], o[3]), t3 = _mm512_unpackhi_ps(o[2], o[3]);
+        const __m512 u0 = _mm512_shuffle_ps(t0, t2, 0x44), u1 = _mm512_shuffle_ps(t0, t2, 0xEE);
+        const __m512 u2 = _mm512_shuffle_ps(t1, t3, 0x44), u3 = _mm512_shuffle_ps(t1, t3, 0xEE);
+        const __m512 v0 = _mm512_shuffle_f32x4(u0, u1, 0x44), v1 = _mm512_shuffle_f32x4(u2, u3, 0x44);
+        const __m512 v2 = _mm512_shuffle_f32x4(u0, u1, 0xEE), v3 = _mm512_shuffle_f32x4(u2, u3, 0xEE);
+        float* row = yc + std::size_t(L.oy0 + i) * std::size_t(P.w) + std::size_t(L.ox0);
+        _mm512_storeu_ps(row, _mm512_shuffle_f32x4(v0, v1, 0x88));
+        _mm512_storeu_ps(row + 16, _mm512_shuffle_f32x4(v0, v1, 0xDD));
+        _mm512_storeu_ps(row + 32, _mm512_shuffle_f32x4(v2, v3, 0x88));
+        _mm512_storeu_ps(row + 48, _mm512_shuffle_f32x4(v2, v3, 0xDD));
+        continue;
+      }
+      for (int j = 0; j < 4; ++j) {
+        const __m512 r = o[j];
         const __mmask16 m = __mmask16(L.valid & row_ok[i] & col_ok[j]);
         const __m512i idx = _mm512_add_epi32(out_base, _mm512_set1_epi32(i * P.w + j));
         _mm512_mask_i32scatter_ps(yc, m, idx, r, 4);

@@ -82,9 +82,9 @@ TEST(CpuKernels, Conv3x3ForwardMatchesNaive) {
   // Both paths (direct AVX-512 where available, im2col + sgemm) on 1 and 2 threads. The cases
   // cover Cin = 1, rows narrower than a vector, every tile width, channel-block remainders, and a
   // wide image that splits the im2col into several bands of rows.
-  const ConvCase cases[] = {{{2, 3, 7, 9}, 5},    {{1, 1, 5, 4}, 3},   {{2, 2, 1, 3}, 2},
-                            {{1, 5, 6, 40}, 13},  {{1, 4, 3, 70}, 25}, {{2, 3, 4, 33}, 8},
-                            {{1, 64, 20, 200}, 4}};
+  const ConvCase cases[] = {{{2, 3, 7, 9}, 5},     {{1, 1, 5, 4}, 3},   {{2, 2, 1, 3}, 2},
+                            {{1, 5, 6, 40}, 13},   {{1, 4, 3, 70}, 25}, {{2, 3, 4, 33}, 8},
+                            {{1, 64, 20, 200}, 4}, {{2, 8, 9, 130}, 13}};
   for (const int mode : {0, 1, 2})  // direct, Winograd, im2col + sgemm
     for (const int threads : {1, 2}) {
       const bool gemm = mode == 2;
