@@ -87,6 +87,20 @@ __attribute__((target("avx512f"))) Lanes lanes(const Plan& P, std::size_t t0) {
 }
 
 // V[t][ci][16 g + lane] for one vector of tiles; `ld` = floats per V row (tiles per chunk).
+// o[j][l] = p[4 l + j] for l < 16, j < 4 (64 consecutive floats; `m` masks each of the four
+// 16-float loads the same way, lanes off read as 0): two 2-vector permutes and a lane shuffle.
+DLSD_AVX512 void deinterleave4(const float* p, __mmask16 m0, __m512 o[4], __mmask16 m1 = 0xFFFF,
+                               __mmask16 m2 = 0xFFFF, __mmask16 m3 = 0xFFFF) {
+  const __m512 r0 = _mm512_maskz_loadu_ps(m0, p), r1 = _mm512_maskz_loadu_ps(m1, p + 16);
+  const __m512 r2 = _mm512_maskz_loadu_ps(m2, p + 32), r3 = _mm512_maskz_loadu_ps(m3, p + 48);
+  for (int j = 0; j < 4; ++j) {
+    const __m512i idx = _mm512_add_epi32(
+        _mm512_set_epi32(0, 0, 0, 0, 0, 0, 0, 0, 28, 24, 20, 16, 12, 8, 4, 0), _mm512_set1_epi32(j));
+    const __m512 lo = _mm512_permutex2var_ps(r0, idx, r1), hi = _mm512_permutex2var_ps(r2, idx, r3);
+    o[j] = _mm512_shuffle_f32x4(lo, hi, 0x44);
+  }
+}
+
 // V[t][ci][16 g + lane] for one vector of tiles, gathered straight from the unpadded image x
 // [cin][h][w] with masks for the zero padding (no padded copy); `ld` = floats per V row.
 __attribute__((target("avx512f"))) void input_transform(const Plan& P, const float* x, const Lanes& L, int g,
@@ -107,13 +121,36 @@ __attribute__((target("avx512f"))) void input_transform(const Plan& P, const flo
   }
   const std::size_t hw = std::size_t(P.h) * std::size_t(P.w);
   const __m512 zero = _mm512_setzero_ps();
+  // Run of 16 same-row tiles: each patch row is 66 consecutive pixels from ox0 - 1, read with
+  // masked contiguous loads (the masks are the zero padding) and de-interleaved.
+  const __mmask16 first = L.ox0 == 0 ? __mmask16(0xFFFE) : __mmask16(0xFFFF);
+  const int tail = P.w - (L.ox0 + 51);  // valid lanes of the last load of the +4 shifted row
+  const __mmask16 last = tail >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << std::max(tail, 0)) - 1u);
   for (int ci = 0; ci < P.cin; ++ci) {
     const float* base = x + std::size_t(ci) * hw;
+    __m512 d[6][6];
+    if (L.row_run) {
+      for (int i = 0; i < 6; ++i) {
+        const int yy = L.oy0 + i - 1;
+        if (yy < 0 || yy >= P.h) {
+          for (int j = 0; j < 6; ++j) d[i][j] = zero;
+          continue;
+        }
+        const float* p = base + std::ptrdiff_t(yy) * P.w + L.ox0 - 1;
+        __m512 o[4];
+        deinterleave4(p, first, d[i]);
+        deinterleave4(p + 4, 0xFFFF, o, 0xFFFF, 0xFFFF, last);
+        d[i][4] = o[0];
+        d[i][5] = o[1];
+      }
+    } else {
+      for (int i = 0; i < 6; ++i)
+        for (int j = 0; j < 6; ++j)
+          d[i][j] = _mm512_mask_i32gather_ps(zero, ok[i * 6 + j], _mm512_load_si512(idx[i * 6 + j]), base, 4);
+    }
     __m512 tmp[6][6];
     for (int j = 0; j < 6; ++j) {
-      __m512 col[6];
-      for (int i = 0; i < 6; ++i)
-        col[i] = _mm512_mask_i32gather_ps(zero, ok[i * 6 + j], _mm512_load_si512(idx[i * 6 + j]), base, 4);
+      const __m512 col[6] = {d[0][j], d[1][j], d[2][j], d[3][j], d[4][j], d[5][j]};
       __m512 o[6];
       bt6(col, o);
       for (int i = 0; i < 6; ++i) tmp[i][j] = o[i];
@@ -334,12 +371,19 @@ __attribute__((target("avx512f"))) void grad_transform(const Plan& P, const floa
           _mm512_cmplt_epi32_mask(_mm512_add_epi32(L.ox, _mm512_set1_epi32(j)), _mm512_set1_epi32(P.w)));
   for (int co = 0; co < P.cout; ++co) {
     const float* dc = dy + std::size_t(co) * hw;
+    __m512 d[4][4];
+    if (L.row_run) {
+      for (int i = 0; i < 4; ++i)
+        deinterleave4(dc + std::size_t(L.oy0 + i) * std::size_t(P.w) + std::size_t(L.ox0), 0xFFFF, d[i]);
+    } else {
+      for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j)
+          d[i][j] = _mm512_mask_i32gather_ps(_mm512_setzero_ps(), ok[i][j],
+                                             _mm512_add_epi32(base, _mm512_set1_epi32(i * P.w + j)), dc, 4);
+    }
     __m512 tmp[6][4];
     for (int j = 0; j < 4; ++j) {
-      __m512 col[4];
-      for (int i = 0; i < 4; ++i)
-        col[i] = _mm512_mask_i32gather_ps(_mm512_setzero_ps(), ok[i][j],
-                                          _mm512_add_epi32(base, _mm512_set1_epi32(i * P.w + j)), dc, 4);
+      const __m512 col[4] = {d[0][j], d[1][j], d[2][j], d[3][j]};
       __m512 o[6];
       a6(col, o);
       for (int i = 0; i < 6; ++i) tmp[i][j] = o[i];

@@ -149,12 +149,15 @@ TEST_P(Conv3x3Backward, MatchesFiniteDifferences) {
 // 0: 1 thread; 1: 2 threads; 2: 2 threads, im2col + sgemm forced; 3: 2 threads, Winograd.
 INSTANTIATE_TEST_SUITE_P(CpuKernels, Conv3x3Backward, ::testing::Values(0, 1, 2, 3));
 
-// Every conv path gives the same gradients on a larger odd shape (partial 4x4 tiles, several
+// Every conv path gives the same gradients on larger odd shapes (partial 4x4 tiles, several
 // Winograd chunks, channel remainders); the sgemm path is the oracle (checked above by FD).
-TEST(CpuKernels, Conv3x3BackwardPathsAgree) {
+class Conv3x3BackwardPaths : public ::testing::TestWithParam<int> {};
+
+TEST_P(Conv3x3BackwardPaths, Agree) {
   std::mt19937 g(12);
-  const Shape s{2, 16, 37, 45};
-  const int cout = 20;
+  // The second shape has runs of 16 tiles inside one tile row (the contiguous fast paths).
+  const Shape s = GetParam() == 0 ? Shape{2, 16, 37, 45} : Shape{1, 5, 13, 133};
+  const int cout = GetParam() == 0 ? 20 : 7;
   auto x = rnd(s.numel(), g), w = rnd(std::size_t(cout) * s.c * 9, g);
   const auto dy = rnd(std::size_t(s.n) * cout * s.plane(), g);
   std::vector<float> dx_ref(x.size()), dw_ref(w.size(), 0.f), db_ref(std::size_t(cout), 0.f);
@@ -181,6 +184,8 @@ TEST(CpuKernels, Conv3x3BackwardPathsAgree) {
     for (int c = 0; c < cout; ++c) EXPECT_NEAR(db[std::size_t(c)], db_ref[std::size_t(c)], 1e-3);
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(CpuKernels, Conv3x3BackwardPaths, ::testing::Values(0, 1));
 
 TEST(CpuKernels, Conv1x1ForwardBackward) {
   std::mt19937 g(3);
