@@ -11,3 +11,7 @@ if(DLSD_TEST_VK_ICD)
   set_property(TEST test_runtime APPEND PROPERTY ENVIRONMENT_MODIFICATION
                "VK_ICD_FILENAMES=set:${DLSD_TEST_VK_ICD}")
 endif()
+# Sanitizer builds: no validation layer (LeakSanitizer cannot see into the unloaded layer).
+if(DLSD_SANITIZE MATCHES "address")
+  set_property(TEST test_runtime APPEND PROPERTY ENVIRONMENT_MODIFICATION "DLSD_VK_VALIDATION=set:0")
+endif()

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <filesystem>
 
 #include "dlsd/error.hpp"
 #include "dlsd/runtime/runtime.hpp"
@@ -109,9 +110,12 @@ TEST(Devices, ResultNamesAreText) {
 }
 
 TEST_F(VkTest, ValidationIsOnWhenInstalled) {
-  // The package vulkan-validationlayers is a dependency; report when it is absent.
-  if (!ctx.validation_enabled()) GTEST_SKIP() << "VK_LAYER_KHRONOS_validation not installed";
-  SUCCEED();
+  // The package vulkan-validationlayers is a dependency: when its manifest is installed the
+  // tests must really run with the layer.
+  if (!validation_wanted()) GTEST_SKIP() << "DLSD_VK_VALIDATION=0";
+  if (!std::filesystem::exists("/usr/share/vulkan/explicit_layer.d/VkLayer_khronos_validation.json"))
+    GTEST_SKIP() << "VK_LAYER_KHRONOS_validation not installed";
+  EXPECT_TRUE(ctx.validation_enabled());
 }
 
 }  // namespace

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <cstring>
 #include <memory>
 #include <string>
 
@@ -11,9 +13,16 @@
 
 namespace dlsd::test {
 
+// Validation is on unless DLSD_VK_VALIDATION=0 (the sanitizer builds set it: the layer is
+// unloaded at vkDestroyInstance, so LeakSanitizer cannot attribute its allocations to it).
+inline bool validation_wanted() {
+  const char* v = std::getenv("DLSD_VK_VALIDATION");
+  return !(v && std::strcmp(v, "0") == 0);
+}
+
 inline rt::ContextOptions validated_options(const std::shared_ptr<rt::ValidationLog>& log, bool sync = true) {
   rt::ContextOptions o;
-  o.validation = true;
+  o.validation = validation_wanted();
   o.sync_validation = sync;
   o.validation_log = log;
   return o;

@@ -42,7 +42,7 @@ double max_abs(const std::vector<float>& a, const std::vector<float>& b) {
 
 std::unique_ptr<net::Backend> backend(const net::Weights& w, const std::shared_ptr<rt::ValidationLog>& log) {
   vknet::VulkanOptions o;
-  o.validation = true;
+  o.validation = validation_wanted();
   o.validation_log = log;
   return vknet::make_vulkan_backend(w, o);
 }
