@@ -54,8 +54,18 @@ Matrix overlap_on_first(const Segments& a, const Segments& b) {
   return o;
 }
 
+double pair_symmetric_overlap(const Segment& a, const Segment& b) {
+  const double o1 = overlap_1d(project(a, b.x1, b.y1).t, project(a, b.x2, b.y2).t);
+  const double o2 = overlap_1d(project(b, a.x1, a.y1).t, project(b, a.x2, a.y2).t);
+  return (o1 + o2) / 2;
+}
+
 Matrix symmetric_overlap(const Segments& a, const Segments& b) {
-  return (overlap_on_first(a, b) + overlap_on_first(b, a).transpose()) / 2;
+  Matrix o(Eigen::Index(a.size()), Eigen::Index(b.size()));
+  for (std::size_t i = 0; i < a.size(); ++i)
+    for (std::size_t j = 0; j < b.size(); ++j)
+      o(Eigen::Index(i), Eigen::Index(j)) = pair_symmetric_overlap(a[i], b[j]);
+  return o;
 }
 
 Matrix orthogonal_distance(const Segments& a, const Segments& b, double min_overlap) {
@@ -81,17 +91,18 @@ Matrix orthogonal_distance(const Segments& a, const Segments& b, double min_over
   return d;
 }
 
-Matrix angular_distance(const Segments& a, const Segments& b) {
+double pair_angle(const Segment& a, const Segment& b) {
   auto unit = [](const Segment& s) {
     const double dx = s.x2 - s.x1, dy = s.y2 - s.y1, n = norm2(dx, dy) + 1e-8;
     return Eigen::Vector2d(dx / n, dy / n);
   };
+  return std::acos(std::min(1.0, std::abs(unit(a).dot(unit(b)))));
+}
+
+Matrix angular_distance(const Segments& a, const Segments& b) {
   Matrix ang(Eigen::Index(a.size()), Eigen::Index(b.size()));
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    const Eigen::Vector2d ua = unit(a[i]);
-    for (std::size_t j = 0; j < b.size(); ++j)
-      ang(Eigen::Index(i), Eigen::Index(j)) = std::acos(std::min(1.0, std::abs(ua.dot(unit(b[j])))));
-  }
+  for (std::size_t i = 0; i < a.size(); ++i)
+    for (std::size_t j = 0; j < b.size(); ++j) ang(Eigen::Index(i), Eigen::Index(j)) = pair_angle(a[i], b[j]);
   return ang;
 }
 

@@ -12,6 +12,52 @@
 
 namespace dlsd::eval {
 
+namespace {
+
+constexpr double kHigh = 100000.0;
+
+// Connected components of the bipartite graph rows x cols given by `edges` (union-find);
+// components without edges are left out. Edge indices are local to the component.
+struct Component {
+  std::vector<int> rows, cols;
+  std::vector<std::pair<int, int>> edges;
+};
+std::vector<Component> admissible_components(int na, int nb, const std::vector<std::pair<int, int>>& edges) {
+  std::vector<int> parent(std::size_t(na + nb));
+  for (std::size_t k = 0; k < parent.size(); ++k) parent[k] = int(k);
+  auto find = [&](int x) {
+    while (parent[std::size_t(x)] != x)
+      x = parent[std::size_t(x)] = parent[std::size_t(parent[std::size_t(x)])];
+    return x;
+  };
+  for (auto [i, j] : edges) parent[std::size_t(find(i))] = find(na + j);
+  std::vector<int> comp_of(parent.size(), -1), local(parent.size(), -1);
+  std::vector<Component> comps;
+  auto node = [&](int x, bool is_row) {
+    const int root = find(x);
+    if (comp_of[std::size_t(root)] < 0) {
+      comp_of[std::size_t(root)] = int(comps.size());
+      comps.emplace_back();
+    }
+    Component& c = comps[std::size_t(comp_of[std::size_t(root)])];
+    if (local[std::size_t(x)] < 0) {
+      auto& v = is_row ? c.rows : c.cols;
+      local[std::size_t(x)] = int(v.size());
+      v.push_back(is_row ? x : x - na);
+    }
+    return std::pair<int, int>{comp_of[std::size_t(root)], local[std::size_t(x)]};
+  };
+  for (auto [i, j] : edges) {
+    const auto [ci, li] = node(i, true);
+    const auto [cj, lj] = node(na + j, false);
+    (void)cj;
+    comps[std::size_t(ci)].edges.emplace_back(li, lj);
+  }
+  return comps;
+}
+
+}  // namespace
+
 const char* to_string(LineDistance d) {
   return d == LineDistance::Structural ? "struct" : "orth";
 }
@@ -35,20 +81,28 @@ std::vector<Match> match_segments(const Segments& a, const Segments& b, LineDist
   validate(opt);
   std::vector<Match> out;
   if (a.empty() || b.empty()) return out;
-  // Facts 8.4: gate with HIGH, then Hungarian on the whole matrix.
-  constexpr double kHigh = 100000.0;
+  // Facts 8.4: entries with D > 5, angle > 30 deg or mean overlap <= 0.5 get HIGH, then the
+  // Hungarian assignment. Since HIGH exceeds any sum of admissible distances, the assignment is
+  // the minimum-cost matching among the maximum-cardinality matchings of admissible entries, which
+  // decomposes over the connected components of the admissible bipartite graph: each component is
+  // solved on its own small matrix (same result when the optimum is unique, as on the reference
+  // data; memory and time no longer grow with n0 * n1 * n).
   const Matrix d = dist == LineDistance::Structural ? structural_distance(a, b)
                                                     : orthogonal_distance(a, b, opt.min_overlap_orth);
-  const Matrix ang = angular_distance(a, b);
-  const Matrix ov = symmetric_overlap(a, b);
   const double ang_th = opt.angle_thresh_deg * std::numbers::pi / 180.0;
-  Matrix m = d;
-  for (Eigen::Index i = 0; i < m.rows(); ++i)
-    for (Eigen::Index j = 0; j < m.cols(); ++j)
-      if (!(d(i, j) <= opt.dist_thresh) || ang(i, j) > ang_th || ov(i, j) <= opt.overlap_thresh)
-        m(i, j) = kHigh;
-  for (auto [i, j] : linear_sum_assignment(m))
-    if (m(i, j) < kHigh) out.push_back({i, j, m(i, j)});
+  const int na = int(a.size()), nb = int(b.size());
+  std::vector<std::pair<int, int>> edges;
+  for (int i = 0; i < na; ++i)
+    for (int j = 0; j < nb; ++j)
+      if (d(i, j) <= opt.dist_thresh && !(pair_angle(a[std::size_t(i)], b[std::size_t(j)]) > ang_th) &&
+          !(pair_symmetric_overlap(a[std::size_t(i)], b[std::size_t(j)]) <= opt.overlap_thresh))
+        edges.emplace_back(i, j);
+  for (const auto& comp : admissible_components(na, nb, edges)) {
+    Matrix m = Matrix::Constant(Eigen::Index(comp.rows.size()), Eigen::Index(comp.cols.size()), kHigh);
+    for (const auto& [r, c] : comp.edges) m(r, c) = d(comp.rows[std::size_t(r)], comp.cols[std::size_t(c)]);
+    for (auto [r, c] : linear_sum_assignment(m))
+      if (m(r, c) < kHigh) out.push_back({comp.rows[std::size_t(r)], comp.cols[std::size_t(c)], m(r, c)});
+  }
   std::stable_sort(out.begin(), out.end(),
                    [](const Match& x, const Match& y) { return x.distance < y.distance; });
   return out;
@@ -80,6 +134,13 @@ PairMetrics evaluate_pair(const Segments& lines0, const Segments& lines1, const 
   if (size0.width <= 0 || size0.height <= 0)
     fail(ErrorKind::Usage,
          "evaluate_pair: bad image size " + std::to_string(size0.width) + "x" + std::to_string(size0.height));
+  for (const Segments* set : {&lines0, &lines1})
+    for (std::size_t i = 0; i < set->size(); ++i) {
+      const Segment& s = (*set)[i];
+      if (!std::isfinite(s.x1) || !std::isfinite(s.y1) || !std::isfinite(s.x2) || !std::isfinite(s.y2))
+        fail(ErrorKind::Input, std::string("evaluate_pair: segment ") + std::to_string(i) + " of lines" +
+                                   (set == &lines0 ? "0" : "1") + " has non-finite coordinates");
+    }
   PairMetrics p;
   p.n_lines0 = int(lines0.size());
   p.n_lines1 = int(lines1.size());

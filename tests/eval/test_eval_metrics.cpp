@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <numeric>
 #include <random>
+#include <set>
 
 #include "dlsd/error.hpp"
 #include "dlsd/eval/assignment.hpp"
@@ -154,12 +155,46 @@ TEST(EvalAssignment, MatchesBruteForce) {
   EXPECT_THROW(linear_sum_assignment(Eigen::MatrixXd::Constant(2, 2, std::nan(""))), Error);
 }
 
+// The per-component solve equals one Hungarian on the whole gated matrix (facts 8.4).
+TEST(EvalMetrics, ComponentMatchingEqualsFullAssignment) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> X(0, 600), Y(0, 440), A(0, M_PI), L(15, 80), J(-2.5, 2.5);
+  for (int trial = 0; trial < 5; ++trial) {
+    Segments a, b;
+    for (int k = 0; k < 150; ++k) {
+      const double cx = X(rng), cy = Y(rng), an = A(rng), l = L(rng);
+      const Segment s{cx - l * std::cos(an), cy - l * std::sin(an), cx + l * std::cos(an),
+                      cy + l * std::sin(an)};
+      a.push_back(s);
+      if (k % 4 != 3) b.push_back({s.x1 + J(rng), s.y1 + J(rng), s.x2 + J(rng), s.y2 + J(rng)});
+      if (k % 5 == 0)
+        b.push_back({s.x2 + J(rng), s.y2 + J(rng), s.x1 + J(rng), s.y1 + J(rng)});  // near-duplicate
+    }
+    for (LineDistance ld : {LineDistance::Structural, LineDistance::Orthogonal}) {
+      const auto got = match_segments(a, b, ld);
+      const Matrix d = ld == LineDistance::Structural ? structural_distance(a, b) : orthogonal_distance(a, b);
+      const Matrix ang = angular_distance(a, b), ov = symmetric_overlap(a, b);
+      Matrix m = d;
+      for (Eigen::Index i = 0; i < m.rows(); ++i)
+        for (Eigen::Index j = 0; j < m.cols(); ++j)
+          if (d(i, j) > 5 || ang(i, j) > M_PI / 6 || ov(i, j) <= 0.5) m(i, j) = 100000;
+      std::set<std::pair<int, int>> full, comp;
+      for (auto [i, j] : linear_sum_assignment(m))
+        if (m(i, j) < 100000) full.insert({i, j});
+      for (const Match& x : got) comp.insert({x.i0, x.i1});
+      EXPECT_EQ(full, comp) << "trial " << trial << " " << to_string(ld);
+      EXPECT_GT(comp.size(), 50u);
+    }
+  }
+}
+
 TEST(EvalMetrics, RejectsBadParameters) {
   MatchOptions o;
   o.dist_thresh = std::nan("");
   EXPECT_THROW(match_segments({{0, 0, 10, 0}}, {{0, 0, 10, 0}}, LineDistance::Structural, o), Error);
   Mat3 sing = Mat3::Zero();
   EXPECT_THROW(evaluate_pair({}, {}, sing, {640, 480}), Error);
+  EXPECT_THROW(evaluate_pair({{0, 0, std::nan(""), 0}}, {}, Mat3::Identity(), {640, 480}), Error);
 }
 
 }  // namespace

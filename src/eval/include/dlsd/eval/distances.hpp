@@ -25,6 +25,10 @@ Matrix orthogonal_distance(const Segments& a, const Segments& b, double min_over
 // Symmetric overlap (overlap(b on a) + overlap(a on b)) / 2.
 Matrix symmetric_overlap(const Segments& a, const Segments& b);
 
+// Per pair, with the same arithmetic as the matrices above.
+double pair_symmetric_overlap(const Segment& a, const Segment& b);
+double pair_angle(const Segment& a, const Segment& b);
+
 // Unoriented angle in [0, pi/2] with the reference's direction normalisation dir / (|dir| + 1e-8).
 Matrix angular_distance(const Segments& a, const Segments& b);
 
