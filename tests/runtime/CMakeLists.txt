@@ -11,7 +11,10 @@ if(DLSD_TEST_VK_ICD)
   set_property(TEST test_runtime APPEND PROPERTY ENVIRONMENT_MODIFICATION
                "VK_ICD_FILENAMES=set:${DLSD_TEST_VK_ICD}")
 endif()
-# Sanitizer builds: no validation layer (LeakSanitizer cannot see into the unloaded layer).
+# Sanitizer builds: no layers at all. The loader unloads layers (validation, Mesa's implicit
+# device_select) at vkDestroyInstance, after which LeakSanitizer cannot attribute their
+# allocations to a library and the suppressions in tests/lsan.supp cannot match.
 if(DLSD_SANITIZE MATCHES "address")
-  set_property(TEST test_runtime APPEND PROPERTY ENVIRONMENT_MODIFICATION "DLSD_VK_VALIDATION=set:0")
+  set_property(TEST test_runtime APPEND PROPERTY ENVIRONMENT_MODIFICATION
+               "DLSD_VK_VALIDATION=set:0" "VK_LOADER_LAYERS_DISABLE=set:*")
 endif()
