@@ -86,6 +86,9 @@ INSTANTIATE_TEST_SUITE_P(Shapes, ConvTest,
 struct PoolCase {
   int c, h, w;
 };
+std::ostream& operator<<(std::ostream& o, const PoolCase& c) {
+  return o << "c=" << c.c << " h=" << c.h << " w=" << c.w;
+}
 class PoolTest : public LayerTest, public ::testing::WithParamInterface<PoolCase> {};
 
 TEST_P(PoolTest, MatchesReference) {
@@ -104,6 +107,9 @@ INSTANTIATE_TEST_SUITE_P(Shapes, PoolTest,
 struct UpCase {
   int cd, hd, wd, cs, hs, ws;
 };
+std::ostream& operator<<(std::ostream& o, const UpCase& c) {
+  return o << "dec " << c.cd << "x" << c.hd << "x" << c.wd << " skip " << c.cs << "x" << c.hs << "x" << c.ws;
+}
 class UpcatTest : public LayerTest, public ::testing::WithParamInterface<UpCase> {};
 
 TEST_P(UpcatTest, MatchesReference) {
