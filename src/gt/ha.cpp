@@ -34,14 +34,19 @@ void check_options(int width, int height, const HaOptions& o) {
 // Valid mask of warp H for rows [ya, yb): pixel p of the original image is 1 when
 // round(H p) lies inside the image, i.e. cv::warpPerspective(ones, H^-1, INTER_NEAREST).
 void valid_rows(const Homography& H, int w, int h, int ya, int yb, std::uint8_t* out) {
+  // round(q) in [0, w) <=> q in [-0.5, w - 0.5) (up to ties exactly at .5).
+  const double xmax = w - 0.5, ymax = h - 0.5;
   for (int y = ya; y < yb; ++y) {
     std::uint8_t* row = out + std::size_t(y - ya) * w;
+    const double a0 = H(0, 1) * y + H(0, 2), b0 = H(1, 1) * y + H(1, 2), c0 = H(2, 1) * y + H(2, 2);
     for (int x = 0; x < w; ++x) {
-      double qx, qy;
-      row[x] = 0;
-      if (!apply(H, x, y, qx, qy)) continue;
-      const double rx = std::nearbyint(qx), ry = std::nearbyint(qy);
-      row[x] = rx >= 0 && rx < w && ry >= 0 && ry < h;
+      const double wv = c0 + H(2, 0) * x;
+      if (!(std::abs(wv) > 1e-12)) {
+        row[x] = 0;
+        continue;
+      }
+      const double inv = 1.0 / wv, qx = (a0 + H(0, 0) * x) * inv, qy = (b0 + H(1, 0) * x) * inv;
+      row[x] = qx >= -0.5 && qx < xmax && qy >= -0.5 && qy < ymax;
     }
   }
 }

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <opencv2/imgproc.hpp>
 #include <random>
 
 #include "dlsd/error.hpp"
@@ -107,6 +108,27 @@ TEST_F(Aggregate, CountsAndHits) {
   // border is not eroded, so the identity warp always counts.
   for (std::uint8_t c : g.count.vec()) EXPECT_GE(c, 1);
   EXPECT_THROW(aggregate(std::vector<Segments>(N - 1), Hs, W, H, opt), dlsd::Error);
+}
+
+TEST_F(Aggregate, CountIsTheSumOfErodedWarpMasks) {
+  // Oracle: whole-image masks from warp_valid_mask (round(H p) inside <=> the nearest warp of
+  // ones by H^-1), eroded with OpenCV in one piece; aggregate() works in bands with halos.
+  const GtFields g = aggregate(std::vector<Segments>(N), Hs, W, H, opt);
+  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(6, 6));
+  cv::Mat sum(H, W, CV_32S, cv::Scalar(0));
+  for (const Homography& Hm : Hs) {
+    auto m = warp_valid_mask(W, H, Hm.inverse(), W, H);
+    cv::Mat mm(H, W, CV_8UC1, m.data()), er, er32;
+    cv::erode(mm, er, kernel);
+    er.convertTo(er32, CV_32S);
+    sum += er32;
+  }
+  int diff = 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) diff += std::abs(sum.at<int>(y, x) - int(g.count(x, y)));
+  // Ties exactly at .5 may round differently: allow a handful of pixel-warps.
+  EXPECT_LE(diff, 5);
+  EXPECT_LT(g.count(0, 0), N);  // corners are not seen by every warp
 }
 
 // Anti-aliased polygon: pixel (x, y) covers [x - 0.5, x + 0.5]^2 (integer pixel centres).
