@@ -166,6 +166,24 @@ TEST(CpuNet, TrainEvalTrainIsRepeatable) {
   EXPECT_NE(loss_eval_1, loss_eval_2);  // the running statistics moved (momentum 0.1)
 }
 
+// Training works end to end: 60 Adam steps on one batch lower the loss a lot (overfitting), and
+// the learning rate setter is honoured (lr 0 leaves the parameters unchanged).
+TEST(CpuNet, AdamStepsOverfitOneBatch) {
+  const Fixture F;
+  Trainer tr(F.w0);
+  const double first = tr.train_step(F.batch()).total;
+  double last = first;
+  for (int i = 0; i < 60; ++i) last = tr.train_step(F.batch()).total;
+  EXPECT_LT(last, 0.6 * first) << "first " << first << " last " << last;
+  std::printf("overfit: loss %.4f -> %.4f after 61 steps\n", first, last);
+  tr.set_learning_rate(0.0);
+  const auto before = tr.weights().tensors[0].data;
+  tr.train_step(F.batch());
+  EXPECT_EQ(before, tr.weights().tensors[0].data);
+  EXPECT_EQ(tr.adam_state().step, 62);
+  EXPECT_THROW(tr.set_learning_rate(-1.0), dlsd::Error);
+}
+
 TEST(CpuNet, RejectsBadInput) {
   const Fixture F;
   net::Weights bad = F.w0;
