@@ -1,0 +1,5 @@
+# bench_eval: one-to-one matching time, per-component solve vs one full-matrix Hungarian (the
+# reference's way), on the same random scenes in the same run (docs/eval.md). Not a test.
+add_executable(bench_eval bench_eval.cpp)
+target_link_libraries(bench_eval PRIVATE dlsd_eval)
+dlsd_enable_warnings(bench_eval)
