@@ -34,16 +34,19 @@ int thread_count(const Options& o) {
   return int(std::max(1u, std::thread::hardware_concurrency()));
 }
 
-constexpr std::size_t kPrefetch = 16;
+// Seeds come in pseudo-random image order, so each new region starts with cache misses. Two
+// prefetch distances (speed only): far ahead the seed's `used` byte; nearer, and only for
+// seeds that are still unused, its angle and the unit vectors of its 3x3 neighbourhood.
+constexpr std::size_t kPrefetchFar = 48, kPrefetchNear = 16;
 
 void prefetch_seed(const Field& f, const std::uint8_t* used, std::uint32_t idx) {
+  if (used[idx] != kNotUsed) return;
   const std::size_t w = std::size_t(f.w), i = idx;
-  const std::size_t lo = i >= w + 1 ? i - w - 1 : 0;
-  for (std::size_t r = lo; r <= i + w - 1; r += w) {
-    __builtin_prefetch(used + r);
-    if (f.u) __builtin_prefetch(f.u + 2 * r), __builtin_prefetch(f.u + 2 * r + 4);
-  }
   __builtin_prefetch(f.ang + i);
+  if (!f.u) return;
+  __builtin_prefetch(f.u + 2 * i);
+  if (i >= w + 1) __builtin_prefetch(f.u + 2 * (i - w - 1));
+  if (i + w + 1 < w * std::size_t(f.h)) __builtin_prefetch(f.u + 2 * (i + w - 1));
 }
 
 // Seeds in pseudo-order -> validated segments. `f` drives growing and rectangles, `nf` the NFA.
@@ -65,9 +68,8 @@ Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, d
   Rect rec{};
   const std::size_t n_list = ws.list.size();
   for (std::size_t li = 0; li < n_list; ++li) {
-    // Seeds come in pseudo-random image order: fetch a later seed's neighbourhood now, so
-    // that its cache misses overlap with this seed's work (speed only).
-    if (li + kPrefetch < n_list) prefetch_seed(f, ws.used.data(), ws.list[li + kPrefetch]);
+    if (li + kPrefetchFar < n_list) __builtin_prefetch(ws.used.data() + ws.list[li + kPrefetchFar]);
+    if (li + kPrefetchNear < n_list) prefetch_seed(f, ws.used.data(), ws.list[li + kPrefetchNear]);
     const std::uint32_t idx = ws.list[li];
     if (ws.used[idx] != kNotUsed) continue;
     const int x = int(idx % std::uint32_t(f.w)), y = int(idx / std::uint32_t(f.w));

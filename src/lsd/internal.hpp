@@ -37,16 +37,22 @@ struct Field {
   double angle(int x, int y) const { return ang[std::size_t(y) * w + x]; }
 };
 
-// True when the angle at (x, y) is defined and within prec of theta (both in radians).
-inline bool aligned(double a, double theta, double prec) {
-  if (a == kNotDefD) return false;
+// The angular distance of the published isaligned(): |theta - a|, folded once by 2pi when it
+// exceeds 3pi/2 (a must be defined).
+inline double aligned_dist(double a, double theta) {
   double d = theta - a;
   if (d < 0) d = -d;
   if (d > k3Pi2) {
     d -= k2Pi;
     if (d < 0) d = -d;
   }
-  return d <= prec;
+  return d;
+}
+
+// True when the angle a is defined and within prec of theta (both in radians).
+inline bool aligned(double a, double theta, double prec) {
+  if (a == kNotDefD) return false;
+  return aligned_dist(a, theta) <= prec;
 }
 
 // --- gaussian.cpp ----------------------------------------------------------------------------

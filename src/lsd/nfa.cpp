@@ -120,38 +120,70 @@ double nfa(int n, int k, double p, double logNT) {
   return -std::log10(bin_tail) - logNT;
 }
 
-double rect_nfa(const Rect& r, const Field& nf, double logNT) {
-  int pts = 0, alg = 0;
+// Pixels of r inside the image and, for each of the M precisions, how many are aligned with
+// r.theta: one enumeration serves several precision steps (same geometry, same tests).
+template <int M>
+void rect_counts(const Rect& r, const Field& nf, const double* precs, int& pts, int* alg) {
+  pts = 0;
+  int cnt[M] = {};
   const int w = nf.w, h = nf.h;
   for_rect_pixels(r, [&](int x, int y) {
     if (x < 0 || y < 0 || x >= w || y >= h) return;
     ++pts;
-    if (aligned(nf.ang[std::size_t(y) * w + x], r.theta, r.prec)) ++alg;
+    const double a = nf.ang[std::size_t(y) * w + x];
+    if (a == kNotDefD) return;
+    const double d = aligned_dist(a, r.theta);
+    for (int j = 0; j < M; ++j) cnt[j] += int(d <= precs[j]);
   });
+  for (int j = 0; j < M; ++j) alg[j] = cnt[j];
+}
+
+double rect_nfa(const Rect& r, const Field& nf, double logNT) {
+  int pts = 0, alg = 0;
+  rect_counts<1>(r, nf, &r.prec, pts, &alg);
   return nfa(pts, alg, r.p, logNT);
 }
 
 double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps) {
   constexpr double delta = 0.5, delta_2 = delta / 2.0;
-  double log_nfa = rect_nfa(rec, nf, logNT);
-  if (log_nfa > log_eps) return log_nfa;
-  auto try_better = [&](Rect& r) {
+  auto try_better = [&](Rect& r, double& log_nfa) {
     const double v = rect_nfa(r, nf, logNT);
     if (v > log_nfa) {
       log_nfa = v;
       rec = r;
     }
   };
-  auto finer_precision = [&] {
-    Rect r = rec;
-    for (int n = 0; n < 5; ++n) {
-      r.p /= 2.0;
-      r.prec = r.p * kPi;
-      try_better(r);
+  // rec as is, then (if needed) 5 halvings of its precision, counted in one enumeration;
+  // returns the best and leaves its rectangle in rec.
+  auto with_finer_precisions = [&](bool include_self, double log_nfa) {
+    double p[6], prec[6];
+    p[0] = rec.p;
+    prec[0] = rec.prec;
+    for (int j = 1; j < 6; ++j) p[j] = p[j - 1] / 2.0, prec[j] = p[j] * kPi;
+    int pts = 0, alg[6];
+    if (include_self)
+      rect_counts<6>(rec, nf, prec, pts, alg);
+    else
+      rect_counts<5>(rec, nf, prec + 1, pts, alg);
+    const int* a = include_self ? alg + 1 : alg;
+    if (include_self) {
+      log_nfa = nfa(pts, alg[0], rec.p, logNT);
+      if (log_nfa > log_eps) return log_nfa;
     }
+    const Rect base = rec;
+    for (int j = 1; j < 6; ++j) {
+      const double v = nfa(pts, a[j - 1], p[j], logNT);
+      if (v > log_nfa) {
+        log_nfa = v;
+        rec = base;
+        rec.p = p[j];
+        rec.prec = prec[j];
+      }
+    }
+    return log_nfa;
   };
-  // 1. finer precisions
-  finer_precision();
+  // 0. the rectangle itself, 1. finer precisions
+  double log_nfa = with_finer_precisions(true, 0.0);
   if (log_nfa > log_eps) return log_nfa;
   // 2. narrower rectangle
   {
@@ -159,7 +191,7 @@ double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps) {
     for (int n = 0; n < 5; ++n)
       if (r.width - delta >= 0.5) {
         r.width -= delta;
-        try_better(r);
+        try_better(r, log_nfa);
       }
   }
   if (log_nfa > log_eps) return log_nfa;
@@ -173,13 +205,12 @@ double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps) {
         r.x2 += -r.dy * delta_2 * sgn;
         r.y2 += r.dx * delta_2 * sgn;
         r.width -= delta;
-        try_better(r);
+        try_better(r, log_nfa);
       }
     if (log_nfa > log_eps) return log_nfa;
   }
   // 5. even finer precisions
-  finer_precision();
-  return log_nfa;
+  return with_finer_precisions(false, log_nfa);
 }
 
 }  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH
