@@ -123,35 +123,49 @@ void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, s
   double sx = f.u[2 * k0], sy = f.u[2 * k0 + 1];
   double theta = reg_angle;  // the published mean angle, valid when !stale
   bool stale = false;
+  // One candidate (xx, yy) at index k, not yet used and with a defined angle.
+  auto visit = [&](int xx, int yy, std::size_t k) {
+    const double ux = f.u[2 * k], uy = f.u[2 * k + 1];
+    const double dot = sx * ux + sy * uy, cr = sx * uy - sy * ux;
+    const double tol = 1e-9 * (std::fabs(sx) + std::fabs(sy));
+    const double lhs = std::fabs(cr) - dot * tp;
+    bool ok;
+    if (dot > tol && std::fabs(lhs) > tol * (1.0 + tp)) [[likely]]
+      ok = lhs < 0;
+    else if (dot < -tol)
+      ok = false;
+    else {
+      if (stale) theta = std::atan2(sy, sx), stale = false;
+      ok = aligned(f.ang[k], theta, prec);
+    }
+    // Branch-free addition: the outcome is close to a coin flip for the candidates.
+    const double m = ok ? 1.0 : 0.0;
+    used[k] = ok ? kUsed : kNotUsed;
+    reg[std::size_t(reg_size)] = {xx, yy};
+    reg_size += int(ok);
+    sx += m * ux;
+    sy += m * uy;
+    stale = stale || ok;
+  };
+  const std::ptrdiff_t sw = w;
   for (int i = 0; i < reg_size; ++i) {
     const int px = reg[std::size_t(i)].x, py = reg[std::size_t(i)].y;
+    const std::size_t kc = std::size_t(py) * w + px;
+    if (px >= 1 && px + 1 < w && py >= 1 && py + 1 < h) {
+      // Interior: the 8 neighbours without bounds checks, in the published order.
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy) {
+          const std::size_t k = std::size_t(std::ptrdiff_t(kc) + dy * sw + dx);
+          if (used[k] == kNotUsed) visit(px + dx, py + dy, k);
+        }
+      continue;
+    }
     for (int xx = px - 1; xx <= px + 1; ++xx) {
       if (xx < 0 || xx >= w) continue;
       for (int yy = py - 1; yy <= py + 1; ++yy) {
         if (yy < 0 || yy >= h) continue;
         const std::size_t k = std::size_t(yy) * w + xx;
-        if (used[k] != kNotUsed) continue;
-        const double ux = f.u[2 * k], uy = f.u[2 * k + 1];
-        const double dot = sx * ux + sy * uy, cr = sx * uy - sy * ux;
-        const double tol = 1e-9 * (std::fabs(sx) + std::fabs(sy));
-        const double lhs = std::fabs(cr) - dot * tp;
-        bool ok;
-        if (dot > tol && std::fabs(lhs) > tol * (1.0 + tp)) [[likely]]
-          ok = lhs < 0;
-        else if (dot < -tol)
-          ok = false;
-        else {
-          if (stale) theta = std::atan2(sy, sx), stale = false;
-          ok = aligned(f.ang[k], theta, prec);
-        }
-        // Branch-free addition: the outcome is close to a coin flip for the candidates.
-        const double m = ok ? 1.0 : 0.0;
-        used[k] = ok ? kUsed : kNotUsed;
-        reg[std::size_t(reg_size)] = {xx, yy};
-        reg_size += int(ok);
-        sx += m * ux;
-        sy += m * uy;
-        stale = stale || ok;
+        if (used[k] == kNotUsed) visit(xx, yy, k);
       }
     }
   }
