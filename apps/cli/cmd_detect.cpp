@@ -123,6 +123,7 @@ int run_batch(DetectArgs& a, std::vector<std::string> files) {
 
 Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with overlays", [](CLI::App& app) -> Runner {
   auto a = std::make_shared<DetectArgs>();
+  a->opt.max_side = 4096;  // a 50-megapixel photo would need tens of GB of activations
   app.add_option("inputs", a->inputs, "images, folders, glob patterns or list files")->required();
   app.add_option("-o,--output", a->out, "output file (.json .csv .txt .npy) for one image, or a folder")->required();
   app.add_option("--weights", a->opt.weights, "model weights (.dlsd); default: the bundled model");
@@ -131,7 +132,7 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   app.add_flag("--no-grad-nfa", a->no_grad_nfa, "validate segments on the fields only (night, fog, blur)");
   app.add_option("--grad-thresh", a->opt.lines.grad_thresh, "surrogate gradient threshold (DF > r - t is undefined)")->capture_default_str();
   app.add_flag("--multiscale", a->opt.multiscale, "fuse the fields of scales 1 and 1.5");
-  app.add_option("--max-side", a->opt.max_side, "downscale images whose longer side exceeds this (0 = native)")->capture_default_str();
+  app.add_option("--max-side", a->opt.max_side, "downscale images whose longer side exceeds this (0 = native, any size)")->capture_default_str();
   app.add_option("--min-length", a->opt.min_length, "drop shorter segments (input pixels)")->capture_default_str();
   app.add_option("--max-lines", a->opt.max_lines, "keep the N best-scoring segments (0 = all)")->capture_default_str();
   app.add_option("--threads", a->opt.threads, "CPU threads (0 = all)")->capture_default_str();

@@ -23,6 +23,7 @@ struct FieldsArgs {
 
 Register reg{"fields", "Network DF/AF of an image as PFM files and a picture", [](CLI::App& app) -> Runner {
   auto a = std::make_shared<FieldsArgs>();
+  a->opt.max_side = 4096;
   app.add_option("image", a->image, "input image")->required();
   app.add_option("--weights", a->opt.weights, "model weights (.dlsd); default: the bundled model");
   app.add_option("--device", a->opt.device, "auto | cpu | reference | vulkan | vulkan:<index|name>")->capture_default_str();

@@ -127,6 +127,10 @@ const DetectorOptions& Detector::options() const { return impl_->opt; }
 
 DetectResult Detector::fields(ImageView<const std::uint8_t> gray) {
   if (gray.empty()) fail(ErrorKind::Input, "detect: empty image");
+  // Three 2x2 poolings need at least 8 x 8 pixels (PyTorch fails below that too).
+  if (gray.width < 8 || gray.height < 8)
+    fail(ErrorKind::Input, "detect: image " + std::to_string(gray.width) + "x" + std::to_string(gray.height) +
+                               " is smaller than the network's 8x8 minimum");
   DetectResult r;
   r.width = gray.width;
   r.height = gray.height;
