@@ -58,11 +58,7 @@ double circ_dist(double a, double b) {
 
 Fields::Fields(ImageView<const float> df, ImageView<const float> af, bool fourth_root, double flat_above,
                double flat_value)
-    : w_(df.width),
-      h_(df.height),
-      df_pad_(pad_df(df, fourth_root, flat_above, flat_value)),
-      grid_(df_pad_.data(), -kPad, h_ + kPad, -kPad, w_ + kPad),
-      interp_(grid_) {
+    : w_(df.width), h_(df.height), df_pad_(pad_df(df, fourth_root, flat_above, flat_value)) {
   check_field(af, "AF");
   if (af.width != w_ || af.height != h_)
     fail(ErrorKind::Usage, "refine: DF is " + std::to_string(w_) + "x" + std::to_string(h_) + " but AF is " +
@@ -83,7 +79,32 @@ void Fields::df(double x, double y, double* f, double* dfdx, double* dfdy) const
   constexpr double kFar = 1e7;
   x = x > -kFar ? std::min(x, kFar) : -kFar;  // NaN goes to -kFar
   y = y > -kFar ? std::min(y, kFar) : -kFar;
-  interp_.Evaluate(y, x, f, dfdy, dfdx);  // the grid is (row, col) = (y, x)
+  // Grid indices clamped to the padded grid, as ceres::Grid2D::GetValue does.
+  const int pw = w_ + 2 * kPad, ph = h_ + 2 * kPad;
+  const int row = int(std::floor(y)), col = int(std::floor(x));
+  int cols[4], rows[4];
+  for (int k = 0; k < 4; ++k) {
+    cols[k] = std::clamp(col - 1 + k + kPad, 0, pw - 1);
+    rows[k] = std::clamp(row - 1 + k + kPad, 0, ph - 1);
+  }
+  // Catmull-Rom segment through p1, p2 (Ceres' CubicHermiteSpline, same operation order).
+  auto spline = [](double p0, double p1, double p2, double p3, double t, double* v, double* dv) {
+    const double a = 0.5 * (-p0 + 3.0 * p1 - 3.0 * p2 + p3);
+    const double b = 0.5 * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3);
+    const double c = 0.5 * (-p0 + p2);
+    *v = p1 + t * (c + t * (b + t * a));
+    if (dv) *dv = c + t * (2.0 * b + 3.0 * a * t);
+  };
+  const double tc = x - col, tr = y - row;
+  double fr[4], dfr[4];  // along each row: value and d/dx
+  for (int k = 0; k < 4; ++k) {
+    const double* g = df_pad_.data() + std::size_t(rows[k]) * pw;
+    spline(g[cols[0]], g[cols[1]], g[cols[2]], g[cols[3]], tc, &fr[k], &dfr[k]);
+  }
+  spline(fr[0], fr[1], fr[2], fr[3], tr, f, dfdy);
+  double dx;
+  spline(dfr[0], dfr[1], dfr[2], dfr[3], tr, &dx, nullptr);
+  if (dfdx) *dfdx = dx;
 }
 
 void Fields::angle(double x, double y, double* c, double* s) const {

@@ -40,7 +40,7 @@ Segments random_segments(int n, int w, int h, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> ux(30, w - 30), uy(30, h - 30), ul(30, 90), ua(-M_PI, M_PI);
   Segments s;
-  while (int(s.size()) < n) {
+  for (int attempt = 0; attempt < 100000 && int(s.size()) < n; ++attempt) {  // bounded: never hangs
     const double mx = ux(rng), my = uy(rng), L = ul(rng), a = ua(rng);
     const Segment c{mx - 0.5 * L * std::cos(a), my - 0.5 * L * std::sin(a), mx + 0.5 * L * std::cos(a),
                     my + 0.5 * L * std::sin(a)};
@@ -169,6 +169,24 @@ TEST(RefineSynthetic, GradientCheckerOnEveryCost) {
     const double* p[] = {x};
     ceres::GradientChecker::ProbeResults pr;
     EXPECT_TRUE(gc.Probe(p, 1e-6, &pr)) << pr.error_log;
+  }
+}
+
+TEST(RefineSynthetic, BicubicEqualsCeresInterpolator) {
+  const gt::Raster r = raster({{10, 12, 70, 40}, {20, 60, 80, 55}}, 90, 70);
+  const Fields f(r.df.view(), r.af.view(), false, 1.1, 2.0);
+  const ceres::Grid2D<double, 1> grid = f.padded_grid();
+  const ceres::BiCubicInterpolator<ceres::Grid2D<double, 1>> ref(grid);
+  std::mt19937_64 rng(8);
+  std::uniform_real_distribution<double> ux(-10, 100), uy(-10, 80);
+  for (int i = 0; i < 2000; ++i) {
+    const double x = i < 10 ? double(i * 9) : ux(rng), y = i < 10 ? double(i * 7) : uy(rng);
+    double v, dx, dy, rv, rdx, rdy;
+    f.df(x, y, &v, &dx, &dy);
+    ref.Evaluate(y, x, &rv, &rdy, &rdx);
+    ASSERT_EQ(v, rv) << x << " " << y;
+    ASSERT_EQ(dx, rdx) << x << " " << y;
+    ASSERT_EQ(dy, rdy) << x << " " << y;
   }
 }
 

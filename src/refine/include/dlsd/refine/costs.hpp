@@ -26,15 +26,18 @@ class Fields {
   int width() const { return w_; }
   int height() const { return h_; }
   // Bicubic (Catmull-Rom) DF at (x, y) with its derivatives; clamped outside the padded grid.
+  // The same arithmetic as ceres::BiCubicInterpolator on ceres::Grid2D (rows [-3, h + 3), cols
+  // [-3, w + 3)), written out for speed; `padded_grid()` gives that grid for comparison.
   void df(double x, double y, double* f, double* dfdx, double* dfdy) const;
+  ceres::Grid2D<double, 1> padded_grid() const {
+    return {df_pad_.data(), -kPad, h_ + kPad, -kPad, w_ + kPad};
+  }
   // Nearest-neighbour cos/sin of the angle field: clamp to the image, round half away from 0.
   void angle(double x, double y, double* c, double* s) const;
 
  private:
   int w_, h_;
   std::vector<double> df_pad_, cos_, sin_;
-  ceres::Grid2D<double, 1> grid_;
-  ceres::BiCubicInterpolator<ceres::Grid2D<double, 1>> interp_;
 };
 
 // Residuals of one segment, parameters x = [d, theta] (one block of size 2). Centre (cx, cy) and
