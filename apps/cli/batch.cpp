@@ -100,17 +100,31 @@ std::vector<std::string> apply_shard(const std::vector<std::string>& items, Shar
   return out;
 }
 
+namespace {
+// The stem prefixed with the last `k` parent folders, joined by "__" (a/b/c.jpg, k = 1: b__c).
+std::string name_at_depth(const fs::path& p, int k) {
+  std::string name = p.stem().string();
+  fs::path dir = p.parent_path();
+  for (int i = 0; i < k && !dir.filename().empty(); ++i, dir = dir.parent_path())
+    name = dir.filename().string() + "__" + name;
+  return name;
+}
+}  // namespace
+
 std::vector<std::string> output_paths(const std::vector<std::string>& inputs, const std::string& out_dir,
                                       const std::string& suffix) {
-  std::map<std::string, int> stem_count;
-  for (const auto& in : inputs) ++stem_count[fs::path(in).stem().string()];
+  // Each input gets the fewest parent folders that make its name unique in the batch
+  // (strecha/fountain/images/0000.jpg and strecha/herzjesu/images/0000.jpg need two).
+  constexpr int kMaxDepth = 16;
+  std::vector<std::map<std::string, int>> count(kMaxDepth + 1);
+  for (const auto& in : inputs)
+    for (int k = 0; k <= kMaxDepth; ++k) ++count[std::size_t(k)][name_at_depth(in, k)];
   std::vector<std::string> out;
   out.reserve(inputs.size());
   for (const auto& in : inputs) {
-    const fs::path p(in);
-    std::string name = p.stem().string();
-    if (stem_count[name] > 1) name = p.parent_path().filename().string() + "__" + name;
-    out.push_back((fs::path(out_dir) / (name + suffix)).string());
+    int k = 0;
+    while (k < kMaxDepth && count[std::size_t(k)][name_at_depth(in, k)] > 1) ++k;
+    out.push_back((fs::path(out_dir) / (name_at_depth(in, k) + suffix)).string());
   }
   return out;
 }

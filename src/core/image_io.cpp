@@ -15,21 +15,15 @@ Image<std::uint8_t> load_gray(const std::string& path) {
   if (fs::is_directory(path, ec)) fail(ErrorKind::Input, "expected an image file, got a directory: " + path);
   cv::Mat m;
   try {
-    m = cv::imread(path, cv::IMREAD_UNCHANGED);
+    // IMREAD_GRAYSCALE, as the reference (cv2.imread(path, 0)) and the LSD references read
+    // images: for JPEG the decoder's own luma differs from cvtColor(BGR2GRAY) by up to 15 levels.
+    // 16-bit files are reduced to 8 bits by OpenCV (value / 256).
+    m = cv::imread(path, cv::IMREAD_GRAYSCALE);
   } catch (const cv::Exception& e) {
     fail(ErrorKind::Input, "cannot decode image " + path + ": " + e.what());
   }
   if (m.empty()) fail(ErrorKind::Input, "cannot decode image (corrupt or unsupported format): " + path);
-  if (m.depth() != CV_8U) {
-    // 16-bit or float images: scale to 8 bits so that the [0, 1] input range is kept.
-    double lo = 0, hi = 0;
-    cv::minMaxLoc(m.reshape(1), &lo, &hi);
-    const double scale = m.depth() == CV_16U ? 1.0 / 257.0 : (hi > 1.0 ? 1.0 : 255.0);
-    m.convertTo(m, CV_MAKETYPE(CV_8U, m.channels()), scale);
-  }
-  if (m.channels() == 3) cv::cvtColor(m, m, cv::COLOR_BGR2GRAY);
-  else if (m.channels() == 4) cv::cvtColor(m, m, cv::COLOR_BGRA2GRAY);
-  else if (m.channels() != 1) fail(ErrorKind::Input, "unsupported channel count in " + path);
+  if (m.type() != CV_8UC1) fail(ErrorKind::Input, "unsupported pixel format in " + path);
   if (m.cols <= 0 || m.rows <= 0) fail(ErrorKind::Input, "image has no pixels: " + path);
   Image<std::uint8_t> out(m.cols, m.rows);
   for (int y = 0; y < m.rows; ++y) {

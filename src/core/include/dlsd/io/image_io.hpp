@@ -8,8 +8,8 @@
 
 namespace dlsd::io {
 
-// Reads any format OpenCV decodes as 8-bit grayscale (colour is converted with BGR2GRAY, as the
-// reference does). Throws Error(Input) for a missing, unreadable, corrupt or 0x0 image.
+// Reads any format OpenCV decodes, as 8-bit grayscale with cv::IMREAD_GRAYSCALE (what the
+// reference's cv2.imread(path, 0) and the LSD reference outputs use). Throws Error(Input) for a missing, unreadable, corrupt or 0x0 image.
 Image<std::uint8_t> load_gray(const std::string& path);
 
 // Writes an 8-bit grayscale or 3-channel (BGR, interleaved) image; format by extension.
