@@ -35,6 +35,7 @@ void write_result(const DetectResult& r, const std::string& out_path) {
   f.height = r.height;
   f.lines = r.lines;
   f.scores = r.scores;
+  if (!r.vp_index.empty()) f.extra["vp"] = std::vector<double>(r.vp_index.begin(), r.vp_index.end());
   io::write_lines(out_path, f);
 }
 
@@ -49,7 +50,7 @@ void finish_one(const Detector& det, const Image<std::uint8_t>& img, DetectResul
                 const std::string& draw, const std::string& fields, bool timings, const std::string& name) {
   det.lines(img.view(), r);
   write_result(r, out);
-  if (!draw.empty()) viz::save_overlay(draw, img.view(), r.lines);
+  if (!draw.empty()) viz::save_overlay(draw, img.view(), r.lines, /*corner_origin=*/false);
   if (!fields.empty()) viz::save_fields(fields, r.fields.df.view(), r.fields.af.view(), float(det.options().lines.r));
   if (timings) print_timings(name, r);
 }
@@ -136,6 +137,8 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   app.add_option("--min-length", a->opt.min_length, "drop shorter segments (input pixels)")->capture_default_str();
   app.add_option("--max-lines", a->opt.max_lines, "keep the N best-scoring segments (0 = all)")->capture_default_str();
   app.add_option("--threads", a->opt.threads, "CPU threads (0 = all)")->capture_default_str();
+  app.add_flag("--refine", a->opt.refine, "refine segments against DF/AF and vanishing points (docs/refine.md)");
+  app.add_flag("--no-vp", [a](int64_t) { a->opt.refine_vps = false; }, "refine without vanishing points");
   app.add_option("--format", a->format, "file format in batch mode: json | csv | txt | npy")->capture_default_str();
   app.add_option("--draw", a->draw, "overlay PNG (a folder in batch mode)");
   app.add_option("--fields", a->fields, "DF/AF picture PNG (a folder in batch mode)");

@@ -24,3 +24,7 @@ if(TARGET dlsd_vknet AND EXISTS ${PROJECT_SOURCE_DIR}/src/vknet/include/dlsd/vkn
   target_compile_definitions(dlsd PRIVATE DLSD_HAVE_VKNET=1)
 endif()
 dlsd_enable_warnings(dlsd)
+if(TARGET dlsd_refine)
+  target_link_libraries(dlsd PRIVATE dlsd_refine dlsd_fields)
+  target_compile_definitions(dlsd PRIVATE DLSD_HAVE_REFINE=1)
+endif()

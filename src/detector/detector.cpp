@@ -7,7 +7,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include "dlsd/error.hpp"
+#include "dlsd/fields/orientation.hpp"
 #include "dlsd/net/weights_io.hpp"
+#ifdef DLSD_HAVE_REFINE
+#include "dlsd/refine/refine.hpp"
+#endif
 
 namespace dlsd {
 namespace {
@@ -155,26 +159,51 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   r.timings.push_back({"lsd", fl.ms_lsd});
   r.timings.push_back({"filter", fl.ms_filter});
   r.timings.push_back({"lines", ms_since(t0)});  // the whole CPU stage
-  // Pixel-corner coordinates scale exactly by the per-axis size ratio.
+  Segments segs = fl.lines;
+  if (opt.refine) refine_lines(img, r, segs);
+  // Pixel-centre coordinates: x_in + 0.5 = (x + 0.5) * (W_in / W_processed).
   const double sx = double(gray.width) / img.width(), sy = double(gray.height) / img.height();
+  auto to_input = [&](const Segment& s) {
+    return Segment{(s.x1 + 0.5) * sx - 0.5, (s.y1 + 0.5) * sy - 0.5, (s.x2 + 0.5) * sx - 0.5, (s.y2 + 0.5) * sy - 0.5};
+  };
   std::vector<std::size_t> keep;
-  for (std::size_t i = 0; i < fl.lines.size(); ++i) {
-    const Segment& s = fl.lines[i];
-    const Segment t{s.x1 * sx, s.y1 * sy, s.x2 * sx, s.y2 * sy};
-    if (t.length() >= opt.min_length) keep.push_back(i);
-  }
+  for (std::size_t i = 0; i < segs.size(); ++i)
+    if (to_input(segs[i]).length() >= opt.min_length) keep.push_back(i);
   if (opt.max_lines > 0 && int(keep.size()) > opt.max_lines) {
     std::stable_sort(keep.begin(), keep.end(), [&](auto a, auto b) { return fl.nfa[a] > fl.nfa[b]; });
     keep.resize(std::size_t(opt.max_lines));
     std::sort(keep.begin(), keep.end());
   }
+  const std::vector<int> vp_all = r.vp_index;
   r.lines.clear();
   r.scores.clear();
+  r.vp_index.clear();
   for (auto i : keep) {
-    const Segment& s = fl.lines[i];
-    r.lines.push_back({s.x1 * sx, s.y1 * sy, s.x2 * sx, s.y2 * sy});
+    r.lines.push_back(to_input(segs[i]));
     r.scores.push_back(fl.nfa[i]);
+    if (!vp_all.empty()) r.vp_index.push_back(vp_all[i]);
   }
+  // A homogeneous VP (x, y, w) maps with the same centre-convention affine map.
+  for (auto& v : r.vps) v = {(v[0] + 0.5 * v[2]) * sx - 0.5 * v[2], (v[1] + 0.5 * v[2]) * sy - 0.5 * v[2], v[2]};
+}
+
+void Detector::refine_lines(const Image<std::uint8_t>& img, DetectResult& r, Segments& segs) const {
+#ifdef DLSD_HAVE_REFINE
+  const auto t0 = Clock::now();
+  refine::Options ro = refine::Options::line_refiner();  // the paper's lambdas, raw DF
+  ro.use_vps = impl_->opt.refine_vps;
+  ro.num_threads = impl_->opt.threads;
+  const Image<float> oriented = fields::oriented_level_angle(r.fields.af.view(), img.view(), false);
+  const refine::Result res = refine::refine(r.fields.df.view(), oriented.view(), segs, ro);
+  segs = res.lines;
+  r.vp_index = res.assignment;
+  r.vps.clear();
+  r.vps = res.vps;
+  r.timings.push_back({"refine", ms_since(t0)});
+#else
+  (void)img, (void)r, (void)segs;
+  fail(ErrorKind::Usage, "this build has no refinement module");
+#endif
 }
 
 DetectResult Detector::detect(ImageView<const std::uint8_t> gray) {

@@ -1,11 +1,13 @@
 // Detector facade: weights handling, option validation, coordinates in input pixels.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include "dlsd/detector/detector.hpp"
 #include "dlsd/error.hpp"
+#include "dlsd/gt/rasterize.hpp"
 #include "dlsd/net/architecture.hpp"
 #include "dlsd/net/weights_io.hpp"
 
@@ -90,4 +92,42 @@ TEST(Detector, MaxSideKeepsInputCoordinatesAndFieldSize) {
     EXPECT_LE(std::max(s.y1, s.y2), 61.0);
   }
   ASSERT_FALSE(r.timings.empty());
+}
+
+TEST(Detector, RefineKeepsLinesOnTheTrueEdges) {
+  // CPU stage only: fields rasterized from a known rectangle stand in for the network output.
+  dlsd::DetectorOptions o;
+  o.weights = tiny_weights();
+  o.device = "cpu";
+  o.refine = true;
+  dlsd::Detector d(o);
+  const int w = 120, h = 90;
+  dlsd::Image<std::uint8_t> img(w, h, 40);
+  for (int y = 30; y < 60; ++y)
+    for (int x = 25; x < 95; ++x) img(x, y) = 200;
+  // Edges in pixel-centre coordinates lie half-way between the last dark and first bright pixel.
+  const dlsd::Segments truth{{24.5, 29.5, 94.5, 29.5}, {94.5, 29.5, 94.5, 59.5}, {94.5, 59.5, 24.5, 59.5},
+                             {24.5, 59.5, 24.5, 29.5}};
+  dlsd::gt::RasterOptions ro;
+  ro.max_dist = 5;
+  const auto f = dlsd::gt::rasterize(truth, w, h, ro);
+  dlsd::DetectResult r;
+  r.width = w;
+  r.height = h;
+  r.fields = {f.df, f.af};
+  d.lines(img.view(), r);
+  ASSERT_EQ(r.lines.size(), 4u);
+  for (const auto& s : r.lines) {
+    double best = 1e9;
+    for (const auto& t : truth) {
+      const double dx = t.x2 - t.x1, dy = t.y2 - t.y1, n = std::hypot(dx, dy);
+      auto dist = [&](double x, double y) { return std::fabs(dy * (x - t.x1) - dx * (y - t.y1)) / n; };
+      best = std::min(best, std::max(dist(s.x1, s.y1), dist(s.x2, s.y2)));
+    }
+    EXPECT_LT(best, 0.3) << s.x1 << "," << s.y1 << " " << s.x2 << "," << s.y2;
+  }
+  EXPECT_EQ(r.vp_index.size(), r.lines.size());
+  bool timed = false;
+  for (const auto& t : r.timings) timed |= t.stage == "refine";
+  EXPECT_TRUE(timed);
 }

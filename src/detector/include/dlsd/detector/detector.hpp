@@ -7,6 +7,7 @@
 // lines() of image k.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -29,6 +30,8 @@ struct DetectorOptions {
   double min_length = 0;        // drop segments shorter than this (input pixels)
   int max_lines = 0;            // keep the best-scoring lines; 0 = all
   int threads = 0;              // CPU backend threads; 0 = all
+  bool refine = false;          // refine the segments against DF/AF (facts 7; docs/refine.md)
+  bool refine_vps = true;       // ... with vanishing points (alternating VP refits)
   bool verbose = false;         // say on stderr which device/backend was chosen and why
   void validate() const;        // throws dlsd::Error(Usage)
 };
@@ -40,8 +43,10 @@ struct StageTime {
 
 struct DetectResult {
   int width = 0, height = 0;    // input image size
-  Segments lines;               // input-image pixels, pixel-corner origin (docs/detect.md)
+  Segments lines;               // input-image pixels, integer = pixel centre (docs/detect.md)
   std::vector<double> scores;   // -log10(NFA) of each segment (higher = more significant)
+  std::vector<int> vp_index;    // with refine_vps: the VP of each segment (-1 none)
+  std::vector<std::array<double, 3>> vps;  // homogeneous VPs in input pixels ([x, y, w], w = 0 at infinity)
   net::Fields fields;           // DF/AF at the processing resolution (see `scale`)
   double scale = 1.0;           // processing size / input size
   std::vector<StageTime> timings;
@@ -74,6 +79,7 @@ class Detector {
   const DetectorOptions& options() const;
 
  private:
+  void refine_lines(const Image<std::uint8_t>& img, DetectResult& r, Segments& segs) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
