@@ -20,10 +20,6 @@
 #if __has_include("dlsd/detector/detector.hpp")
 #include "dlsd/detector/detector.hpp"
 #define DLSD_EVAL_HAVE_DEEPLSD 1
-#if __has_include("dlsd/refine/refine.hpp")
-#include "dlsd/refine/refine.hpp"
-#define DLSD_EVAL_HAVE_DEEPLSD_REFINE 1
-#endif
 #endif
 
 namespace fs = std::filesystem;
@@ -51,49 +47,30 @@ std::vector<std::string> split(const std::string& s) {
 }
 
 #ifdef DLSD_EVAL_HAVE_DEEPLSD
-std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a) {
+std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine) {
   DetectorOptions o;
   o.device = a.device;
   o.weights = a.weights;
+  o.refine = refine;  // the Detector's own --refine path (paper lambdas, VPs)
   return std::make_shared<Detector>(o);
-}
-// The facade returns pixel-corner coordinates; the metrics use pixel centres.
-Segments to_centres(Segments s, double scale = 1.0) {
-  for (Segment& l : s) {
-    l.x1 = l.x1 / scale - 0.5, l.y1 = l.y1 / scale - 0.5;
-    l.x2 = l.x2 / scale - 0.5, l.y2 = l.y2 / scale - 0.5;
-  }
-  return s;
 }
 #endif
 
 // Detectors of the application: the built-in ones plus DeepLSD when the facade is built. One
-// line per detector.
+// line per detector. The facade reports pixel-centre coordinates, as the metrics expect.
 eval::DetectorRegistry make_registry(const EvalArgs& a) {
   eval::DetectorRegistry reg;
-#ifdef DLSD_EVAL_HAVE_DEEPLSD_REFINE
-  // DeepLSD(optimize=True): the detected lines refined against the network's DF/AF at the
-  // processing resolution, in the coordinates the detector produced them (as the reference).
-  reg.add("deeplsd-refine", "DeepLSD + line/VP refinement (refine::Options::deeplsd_optimize)", [a] {
-    auto det = make_deeplsd(a);
+#ifdef DLSD_EVAL_HAVE_DEEPLSD
+  reg.add("deeplsd-refine", "DeepLSD + line/VP refinement (deeplsd detect --refine)", [a] {
+    auto det = make_deeplsd(a, true);
     return eval::NamedDetector{"deeplsd-refine", [det](ImageView<const std::uint8_t> g, const std::string&) {
-                                 const DetectResult r = det->detect(g);
-                                 Segments s = r.lines;
-                                 for (Segment& l : s)
-                                   l.x1 *= r.scale, l.y1 *= r.scale, l.x2 *= r.scale, l.y2 *= r.scale;
-                                 if (s.empty()) return s;
-                                 const refine::Result ref =
-                                     refine::refine(r.fields.df.view(), r.fields.af.view(), s,
-                                                    refine::Options::deeplsd_optimize());
-                                 return to_centres(ref.lines, r.scale);
+                                 return det->detect(g).lines;
                                }};
   });
-#endif
-#ifdef DLSD_EVAL_HAVE_DEEPLSD
   reg.add("deeplsd", "DeepLSD (this project; --device, --weights)", [a] {
-    auto det = make_deeplsd(a);
+    auto det = make_deeplsd(a, false);
     return eval::NamedDetector{"deeplsd", [det](ImageView<const std::uint8_t> g, const std::string&) {
-                                 return to_centres(det->detect(g).lines);
+                                 return det->detect(g).lines;
                                }};
   });
 #else
