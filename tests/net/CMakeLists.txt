@@ -11,3 +11,13 @@ add_executable(fuzz_net_parsers fuzz_net_parsers.cpp)
 target_link_libraries(fuzz_net_parsers PRIVATE dlsd_net)
 target_include_directories(fuzz_net_parsers PRIVATE ${PROJECT_SOURCE_DIR}/src/net)
 dlsd_enable_warnings(fuzz_net_parsers)
+
+# A short fuzzing run as a labelled test (issue 11): 3000 random mutations of the committed
+# checkpoints through every parser; any crash or non-dlsd::Error exception fails it.
+add_test(NAME fuzz_net_parsers_short
+  COMMAND fuzz_net_parsers --mutate 3000 1
+    ${PROJECT_SOURCE_DIR}/tests/fixtures/net/ckpt_micro.tar
+    ${PROJECT_SOURCE_DIR}/tests/fixtures/net/ckpt_module_prefix.tar
+    ${PROJECT_SOURCE_DIR}/tests/fixtures/net/ckpt_legacy_fp16.pt
+    ${PROJECT_SOURCE_DIR}/tests/fixtures/net/micro_fp16.dlsd)
+set_tests_properties(fuzz_net_parsers_short PROPERTIES LABELS "net;fuzz" TIMEOUT 300)
