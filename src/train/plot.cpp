@@ -32,7 +32,7 @@ void plot_curves(const std::string& png, const std::vector<CurvePoint>& pts) {
         cv::line(img, a, {W - R, a.y}, cv::Scalar(225, 225, 225));
         char buf[32];
         std::snprintf(buf, sizeof buf, "%g", v);
-        if (m == 1 || m == 2 || m == 5) cv::putText(img, buf, {5, a.y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0});
+        if (m == 1 || m == 2 || m == 5 || l1 - l0 < 1.0) cv::putText(img, buf, {5, a.y + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {0, 0, 0});
       }
     for (std::size_t i = 1; i < pts.size(); ++i) {
       if (pts[i - 1].train > 0 && pts[i].train > 0)
