@@ -35,18 +35,16 @@ int thread_count(const Options& o) {
 }
 
 // Seeds come in pseudo-random image order, so each new region starts with cache misses. Two
-// prefetch distances (speed only): far ahead the seed's `used` byte; nearer, and only for
-// seeds that are still unused, its angle and the unit vectors of its 3x3 neighbourhood.
+// prefetch distances (speed only): far ahead the seed's `used` word; nearer, and only for
+// seeds that are still unused, the `used` words of the rows above and below (region growing
+// tests the neighbours from those words alone, region.cpp).
 constexpr std::size_t kPrefetchFar = 48, kPrefetchNear = 16;
 
-void prefetch_seed(const Field& f, const std::uint8_t* used, std::uint32_t idx) {
-  if (used[idx] != kNotUsed) return;
+void prefetch_seed(const Field& f, const std::uint16_t* used, std::uint32_t idx) {
+  if (!is_free(used[idx])) return;
   const std::size_t w = std::size_t(f.w), i = idx;
-  __builtin_prefetch(f.ang + i);
-  if (!f.u) return;
-  __builtin_prefetch(f.u + 2 * i);
-  if (i >= w + 1) __builtin_prefetch(f.u + 2 * (i - w - 1));
-  if (i + w + 1 < w * std::size_t(f.h)) __builtin_prefetch(f.u + 2 * (i + w - 1));
+  if (i >= w + 1) __builtin_prefetch(used + (i - w - 1));
+  if (i + w + 1 < w * std::size_t(f.h)) __builtin_prefetch(used + (i + w - 1));
 }
 
 // Seeds in pseudo-order -> validated segments. `f` drives growing and rectangles, `nf` the NFA.
@@ -55,27 +53,28 @@ void prefetch_seed(const Field& f, const std::uint8_t* used, std::uint32_t idx) 
 // fields (no `used`), so the candidates are independent and run on `threads` threads. The
 // result is the sequential program's, in its order.
 Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, double scale, bool external,
-           int threads) {
+           int threads, double max_grad, bool have_codes) {
   const double prec = kPi * opt.ang_th / 180.0;
   const double p = opt.ang_th / 180.0;
   const double logNT = 5.0 * (std::log10(double(f.w)) + std::log10(double(f.h))) / 2.0 + std::log10(11.0);
   const int min_reg_size = int(-logNT / std::log10(p));
   const bool do_refine = opt.variant == Variant::Ipol16 && opt.density_th > 0;
   const std::size_t n = std::size_t(f.w) * f.h;
-  pseudo_order(f, max_magnitude(f.mag, n), opt.n_bins, ws.order, ws.list, ws.used);
+  pseudo_order(f, max_grad, opt.n_bins, ws.order, ws.list, ws.used, have_codes);
   if (ws.reg.size() < n) ws.reg.resize(n);
   ws.cands.clear();
   Rect rec{};
+  const Tolerance tol(prec);
   const std::size_t n_list = ws.list.size();
   for (std::size_t li = 0; li < n_list; ++li) {
     if (li + kPrefetchFar < n_list) __builtin_prefetch(ws.used.data() + ws.list[li + kPrefetchFar]);
     if (li + kPrefetchNear < n_list) prefetch_seed(f, ws.used.data(), ws.list[li + kPrefetchNear]);
     const std::uint32_t idx = ws.list[li];
-    if (ws.used[idx] != kNotUsed) continue;
+    if (!is_free(ws.used[idx])) continue;
     const int x = int(idx % std::uint32_t(f.w)), y = int(idx / std::uint32_t(f.w));
     int reg_size = 0;
     double reg_angle = 0;
-    region_grow(x, y, f, ws.reg, reg_size, reg_angle, ws.used.data(), prec);
+    region_grow(x, y, f, ws.reg, reg_size, reg_angle, ws.used.data(), tol, min_reg_size);
     if (reg_size < min_reg_size) continue;
     region2rect(ws.reg.data(), reg_size, f, reg_angle, prec, p, rec);
     if (do_refine && !refine(ws.reg, reg_size, f, reg_angle, prec, p, rec, ws.used.data(), opt.density_th))
@@ -111,20 +110,22 @@ Result detect_classic(Workspace& ws, int w, int h, const Options& opt) {
     src = ws.scaled.data();
   }
   if (sw < 2 || sh < 2) return {};
-  gradient(src, sw, sh, opt.variant, grad_threshold(opt), ws.ang, ws.mag, &ws.unit, thr);
+  const double max_grad =
+      gradient(src, sw, sh, opt.variant, grad_threshold(opt), ws.ang, ws.mag, &ws.unit, &ws.used, thr);
   const Field f{sw, sh, ws.ang.data(), ws.mag.data(), ws.unit.data()};
-  return run(ws, f, f, opt, opt.scale, false, thr);
+  return run(ws, f, f, opt, opt.scale, false, thr, max_grad, true);
 }
 
 Result detect_field(Workspace& ws, int w, int h, const Options& opt) {
   if (w < 2 || h < 2) return {};
   const Field f{w, h, ws.ang.data(), ws.mag.data(), ws.unit.empty() ? nullptr : ws.unit.data()};
-  if (!opt.grad_nfa) return run(ws, f, f, opt, 1.0, true, thread_count(opt));
+  const double max_grad = max_magnitude(ws.mag.data(), std::size_t(w) * h);
+  if (!opt.grad_nfa) return run(ws, f, f, opt, 1.0, true, thread_count(opt), max_grad, false);
   // grad_nfa: the NFA counts alignment in the real image's gradient at scale 1 (facts 4.3).
-  gradient(ws.img.data(), w, h, opt.variant, grad_threshold(opt), ws.nang, ws.nmag, nullptr,
+  gradient(ws.img.data(), w, h, opt.variant, grad_threshold(opt), ws.nang, ws.nmag, nullptr, nullptr,
            thread_count(opt));
   const Field nf{w, h, ws.nang.data(), ws.nmag.data()};
-  return run(ws, f, nf, opt, 1.0, true, thread_count(opt));
+  return run(ws, f, nf, opt, 1.0, true, thread_count(opt), max_grad, false);
 }
 
 }  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

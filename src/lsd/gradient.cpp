@@ -36,13 +36,15 @@ inline void grad_px(double a, double b, double c, double d, bool flip, double th
 
 }  // namespace
 
-void gradient(const double* img, int w, int h, Variant v, double threshold, Buf<double>& ang,
-              Buf<double>& mag, Buf<double>* unit, int threads) {
+double gradient(const double* img, int w, int h, Variant v, double threshold, Buf<double>& ang,
+                Buf<double>& mag, Buf<double>* unit, Buf<std::uint16_t>* used, int threads) {
   const std::size_t n = std::size_t(w) * h;
   ang.resize(n);
   mag.resize(n);
   if (unit) unit->resize(2 * n);
+  if (used) used->resize(n);
   const bool pyt = v == Variant::Pytlsd;
+  std::vector<double> row_max(std::size_t(h), 0.0);  // per row, so that bands need no sharing
   parallel_bands(h, threads, [&](int y0, int y1) {
     for (int y = y0; y < y1; ++y) {
       double* ar = ang.data() + std::size_t(y) * w;
@@ -66,8 +68,13 @@ void gradient(const double* img, int w, int h, Variant v, double threshold, Buf<
           grad_px(r0[x], r0[x + 1], r1[x], r1[x + 1], false, threshold, ar[x], mr[x], u_at(x));
         ar[w - 1] = kNotDefD, mr[w - 1] = 0.0;
       }
+      row_max[std::size_t(y)] = max_magnitude(mr, std::size_t(w));
     }
+    if (used)  // the `used` words of the band (pseudo_order with have_codes)
+      angle_codes(ang.data() + std::size_t(y0) * w, used->data() + std::size_t(y0) * w,
+                  std::size_t(y1 - y0) * w);
   });
+  return max_magnitude(row_max.data(), row_max.size());
 }
 
 double max_magnitude(const double* mag, std::size_t n) {
@@ -77,55 +84,70 @@ double max_magnitude(const double* mag, std::size_t n) {
 }
 
 void pseudo_order(const Field& f, double max_grad, int n_bins, OrderBuffers& b, Buf<std::uint32_t>& list,
-                  Buf<std::uint8_t>& used) {
+                  Buf<std::uint16_t>& used, bool have_codes) {
   const int w = f.w, h = f.h;
   const std::size_t n = std::size_t(w) * h;
   used.resize(n);
-  // Pass 1 (row-major, the only pass over the images): the `used` states, and the seed
-  // candidates with their bin keys. The last row and column are never seeds (published
-  // bounds, kept by pytlsd: facts 4.4 item 8). Keys count bins from the top, so that sorting by
-  // increasing key emits the highest bin first.
-  b.col_start.assign(std::size_t(w) + 1, 0);
-  b.bin_start.assign(std::size_t(n_bins) + 1, 0);
-  b.tmp_idx.resize(n);
-  b.tmp_key.resize(n);
-  std::size_t total = 0;
-  for (int y = 0; y < h; ++y) {
-    const std::size_t row = std::size_t(y) * w;
-    const double* ar = f.ang + row;
-    const double* mr = f.mag + row;
-    std::uint8_t* ur = used.data() + row;
-    for (int x = 0; x < w; ++x) ur[x] = ar[x] == kNotDefD ? kNoAngle : kNotUsed;
-    if (y + 1 >= h) break;
-    for (int x = 0; x + 1 < w; ++x) {
-      if (ar[x] == kNotDefD) continue;
-      unsigned bin = 0;
-      if (max_grad > 0) {
-        const double q = mr[x] * double(n_bins) / max_grad;
-        bin = q >= double(n_bins - 1) ? unsigned(n_bins - 1) : unsigned(q);
+  if (w < 2 || h < 2) {
+    list.clear();
+    return;
+  }
+  const int sh = h - 1;  // seed rows and columns: the last ones are never seeds (published
+                         // bounds, kept by pytlsd: facts 4.4 item 8)
+  b.key_t.resize(std::size_t(w - 1) * sh);
+  b.strip.resize(std::size_t(kStrip) * w);
+  // Keys count bins from the top, so that sorting by increasing key emits the highest bin
+  // first; pixels without an angle get key n_bins, a bin sorted last and then cut off.
+  const std::size_t no_seed = std::size_t(n_bins);
+  // Four histograms (by x mod 4): runs of equal keys would otherwise serialise on one counter.
+  const std::size_t nh = no_seed + 2;
+  b.hist.assign(4 * nh, 0);
+  const double nb = double(n_bins);
+  const unsigned top = unsigned(n_bins - 1);
+  // Pass 1 (row-major, the only pass over the fields), in strips of kStrip rows: the `used`
+  // words, the keys of the strip, and the histogram; then the strip's keys are transposed into
+  // key_t (column-major, (w-1) x (h-1)) so that pass 2 reads them contiguously.
+  for (int y0 = 0; y0 < h; y0 += kStrip) {
+    const int y1 = std::min(h, y0 + kStrip);
+    for (int y = y0; y < y1; ++y) {
+      const std::size_t row = std::size_t(y) * w;
+      const double* ar = f.ang + row;
+      const double* mr = f.mag + row;
+      std::uint16_t* ur = used.data() + row;
+      if (!have_codes)
+        for (int x = 0; x < w; ++x) ur[x] = ar[x] == kNotDefD ? kNoAngle : angle_code(ar[x]);
+      if (y >= sh) continue;
+      std::uint16_t* kr = b.strip.data() + std::size_t(y - y0) * w;
+      for (int x = 0; x + 1 < w; ++x) {
+        unsigned bin = 0;
+        if (max_grad > 0) {
+          const double q = mr[x] * nb / max_grad;
+          bin = q >= double(top) ? top : unsigned(q);
+        }
+        kr[x] = std::uint16_t((ur[x] & kNoAngle) ? no_seed : top - bin);
       }
-      const auto key = std::uint16_t(unsigned(n_bins - 1) - bin);
-      b.tmp_idx[total] = std::uint32_t(row + x);
-      b.tmp_key[total] = key;
-      ++total;
-      ++b.col_start[std::size_t(x) + 1];
-      ++b.bin_start[std::size_t(key) + 1];
+      for (int x = 0; x + 1 < w; ++x) ++b.hist[std::size_t(x & 3) * nh + kr[x] + 1];
+    }
+    const int ys = std::min(y1, sh);
+    for (int x = 0; x + 1 < w; ++x) {
+      std::uint16_t* dst = b.key_t.data() + std::size_t(x) * sh;
+      for (int y = y0; y < ys; ++y) dst[y] = b.strip[std::size_t(y - y0) * w + std::size_t(x)];
     }
   }
-  // Pass 2: stable counting sort by column (row-major input: each column in increasing y).
-  for (int x = 0; x < w; ++x) b.col_start[std::size_t(x) + 1] += b.col_start[std::size_t(x)];
-  b.by_col.resize(total);
-  b.bin.resize(total);
-  for (std::size_t i = 0; i < total; ++i) {
-    const std::uint32_t pos = b.col_start[b.tmp_idx[i] % std::uint32_t(w)]++;
-    b.by_col[pos] = b.tmp_idx[i];
-    b.bin[pos] = b.tmp_key[i];
+  b.bin_start.assign(nh, 0);
+  for (std::size_t k = 0; k <= no_seed; ++k)
+    b.bin_start[k + 1] =
+        b.bin_start[k] + b.hist[k + 1] + b.hist[nh + k + 1] + b.hist[2 * nh + k + 1] + b.hist[3 * nh + k + 1];
+  // Pass 2: stable counting sort by key, column by column (inside a bin: increasing x, then y,
+  // the insertion order of the published program). Branch-free: the non-seeds go to the last
+  // bin, which the final resize drops.
+  const std::size_t total = b.bin_start[no_seed];
+  list.resize(std::size_t(w - 1) * sh);
+  for (int x = 0; x + 1 < w; ++x) {
+    const std::uint16_t* kc = b.key_t.data() + std::size_t(x) * sh;
+    for (int y = 0; y < sh; ++y) list[b.bin_start[kc[y]]++] = std::uint32_t(std::size_t(y) * w + x);
   }
-  // Pass 3: stable counting sort by bin (highest first): inside a bin, increasing x then y, the
-  // insertion order of the published program.
-  for (int k = 0; k < n_bins; ++k) b.bin_start[std::size_t(k) + 1] += b.bin_start[std::size_t(k)];
   list.resize(total);
-  for (std::size_t i = 0; i < total; ++i) list[b.bin_start[b.bin[i]]++] = b.by_col[i];
 }
 
 }  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

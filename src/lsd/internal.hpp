@@ -7,6 +7,7 @@
 // "Exactness"). lsd.cpp picks one at run time.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -64,33 +65,74 @@ void gaussian_sample(const double* in, int w, int h, double scale, double sigma_
 // --- gradient.cpp ----------------------------------------------------------------------------
 // 2x2 gradient: Ipol16 uses the forward window (NOTDEF on the last row/column), Pytlsd the
 // backward window (NOTDEF on row 0 and column 0). Angles with |g| <= threshold are NOTDEF.
-// unit (optional) receives the level-line unit vectors of the defined pixels.
-void gradient(const double* img, int w, int h, Variant v, double threshold, Buf<double>& ang,
-              Buf<double>& mag, Buf<double>* unit, int threads);
+// unit (optional) receives the level-line unit vectors of the defined pixels, used (optional)
+// the `used` words (kNoAngle or the angle code, region.cpp). Returns the largest magnitude
+// (max_magnitude of mag, found while the rows are in cache).
+double gradient(const double* img, int w, int h, Variant v, double threshold, Buf<double>& ang,
+                Buf<double>& mag, Buf<double>* unit, Buf<std::uint16_t>* used, int threads);
 
 // Largest magnitude (0 for an empty or all-zero field).
 double max_magnitude(const double* mag, std::size_t n);
 
 // Pseudo-ordering: indices y*w+x of the pixels with a defined angle and x < w-1, y < h-1,
 // by decreasing bin of magnitude (n_bins bins up to max_grad), inside a bin by increasing x,
-// then y (the order of the published code). Also initialises `used` (kNoAngle / kNotUsed).
+// then y (the order of the published code). Also initialises `used` (kNoAngle, or the angle
+// code and kNotUsed) unless have_codes (gradient() wrote it).
 void pseudo_order(const Field& f, double max_grad, int n_bins, OrderBuffers& bufs, Buf<std::uint32_t>& list,
-                  Buf<std::uint8_t>& used);
+                  Buf<std::uint16_t>& used, bool have_codes);
 
 // --- region.cpp ------------------------------------------------------------------------------
-// States of the `used` image. kNoAngle marks NOTDEF pixels up front so that region growing
-// rejects them (and used ones) from this byte alone.
-inline constexpr std::uint8_t kNotUsed = 0, kUsed = 1, kNoAngle = 2;
+// The `used` image, one 16-bit word per pixel: bits 0-11 the pixel's level-line angle rounded
+// to 4096 steps of the circle (kAngleCodes, region.cpp's pre-test), bit 12 used, bit 13 NOTDEF.
+// Region growing reads a candidate's state and approximate angle with one 2-byte load from an
+// image that mostly stays in the L2 cache.
+inline constexpr int kAngleCodes = 4096;
+inline constexpr std::uint16_t kNotUsed = 0, kUsed = 1u << 12, kNoAngle = 1u << 13;
+inline constexpr std::uint16_t kStateMask = kUsed | kNoAngle, kCodeMask = kAngleCodes - 1;
+inline bool is_free(std::uint16_t c) {
+  return (c & kStateMask) == 0;
+}
+inline void set_unused(std::uint16_t& c) {
+  c = std::uint16_t(c & ~kUsed);
+}
+// The angle code of a (radians): round(a / step) mod 4096, step = 2pi / 4096; |a - code*step|
+// <= step/2 (mod 2pi) up to 1e-12 for -pi <= a <= 2pi, the range region growing's pre-test
+// is used for (internal.hpp Field::u). Other values are clamped (no overflow).
+inline constexpr double kCodeScale = double(kAngleCodes) / 6.283185307179586;
+inline std::uint16_t angle_code(double a) {
+  a = a > -4.0 ? a : -4.0;
+  a = a < 8.0 ? a : 8.0;
+  // a * 4096/2pi + 0.5 + 4096 > 0, so truncation is floor (round half up of a / step).
+  const int q = int(a * kCodeScale + (double(kAngleCodes) + 0.5));
+  return std::uint16_t(q & kCodeMask);
+}
+
+// `used` words of n angles in [-pi, 2pi] or kNotDefD (kNoAngle; its code bits are then
+// unspecified): the same codes as angle_code, without the clamp, so that the loop vectorises.
+inline void angle_codes(const double* __restrict a, std::uint16_t* __restrict u, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const int q = int(a[i] * kCodeScale + (double(kAngleCodes) + 0.5));
+    u[i] = std::uint16_t((q & kCodeMask) | (a[i] == kNotDefD ? kNoAngle : 0));
+  }
+}
+
+// An angle tolerance with its tangent and cosine (computed once per detection, not per region).
+struct Tolerance {
+  double prec, tp, cp;
+  explicit Tolerance(double p) : prec(p), tp(std::tan(p)), cp(std::cos(p)) {}
+};
 
 // Grows the region of (x, y): 8-connected pixels aligned with the running mean angle.
+// reg_angle (the mean angle) is computed only when reg_size >= angle_min_size (callers drop
+// smaller regions; this saves the seed's cache miss on most of them).
 void region_grow(int x, int y, const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle,
-                 std::uint8_t* used, double prec);
+                 std::uint16_t* used, const Tolerance& tol, int angle_min_size);
 // Rectangle approximation of a region (magnitude-weighted centre and principal axis).
 void region2rect(const Pt* reg, int reg_size, const Field& f, double reg_angle, double prec, double p,
                  Rect& rec);
 // Density refinement of LSD 1.6 (reduce tolerance, then radius). False: region rejected.
 bool refine(Buf<Pt>& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p, Rect& rec,
-            std::uint8_t* used, double density_th);
+            std::uint16_t* used, double density_th);
 
 // --- nfa.cpp ---------------------------------------------------------------------------------
 // -log10(NFA) of n points of which k aligned, with probability p, for logNT tests.

@@ -59,7 +59,7 @@ double density(int reg_size, const Rect& r) {
 
 // Second refinement: shrink the region around the seed (radius x 0.75 per step) until dense.
 bool reduce_radius(Buf<Pt>& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p,
-                   Rect& rec, std::uint8_t* used, double density_th) {
+                   Rect& rec, std::uint16_t* used, double density_th) {
   double dens = density(reg_size, rec);
   if (dens >= density_th) return true;
   const double xc = reg[0].x, yc = reg[0].y;
@@ -68,7 +68,7 @@ bool reduce_radius(Buf<Pt>& reg, int& reg_size, const Field& f, double reg_angle
     rad *= 0.75;
     for (int i = 0; i < reg_size; ++i)
       if (dist(xc, yc, reg[i].x, reg[i].y) > rad) {
-        used[std::size_t(reg[i].y) * f.w + reg[i].x] = kNotUsed;
+        set_unused(used[std::size_t(reg[i].y) * f.w + reg[i].x]);
         reg[i] = reg[std::size_t(reg_size - 1)];
         --reg_size;
         --i;
@@ -86,9 +86,10 @@ namespace {
 
 // Region growing with the exact published test: the mean angle atan2(sum sin, sum cos) after
 // every addition, compared with each candidate's angle (used when no unit vectors exist).
-void grow_exact(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, std::uint8_t* used,
+void grow_exact(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, std::uint16_t* used,
                 double prec) {
   const int w = f.w, h = f.h;
+  reg_angle = f.angle(reg[0].x, reg[0].y);
   double sumdx = std::cos(reg_angle), sumdy = std::sin(reg_angle);
   for (int i = 0; i < reg_size; ++i) {
     const int px = reg[std::size_t(i)].x, py = reg[std::size_t(i)].y;
@@ -97,10 +98,10 @@ void grow_exact(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, 
       for (int yy = py - 1; yy <= py + 1; ++yy) {
         if (yy < 0 || yy >= h) continue;
         const std::size_t k = std::size_t(yy) * w + xx;
-        if (used[k] != kNotUsed) continue;
+        if (!is_free(used[k])) continue;
         const double a = f.ang[k];
         if (!aligned(a, reg_angle, prec)) continue;
-        used[k] = kUsed;
+        used[k] = std::uint16_t(used[k] | kUsed);
         reg[std::size_t(reg_size++)] = {xx, yy};
         sumdx += std::cos(a);
         sumdy += std::sin(a);
@@ -110,42 +111,104 @@ void grow_exact(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, 
   }
 }
 
-// Same decisions without trigonometry: with S = (sum cos, sum sin) and the candidate's unit
-// vector u, the angle between them is within prec (< pi/2) iff dot(S,u) > 0 and
-// |cross(S,u)| <= dot(S,u) tan(prec). Only when that is within a relative 1e-9 of the border
-// is the published test evaluated (with atan2 of the current sums), so the decisions are the
-// published ones; the sums use u instead of (cos a, sin a), equal to the last bit or two.
-void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, std::uint8_t* used,
-               double prec) {
+// The trigonometry-free test on the sums S = (sum cos, sum sin) of the region's double unit
+// vectors and the candidate's unit vector u: the angle between them is within prec (< pi/2)
+// iff |cross(S,u)| - dot(S,u) tan(prec) < 0 (that expression is |S| sin(|phi| - prec) /
+// cos(prec) for any angle phi between them). Only when it is within a relative 1e-9 of zero is
+// the published test evaluated, with theta() = atan2 of the current sums (the seed's angle
+// before the first addition), so the decisions are the published ones.
+template <class Theta>
+inline bool exact_ok(double sx, double sy, double ux, double uy, double tp, const double* a, double prec,
+                     Theta&& theta) {
+  const double dot = sx * ux + sy * uy, cr = sx * uy - sy * ux;
+  const double tol = 1e-9 * (std::fabs(sx) + std::fabs(sy));
+  const double lhs = std::fabs(cr) - dot * tp;
+  if (dot > tol && std::fabs(lhs) > tol * (1.0 + tp)) return lhs < 0;
+  if (dot < -tol) return false;
+  return aligned(*a, theta(), prec);
+}
+
+// Unit vectors of the angle codes (internal.hpp), as floats: 32 KiB, they stay in L1.
+struct CodeTable {
+  float v[2 * kAngleCodes];
+};
+const CodeTable& code_table() {
+  static const CodeTable t = [] {
+    CodeTable c{};
+    for (int q = 0; q < kAngleCodes; ++q) {
+      const double a = double(q) * (2.0 * kPi / double(kAngleCodes));
+      c.v[2 * q] = float(std::cos(a));
+      c.v[2 * q + 1] = float(std::sin(a));
+    }
+    return c;
+  }();
+  return t;
+}
+
+// Bounds of the pre-test (grow_fast). step = 2pi / 4096. A code's table vector u' is within
+// kDelta of the pixel's double unit vector u (|a - code*step| <= step/2, float rounding
+// < 9e-8) and its direction within kEu of u's.
+constexpr double kStep = 2.0 * kPi / double(kAngleCodes);
+constexpr double kDelta = kStep / 2.0 + 1e-7;
+constexpr double kEu = kStep / 2.0 + 2e-7;
+
+// The decisions of exact_ok with the exact sums, at a fraction of the memory traffic: the
+// candidates are pre-tested with their angle code (read with their `used` state) and
+// approximate sums S' of the region's table vectors, both in the L1/L2 caches. With n pixels
+// in the region, |S' - S| <= err = n (kDelta + 4e-16 n) (table error and the rounding of both
+// double sums), so the direction of S' is within asin(err / |S'|) <= 1.05 err / |S'| of S's
+// when err <= |S'| / 2, and the angle phi' between S' and u' within e = 1.05 err / |S'| + kEu of
+// the exact one. The pre-test's |cross| - dot tan(prec) equals |S'||u'| sin(|phi'| - prec) /
+// cos(prec) up to 1e-15 L1(S') (1 + tan(prec)), so when its magnitude exceeds
+//   margin = (1 + 1e-7) / cos(prec) (1.05 err + kEu L1(S')) + 1e-12 L1(S') (1 + tan(prec))
+// (L1 >= |S'| >= L1 / sqrt 2; err <= 0.35 L1 ensures err <= |S'| / 2), |phi'| - prec and
+// |phi| - prec have the same sign and are at least 1e-3 rad from zero, where exact_ok decides
+// by that sign too. Otherwise exact_ok runs on the exact sums, which are accumulated (in the
+// region's order, as the published program adds them) only then and at the end.
+void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, std::uint16_t* used,
+               const Tolerance& tol, int angle_min_size) {
   const int w = f.w, h = f.h;
-  const double tp = std::tan(prec);
+  const float* tab = code_table().v;
+  const double prec = tol.prec, tp = tol.tp, cp = tol.cp;
+  const double k1 = 1.05 * (1.0 + 1e-7) / cp, k2 = kEu * (1.0 + 1e-7) / cp + 1e-12 * (1.0 + tp);
   const std::size_t k0 = std::size_t(reg[0].y) * w + reg[0].x;
-  double sx = f.u[2 * k0], sy = f.u[2 * k0 + 1];
-  double theta = reg_angle;  // the published mean angle, valid when !stale
-  bool stale = false;
-  // One candidate (xx, yy) at index k, not yet used and with a defined angle.
-  auto visit = [&](int xx, int yy, std::size_t k) {
-    const double ux = f.u[2 * k], uy = f.u[2 * k + 1];
-    const double dot = sx * ux + sy * uy, cr = sx * uy - sy * ux;
-    const double tol = 1e-9 * (std::fabs(sx) + std::fabs(sy));
+  const float* t0 = tab + 2 * (used[k0] & kCodeMask);
+  double ax = t0[0], ay = t0[1];  // approximate sums S'
+  // Exact sums of reg[0 .. ex_n), caught up on demand.
+  int ex_n = 0;
+  double ex_x = 0, ex_y = 0;
+  auto exact_sums = [&] {
+    for (; ex_n < reg_size; ++ex_n) {
+      const double* u = f.u + 2 * (std::size_t(reg[std::size_t(ex_n)].y) * w + reg[std::size_t(ex_n)].x);
+      if (ex_n == 0)
+        ex_x = u[0], ex_y = u[1];
+      else
+        ex_x += u[0], ex_y += u[1];
+    }
+  };
+  auto theta = [&] { return reg_size == 1 ? f.ang[k0] : std::atan2(ex_y, ex_x); };
+  // One candidate (xx, yy) at index k, with `used` word c (free).
+  auto visit = [&](int xx, int yy, std::size_t k, std::uint16_t c) {
+    const float* t = tab + 2 * (c & kCodeMask);
+    const double ux = t[0], uy = t[1];
+    const double dot = ax * ux + ay * uy, cr = ax * uy - ay * ux;
     const double lhs = std::fabs(cr) - dot * tp;
-    bool ok;
-    if (dot > tol && std::fabs(lhs) > tol * (1.0 + tp)) [[likely]]
-      ok = lhs < 0;
-    else if (dot < -tol)
-      ok = false;
-    else {
-      if (stale) theta = std::atan2(sy, sx), stale = false;
-      ok = aligned(f.ang[k], theta, prec);
+    const double l1 = std::fabs(ax) + std::fabs(ay);
+    const double n = reg_size;
+    const double err = n * (kDelta + 4e-16 * n);
+    const double margin = err <= 0.35 * l1 ? k1 * err + k2 * l1 : std::numeric_limits<double>::infinity();
+    bool ok = lhs < 0;
+    if (!(std::fabs(lhs) > margin)) [[unlikely]] {
+      exact_sums();
+      ok = exact_ok(ex_x, ex_y, f.u[2 * k], f.u[2 * k + 1], tp, f.ang + k, prec, theta);
     }
     // Branch-free addition: the outcome is close to a coin flip for the candidates.
     const double m = ok ? 1.0 : 0.0;
-    used[k] = ok ? kUsed : kNotUsed;
+    used[k] = std::uint16_t(c | (ok ? kUsed : 0));
     reg[std::size_t(reg_size)] = {xx, yy};
     reg_size += int(ok);
-    sx += m * ux;
-    sy += m * uy;
-    stale = stale || ok;
+    ax += m * ux;
+    ay += m * uy;
   };
   const std::ptrdiff_t sw = w;
   for (int i = 0; i < reg_size; ++i) {
@@ -156,7 +219,8 @@ void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, s
       for (int dx = -1; dx <= 1; ++dx)
         for (int dy = -1; dy <= 1; ++dy) {
           const std::size_t k = std::size_t(std::ptrdiff_t(kc) + dy * sw + dx);
-          if (used[k] == kNotUsed) visit(px + dx, py + dy, k);
+          const std::uint16_t c = used[k];
+          if (is_free(c)) visit(px + dx, py + dy, k, c);
         }
       continue;
     }
@@ -165,27 +229,31 @@ void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, s
       for (int yy = py - 1; yy <= py + 1; ++yy) {
         if (yy < 0 || yy >= h) continue;
         const std::size_t k = std::size_t(yy) * w + xx;
-        if (used[k] == kNotUsed) visit(xx, yy, k);
+        const std::uint16_t c = used[k];
+        if (is_free(c)) visit(xx, yy, k, c);
       }
     }
   }
-  reg_angle = stale ? std::atan2(sy, sx) : theta;
+  reg_angle = 0.0;
+  if (reg_size < angle_min_size) return;
+  exact_sums();
+  reg_angle = theta();
 }
 
 }  // namespace
 
 void region_grow(int x, int y, const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle,
-                 std::uint8_t* used, double prec) {
+                 std::uint16_t* used, const Tolerance& tol, int angle_min_size) {
   reg_size = 1;
   reg[0] = {x, y};
-  reg_angle = f.angle(x, y);
-  used[std::size_t(y) * f.w + x] = kUsed;
+  std::uint16_t& c0 = used[std::size_t(y) * f.w + x];
+  c0 = std::uint16_t(c0 | kUsed);
   // Neighbours in the published order (xx outer, yy inner): the mean angle is updated after
   // each addition, so the order decides borderline memberships.
-  if (f.u && prec < 1.4)
-    grow_fast(f, reg, reg_size, reg_angle, used, prec);
+  if (f.u && tol.prec < 1.4)
+    grow_fast(f, reg, reg_size, reg_angle, used, tol, angle_min_size);
   else
-    grow_exact(f, reg, reg_size, reg_angle, used, prec);
+    grow_exact(f, reg, reg_size, reg_angle, used, tol.prec);
 }
 
 void region2rect(const Pt* reg, int reg_size, const Field& f, double reg_angle, double prec, double p,
@@ -227,7 +295,7 @@ void region2rect(const Pt* reg, int reg_size, const Field& f, double reg_angle, 
 }
 
 bool refine(Buf<Pt>& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p, Rect& rec,
-            std::uint8_t* used, double density_th) {
+            std::uint16_t* used, double density_th) {
   if (density(reg_size, rec) >= density_th) return true;
   // First try: a tolerance of twice the standard deviation of the angles of the pixels near
   // the seed (closer than the rectangle width), then grow again from the same seed.
@@ -236,7 +304,7 @@ bool refine(Buf<Pt>& reg, int& reg_size, const Field& f, double reg_angle, doubl
   double sum = 0, s_sum = 0;
   int n = 0;
   for (int i = 0; i < reg_size; ++i) {
-    used[std::size_t(reg[i].y) * f.w + reg[i].x] = kNotUsed;
+    set_unused(used[std::size_t(reg[i].y) * f.w + reg[i].x]);
     if (dist(sx, sy, reg[i].x, reg[i].y) < rec.width) {
       const double d = angle_diff_signed(f.angle(reg[i].x, reg[i].y), ang_c);
       sum += d;
@@ -246,7 +314,7 @@ bool refine(Buf<Pt>& reg, int& reg_size, const Field& f, double reg_angle, doubl
   }
   const double mean = sum / double(n);
   const double tau = 2.0 * std::sqrt((s_sum - 2.0 * mean * sum) / double(n) + mean * mean);
-  region_grow(sx, sy, f, reg, reg_size, reg_angle, used, tau);
+  region_grow(sx, sy, f, reg, reg_size, reg_angle, used, Tolerance(tau), 2);
   if (reg_size < 2) return false;
   region2rect(reg.data(), reg_size, f, reg_angle, prec, p, rec);
   if (density(reg_size, rec) < density_th)

@@ -64,10 +64,11 @@ struct Rect {
 struct Pt {
   int x, y;
 };
-struct OrderBuffers {  // pseudo-ordering scratch
-  std::vector<std::uint32_t> col_start, bin_start;
-  Buf<std::uint32_t> tmp_idx, by_col;
-  Buf<std::uint16_t> tmp_key, bin;
+inline constexpr int kStrip = 32;  // rows per strip of the pseudo-ordering's first pass
+struct OrderBuffers {              // pseudo-ordering scratch (gradient.cpp)
+  std::vector<std::uint32_t> bin_start, hist;
+  Buf<std::uint16_t> key_t;  // bin key per seed candidate, column-major
+  Buf<std::uint16_t> strip;  // keys of kStrip rows, row-major
 };
 }  // namespace detail
 
@@ -78,7 +79,7 @@ struct Workspace {
   detail::Buf<double> nang, nmag;        // real-image field for grad_nfa
   detail::OrderBuffers order;
   detail::Buf<std::uint32_t> list;
-  detail::Buf<std::uint8_t> used;
+  detail::Buf<std::uint16_t> used;  // state and angle code per pixel (internal.hpp)
   detail::Buf<detail::Pt> reg;
   std::vector<detail::Rect> cands;  // candidates awaiting rect_improve + NFA
   std::vector<double> cand_nfa;
