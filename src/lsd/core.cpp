@@ -38,6 +38,14 @@ int thread_count(const Options& o) {
 // prefetch distances (speed only): far ahead the seed's `used` word; nearer, and only for
 // seeds that are still unused, the `used` words of the rows above and below (region growing
 // tests the neighbours from those words alone, region.cpp).
+// Table size of log Gamma(i + 1) (64 KiB): most rectangles have fewer pixels.
+constexpr int kLogFactorials = 8192;
+#ifdef DLSD_LSD_ARCH_IS_fma
+constexpr int kArchIndex = 1;
+#else
+constexpr int kArchIndex = 0;
+#endif
+
 constexpr std::size_t kPrefetchFar = 48, kPrefetchNear = 16;
 
 void prefetch_seed(const Field& f, const std::uint16_t* used, std::uint32_t idx) {
@@ -81,10 +89,19 @@ Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, d
       continue;
     ws.cands.push_back(rec);
   }
+  // The NFA of the growing field may pre-test alignment on the angle codes (nfa.cpp); their
+  // state bits changed during growing, the code bits did not.
+  Field nfc = nf;
+  if (&nf == &f && f.u) nfc.code = ws.used.data();
   std::vector<Rect>& cands = ws.cands;
   ws.cand_nfa.resize(cands.size());
+  // log-factorials for the NFA, once per workspace (this build's arithmetic: a process runs one
+  // build, lsd.cpp).
+  std::vector<double>& lf_table = ws.log_fact[kArchIndex];
+  if (lf_table.empty()) fill_log_factorials(lf_table, kLogFactorials);
+  const LogFactorials lf{lf_table.data(), int(lf_table.size())};
   parallel_dynamic(int(cands.size()), threads, 16, [&](int i) {
-    ws.cand_nfa[std::size_t(i)] = rect_improve(cands[std::size_t(i)], nf, logNT, opt.log_eps);
+    ws.cand_nfa[std::size_t(i)] = rect_improve(cands[std::size_t(i)], nfc, logNT, opt.log_eps, lf);
   });
   Result res;
   for (std::size_t i = 0; i < cands.size(); ++i)

@@ -5,13 +5,20 @@
 // normalised to sum 1, and the image is extended symmetrically (period 2N). Separable: first
 // along x (into `aux`, size ow x h), then along y. Taps are summed in increasing order so the
 // result matches the published program to the last bit.
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <vector>
 
 #include "internal.hpp"
 #include "parallel.hpp"
 
 namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {
+
+// Four doubles (GCC/Clang vector extension; lane-wise IEEE operations, one AVX register in the
+// FMA build, two SSE2 registers in the generic one).
+typedef double V4 __attribute__((vector_size(32)));
 
 // Tap-major: tap i of output o at [i * out_size + o], so that one tap of consecutive outputs is
 // contiguous (the x pass then vectorises across outputs, keeping each output's tap order).
@@ -66,32 +73,59 @@ void gaussian_sample(const double* in, int w, int h, double scale, double sigma_
   const int n = tx.n;
   const std::size_t stride_x = std::size_t(ow);
   parallel_bands(h, threads, [&](int y0, int y1) {
-    for (int y = y0; y < y1; ++y) {
-      const double* src = in + std::size_t(y) * w;
+    // Four rows at a time, interleaved (il[4x + r] = row y + r, column x; zeros past the band):
+    // each tap is then one 4-wide multiply-add for the four rows, with the weight and index
+    // shared; per output the taps are still summed in order, so the sums are the scalar loop's
+    // bit for bit. (Only explicit vector code: GCC vectorises a scalar tap loop as an in-order
+    // reduction without fused multiply-adds, which would change the FMA build's result.)
+    std::vector<double> il(4 * std::size_t(w));
+    for (int y = y0; y < y1; y += 4) {
+      const int nr = std::min(4, y1 - y);
+      for (int x = 0; x < w; ++x)
+        for (int r = 0; r < 4; ++r)
+          il[4 * std::size_t(x) + std::size_t(r)] = r < nr ? in[std::size_t(y + r) * w + x] : 0.0;
       double* dst = aux.data() + std::size_t(y) * ow;
-      // Output-major: each output's taps summed in order; the independent outputs overlap in
-      // the CPU (a tap-major gather loop measured slower).
       for (int x = 0; x < ow; ++x) {
-        double s = 0;
+        V4 acc = {0.0, 0.0, 0.0, 0.0};
         for (int i = 0; i < n; ++i) {
           const std::size_t t = std::size_t(i) * stride_x + std::size_t(x);
-          s += src[tx.idx[t]] * tx.k[t];
+          V4 p;
+          std::memcpy(&p, il.data() + 4 * std::size_t(tx.idx[t]), sizeof p);
+          acc += p * tx.k[t];
         }
-        dst[x] = s;
+        for (int r = 0; r < nr; ++r) dst[std::size_t(r) * ow + std::size_t(x)] = acc[r];
       }
     }
   });
   const int m = ty.n;
   parallel_bands(oh, threads, [&](int y0, int y1) {
+    std::vector<const double*> rows(static_cast<std::size_t>(m));
+    std::vector<double> kw(static_cast<std::size_t>(m));
     for (int y = y0; y < y1; ++y) {
       double* dst = out.data() + std::size_t(y) * ow;
-      for (int x = 0; x < ow; ++x) dst[x] = 0.0;
-      // Row-wise accumulation in tap order: same sums, same order as per-pixel loops.
       for (int i = 0; i < m; ++i) {
         const std::size_t t = std::size_t(i) * std::size_t(oh) + std::size_t(y);
-        const double* src = aux.data() + std::size_t(ty.idx[t]) * ow;
-        const double ki = ty.k[t];
-        for (int x = 0; x < ow; ++x) dst[x] += src[x] * ki;
+        rows[std::size_t(i)] = aux.data() + std::size_t(ty.idx[t]) * ow;
+        kw[std::size_t(i)] = ty.k[t];
+      }
+      // Four outputs at a time, their taps summed in order in registers: the same sums as
+      // the per-pixel loop, bit for bit (the last group padded with zeros; explicit vector
+      // code for the reason given above).
+      for (int x = 0; x < ow; x += 4) {
+        const int nx = std::min(4, ow - x);
+        V4 acc = {0.0, 0.0, 0.0, 0.0};
+        for (int i = 0; i < m; ++i) {
+          V4 v = {0.0, 0.0, 0.0, 0.0};
+          if (nx == 4)
+            std::memcpy(&v, rows[std::size_t(i)] + x, sizeof v);
+          else
+            for (int j = 0; j < nx; ++j) v[j] = rows[std::size_t(i)][x + j];
+          acc += v * kw[std::size_t(i)];
+        }
+        if (nx == 4)
+          std::memcpy(dst + x, &acc, sizeof acc);
+        else
+          for (int j = 0; j < nx; ++j) dst[x + j] = acc[j];
       }
     }
   });

@@ -35,6 +35,9 @@ struct Field {
   // Optional level-line unit vectors (cos, sin), interleaved, for the defined pixels; they let
   // region growing test alignment without trigonometry (region.cpp). Null: exact path only.
   const double* u = nullptr;
+  // Optional `used` words (angle codes, kNoAngle; internal.hpp) of this field, for the NFA's
+  // pre-test (nfa.cpp). Set only where the angles lie in [-pi, 2pi].
+  const std::uint16_t* code = nullptr;
   double angle(int x, int y) const { return ang[std::size_t(y) * w + x]; }
 };
 
@@ -136,11 +139,18 @@ bool refine(Buf<Pt>& reg, int& reg_size, const Field& f, double reg_angle, doubl
 
 // --- nfa.cpp ---------------------------------------------------------------------------------
 // -log10(NFA) of n points of which k aligned, with probability p, for logNT tests.
-double nfa(int n, int k, double p, double logNT);
+// lf (optional): the table of log Gamma(i + 1), i < lf.size (fill_log_factorials), which the
+// NFA needs three times per call; other values are computed.
+struct LogFactorials {
+  const double* v = nullptr;
+  int size = 0;
+};
+void fill_log_factorials(std::vector<double>& table, int size);
+double nfa(int n, int k, double p, double logNT, const LogFactorials& lf = {});
 // -log10(NFA) of the rectangle, alignment counted in `ang` (w x h).
-double rect_nfa(const Rect& r, const Field& nf, double logNT);
+double rect_nfa(const Rect& r, const Field& nf, double logNT, const LogFactorials& lf = {});
 // Tries finer precisions and narrower / shifted rectangles; returns the best -log10(NFA).
-double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps);
+double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps, const LogFactorials& lf = {});
 
 // --- core.cpp --------------------------------------------------------------------------------
 // Classic detection on ws.img (w x h, doubles): scale, gradient, detect.

@@ -2,6 +2,7 @@
 // NFA = N_tests * B(n, k, p): n pixels in the rectangle, k of them aligned at precision p,
 // N_tests = (XY)^(5/2) * 11. B is the binomial tail, summed from k until the remaining terms
 // are bounded by 10% of the running result (the truncation of the published program).
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -90,13 +91,18 @@ void for_rect_pixels(const Rect& r, Fn&& fn) {
 
 }  // namespace
 
-double nfa(int n, int k, double p, double logNT) {
+void fill_log_factorials(std::vector<double>& table, int size) {
+  table.resize(std::size_t(size));
+  for (int i = 0; i < size; ++i) table[std::size_t(i)] = log_gamma(double(i) + 1.0);
+}
+
+double nfa(int n, int k, double p, double logNT, const LogFactorials& lf) {
   if (n < 0 || k < 0 || k > n || p <= 0 || p >= 1) fail(ErrorKind::Internal, "lsd: nfa: bad arguments");
   if (n == 0 || k == 0) return -logNT;
   if (n == k) return -logNT - double(n) * std::log10(p);
+  const auto log_fact = [&lf](int i) { return i < lf.size ? lf.v[i] : log_gamma(double(i) + 1.0); };
   const double p_term = p / (1.0 - p);
-  const double log1term = log_gamma(double(n) + 1.0) - log_gamma(double(k) + 1.0) -
-                          log_gamma(double(n - k) + 1.0) + double(k) * std::log(p) +
+  const double log1term = log_fact(n) - log_fact(k) - log_fact(n - k) + double(k) * std::log(p) +
                           double(n - k) * std::log(1.0 - p);
   double term = std::exp(log1term);
   if (near_zero(term)) {
@@ -123,31 +129,73 @@ double nfa(int n, int k, double p, double logNT) {
 // Pixels of r inside the image and, for each of the M precisions, how many are aligned with
 // r.theta: one enumeration serves several precision steps (same geometry, same tests).
 template <int M>
-void rect_counts(const Rect& r, const Field& nf, const double* precs, int& pts, int* alg) {
-  pts = 0;
-  int cnt[M] = {};
+void rect_counts_exact(const Rect& r, const Field& nf, const double* precs, int& pts, int* alg) {
+  int n = 0, cnt[M] = {};
   const int w = nf.w, h = nf.h;
   for_rect_pixels(r, [&](int x, int y) {
     if (x < 0 || y < 0 || x >= w || y >= h) return;
-    ++pts;
+    ++n;
     const double a = nf.ang[std::size_t(y) * w + x];
     if (a == kNotDefD) return;
     const double d = aligned_dist(a, r.theta);
     for (int j = 0; j < M; ++j) cnt[j] += int(d <= precs[j]);
   });
+  pts = n;
   for (int j = 0; j < M; ++j) alg[j] = cnt[j];
 }
 
-double rect_nfa(const Rect& r, const Field& nf, double logNT) {
-  int pts = 0, alg = 0;
-  rect_counts<1>(r, nf, &r.prec, pts, &alg);
-  return nfa(pts, alg, r.p, logNT);
+// The same counts, pre-tested on the angle codes (2-byte words, mostly cached, instead of the
+// 8-byte angles). In code units (step = 2pi / 4096) a pixel's angle a is within 0.5 of its code
+// c, so the circular distance of c to theta is within 0.5 of a's; aligned_dist(a, theta) equals
+// the latter to 1e-11 rad when all precisions are below pi/2 (the published fold by
+// 6.28318530718 once above 3pi/2; theta in (-pi, 2pi], a in [-pi, 2pi]). Where the code's
+// distance is within 0.5 + 1e-6 of a precision, the exact test decides.
+template <int M>
+void rect_counts(const Rect& r, const Field& nf, const double* precs, int& pts, int* alg) {
+  if (!nf.code || !(precs[0] < 1.5 && r.theta > -4.0 && r.theta < 7.0)) {
+    rect_counts_exact<M>(r, nf, precs, pts, alg);
+    return;
+  }
+  constexpr double kMargin = 0.5 + 1e-6;
+  constexpr double kCodes = double(kAngleCodes);
+  double pc[M];
+  for (int j = 0; j < M; ++j) pc[j] = precs[j] * kCodeScale;
+  const double t = r.theta * kCodeScale;
+  int n = 0, cnt[M] = {};
+  const int w = nf.w, h = nf.h;
+  for_rect_pixels(r, [&](int x, int y) {
+    if (x < 0 || y < 0 || x >= w || y >= h) return;
+    ++n;
+    const std::size_t k = std::size_t(y) * w + x;
+    const std::uint16_t c = nf.code[k];
+    if (c & kNoAngle) return;
+    double dq = double(c & kCodeMask) - t;  // in [-4096, 6144)
+    dq = dq < 0 ? dq + kCodes : dq;
+    dq = dq >= kCodes ? dq - kCodes : dq;
+    const double circ = std::min(dq, kCodes - dq);
+    bool near = false;
+    for (int j = 0; j < M; ++j) near |= std::fabs(circ - pc[j]) <= kMargin;
+    if (near) [[unlikely]] {
+      const double d = aligned_dist(nf.ang[k], r.theta);
+      for (int j = 0; j < M; ++j) cnt[j] += int(d <= precs[j]);
+      return;
+    }
+    for (int j = 0; j < M; ++j) cnt[j] += int(circ <= pc[j]);
+  });
+  pts = n;
+  for (int j = 0; j < M; ++j) alg[j] = cnt[j];
 }
 
-double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps) {
+double rect_nfa(const Rect& r, const Field& nf, double logNT, const LogFactorials& lf) {
+  int pts = 0, alg = 0;
+  rect_counts<1>(r, nf, &r.prec, pts, &alg);
+  return nfa(pts, alg, r.p, logNT, lf);
+}
+
+double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps, const LogFactorials& lf) {
   constexpr double delta = 0.5, delta_2 = delta / 2.0;
   auto try_better = [&](Rect& r, double& log_nfa) {
-    const double v = rect_nfa(r, nf, logNT);
+    const double v = rect_nfa(r, nf, logNT, lf);
     if (v > log_nfa) {
       log_nfa = v;
       rec = r;
@@ -167,12 +215,12 @@ double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps) {
       rect_counts<5>(rec, nf, prec + 1, pts, alg);
     const int* a = include_self ? alg + 1 : alg;
     if (include_self) {
-      log_nfa = nfa(pts, alg[0], rec.p, logNT);
+      log_nfa = nfa(pts, alg[0], rec.p, logNT, lf);
       if (log_nfa > log_eps) return log_nfa;
     }
     const Rect base = rec;
     for (int j = 1; j < 6; ++j) {
-      const double v = nfa(pts, a[j - 1], p[j], logNT);
+      const double v = nfa(pts, a[j - 1], p[j], logNT, lf);
       if (v > log_nfa) {
         log_nfa = v;
         rec = base;

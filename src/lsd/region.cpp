@@ -179,7 +179,9 @@ void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, s
   double ex_x = 0, ex_y = 0;
   auto exact_sums = [&] {
     for (; ex_n < reg_size; ++ex_n) {
-      const double* u = f.u + 2 * (std::size_t(reg[std::size_t(ex_n)].y) * w + reg[std::size_t(ex_n)].x);
+      const std::size_t k = std::size_t(reg[std::size_t(ex_n)].y) * w + reg[std::size_t(ex_n)].x;
+      __builtin_prefetch(f.mag + k);  // for region2rect, which follows for the regions kept
+      const double* u = f.u + 2 * k;
       if (ex_n == 0)
         ex_x = u[0], ex_y = u[1];
       else

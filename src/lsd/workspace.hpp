@@ -83,6 +83,7 @@ struct Workspace {
   detail::Buf<detail::Pt> reg;
   std::vector<detail::Rect> cands;  // candidates awaiting rect_improve + NFA
   std::vector<double> cand_nfa;
+  std::vector<double> log_fact[2];  // log Gamma(i + 1) tables of the generic and FMA builds
 };
 
 }  // namespace dlsd::lsd
