@@ -117,13 +117,17 @@ double grad_threshold(const Options& opt) {
 
 }  // namespace
 
-Result detect_classic(Workspace& ws, int w, int h, const Options& opt) {
+Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const float* fin,
+                      std::ptrdiff_t fstride) {
   if (w < 2 || h < 2) return {};
   const int thr = thread_count(opt);
   const double* src = ws.img.data();
   int sw = w, sh = h;
   if (opt.scale != 1.0) {
-    gaussian_sample(ws.img.data(), w, h, opt.scale, opt.sigma_scale, ws.aux, ws.scaled, sw, sh, thr);
+    if (fin)
+      gaussian_sample(fin, fstride, w, h, opt.scale, opt.sigma_scale, ws.aux, ws.scaled, sw, sh, thr);
+    else
+      gaussian_sample(ws.img.data(), w, h, opt.scale, opt.sigma_scale, ws.aux, ws.scaled, sw, sh, thr);
     src = ws.scaled.data();
   }
   if (sw < 2 || sh < 2) return {};

@@ -61,8 +61,12 @@ Taps make_taps(int in_size, int out_size, double scale, double sigma) {
 
 }  // namespace
 
-void gaussian_sample(const double* in, int w, int h, double scale, double sigma_scale, Buf<double>& aux,
-                     Buf<double>& out, int& ow, int& oh, int threads) {
+namespace {
+
+// in: row y at in + y * stride (float rows are converted to double exactly as they are read).
+template <class T>
+void sample(const T* in, std::ptrdiff_t stride, int w, int h, double scale, double sigma_scale,
+            Buf<double>& aux, Buf<double>& out, int& ow, int& oh, int threads) {
   ow = int(std::ceil(w * scale));
   oh = int(std::ceil(h * scale));
   const double sigma = scale < 1.0 ? sigma_scale / scale : sigma_scale;
@@ -83,7 +87,8 @@ void gaussian_sample(const double* in, int w, int h, double scale, double sigma_
       const int nr = std::min(4, y1 - y);
       for (int x = 0; x < w; ++x)
         for (int r = 0; r < 4; ++r)
-          il[4 * std::size_t(x) + std::size_t(r)] = r < nr ? in[std::size_t(y + r) * w + x] : 0.0;
+          il[4 * std::size_t(x) + std::size_t(r)] =
+              r < nr ? double(in[std::ptrdiff_t(y + r) * stride + x]) : 0.0;
       double* dst = aux.data() + std::size_t(y) * ow;
       for (int x = 0; x < ow; ++x) {
         V4 acc = {0.0, 0.0, 0.0, 0.0};
@@ -129,6 +134,18 @@ void gaussian_sample(const double* in, int w, int h, double scale, double sigma_
       }
     }
   });
+}
+
+}  // namespace
+
+void gaussian_sample(const double* in, int w, int h, double scale, double sigma_scale, Buf<double>& aux,
+                     Buf<double>& out, int& ow, int& oh, int threads) {
+  sample(in, w, w, h, scale, sigma_scale, aux, out, ow, oh, threads);
+}
+
+void gaussian_sample(const float* in, std::ptrdiff_t stride, int w, int h, double scale, double sigma_scale,
+                     Buf<double>& aux, Buf<double>& out, int& ow, int& oh, int threads) {
+  sample(in, stride, w, h, scale, sigma_scale, aux, out, ow, oh, threads);
 }
 
 }  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

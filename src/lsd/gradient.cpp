@@ -2,6 +2,7 @@
 // "Gradient pseudo-ordering"; pytlsd's variant in docs/deeplsd-facts.md 4.2 and 4.4).
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "internal.hpp"
 #include "parallel.hpp"
@@ -78,8 +79,18 @@ double gradient(const double* img, int w, int h, Variant v, double threshold, Bu
 }
 
 double max_magnitude(const double* mag, std::size_t n) {
-  double m = 0;
-  for (std::size_t i = 0; i < n; ++i) m = std::max(m, mag[i]);
+  // Four lanes (magnitudes are >= +0 and never NaN, so the maximum does not depend on the
+  // order of the comparisons).
+  typedef double V4 __attribute__((vector_size(32)));
+  V4 m4 = {0.0, 0.0, 0.0, 0.0};
+  std::size_t i = 0;
+  for (; i + 4 <= n; i += 4) {
+    V4 v;
+    std::memcpy(&v, mag + i, sizeof v);
+    m4 = v > m4 ? v : m4;
+  }
+  double m = std::max(std::max(m4[0], m4[1]), std::max(m4[2], m4[3]));
+  for (; i < n; ++i) m = std::max(m, mag[i]);
   return m;
 }
 

@@ -64,6 +64,10 @@ inline bool aligned(double a, double theta, double prec) {
 // output sample, symmetric boundary. out is resized to ceil(w*scale) x ceil(h*scale).
 void gaussian_sample(const double* in, int w, int h, double scale, double sigma_scale, Buf<double>& aux,
                      Buf<double>& out, int& ow, int& oh, int threads);
+// The same on float rows (row y at in + y * stride), read directly (same result as converting
+// the image to double first).
+void gaussian_sample(const float* in, std::ptrdiff_t stride, int w, int h, double scale, double sigma_scale,
+                     Buf<double>& aux, Buf<double>& out, int& ow, int& oh, int threads);
 
 // --- gradient.cpp ----------------------------------------------------------------------------
 // 2x2 gradient: Ipol16 uses the forward window (NOTDEF on the last row/column), Pytlsd the
@@ -153,8 +157,10 @@ double rect_nfa(const Rect& r, const Field& nf, double logNT, const LogFactorial
 double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps, const LogFactorials& lf = {});
 
 // --- core.cpp --------------------------------------------------------------------------------
-// Classic detection on ws.img (w x h, doubles): scale, gradient, detect.
-Result detect_classic(Workspace& ws, int w, int h, const Options& opt);
+// Classic detection on ws.img (w x h, doubles): scale, gradient, detect. With fin (and
+// opt.scale != 1), the float image fin (row stride fstride) is sub-sampled instead of ws.img.
+Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const float* fin = nullptr,
+                      std::ptrdiff_t fstride = 0);
 // External field in ws.mag / ws.ang (w x h); with opt.grad_nfa the NFA uses the gradient of
 // ws.img (same size).
 Result detect_field(Workspace& ws, int w, int h, const Options& opt);

@@ -14,12 +14,14 @@ namespace dlsd::lsd {
 namespace detail {
 // The two builds of core.cpp (same code; see internal.hpp).
 namespace generic {
-Result detect_classic(Workspace& ws, int w, int h, const Options& opt);
+Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const float* fin,
+                      std::ptrdiff_t fstride);
 Result detect_field(Workspace& ws, int w, int h, const Options& opt);
 }  // namespace generic
 #if DLSD_LSD_HAVE_FMA
 namespace fma {
-Result detect_classic(Workspace& ws, int w, int h, const Options& opt);
+Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const float* fin,
+                      std::ptrdiff_t fstride);
 Result detect_field(Workspace& ws, int w, int h, const Options& opt);
 }  // namespace fma
 #endif
@@ -38,11 +40,12 @@ bool use_fma() {
 #endif
 }
 
-Result classic(Workspace& ws, int w, int h, const Options& opt) {
+Result classic(Workspace& ws, int w, int h, const Options& opt, const float* fin = nullptr,
+               std::ptrdiff_t fstride = 0) {
 #if DLSD_LSD_HAVE_FMA
-  if (use_fma()) return detail::fma::detect_classic(ws, w, h, opt);
+  if (use_fma()) return detail::fma::detect_classic(ws, w, h, opt, fin, fstride);
 #endif
-  return detail::generic::detect_classic(ws, w, h, opt);
+  return detail::generic::detect_classic(ws, w, h, opt, fin, fstride);
 }
 
 Result field(Workspace& ws, int w, int h, const Options& opt) {
@@ -87,6 +90,24 @@ void unit_vectors(Workspace& ws) {
     ws.unit[2 * i] = std::cos(a);
     ws.unit[2 * i + 1] = std::sin(a);
   }
+}
+
+// Classic detection on a float image: with sub-sampling the Gaussian reads the floats directly
+// (no double copy of the input; same result), after the same finiteness check.
+Result classic_float(Workspace& ws, ImageView<const float> im, const Options& opt) {
+  if (opt.scale == 1.0) {
+    to_double(im, ws.img, "image");
+    return classic(ws, im.width, im.height, opt);
+  }
+  bool finite = true;
+  for (int y = 0; y < im.height; ++y) {
+    const float* r = im.row(y);
+    bool row_ok = true;  // branch-free, so that the check vectorises
+    for (int x = 0; x < im.width; ++x) row_ok &= std::fabs(r[x]) <= 3.4028234663852886e38f;
+    finite = finite && row_ok;
+  }
+  if (!finite) fail(ErrorKind::Input, "lsd: image contains NaN or infinity");
+  return classic(ws, im.width, im.height, opt, im.data, im.stride);
 }
 
 std::string size_str(int w, int h) {
@@ -155,8 +176,7 @@ Detector::Detector(Detector&&) noexcept = default;
 Detector& Detector::operator=(Detector&&) noexcept = default;
 
 Result Detector::detect(ImageView<const float> image) {
-  to_double(image, ws_->img, "image");
-  return classic(*ws_, image.width, image.height, opt_);
+  return classic_float(*ws_, image, opt_);
 }
 
 Result Detector::detect(ImageView<const float> image, const GradientField& gf) {
@@ -165,9 +185,7 @@ Result Detector::detect(ImageView<const float> image, const GradientField& gf) {
 
 Result detect(ImageView<const float> image, const Options& opt) {
   validate(opt);
-  Workspace& ws = local_workspace();
-  to_double(image, ws.img, "image");
-  return classic(ws, image.width, image.height, opt);
+  return classic_float(local_workspace(), image, opt);
 }
 
 Result detect(ImageView<const std::uint8_t> image, const Options& opt) {
