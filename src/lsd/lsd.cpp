@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <string>
 
 #include "dlsd/error.hpp"
@@ -99,13 +100,22 @@ Result classic_float(Workspace& ws, ImageView<const float> im, const Options& op
     to_double(im, ws.img, "image");
     return classic(ws, im.width, im.height, opt);
   }
-  bool finite = true;
+  // v - v is 0 for finite v and NaN otherwise; summed lane-wise (explicit vectors: a scalar
+  // float sum would not vectorise) the lanes stay 0 exactly when all values are finite.
+  typedef float V4f __attribute__((vector_size(16)));
+  V4f acc = {0.f, 0.f, 0.f, 0.f};
+  float tail = 0.f;
   for (int y = 0; y < im.height; ++y) {
     const float* r = im.row(y);
-    bool row_ok = true;  // branch-free, so that the check vectorises
-    for (int x = 0; x < im.width; ++x) row_ok &= std::fabs(r[x]) <= 3.4028234663852886e38f;
-    finite = finite && row_ok;
+    int x = 0;
+    for (; x + 4 <= im.width; x += 4) {
+      V4f v;
+      std::memcpy(&v, r + x, sizeof v);
+      acc += v - v;
+    }
+    for (; x < im.width; ++x) tail += r[x] - r[x];
   }
+  const bool finite = acc[0] == 0.f && acc[1] == 0.f && acc[2] == 0.f && acc[3] == 0.f && tail == 0.f;
   if (!finite) fail(ErrorKind::Input, "lsd: image contains NaN or infinity");
   return classic(ws, im.width, im.height, opt, im.data, im.stride);
 }

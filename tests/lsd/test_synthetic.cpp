@@ -5,8 +5,10 @@
 // distance/angle field built from known segments.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "dlsd/error.hpp"
@@ -264,5 +266,37 @@ TEST(LsdSynthetic, ThreadsGiveTheSameResult) {
   for (std::size_t i = 0; i < a.lines.size(); ++i) {
     EXPECT_EQ(a.lines[i].seg.x1, b.lines[i].seg.x1);
     EXPECT_EQ(a.lines[i].log_nfa, b.lines[i].log_nfa);
+  }
+}
+
+// The float path sub-samples the float rows directly, the 8-bit path a double copy: both must
+// give the same result bit for bit, and the float path must still reject NaN / infinity
+// anywhere (vector lanes and the row tail).
+TEST(LsdSynthetic, FloatAndByteInputsAgreeAndNonFiniteIsRejected) {
+  const Image<float> im = render(203, 150, {rect_poly(100, 75, 120, 60, 0.7)}, 20.f, 220.f);
+  Image<std::uint8_t> im8(im.width(), im.height());
+  Image<float> imq(im.width(), im.height());
+  for (int y = 0; y < im.height(); ++y)
+    for (int x = 0; x < im.width(); ++x) {
+      im8(x, y) = std::uint8_t(std::lround(std::clamp(im(x, y), 0.f, 255.f)));
+      imq(x, y) = float(im8(x, y));
+    }
+  const Result a = detect(imq.view()), b = detect(ImageView<const std::uint8_t>(im8.view()));
+  Detector det;
+  const Result c = det.detect(imq.view());
+  ASSERT_GE(a.lines.size(), 4u);
+  ASSERT_EQ(a.lines.size(), b.lines.size());
+  ASSERT_EQ(a.lines.size(), c.lines.size());
+  for (std::size_t i = 0; i < a.lines.size(); ++i) {
+    EXPECT_EQ(a.lines[i].seg.x1, b.lines[i].seg.x1);
+    EXPECT_EQ(a.lines[i].seg.y2, b.lines[i].seg.y2);
+    EXPECT_EQ(a.lines[i].log_nfa, b.lines[i].log_nfa);
+    EXPECT_EQ(a.lines[i].log_nfa, c.lines[i].log_nfa);
+  }
+  for (const int x : {5, 202}) {  // a vector lane, the tail of a 203-wide row
+    Image<float> bad = imq;
+    bad(x, 70) = x == 5 ? -std::numeric_limits<float>::infinity() : std::nanf("");
+    EXPECT_THROW(detect(bad.view()), Error) << x;
+    EXPECT_THROW(det.detect(bad.view()), Error) << x;
   }
 }
