@@ -132,8 +132,12 @@ Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const flo
   }
   if (sw < 2 || sh < 2) return {};
   const double max_grad =
-      gradient(src, sw, sh, opt.variant, grad_threshold(opt), ws.ang, ws.mag, &ws.unit, &ws.used, thr);
-  const Field f{sw, sh, ws.ang.data(), ws.mag.data(), ws.unit.data()};
+      gradient(src, sw, sh, opt.variant, grad_threshold(opt), nullptr, ws.mag, &ws.unit, &ws.used, thr);
+  // No stored angles: Field recomputes the few that are read from the image (internal.hpp).
+  Field f{sw, sh, nullptr, ws.mag.data(), ws.unit.data()};
+  f.img = src;
+  f.pytlsd = opt.variant == Variant::Pytlsd;
+  f.threshold = grad_threshold(opt);
   return run(ws, f, f, opt, opt.scale, false, thr, max_grad, true);
 }
 
@@ -143,7 +147,7 @@ Result detect_field(Workspace& ws, int w, int h, const Options& opt) {
   const double max_grad = max_magnitude(ws.mag.data(), std::size_t(w) * h);
   if (!opt.grad_nfa) return run(ws, f, f, opt, 1.0, true, thread_count(opt), max_grad, false);
   // grad_nfa: the NFA counts alignment in the real image's gradient at scale 1 (facts 4.3).
-  gradient(ws.img.data(), w, h, opt.variant, grad_threshold(opt), ws.nang, ws.nmag, nullptr, nullptr,
+  gradient(ws.img.data(), w, h, opt.variant, grad_threshold(opt), &ws.nang, ws.nmag, nullptr, nullptr,
            thread_count(opt));
   const Field nf{w, h, ws.nang.data(), ws.nmag.data()};
   return run(ws, f, nf, opt, 1.0, true, thread_count(opt), max_grad, false);

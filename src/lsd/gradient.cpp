@@ -15,65 +15,127 @@ namespace {
 // Written with com1 = d - a and com2 = b - c as the published program does (same rounding).
 // The level-line angle is the gradient angle minus 90 degrees: atan2(gx, -gy) for LSD 1.6;
 // pytlsd negates both (atan2(-gx, gy)), which only flips the orientation (facts 4.4 item 2).
-// u (optional) receives the level-line unit vector (cos, sin) of the angle.
-inline void grad_px(double a, double b, double c, double d, bool flip, double threshold, double& ang,
-                    double& mag, double* u) {
+// Returns false for NOTDEF (|g| <= threshold), else the atan2 arguments (ya, xa); u (optional)
+// receives the level-line unit vector (cos, sin) of the angle.
+inline bool grad_core(double a, double b, double c, double d, bool flip, double threshold, double& mag,
+                      double& ya, double& xa, double* u) {
   const double com1 = d - a, com2 = b - c;
   double gx = com1 + com2, gy = com1 - com2;
   const double norm = std::sqrt((gx * gx + gy * gy) / 4.0);
   mag = norm;
-  if (norm <= threshold) {
-    ang = kNotDefD;
-    return;
-  }
+  if (norm <= threshold) return false;
   if (flip) gx = -gx, gy = -gy;
-  ang = std::atan2(gx, -gy);
+  ya = gx;
+  xa = -gy;
   if (u) {
     const double r = 2.0 * norm;
     u[0] = -gy / r;
     u[1] = gx / r;
   }
+  return true;
+}
+
+typedef double V4 __attribute__((vector_size(32)));
+
+// atan2(y, x) to 5e-7 rad, 4 lanes (x, y not both 0): octant reduction to t = min/max in
+// [0, 1], and an odd polynomial of degree 13 for atan(t) (weighted least-squares fit; its
+// error, checked on 2e6 points of [0, 1], is below 2.5e-7).
+inline void atan2_approx(const V4& y, const V4& x, V4& out) {
+  // (By reference: AVX vectors by value would change the ABI of the generic build.)
+  const V4 ax = x < 0.0 ? -x : x, ay = y < 0.0 ? -y : y;
+  const V4 mx = ax > ay ? ax : ay, mn = ax > ay ? ay : ax;
+  const V4 t = mn / mx;
+  const V4 t2 = t * t;
+  V4 p = t2 * 0.006811775467214474 - 0.033604168880840904;
+  p = p * t2 + 0.07962361611858879;
+  p = p * t2 - 0.13233339273961436;
+  p = p * t2 + 0.19807814929212933;
+  p = p * t2 - 0.33317368005127534;
+  p = p * t2 + 0.999996111548625;
+  V4 r = p * t;
+  r = ay > ax ? kPi / 2.0 - r : r;
+  r = x < 0.0 ? kPi - r : r;
+  out = y < 0.0 ? -r : r;
+}
+
+// ORs the angle codes of the atan2 arguments (ya, xa) into u (n words). The code of the
+// approximate angle is within step/2 + 5e-7 rad of the exact angle (the margins of region.cpp
+// and nfa.cpp allow for 1e-6); NOTDEF pixels carry (0, 1) and kNoAngle.
+void approx_codes(const double* ya, const double* xa, std::uint16_t* u, int n) {
+  for (int x = 0; x < n; x += 4) {
+    const int m = std::min(4, n - x);
+    V4 y4 = {0.0, 0.0, 0.0, 0.0}, x4 = {1.0, 1.0, 1.0, 1.0};
+    if (m == 4) {
+      std::memcpy(&y4, ya + x, sizeof y4);
+      std::memcpy(&x4, xa + x, sizeof x4);
+    } else {
+      for (int j = 0; j < m; ++j) y4[j] = ya[x + j], x4[j] = xa[x + j];
+    }
+    V4 a4;
+    atan2_approx(y4, x4, a4);
+    const V4 q = a4 * kCodeScale + (double(kAngleCodes) + 0.5);
+    for (int j = 0; j < m; ++j) u[x + j] = std::uint16_t(u[x + j] | (int(q[j]) & kCodeMask));
+  }
 }
 
 }  // namespace
 
-double gradient(const double* img, int w, int h, Variant v, double threshold, Buf<double>& ang,
+double gradient(const double* img, int w, int h, Variant v, double threshold, Buf<double>* ang,
                 Buf<double>& mag, Buf<double>* unit, Buf<std::uint16_t>* used, int threads) {
   const std::size_t n = std::size_t(w) * h;
-  ang.resize(n);
+  if (ang) ang->resize(n);
   mag.resize(n);
   if (unit) unit->resize(2 * n);
   if (used) used->resize(n);
   const bool pyt = v == Variant::Pytlsd;
   std::vector<double> row_max(std::size_t(h), 0.0);  // per row, so that bands need no sharing
   parallel_bands(h, threads, [&](int y0, int y1) {
+    std::vector<double> ya(std::size_t(w), 0.0), xa(std::size_t(w), 1.0);  // atan2 arguments
     for (int y = y0; y < y1; ++y) {
-      double* ar = ang.data() + std::size_t(y) * w;
+      double* ar = ang ? ang->data() + std::size_t(y) * w : nullptr;
       double* mr = mag.data() + std::size_t(y) * w;
       double* ur = unit ? unit->data() + 2 * std::size_t(y) * w : nullptr;
-      auto u_at = [ur](int x) { return ur ? ur + 2 * x : nullptr; };
+      std::uint16_t* cr = used ? used->data() + std::size_t(y) * w : nullptr;
+      // Pixel x: magnitude, and either the exact angle (ar) or the `used` word's NOTDEF bit and
+      // the atan2 arguments for its approximate code.
+      auto px = [&](int x, double a, double b, double c, double d) {
+        double yy = 0.0, xx = 1.0;
+        const bool def = grad_core(a, b, c, d, pyt, threshold, mr[x], yy, xx, ur ? ur + 2 * x : nullptr);
+        if (ar) ar[x] = def ? std::atan2(yy, xx) : kNotDefD;
+        if (cr) cr[x] = def ? kNotUsed : kNoAngle;
+        ya[std::size_t(x)] = def ? yy : 0.0;
+        xa[std::size_t(x)] = def ? xx : 1.0;
+      };
+      auto notdef = [&](int x) {
+        if (ar) ar[x] = kNotDefD;
+        if (cr) cr[x] = kNoAngle;
+        mr[x] = 0.0;
+        ya[std::size_t(x)] = 0.0;
+        xa[std::size_t(x)] = 1.0;
+      };
       // Forward window (x..x+1, y..y+1) or backward window (x-1..x, y-1..y).
       const int yt = pyt ? y - 1 : y;
       if (yt < 0 || yt + 1 >= h) {
-        for (int x = 0; x < w; ++x) ar[x] = kNotDefD, mr[x] = 0.0;
-        continue;
-      }
-      const double* r0 = img + std::size_t(yt) * w;
-      const double* r1 = r0 + w;
-      if (pyt) {
-        ar[0] = kNotDefD, mr[0] = 0.0;
-        for (int x = 1; x < w; ++x)
-          grad_px(r0[x - 1], r0[x], r1[x - 1], r1[x], true, threshold, ar[x], mr[x], u_at(x));
+        for (int x = 0; x < w; ++x) notdef(x);
       } else {
-        for (int x = 0; x + 1 < w; ++x)
-          grad_px(r0[x], r0[x + 1], r1[x], r1[x + 1], false, threshold, ar[x], mr[x], u_at(x));
-        ar[w - 1] = kNotDefD, mr[w - 1] = 0.0;
+        const double* r0 = img + std::size_t(yt) * w;
+        const double* r1 = r0 + w;
+        if (pyt) {
+          notdef(0);
+          for (int x = 1; x < w; ++x) px(x, r0[x - 1], r0[x], r1[x - 1], r1[x]);
+        } else {
+          for (int x = 0; x + 1 < w; ++x) px(x, r0[x], r0[x + 1], r1[x], r1[x + 1]);
+          notdef(w - 1);
+        }
       }
       row_max[std::size_t(y)] = max_magnitude(mr, std::size_t(w));
+      if (cr) {  // the `used` words (pseudo_order with have_codes)
+        if (ar)
+          angle_codes(ar, cr, std::size_t(w));
+        else
+          approx_codes(ya.data(), xa.data(), cr, w);
+      }
     }
-    if (used)  // the `used` words of the band (pseudo_order with have_codes)
-      angle_codes(ang.data() + std::size_t(y0) * w, used->data() + std::size_t(y0) * w,
-                  std::size_t(y1 - y0) * w);
   });
   return max_magnitude(row_max.data(), row_max.size());
 }
@@ -122,11 +184,12 @@ void pseudo_order(const Field& f, double max_grad, int n_bins, OrderBuffers& b, 
     const int y1 = std::min(h, y0 + kStrip);
     for (int y = y0; y < y1; ++y) {
       const std::size_t row = std::size_t(y) * w;
-      const double* ar = f.ang + row;
       const double* mr = f.mag + row;
       std::uint16_t* ur = used.data() + row;
-      if (!have_codes)
+      if (!have_codes) {
+        const double* ar = f.ang + row;
         for (int x = 0; x < w; ++x) ur[x] = ar[x] == kNotDefD ? kNoAngle : angle_code(ar[x]);
+      }
       if (y >= sh) continue;
       std::uint16_t* kr = b.strip.data() + std::size_t(y - y0) * w;
       for (int x = 0; x + 1 < w; ++x) {

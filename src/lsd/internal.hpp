@@ -30,6 +30,10 @@ inline constexpr double kPi = 3.14159265358979323846;
 // A field of level-line angles (kNotDefD = undefined) and gradient magnitudes, row-major.
 struct Field {
   int w = 0, h = 0;
+  // Stored angles, or null: then each angle is recomputed from the 2x2 window of `img` when it
+  // is read (angle_at), exactly as gradient() would have stored it. In classic mode region
+  // growing and the NFA decide almost everything from the angle codes, so only a small
+  // fraction of the angles is ever read and their atan2 is saved.
   const double* ang = nullptr;
   const double* mag = nullptr;
   // Optional level-line unit vectors (cos, sin), interleaved, for the defined pixels; they let
@@ -38,7 +42,26 @@ struct Field {
   // Optional `used` words (angle codes, kNoAngle; internal.hpp) of this field, for the NFA's
   // pre-test (nfa.cpp). Set only where the angles lie in [-pi, 2pi].
   const std::uint16_t* code = nullptr;
-  double angle(int x, int y) const { return ang[std::size_t(y) * w + x]; }
+  // Without stored angles: the image the gradient was computed on (w x h), the window
+  // (pytlsd: backward and negated) and the gradient threshold.
+  const double* img = nullptr;
+  bool pytlsd = false;
+  double threshold = 0;
+
+  double angle_at(std::size_t k) const {
+    if (ang) return ang[k];
+    // gradient(): NOTDEF where |g| <= threshold, and on the rows / columns without a window
+    // (magnitude 0 there, and threshold >= 0).
+    if (mag[k] <= threshold) return kNotDefD;
+    const std::size_t sw = std::size_t(w);
+    const std::size_t k0 = pytlsd ? k - sw - 1 : k;  // upper-left pixel of the window
+    const double a = img[k0], b = img[k0 + 1], c = img[k0 + sw], d = img[k0 + sw + 1];
+    const double com1 = d - a, com2 = b - c;  // as gradient.cpp's grad_px (no products)
+    double gx = com1 + com2, gy = com1 - com2;
+    if (pytlsd) gx = -gx, gy = -gy;
+    return std::atan2(gx, -gy);
+  }
+  double angle(int x, int y) const { return angle_at(std::size_t(y) * w + x); }
 };
 
 // The angular distance of the published isaligned(): |theta - a|, folded once by 2pi when it
@@ -75,7 +98,9 @@ void gaussian_sample(const float* in, std::ptrdiff_t stride, int w, int h, doubl
 // unit (optional) receives the level-line unit vectors of the defined pixels, used (optional)
 // the `used` words (kNoAngle or the angle code, region.cpp). Returns the largest magnitude
 // (max_magnitude of mag, found while the rows are in cache).
-double gradient(const double* img, int w, int h, Variant v, double threshold, Buf<double>& ang,
+// ang (optional) receives the exact angles; without it the `used` codes are computed from an
+// approximation of atan2 (gradient.cpp; the angles are then recomputed on demand, Field).
+double gradient(const double* img, int w, int h, Variant v, double threshold, Buf<double>* ang,
                 Buf<double>& mag, Buf<double>* unit, Buf<std::uint16_t>* used, int threads);
 
 // Largest magnitude (0 for an empty or all-zero field).

@@ -135,7 +135,7 @@ void rect_counts_exact(const Rect& r, const Field& nf, const double* precs, int&
   for_rect_pixels(r, [&](int x, int y) {
     if (x < 0 || y < 0 || x >= w || y >= h) return;
     ++n;
-    const double a = nf.ang[std::size_t(y) * w + x];
+    const double a = nf.angle_at(std::size_t(y) * w + x);
     if (a == kNotDefD) return;
     const double d = aligned_dist(a, r.theta);
     for (int j = 0; j < M; ++j) cnt[j] += int(d <= precs[j]);
@@ -144,19 +144,20 @@ void rect_counts_exact(const Rect& r, const Field& nf, const double* precs, int&
   for (int j = 0; j < M; ++j) alg[j] = cnt[j];
 }
 
-// The same counts, pre-tested on the angle codes (2-byte words, mostly cached, instead of the
-// 8-byte angles). In code units (step = 2pi / 4096) a pixel's angle a is within 0.5 of its code
-// c, so the circular distance of c to theta is within 0.5 of a's; aligned_dist(a, theta) equals
-// the latter to 1e-11 rad when all precisions are below pi/2 (the published fold by
+// The same counts, pre-tested on the angle codes (2-byte words, mostly cached; the angles
+// themselves are mostly not even computed, internal.hpp Field). In code units (step = 2pi /
+// 4096) a pixel's angle a is within 0.5 + 7e-4 of its code c (1e-6 rad: gradient.cpp's
+// approximate atan2), so the circular distance of c to theta is within that of a's; aligned_dist(a, theta)
+// equals the latter to 1e-11 rad when all precisions are below pi/2 (the published fold by
 // 6.28318530718 once above 3pi/2; theta in (-pi, 2pi], a in [-pi, 2pi]). Where the code's
-// distance is within 0.5 + 1e-6 of a precision, the exact test decides.
+// distance is within 0.5 + 1e-3 of a precision, the exact test decides.
 template <int M>
 void rect_counts(const Rect& r, const Field& nf, const double* precs, int& pts, int* alg) {
   if (!nf.code || !(precs[0] < 1.5 && r.theta > -4.0 && r.theta < 7.0)) {
     rect_counts_exact<M>(r, nf, precs, pts, alg);
     return;
   }
-  constexpr double kMargin = 0.5 + 1e-6;
+  constexpr double kMargin = 0.5 + 1e-3;
   constexpr double kCodes = double(kAngleCodes);
   double pc[M];
   for (int j = 0; j < M; ++j) pc[j] = precs[j] * kCodeScale;
@@ -176,7 +177,7 @@ void rect_counts(const Rect& r, const Field& nf, const double* precs, int& pts, 
     bool near = false;
     for (int j = 0; j < M; ++j) near |= std::fabs(circ - pc[j]) <= kMargin;
     if (near) [[unlikely]] {
-      const double d = aligned_dist(nf.ang[k], r.theta);
+      const double d = aligned_dist(nf.angle_at(k), r.theta);
       for (int j = 0; j < M; ++j) cnt[j] += int(d <= precs[j]);
       return;
     }

@@ -99,7 +99,7 @@ void grow_exact(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, 
         if (yy < 0 || yy >= h) continue;
         const std::size_t k = std::size_t(yy) * w + xx;
         if (!is_free(used[k])) continue;
-        const double a = f.ang[k];
+        const double a = f.angle_at(k);
         if (!aligned(a, reg_angle, prec)) continue;
         used[k] = std::uint16_t(used[k] | kUsed);
         reg[std::size_t(reg_size++)] = {xx, yy};
@@ -118,14 +118,14 @@ void grow_exact(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, 
 // the published test evaluated, with theta() = atan2 of the current sums (the seed's angle
 // before the first addition), so the decisions are the published ones.
 template <class Theta>
-inline bool exact_ok(double sx, double sy, double ux, double uy, double tp, const double* a, double prec,
-                     Theta&& theta) {
+inline bool exact_ok(double sx, double sy, double ux, double uy, double tp, const Field& f, std::size_t k,
+                     double prec, Theta&& theta) {
   const double dot = sx * ux + sy * uy, cr = sx * uy - sy * ux;
   const double tol = 1e-9 * (std::fabs(sx) + std::fabs(sy));
   const double lhs = std::fabs(cr) - dot * tp;
   if (dot > tol && std::fabs(lhs) > tol * (1.0 + tp)) return lhs < 0;
   if (dot < -tol) return false;
-  return aligned(*a, theta(), prec);
+  return aligned(f.angle_at(k), theta(), prec);
 }
 
 // Unit vectors of the angle codes (internal.hpp), as floats: 32 KiB, they stay in L1.
@@ -146,11 +146,12 @@ const CodeTable& code_table() {
 }
 
 // Bounds of the pre-test (grow_fast). step = 2pi / 4096. A code's table vector u' is within
-// kDelta of the pixel's double unit vector u (|a - code*step| <= step/2, float rounding
-// < 9e-8) and its direction within kEu of u's.
+// kDelta of the pixel's double unit vector u (|a - code*step| <= step/2 + 1e-6 with the
+// approximate atan2 of gradient.cpp, float rounding < 9e-8) and its direction within kEu of
+// u's.
 constexpr double kStep = 2.0 * kPi / double(kAngleCodes);
-constexpr double kDelta = kStep / 2.0 + 1e-7;
-constexpr double kEu = kStep / 2.0 + 2e-7;
+constexpr double kDelta = kStep / 2.0 + 1.1e-6;
+constexpr double kEu = kStep / 2.0 + 1.2e-6;
 
 // The decisions of exact_ok with the exact sums, at a fraction of the memory traffic: the
 // candidates are pre-tested with their angle code (read with their `used` state) and
@@ -188,7 +189,7 @@ void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, s
         ex_x += u[0], ex_y += u[1];
     }
   };
-  auto theta = [&] { return reg_size == 1 ? f.ang[k0] : std::atan2(ex_y, ex_x); };
+  auto theta = [&] { return reg_size == 1 ? f.angle_at(k0) : std::atan2(ex_y, ex_x); };
   // One candidate (xx, yy) at index k, with `used` word c (free).
   auto visit = [&](int xx, int yy, std::size_t k, std::uint16_t c) {
     const float* t = tab + 2 * (c & kCodeMask);
@@ -202,7 +203,7 @@ void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, s
     bool ok = lhs < 0;
     if (!(std::fabs(lhs) > margin)) [[unlikely]] {
       exact_sums();
-      ok = exact_ok(ex_x, ex_y, f.u[2 * k], f.u[2 * k + 1], tp, f.ang + k, prec, theta);
+      ok = exact_ok(ex_x, ex_y, f.u[2 * k], f.u[2 * k + 1], tp, f, k, prec, theta);
     }
     // Branch-free addition: the outcome is close to a coin flip for the candidates.
     const double m = ok ? 1.0 : 0.0;
