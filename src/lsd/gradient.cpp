@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#if defined(__AVX2__) && defined(__FMA__)
+#include <immintrin.h>
+#endif
 
 #include "internal.hpp"
 #include "parallel.hpp"
@@ -78,6 +81,42 @@ void approx_codes(const double* ya, const double* xa, std::uint16_t* u, int n) {
   }
 }
 
+#if defined(__AVX2__) && defined(__FMA__)
+// grad_core on 4 consecutive windows (upper-left pixels r0 + x .. r0 + x + 3), for the rows
+// without stored angles: the same operations lane by lane (the scalar build computes |g|^2 as
+// fma(gx, gx, gy * gy) * 0.25 too; sqrt and division are correctly rounded), so the same bits.
+// u is written for all four pixels (NOTDEF ones get values nobody reads).
+inline void grad4(const double* r0, const double* r1, int x, bool flip, double threshold, double* mr,
+                  double* ur, std::uint16_t* cr, double* ya, double* xa) {
+  const __m256d a = _mm256_loadu_pd(r0 + x), b = _mm256_loadu_pd(r0 + x + 1);
+  const __m256d c = _mm256_loadu_pd(r1 + x), d = _mm256_loadu_pd(r1 + x + 1);
+  const __m256d com1 = _mm256_sub_pd(d, a), com2 = _mm256_sub_pd(b, c);
+  __m256d gx = _mm256_add_pd(com1, com2), gy = _mm256_sub_pd(com1, com2);
+  const __m256d n2 = _mm256_mul_pd(_mm256_fmadd_pd(gx, gx, _mm256_mul_pd(gy, gy)), _mm256_set1_pd(0.25));
+  const __m256d norm = _mm256_sqrt_pd(n2);
+  _mm256_storeu_pd(mr, norm);
+  const __m256d def = _mm256_cmp_pd(norm, _mm256_set1_pd(threshold), _CMP_GT_OQ);
+  if (flip) {
+    const __m256d z = _mm256_setzero_pd();
+    gx = _mm256_sub_pd(z, gx);
+    gy = _mm256_sub_pd(z, gy);
+  }
+  const __m256d ngy = _mm256_sub_pd(_mm256_setzero_pd(), gy);  // -gy (exact negation)
+  const __m256d r = _mm256_add_pd(norm, norm);                 // 2 * norm
+  if (ur) {
+    const __m256d u0 = _mm256_div_pd(ngy, r), u1 = _mm256_div_pd(gx, r);
+    // interleave (u0[i], u1[i])
+    const __m256d lo = _mm256_unpacklo_pd(u0, u1), hi = _mm256_unpackhi_pd(u0, u1);
+    _mm256_storeu_pd(ur, _mm256_permute2f128_pd(lo, hi, 0x20));
+    _mm256_storeu_pd(ur + 4, _mm256_permute2f128_pd(lo, hi, 0x31));
+  }
+  _mm256_storeu_pd(ya, _mm256_blendv_pd(_mm256_setzero_pd(), gx, def));
+  _mm256_storeu_pd(xa, _mm256_blendv_pd(_mm256_set1_pd(1.0), ngy, def));
+  const int m = _mm256_movemask_pd(def);
+  for (int j = 0; j < 4; ++j) cr[j] = (m >> j) & 1 ? kNotUsed : kNoAngle;
+}
+#endif
+
 }  // namespace
 
 double gradient(const double* img, int w, int h, Variant v, double threshold, Buf<double>* ang,
@@ -120,13 +159,17 @@ double gradient(const double* img, int w, int h, Variant v, double threshold, Bu
       } else {
         const double* r0 = img + std::size_t(yt) * w;
         const double* r1 = r0 + w;
-        if (pyt) {
-          notdef(0);
-          for (int x = 1; x < w; ++x) px(x, r0[x - 1], r0[x], r1[x - 1], r1[x]);
-        } else {
-          for (int x = 0; x + 1 < w; ++x) px(x, r0[x], r0[x + 1], r1[x], r1[x + 1]);
-          notdef(w - 1);
-        }
+        // Pixels x in [xb, xe) have windows starting at column x - off.
+        const int off = pyt ? 1 : 0, xb = pyt ? 1 : 0, xe = pyt ? w : w - 1;
+        int x = xb;
+#if defined(__AVX2__) && defined(__FMA__)
+        if (!ar && cr)
+          for (; x + 4 <= xe; x += 4)
+            grad4(r0, r1, x - off, pyt, threshold, mr + x, ur ? ur + 2 * x : nullptr, cr + x, ya.data() + x,
+                  xa.data() + x);
+#endif
+        for (; x < xe; ++x) px(x, r0[x - off], r0[x - off + 1], r1[x - off], r1[x - off + 1]);
+        notdef(pyt ? 0 : w - 1);
       }
       row_max[std::size_t(y)] = max_magnitude(mr, std::size_t(w));
       if (cr) {  // the `used` words (pseudo_order with have_codes)
