@@ -16,9 +16,15 @@
 namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {
 
-// Four doubles (GCC/Clang vector extension; lane-wise IEEE operations, one AVX register in the
-// FMA build, two SSE2 registers in the generic one).
-typedef double V4 __attribute__((vector_size(32)));
+// kL doubles (GCC/Clang vector extension; lane-wise IEEE operations): one AVX register in the
+// FMA build, one SSE2 register in the generic one.
+#if defined(__AVX__)
+constexpr int kL = 4;
+typedef double VL __attribute__((vector_size(32)));
+#else
+constexpr int kL = 2;
+typedef double VL __attribute__((vector_size(16)));
+#endif
 
 // Tap-major: tap i of output o at [i * out_size + o], so that one tap of consecutive outputs is
 // contiguous (the x pass then vectorises across outputs, keeping each output's tap order).
@@ -77,25 +83,25 @@ void sample(const T* in, std::ptrdiff_t stride, int w, int h, double scale, doub
   const int n = tx.n;
   const std::size_t stride_x = std::size_t(ow);
   parallel_bands(h, threads, [&](int y0, int y1) {
-    // Four rows at a time, interleaved (il[4x + r] = row y + r, column x; zeros past the band):
-    // each tap is then one 4-wide multiply-add for the four rows, with the weight and index
+    // kL rows at a time, interleaved (il[kL x + r] = row y + r, column x; zeros past the band):
+    // each tap is then one kL-wide multiply-add for the rows, with the weight and index
     // shared; per output the taps are still summed in order, so the sums are the scalar loop's
     // bit for bit. (Only explicit vector code: GCC vectorises a scalar tap loop as an in-order
     // reduction without fused multiply-adds, which would change the FMA build's result.)
-    std::vector<double> il(4 * std::size_t(w));
-    for (int y = y0; y < y1; y += 4) {
-      const int nr = std::min(4, y1 - y);
+    std::vector<double> il(kL * std::size_t(w));
+    for (int y = y0; y < y1; y += kL) {
+      const int nr = std::min(kL, y1 - y);
       for (int x = 0; x < w; ++x)
-        for (int r = 0; r < 4; ++r)
-          il[4 * std::size_t(x) + std::size_t(r)] =
+        for (int r = 0; r < kL; ++r)
+          il[kL * std::size_t(x) + std::size_t(r)] =
               r < nr ? double(in[std::ptrdiff_t(y + r) * stride + x]) : 0.0;
       double* dst = aux.data() + std::size_t(y) * ow;
       for (int x = 0; x < ow; ++x) {
-        V4 acc = {0.0, 0.0, 0.0, 0.0};
+        VL acc = {};
         for (int i = 0; i < n; ++i) {
           const std::size_t t = std::size_t(i) * stride_x + std::size_t(x);
-          V4 p;
-          std::memcpy(&p, il.data() + 4 * std::size_t(tx.idx[t]), sizeof p);
+          VL p;
+          std::memcpy(&p, il.data() + kL * std::size_t(tx.idx[t]), sizeof p);
           acc += p * tx.k[t];
         }
         for (int r = 0; r < nr; ++r) dst[std::size_t(r) * ow + std::size_t(x)] = acc[r];
@@ -113,21 +119,21 @@ void sample(const T* in, std::ptrdiff_t stride, int w, int h, double scale, doub
         rows[std::size_t(i)] = aux.data() + std::size_t(ty.idx[t]) * ow;
         kw[std::size_t(i)] = ty.k[t];
       }
-      // Four outputs at a time, their taps summed in order in registers: the same sums as
-      // the per-pixel loop, bit for bit (the last group padded with zeros; explicit vector
-      // code for the reason given above).
-      for (int x = 0; x < ow; x += 4) {
-        const int nx = std::min(4, ow - x);
-        V4 acc = {0.0, 0.0, 0.0, 0.0};
+      // kL outputs at a time, their taps summed in order in registers: the same sums as the
+      // per-pixel loop, bit for bit (the last group padded with zeros; explicit vector code
+      // for the reason given above).
+      for (int x = 0; x < ow; x += kL) {
+        const int nx = std::min(kL, ow - x);
+        VL acc = {};
         for (int i = 0; i < m; ++i) {
-          V4 v = {0.0, 0.0, 0.0, 0.0};
-          if (nx == 4)
+          VL v = {};
+          if (nx == kL)
             std::memcpy(&v, rows[std::size_t(i)] + x, sizeof v);
           else
             for (int j = 0; j < nx; ++j) v[j] = rows[std::size_t(i)][x + j];
           acc += v * kw[std::size_t(i)];
         }
-        if (nx == 4)
+        if (nx == kL)
           std::memcpy(dst + x, &acc, sizeof acc);
         else
           for (int j = 0; j < nx; ++j) dst[x + j] = acc[j];

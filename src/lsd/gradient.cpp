@@ -184,17 +184,19 @@ double gradient(const double* img, int w, int h, Variant v, double threshold, Bu
 }
 
 double max_magnitude(const double* mag, std::size_t n) {
+  double m = 0;
+  std::size_t i = 0;
+#if defined(__AVX__)
   // Four lanes (magnitudes are >= +0 and never NaN, so the maximum does not depend on the
   // order of the comparisons).
-  typedef double V4 __attribute__((vector_size(32)));
   V4 m4 = {0.0, 0.0, 0.0, 0.0};
-  std::size_t i = 0;
   for (; i + 4 <= n; i += 4) {
     V4 v;
     std::memcpy(&v, mag + i, sizeof v);
     m4 = v > m4 ? v : m4;
   }
-  double m = std::max(std::max(m4[0], m4[1]), std::max(m4[2], m4[3]));
+  m = std::max(std::max(m4[0], m4[1]), std::max(m4[2], m4[3]));
+#endif
   for (; i < n; ++i) m = std::max(m, mag[i]);
   return m;
 }
