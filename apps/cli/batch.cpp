@@ -18,8 +18,8 @@ namespace dlsd::cli {
 namespace {
 
 bool is_image_ext(const fs::path& p) {
-  static const std::set<std::string> exts = {".jpg", ".jpeg", ".png", ".ppm", ".pgm", ".pbm",
-                                             ".bmp", ".tif", ".tiff", ".webp"};
+  static const std::set<std::string> exts = {".jpg", ".jpeg", ".png", ".ppm",  ".pgm",
+                                             ".pbm", ".bmp",  ".tif", ".tiff", ".webp"};
   std::string e = p.extension().string();
   std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   return exts.count(e) > 0;
@@ -130,8 +130,11 @@ std::vector<std::string> output_paths(const std::vector<std::string>& inputs, co
 }
 
 Progress::Progress(std::string label, std::size_t total)
-    : label_(std::move(label)), total_(total), tty_(isatty(2) != 0),
-      start_(std::chrono::steady_clock::now()), last_draw_(start_) {}
+    : label_(std::move(label)),
+      total_(total),
+      tty_(isatty(2) != 0),
+      start_(std::chrono::steady_clock::now()),
+      last_draw_(start_) {}
 
 void Progress::tick(std::size_t n, bool failed) {
   done_ += n;
@@ -139,7 +142,9 @@ void Progress::tick(std::size_t n, bool failed) {
   draw(false);
 }
 
-void Progress::finish() { draw(true); }
+void Progress::finish() {
+  draw(true);
+}
 
 void Progress::draw(bool final) {
   const auto now = std::chrono::steady_clock::now();
@@ -147,6 +152,7 @@ void Progress::draw(bool final) {
   if (!final && tty_ && now - last_draw_ < std::chrono::milliseconds(200)) return;
   const std::size_t step = std::max<std::size_t>(1, total_ / 20);
   if (!final && !tty_ && done_ < last_plain_ + step && done_ != total_) return;
+  if (!tty_ && printed_ == done_) return;  // this count is already on its own line
   last_draw_ = now;
   last_plain_ = done_;
   const double rate = el > 0 ? double(done_) / el : 0.0;
@@ -159,8 +165,12 @@ void Progress::draw(bool final) {
   std::snprintf(buf, sizeof buf, "%s [%s] %zu/%zu  %.2f/s  elapsed %.0fs  ETA %.0fs%s", label_.c_str(),
                 bar.c_str(), done_, total_, rate, el, eta,
                 failed_ ? (" failed " + std::to_string(failed_)).c_str() : "");
-  if (tty_) std::fprintf(stderr, "\r%s\033[K%s", buf, final ? "\n" : "");
-  else std::fprintf(stderr, "%s\n", buf);
+  if (tty_) {
+    std::fprintf(stderr, "\r%s\033[K%s", buf, final ? "\n" : "");
+  } else {
+    std::fprintf(stderr, "%s\n", buf);
+    printed_ = done_;
+  }
 }
 
 }  // namespace dlsd::cli

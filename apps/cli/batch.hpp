@@ -44,6 +44,7 @@ class Progress {
   void draw(bool final);
   std::string label_;
   std::size_t total_, done_ = 0, failed_ = 0, last_plain_ = 0;
+  std::size_t printed_ = std::size_t(-1);  // done_ of the last plain line (no duplicate final line)
   bool tty_;
   std::chrono::steady_clock::time_point start_, last_draw_;
 };

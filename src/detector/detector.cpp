@@ -7,7 +7,6 @@
 #include <opencv2/imgproc.hpp>
 
 #include "dlsd/error.hpp"
-#include "dlsd/fields/orientation.hpp"
 #include "dlsd/net/weights_io.hpp"
 #ifdef DLSD_HAVE_REFINE
 #include "dlsd/refine/refine.hpp"
@@ -45,7 +44,8 @@ Image<std::uint8_t> processing_image(ImageView<const std::uint8_t> gray, int max
     dst = src;
   }
   Image<std::uint8_t> out(dst.cols, dst.rows);
-  for (int y = 0; y < dst.rows; ++y) std::copy_n(dst.ptr<std::uint8_t>(y), dst.cols, out.data() + std::size_t(y) * dst.cols);
+  for (int y = 0; y < dst.rows; ++y)
+    std::copy_n(dst.ptr<std::uint8_t>(y), dst.cols, out.data() + std::size_t(y) * dst.cols);
   return out;
 }
 
@@ -126,8 +126,12 @@ Detector::Detector(const DetectorOptions& options) : impl_(std::make_unique<Impl
 
 Detector::~Detector() = default;
 
-const std::string& Detector::backend_name() const { return impl_->name; }
-const DetectorOptions& Detector::options() const { return impl_->opt; }
+const std::string& Detector::backend_name() const {
+  return impl_->name;
+}
+const DetectorOptions& Detector::options() const {
+  return impl_->opt;
+}
 
 DetectResult Detector::fields(ImageView<const std::uint8_t> gray) {
   if (gray.empty()) fail(ErrorKind::Input, "detect: empty image");
@@ -154,17 +158,19 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   const Image<std::uint8_t> img = processing_image(gray, opt.max_side);
   if (img.width() != r.fields.df.width() || img.height() != r.fields.df.height())
     fail(ErrorKind::Internal, "Detector::lines: fields do not match the image");
-  const detector::FieldLines fl = detector::lines_from_fields(img.view(), r.fields.df.view(), r.fields.af.view(), opt.lines);
+  const detector::FieldLines fl =
+      detector::lines_from_fields(img.view(), r.fields.df.view(), r.fields.af.view(), opt.lines);
   r.timings.push_back({"gradient", fl.ms_gradient});
   r.timings.push_back({"lsd", fl.ms_lsd});
   r.timings.push_back({"filter", fl.ms_filter});
   r.timings.push_back({"lines", ms_since(t0)});  // the whole CPU stage
   Segments segs = fl.lines;
-  if (opt.refine) refine_lines(img, r, segs);
+  if (opt.refine) refine_lines(fl.oriented, r, segs);
   // Pixel-centre coordinates: x_in + 0.5 = (x + 0.5) * (W_in / W_processed).
   const double sx = double(gray.width) / img.width(), sy = double(gray.height) / img.height();
   auto to_input = [&](const Segment& s) {
-    return Segment{(s.x1 + 0.5) * sx - 0.5, (s.y1 + 0.5) * sy - 0.5, (s.x2 + 0.5) * sx - 0.5, (s.y2 + 0.5) * sy - 0.5};
+    return Segment{(s.x1 + 0.5) * sx - 0.5, (s.y1 + 0.5) * sy - 0.5, (s.x2 + 0.5) * sx - 0.5,
+                   (s.y2 + 0.5) * sy - 0.5};
   };
   std::vector<std::size_t> keep;
   for (std::size_t i = 0; i < segs.size(); ++i)
@@ -184,16 +190,16 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
     if (!vp_all.empty()) r.vp_index.push_back(vp_all[i]);
   }
   // A homogeneous VP (x, y, w) maps with the same centre-convention affine map.
-  for (auto& v : r.vps) v = {(v[0] + 0.5 * v[2]) * sx - 0.5 * v[2], (v[1] + 0.5 * v[2]) * sy - 0.5 * v[2], v[2]};
+  for (auto& v : r.vps)
+    v = {(v[0] + 0.5 * v[2]) * sx - 0.5 * v[2], (v[1] + 0.5 * v[2]) * sy - 0.5 * v[2], v[2]};
 }
 
-void Detector::refine_lines(const Image<std::uint8_t>& img, DetectResult& r, Segments& segs) const {
+void Detector::refine_lines(const Image<float>& oriented, DetectResult& r, Segments& segs) const {
 #ifdef DLSD_HAVE_REFINE
   const auto t0 = Clock::now();
   refine::Options ro = refine::Options::line_refiner();  // the paper's lambdas, raw DF
   ro.use_vps = impl_->opt.refine_vps;
   ro.num_threads = impl_->opt.threads;
-  const Image<float> oriented = fields::oriented_level_angle(r.fields.af.view(), img.view(), false);
   const refine::Result res = refine::refine(r.fields.df.view(), oriented.view(), segs, ro);
   segs = res.lines;
   r.vp_index = res.assignment;
@@ -201,7 +207,7 @@ void Detector::refine_lines(const Image<std::uint8_t>& img, DetectResult& r, Seg
   r.vps = res.vps;
   r.timings.push_back({"refine", ms_since(t0)});
 #else
-  (void)img, (void)r, (void)segs;
+  (void)oriented, (void)r, (void)segs;
   fail(ErrorKind::Usage, "this build has no refinement module");
 #endif
 }

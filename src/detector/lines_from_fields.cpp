@@ -14,9 +14,11 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-void check_same_size(ImageView<const std::uint8_t> gray, ImageView<const float> df, ImageView<const float> af) {
+void check_same_size(ImageView<const std::uint8_t> gray, ImageView<const float> df,
+                     ImageView<const float> af) {
   if (gray.empty()) fail(ErrorKind::Input, "lines_from_fields: empty image");
-  if (df.width != gray.width || df.height != gray.height || af.width != gray.width || af.height != gray.height)
+  if (df.width != gray.width || df.height != gray.height || af.width != gray.width ||
+      af.height != gray.height)
     fail(ErrorKind::Internal, "lines_from_fields: DF/AF size differs from the image size");
 }
 
@@ -28,7 +30,8 @@ double read_bilinear(ImageView<const float> img, double x, double y) {
   const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
   const int x1 = std::min(x0 + 1, img.width - 1), y1 = std::min(y0 + 1, img.height - 1);
   const double fx = x - x0, fy = y - y0;
-  return (1 - fy) * ((1 - fx) * img(x0, y0) + fx * img(x1, y0)) + fy * ((1 - fx) * img(x0, y1) + fx * img(x1, y1));
+  return (1 - fy) * ((1 - fx) * img(x0, y0) + fx * img(x1, y0)) +
+         fy * ((1 - fx) * img(x0, y1) + fx * img(x1, y1));
 }
 
 // Circular distance of two angles (any range), in [0, pi]. The reference's min(|d|, 2 pi - |d|)
@@ -49,32 +52,47 @@ Filtering parse_filtering(const std::string& s) {
 
 const char* to_string(Filtering f) {
   switch (f) {
-    case Filtering::Off: return "off";
-    case Filtering::Normal: return "normal";
-    case Filtering::Strict: return "strict";
+    case Filtering::Off:
+      return "off";
+    case Filtering::Normal:
+      return "normal";
+    case Filtering::Strict:
+      return "strict";
   }
   return "?";
 }
 
 void LineOptions::validate() const {
-  if (!std::isfinite(r) || r <= 0 || r > 100) fail(ErrorKind::Usage, "r must be in (0, 100], got " + std::to_string(r));
+  if (!std::isfinite(r) || r <= 0 || r > 100)
+    fail(ErrorKind::Usage, "r must be in (0, 100], got " + std::to_string(r));
   if (!std::isfinite(grad_thresh) || grad_thresh <= 0 || grad_thresh >= r)
-    fail(ErrorKind::Usage, "grad_thresh must be in (0, r = " + std::to_string(r) + "), got " + std::to_string(grad_thresh));
+    fail(ErrorKind::Usage,
+         "grad_thresh must be in (0, r = " + std::to_string(r) + "), got " + std::to_string(grad_thresh));
+}
+
+SurrogateGradient surrogate_gradient(ImageView<const float> df, ImageView<const float> oriented,
+                                     const LineOptions& opt) {
+  if (df.width != oriented.width || df.height != oriented.height)
+    fail(ErrorKind::Internal, "surrogate_gradient: DF and oriented field sizes differ");
+  SurrogateGradient g;
+  g.magnitude = Image<float>(df.width, df.height);
+  g.angle = Image<float>(df.width, df.height);
+  for (int y = 0; y < df.height; ++y)
+    for (int x = 0; x < df.width; ++x) {
+      const double m = std::max(opt.r - double(df(x, y)), 0.0);  // facts 3.2 step 1
+      g.magnitude(x, y) = float(m);
+      // Step 3, and the reference's mask of row 0 / column 0 (where its image gradient is partial).
+      const bool undefined = m < opt.grad_thresh || x == 0 || y == 0;
+      g.angle(x, y) = undefined ? float(lsd::kNotDef) : oriented(x, y);
+    }
+  return g;
 }
 
 SurrogateGradient surrogate_gradient(ImageView<const std::uint8_t> gray, ImageView<const float> df,
                                      ImageView<const float> af, const LineOptions& opt) {
   check_same_size(gray, df, af);
-  SurrogateGradient g;
-  g.magnitude = Image<float>(gray.width, gray.height);
-  g.angle = fields::oriented_level_angle(af, gray, /*mask=*/true);
-  for (int y = 0; y < gray.height; ++y)
-    for (int x = 0; x < gray.width; ++x) {
-      const double m = std::max(opt.r - double(df(x, y)), 0.0);  // facts 3.2 step 1
-      g.magnitude(x, y) = float(m);
-      if (m < opt.grad_thresh) g.angle(x, y) = lsd::kNotDef;  // step 3
-    }
-  return g;
+  const Image<float> oriented = fields::oriented_level_angle(af, gray, /*mask=*/false);
+  return surrogate_gradient(df, oriented.view(), opt);
 }
 
 double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<const float> oriented,
@@ -99,9 +117,14 @@ FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const
                              ImageView<const float> af, const LineOptions& opt) {
   opt.validate();
   using Clock = std::chrono::steady_clock;
-  auto ms = [](Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); };
+  auto ms = [](Clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  };
   auto t0 = Clock::now();
-  const SurrogateGradient g = surrogate_gradient(gray, df, af, opt);
+  check_same_size(gray, df, af);
+  FieldLines out;
+  out.oriented = fields::oriented_level_angle(af, gray, /*mask=*/false);
+  const SurrogateGradient g = surrogate_gradient(df, out.oriented.view(), opt);
   Image<float> img(gray.width, gray.height);
   for (int y = 0; y < gray.height; ++y)
     for (int x = 0; x < gray.width; ++x) img(x, y) = gray(x, y);
@@ -112,14 +135,12 @@ FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const
   const double ms_gradient = ms(t0);
   t0 = Clock::now();
   const lsd::Result res = lsd::detect(img.view(), lsd::GradientField{g.magnitude.view(), g.angle.view()}, lo);
-  FieldLines out;
   out.ms_gradient = ms_gradient;
   out.ms_lsd = ms(t0);
   t0 = Clock::now();
   out.lsd_count = int(res.lines.size());
-  const Image<float> oriented = fields::oriented_level_angle(af, gray, /*mask=*/false);
   for (const auto& d : res.lines) {
-    const double f = inlier_fraction(d.seg, df, oriented.view(), opt.filtering);
+    const double f = inlier_fraction(d.seg, df, out.oriented.view(), opt.filtering);
     if (opt.filtering != Filtering::Off && !(f > 0.5)) continue;  // strictly more than half
     out.lines.push_back(d.seg);
     out.nfa.push_back(d.log_nfa);

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <csignal>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -24,7 +24,9 @@ namespace dlsd::train {
 namespace {
 
 std::atomic<bool> g_stop{false};  // set by SIGINT/SIGTERM: checkpoint, then stop
-extern "C" void on_signal(int) { g_stop = true; }
+extern "C" void on_signal(int) {
+  g_stop = true;
+}
 
 using Clock = std::chrono::steady_clock;
 
@@ -66,7 +68,8 @@ void TrainConfig::validate() const {
   if (batch < 1 || batch > 256) fail(ErrorKind::Usage, "batch must be in [1, 256]");
   if (aug.crop < 32 || aug.crop > 2048) fail(ErrorKind::Usage, "crop must be in [32, 2048]");
   if (!(lr > 0 && lr < 1)) fail(ErrorKind::Usage, "lr must be in (0, 1)");
-  if (max_steps < 1 || val_every < 1 || patience < 0 || log_every < 1) fail(ErrorKind::Usage, "bad step counts");
+  if (max_steps < 1 || val_every < 1 || patience < 0 || log_every < 1)
+    fail(ErrorKind::Usage, "bad step counts");
   if (!(checkpoint_minutes > 0) || !(max_hours >= 0)) fail(ErrorKind::Usage, "bad time limits");
 }
 
@@ -74,14 +77,16 @@ int64_t run_training(const TrainConfig& cfg) {
   cfg.validate();
   const std::string ckpt = cfg.out + ".ckpt", csv = cfg.out + ".log.csv", png = cfg.out + ".curves.png";
   if (!cfg.resume && !cfg.overwrite && (fs::exists(cfg.out) || fs::exists(ckpt)))
-    fail(ErrorKind::Usage, "'" + cfg.out + "' or its checkpoint exists: pass --resume to continue or --overwrite");
+    fail(ErrorKind::Usage,
+         "'" + cfg.out + "' or its checkpoint exists: pass --resume to continue or --overwrite");
   std::vector<Pair> pairs = list_pairs(cfg.images, cfg.gt), val_pairs;
   if (!cfg.val_images.empty()) {
     val_pairs = list_pairs(cfg.val_images, cfg.val_gt.empty() ? cfg.gt : cfg.val_gt);
   } else if (pairs.size() >= 2) {  // hold out every 20th image (at least one)
     const std::size_t every = std::min<std::size_t>(20, pairs.size());
     std::vector<Pair> tr;
-    for (std::size_t i = 0; i < pairs.size(); ++i) (i % every == every - 1 ? val_pairs : tr).push_back(pairs[i]);
+    for (std::size_t i = 0; i < pairs.size(); ++i)
+      (i % every == every - 1 ? val_pairs : tr).push_back(pairs[i]);
     pairs.swap(tr);
   } else {
     val_pairs = pairs;  // a single image: validate on it
@@ -89,9 +94,11 @@ int64_t run_training(const TrainConfig& cfg) {
   if (int(val_pairs.size()) > cfg.val_max) val_pairs.resize(std::size_t(cfg.val_max));
   const std::vector<Batch> val = validation_batches(val_pairs, cfg.aug.crop, cfg.batch);
   std::cerr << "train: " << pairs.size() << " training images, " << val_pairs.size() << " validation, width "
-            << (cfg.net.is_tiny() ? "tiny" : "full") << ", crop " << cfg.aug.crop << ", batch " << cfg.batch << "\n";
+            << (cfg.net.is_tiny() ? "tiny" : "full") << ", crop " << cfg.aug.crop << ", batch " << cfg.batch
+            << "\n";
 
-  const net::Weights init = cfg.init.empty() ? net::random_weights(cfg.net, cfg.seed) : net::load_weights(cfg.init);
+  const net::Weights init =
+      cfg.init.empty() ? net::random_weights(cfg.net, cfg.seed) : net::load_weights(cfg.init);
   cpu::AdamOptions adam;
   adam.lr = cfg.lr;
   cpu::CpuOptions engine;
@@ -103,7 +110,15 @@ int64_t run_training(const TrainConfig& cfg) {
   if (cfg.resume) {
     st = load_checkpoint(ckpt, trainer);
     std::istringstream(st.rng) >> rng;
-    std::cerr << "train: resumed at step " << st.step << ", lr " << st.lr << ", best val " << st.best_val << "\n";
+    if (cfg.lr_override && cfg.lr != st.lr) {
+      std::cerr << "train: learning rate " << st.lr << " of the checkpoint replaced by --lr " << cfg.lr
+                << "\n";
+      st.lr = cfg.lr;
+      st.bad_validations = 0;
+      trainer.set_learning_rate(st.lr);
+    }
+    std::cerr << "train: resumed at step " << st.step << ", lr " << st.lr << ", best val " << st.best_val
+              << "\n";
   } else {
     std::ofstream(csv) << "step,elapsed_s,lr,train_loss,val_loss,train_df,train_angle\n";
   }
@@ -133,13 +148,14 @@ int64_t run_training(const TrainConfig& cfg) {
     Batch b = next.get();
     next = prefetch();
     const cpu::LossValues lv = trainer.train_step(b.view());
-    if (!std::isfinite(lv.total)) fail(ErrorKind::Internal, "training diverged (loss is not finite) at step " + std::to_string(st.step));
+    if (!std::isfinite(lv.total))
+      fail(ErrorKind::Internal, "training diverged (loss is not finite) at step " + std::to_string(st.step));
     ++st.step;
     run_loss += lv.total, run_df += lv.df, run_ang += lv.angle, ++run_n;
     if (st.step % cfg.log_every == 0) {
       const double rate = double(st.step - first_step) / std::max(1e-9, elapsed() - elapsed0);
-      std::cerr << "step " << st.step << "  loss " << run_loss / run_n << " (df " << run_df / run_n << ", angle "
-                << run_ang / run_n << ")  lr " << st.lr << "  " << 1.0 / rate << " s/step  ETA "
+      std::cerr << "step " << st.step << "  loss " << run_loss / run_n << " (df " << run_df / run_n
+                << ", angle " << run_ang / run_n << ")  lr " << st.lr << "  " << 1.0 / rate << " s/step  ETA "
                 << (cfg.max_steps - st.step) / rate / 3600 << " h\n";
     }
     const bool hours_up = cfg.max_hours > 0 && elapsed() > cfg.max_hours * 3600;
@@ -149,15 +165,17 @@ int64_t run_training(const TrainConfig& cfg) {
       if (v < st.best_val * (1 - 1e-4)) {
         st.best_val = v;
         st.bad_validations = 0;
-        net::save_weights(cfg.out, trainer.weights(), cfg.fp16 ? net::WeightDtype::F16 : net::WeightDtype::F32, true);
+        net::save_weights(cfg.out, trainer.weights(),
+                          cfg.fp16 ? net::WeightDtype::F16 : net::WeightDtype::F32, true);
       } else if (++st.bad_validations > cfg.patience) {
         st.lr *= 0.1;
         st.bad_validations = 0;
         trainer.set_learning_rate(st.lr);
         std::cerr << "train: validation plateau, lr -> " << st.lr << "\n";
       }
-      std::ofstream(csv, std::ios::app) << st.step << ',' << elapsed() << ',' << st.lr << ',' << run_loss / std::max(1, run_n)
-                                        << ',' << v << ',' << run_df / std::max(1, run_n) << ',' << run_ang / std::max(1, run_n) << "\n";
+      std::ofstream(csv, std::ios::app)
+          << st.step << ',' << elapsed() << ',' << st.lr << ',' << run_loss / std::max(1, run_n) << ',' << v
+          << ',' << run_df / std::max(1, run_n) << ',' << run_ang / std::max(1, run_n) << "\n";
       std::cerr << "validation at step " << st.step << ": " << v << " (best " << st.best_val << ")\n";
       plot_curves(png, read_log(csv));
       run_loss = run_df = run_ang = 0;
@@ -176,8 +194,8 @@ int64_t run_training(const TrainConfig& cfg) {
   st.elapsed_s = elapsed();
   st.rng = rng_before_pending;
   save_checkpoint(ckpt, trainer, st);
-  std::cerr << "train: stopped at step " << st.step << (g_stop ? " (signal)" : "") << ", best validation loss "
-            << st.best_val << "; checkpoint " << ckpt << "\n";
+  std::cerr << "train: stopped at step " << st.step << (g_stop ? " (signal)" : "")
+            << ", best validation loss " << st.best_val << "; checkpoint " << ckpt << "\n";
   return st.step;
 }
 

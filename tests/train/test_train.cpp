@@ -75,7 +75,8 @@ double mean_abs_diff(const dlsd::net::Weights& a, const dlsd::net::Weights& b) {
   double s = 0;
   std::size_t n = 0;
   for (std::size_t i = 0; i < a.tensors.size(); ++i)
-    for (std::size_t k = 0; k < a.tensors[i].data.size(); ++k, ++n) s += std::fabs(a.tensors[i].data[k] - b.tensors[i].data[k]);
+    for (std::size_t k = 0; k < a.tensors[i].data.size(); ++k, ++n)
+      s += std::fabs(a.tensors[i].data[k] - b.tensors[i].data[k]);
   return s / double(n);
 }
 
@@ -176,4 +177,33 @@ TEST(Train, RefusesToOverwriteAndRejectsBadConfig) {
   fs::remove_all(e.gt);
   fs::create_directories(e.gt);
   EXPECT_THROW(dlsd::train::run_training(e), dlsd::Error);  // no GT files
+}
+
+// `--resume --lr X` replaces the checkpoint's learning rate (a manual decay step); the CSV log
+// records the rate of every validation.
+TEST(Train, ResumeWithLearningRateOverride) {
+  auto c = small_config(tmpdir("lr_override"));
+  c.max_steps = 2;
+  c.val_every = 1;
+  dlsd::train::run_training(c);
+  c.resume = true;
+  c.max_steps = 4;
+  c.lr = 1e-4;
+  c.lr_override = true;
+  EXPECT_EQ(dlsd::train::run_training(c), 4);
+  std::ifstream f(c.out + ".log.csv");
+  std::string row;
+  std::vector<double> rates;
+  std::getline(f, row);  // header
+  while (std::getline(f, row)) {
+    std::istringstream ss(row);
+    double step, t, lr;
+    char comma;
+    ss >> step >> comma >> t >> comma >> lr;
+    rates.push_back(lr);
+  }
+  ASSERT_EQ(rates.size(), 4u);
+  EXPECT_DOUBLE_EQ(rates[1], 1e-3);
+  EXPECT_DOUBLE_EQ(rates[2], 1e-4);
+  EXPECT_DOUBLE_EQ(rates[3], 1e-4);
 }

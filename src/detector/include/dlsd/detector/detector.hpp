@@ -26,14 +26,14 @@ struct DetectorOptions {
   detector::LineOptions lines;  // grad_thresh, grad_nfa, filtering
   bool multiscale = false;      // fuse the fields of several scales (facts 1.6)
   std::vector<double> scales{1.0, 1.5};
-  int max_side = 0;             // downscale (INTER_AREA) so that max(W, H) <= max_side; 0 = native
-  double min_length = 0;        // drop segments shorter than this (input pixels)
-  int max_lines = 0;            // keep the best-scoring lines; 0 = all
-  int threads = 0;              // CPU backend threads; 0 = all
-  bool refine = false;          // refine the segments against DF/AF (facts 7; docs/refine.md)
-  bool refine_vps = true;       // ... with vanishing points (alternating VP refits)
-  bool verbose = false;         // say on stderr which device/backend was chosen and why
-  void validate() const;        // throws dlsd::Error(Usage)
+  int max_side = 0;        // downscale (INTER_AREA) so that max(W, H) <= max_side; 0 = native
+  double min_length = 0;   // drop segments shorter than this (input pixels)
+  int max_lines = 0;       // keep the best-scoring lines; 0 = all
+  int threads = 0;         // CPU backend threads; 0 = all
+  bool refine = false;     // refine the segments against DF/AF (facts 7; docs/refine.md)
+  bool refine_vps = true;  // ... with vanishing points (alternating VP refits)
+  bool verbose = false;    // say on stderr which device/backend was chosen and why
+  void validate() const;   // throws dlsd::Error(Usage)
 };
 
 struct StageTime {
@@ -42,13 +42,13 @@ struct StageTime {
 };
 
 struct DetectResult {
-  int width = 0, height = 0;    // input image size
-  Segments lines;               // input-image pixels, integer = pixel centre (docs/detect.md)
-  std::vector<double> scores;   // -log10(NFA) of each segment (higher = more significant)
-  std::vector<int> vp_index;    // with refine_vps: the VP of each segment (-1 none)
+  int width = 0, height = 0;               // input image size
+  Segments lines;                          // input-image pixels, integer = pixel centre (docs/detect.md)
+  std::vector<double> scores;              // -log10(NFA) of each segment (higher = more significant)
+  std::vector<int> vp_index;               // with refine_vps: the VP of each segment (-1 none)
   std::vector<std::array<double, 3>> vps;  // homogeneous VPs in input pixels ([x, y, w], w = 0 at infinity)
-  net::Fields fields;           // DF/AF at the processing resolution (see `scale`)
-  double scale = 1.0;           // processing size / input size
+  net::Fields fields;                      // DF/AF at the processing resolution (see `scale`)
+  double scale = 1.0;                      // processing size / input size
   std::vector<StageTime> timings;
 };
 
@@ -79,7 +79,7 @@ class Detector {
   const DetectorOptions& options() const;
 
  private:
-  void refine_lines(const Image<std::uint8_t>& img, DetectResult& r, Segments& segs) const;
+  void refine_lines(const Image<float>& oriented, DetectResult& r, Segments& segs) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

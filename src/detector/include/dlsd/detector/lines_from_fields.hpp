@@ -24,16 +24,17 @@ struct LineOptions {
   double grad_thresh = 3.0;  // surrogate magnitude r - DF below this is undefined (DF > r - 3)
   bool grad_nfa = true;      // validate segments against the real image gradient (off: night/fog/blur)
   Filtering filtering = Filtering::Normal;
-  double r = 5.0;            // line neighbourhood: the DF saturation of the model (5 px)
+  double r = 5.0;  // line neighbourhood: the DF saturation of the model (5 px)
   // Throws dlsd::Error(Usage) for NaN or out-of-range values.
   void validate() const;
 };
 
 struct FieldLines {
-  Segments lines;            // pixel-corner convention, see docs/detect.md
-  std::vector<double> nfa;   // -log10(NFA) from LSD (the score)
+  Segments lines;                       // pixel centres at integer coordinates (docs/detect.md)
+  std::vector<double> nfa;              // -log10(NFA) from LSD (the score)
   std::vector<double> inlier_fraction;  // of the DF/AF filter (1 when the filter is off)
-  int lsd_count = 0;         // segments before filtering
+  int lsd_count = 0;                    // segments before filtering
+  Image<float> oriented;  // AF oriented by the image gradient, unmasked, [0, 2 pi): for refinement
   double ms_gradient = 0, ms_lsd = 0, ms_filter = 0;  // stage times
 };
 
@@ -46,6 +47,10 @@ struct SurrogateGradient {
 };
 SurrogateGradient surrogate_gradient(ImageView<const std::uint8_t> gray, ImageView<const float> df,
                                      ImageView<const float> af, const LineOptions& opt);
+// The same from the unmasked oriented field (fields::oriented_level_angle(af, gray, false)), so
+// that detection computes the 7x7 blur and atan2 once per image for all its stages.
+SurrogateGradient surrogate_gradient(ImageView<const float> df, ImageView<const float> oriented,
+                                     const LineOptions& opt);
 
 // Fraction of the 50 samples of `s` that are DF/AF inliers (facts 3.2 step 5), given the
 // oriented field O (no mask) in [0, 2 pi).

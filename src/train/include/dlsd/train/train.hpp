@@ -26,19 +26,20 @@ struct TrainConfig {
   net::NetConfig net = net::NetConfig::tiny();
   int batch = 4;
   double lr = 1e-3;
+  bool lr_override = false;  // with resume: use lr instead of the checkpoint's (manual decay)
   int64_t max_steps = 200000;
-  double max_hours = 0;            // stop after this wall time (0 = no limit); resumable
-  int val_every = 250;             // steps between validations (ReduceLROnPlateau steps there)
-  int val_max = 64;                // validation images used (centre crops, no augmentation)
-  int patience = 10;               // ReduceLROnPlateau patience (validations), factor 0.1
-  double min_lr = 1e-6;            // stop when the learning rate falls below this
+  double max_hours = 0;  // stop after this wall time (0 = no limit); resumable
+  int val_every = 250;   // steps between validations (ReduceLROnPlateau steps there)
+  int val_max = 64;      // validation images used (centre crops, no augmentation)
+  int patience = 10;     // ReduceLROnPlateau patience (validations), factor 0.1
+  double min_lr = 1e-6;  // stop when the learning rate falls below this
   double checkpoint_minutes = 5;
-  bool fp16 = true;                // dtype of OUT
+  bool fp16 = true;  // dtype of OUT
   uint64_t seed = 0;
   int threads = 0;
-  int log_every = 10;              // steps between progress lines
+  int log_every = 10;  // steps between progress lines
   AugmentOptions aug;
-  void validate() const;           // throws Error(Usage)
+  void validate() const;  // throws Error(Usage)
 };
 
 // Runs until max_steps, max_hours, min_lr or SIGINT/SIGTERM (which checkpoints first).
