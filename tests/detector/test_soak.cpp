@@ -85,5 +85,11 @@ TEST(Soak, FlatMemoryAndIdenticalOutput) {
     rss_peak = std::max(rss_peak, rss_kb());
   }
   std::printf("soak: %d detections, RSS after warm-up %ld kB, peak %ld kB\n", n, rss_after_warmup, rss_peak);
+#ifndef __SANITIZE_ADDRESS__
   EXPECT_LT(rss_peak - rss_after_warmup, 16 * 1024) << "memory grew by more than 16 MB";
+#else
+  // AddressSanitizer keeps freed blocks in its quarantine (256 MB by default), so the resident
+  // size grows by design; LeakSanitizer checks for leaks at exit instead.
+  std::printf("soak: RSS bound not checked under AddressSanitizer (quarantine)\n");
+#endif
 }

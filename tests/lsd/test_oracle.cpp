@@ -66,6 +66,15 @@ std::vector<Segment> segs(const std::vector<dlsd::lsd::test::RefLine>& r) {
   return s;
 }
 
+// Sanitizer instrumentation changes the floating-point code GCC emits (where it fuses
+// multiply-adds), so the bit-exact check holds for uninstrumented builds only; the 95 % / 3 %
+// criteria apply to every build. (RelWithDebInfo is exact; the same with ASan + UBSan is not.)
+#ifdef __SANITIZE_ADDRESS__
+constexpr bool kInstrumented = true;
+#else
+constexpr bool kInstrumented = false;
+#endif
+
 struct Totals {
   std::size_t ref = 0, ours = 0, images = 0;
   double worst_ref = 1, worst_ours = 1, sum_ident = 0;
@@ -109,7 +118,8 @@ void run_classic(const std::string& folder, const Options& opt) {
     ASSERT_FALSE(img.empty()) << "no image for reference " << name;
     const auto ref = dlsd::lsd::test::read_ref(ref_dir() + "/" + folder + "/" + name + ".txt");
     const Image<float> f = load_ref_gray(img);
-    compare(folder + "/" + name, segs(ref), segs(detect(f.view(), opt)), t, std::string(arch()) == "fma");
+    compare(folder + "/" + name, segs(ref), segs(detect(f.view(), opt)), t,
+            !kInstrumented && std::string(arch()) == "fma");
   }
   EXPECT_GT(t.images, 0u);
   report(folder.c_str(), t);
