@@ -1,8 +1,13 @@
 // deeplsd detect INPUT... -o OUT: DeepLSD line detection on one image or a whole collection.
+#include <unistd.h>
+
+#include <cerrno>
 #include <filesystem>
+#include <fstream>
 #include <future>
 #include <iostream>
 #include <optional>
+#include <system_error>
 
 #include "batch.hpp"
 #include "command.hpp"
@@ -29,14 +34,53 @@ void check_writable(const std::string& path, bool overwrite) {
     fail(ErrorKind::Usage, "'" + path + "' exists; pass --overwrite to replace it");
 }
 
+// Creates the folder `dir` (of option `what`) when `create`, then checks that a file can be made
+// in it, so that an unwritable output fails at once, naming the folder, instead of after the
+// network has run (or, in a batch, once per image). Exit code 2 like every failed write.
+void ensure_writable_dir(const std::string& what, const fs::path& dir, bool create) {
+  std::error_code ec;
+  if (create) fs::create_directories(dir, ec);
+  if (ec)
+    fail(ErrorKind::Input,
+         what + ": cannot create the output folder '" + dir.string() + "': " + ec.message());
+  if (!fs::is_directory(dir, ec))
+    fail(ErrorKind::Input,
+         what + ": the output folder '" + dir.string() + "' does not exist or is not a folder");
+  const fs::path probe = dir / (".deeplsd-write-probe-" + std::to_string(::getpid()));
+  errno = 0;
+  if (!std::ofstream(probe)) {
+    const std::string why = errno ? std::generic_category().message(errno) : "cannot create files";
+    fail(ErrorKind::Input, what + ": the output folder '" + dir.string() + "' is not writable: " + why);
+  }
+  fs::remove(probe, ec);
+}
+
+fs::path parent_or_dot(const std::string& file) {
+  const fs::path p = fs::path(file).parent_path();
+  return p.empty() ? fs::path(".") : p;
+}
+
+// The segment file is written under a temporary name in the same folder and renamed (atomic
+// within a folder), so an interrupted run never leaves a truncated file that a resumed batch
+// would take for a finished image.
 void write_result(const DetectResult& r, const std::string& out_path) {
+  const fs::path out(out_path);
+  const fs::path tmp =
+      out.parent_path() / ("." + out.stem().string() + ".partial" + out.extension().string());
   io::LinesFile f;
   f.width = r.width;
   f.height = r.height;
   f.lines = r.lines;
   f.scores = r.scores;
   if (!r.vp_index.empty()) f.extra["vp"] = std::vector<double>(r.vp_index.begin(), r.vp_index.end());
-  io::write_lines(out_path, f);
+  io::write_lines(tmp.string(), f);
+  std::error_code ec;
+  fs::rename(tmp, out, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    fail(ErrorKind::Input, "cannot write '" + out_path + "': " + ec.message());
+  }
 }
 
 void print_timings(const std::string& name, const DetectResult& r) {
@@ -49,9 +93,11 @@ void print_timings(const std::string& name, const DetectResult& r) {
 void finish_one(const Detector& det, const Image<std::uint8_t>& img, DetectResult r, const std::string& out,
                 const std::string& draw, const std::string& fields, bool timings, const std::string& name) {
   det.lines(img.view(), r);
-  write_result(r, out);
+  // The pictures first: the segment file marks the image as finished for a resumed batch.
   if (!draw.empty()) viz::save_overlay(draw, img.view(), r.lines, /*corner_origin=*/false);
-  if (!fields.empty()) viz::save_fields(fields, r.fields.df.view(), r.fields.af.view(), float(det.options().lines.r));
+  if (!fields.empty())
+    viz::save_fields(fields, r.fields.df.view(), r.fields.af.view(), float(det.options().lines.r));
+  write_result(r, out);
   if (timings) print_timings(name, r);
 }
 
@@ -59,8 +105,15 @@ int run_single(DetectArgs& a, const std::string& input) {
   if (!io::is_lines_extension(a.out))
     fail(ErrorKind::Usage, "-o " + a.out + ": use a .json, .csv, .txt or .npy file (or a folder for several inputs)");
   check_writable(a.out, a.overwrite);
-  if (!a.draw.empty()) check_writable(a.draw, a.overwrite);
-  if (!a.fields.empty()) check_writable(a.fields, a.overwrite);
+  ensure_writable_dir("-o " + a.out, parent_or_dot(a.out), false);
+  if (!a.draw.empty()) {
+    check_writable(a.draw, a.overwrite);
+    ensure_writable_dir("--draw " + a.draw, parent_or_dot(a.draw), false);
+  }
+  if (!a.fields.empty()) {
+    check_writable(a.fields, a.overwrite);
+    ensure_writable_dir("--fields " + a.fields, parent_or_dot(a.fields), false);
+  }
   const Image<std::uint8_t> img = io::load_gray(input);
   Detector det(a.opt);
   DetectResult r = det.fields(img.view());
@@ -71,12 +124,12 @@ int run_single(DetectArgs& a, const std::string& input) {
 
 int run_batch(DetectArgs& a, std::vector<std::string> files) {
   files = apply_shard(files, parse_shard(a.shard));
-  fs::create_directories(a.out);
+  ensure_writable_dir("-o " + a.out, a.out, true);
   const auto outs = output_paths(files, a.out, "." + a.format);
   const auto draws = a.draw.empty() ? std::vector<std::string>() : output_paths(files, a.draw, ".png");
   const auto fviz = a.fields.empty() ? std::vector<std::string>() : output_paths(files, a.fields, "_fields.png");
-  if (!a.draw.empty()) fs::create_directories(a.draw);
-  if (!a.fields.empty()) fs::create_directories(a.fields);
+  if (!a.draw.empty()) ensure_writable_dir("--draw " + a.draw, a.draw, true);
+  if (!a.fields.empty()) ensure_writable_dir("--fields " + a.fields, a.fields, true);
   Detector det(a.opt);
   std::cerr << "deeplsd: " << files.size() << " images, backend " << det.backend_name() << "\n";
   Progress progress("detect", files.size());

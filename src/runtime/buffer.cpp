@@ -19,7 +19,9 @@ Buffer::Buffer(const Context& ctx, VkDeviceSize bytes, BufferKind kind, const st
               VK_BUFFER_USAGE_TRANSFER_DST_BIT;
   bci.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   VkBuffer b = VK_NULL_HANDLE;
-  check(vkCreateBuffer(dev, &bci, nullptr, &b), "vkCreateBuffer");
+  // The call names the buffer and its size: an out-of-memory failure then says what was asked for.
+  const std::string what = "buffer '" + name + "' of " + std::to_string(bytes) + " bytes: ";
+  check(vkCreateBuffer(dev, &bci, nullptr, &b), (what + "vkCreateBuffer").c_str());
   buffer_ = UniqueBuffer(dev, b);
   VkMemoryRequirements req{};
   vkGetBufferMemoryRequirements(dev, b, &req);
@@ -45,7 +47,7 @@ Buffer::Buffer(const Context& ctx, VkDeviceSize bytes, BufferKind kind, const st
   ai.allocationSize = req.size;
   ai.memoryTypeIndex = type;
   VkDeviceMemory m = VK_NULL_HANDLE;
-  check(vkAllocateMemory(dev, &ai, nullptr, &m), "vkAllocateMemory");
+  check(vkAllocateMemory(dev, &ai, nullptr, &m), (what + "vkAllocateMemory").c_str());
   memory_ = UniqueMemory(dev, m);
   check(vkBindBufferMemory(dev, b, m, 0), "vkBindBufferMemory");
   if (map) check(vkMapMemory(dev, m, 0, VK_WHOLE_SIZE, 0, &mapped_), "vkMapMemory");

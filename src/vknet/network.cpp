@@ -1,6 +1,8 @@
 // VulkanBackend: weights packed once, and per input size a planned arena, texel views and a
 // recorded command list that is resubmitted for every image of that size.
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <optional>
 
@@ -42,6 +44,7 @@ class WeightStore {
     segments_.clear();
   }
   const rt::TexelView& view(size_t i) const { return views_[i]; }
+  uint64_t uploaded_bytes() const { return buffer_ ? buffer_->size() : 0; }
 
  private:
   std::vector<std::vector<float>> segments_;
@@ -52,6 +55,75 @@ class WeightStore {
 uint64_t arena_alignment(const rt::DeviceInfo& d) {
   return std::max<uint64_t>(
       {256, d.limits.min_texel_offset_alignment, d.limits.min_storage_offset_alignment});
+}
+
+// The largest device-local heap (any heap when none is flagged device-local): the arena is one
+// allocation, so it must fit in one heap.
+uint64_t largest_heap(const rt::DeviceInfo& d) {
+  uint64_t any = 0, local = 0;
+  for (const auto& h : d.heaps) {
+    any = std::max(any, h.size);
+    if (h.device_local) local = std::max(local, h.size);
+  }
+  return local ? local : any;
+}
+
+// Device bytes of one forward at w x h besides the weights (arena + input + output buffers), and
+// whether every tensor stays within the texel-view limit.
+struct PassNeed {
+  uint64_t bytes = 0, activations = 0;
+  bool texels_ok = true;
+};
+PassNeed pass_need(const net::NetConfig& config, const rt::DeviceInfo& d, int w, int h) {
+  const Program prog = build_program(config, w, h);
+  PassNeed n;
+  n.activations = plan_arena(prog, arena_alignment(d)).peak();
+  n.bytes = n.activations + static_cast<uint64_t>(w) * static_cast<uint64_t>(h) * 12;
+  for (const auto& t : prog.tensors)
+    if (tensor_bytes(t.c4, t.w, t.h) / 16 > d.limits.max_texel_buffer_elements) n.texels_ok = false;
+  return n;
+}
+
+std::string gib(uint64_t bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f GiB", static_cast<double>(bytes) / 1073741824.0);
+  return buf;
+}
+
+// Fails with a message that says what a w x h input needs, what the device has and which size
+// would fit, instead of a bare VK_ERROR_OUT_OF_DEVICE_MEMORY from the allocation (issue 11).
+void check_fits(const net::NetConfig& config, const rt::DeviceInfo& d, uint64_t weight_bytes, int w, int h) {
+  const uint64_t heap = largest_heap(d);
+  // No heap reported: only the texel limit is checked.
+  const uint64_t budget = heap == 0 ? UINT64_MAX : heap > weight_bytes ? heap - weight_bytes : 0;
+  const PassNeed need = pass_need(config, d, w, h);
+  if (need.texels_ok && need.bytes <= budget) return;
+  // Memory grows with the pixel count: start from the area ratio, then shrink until it fits.
+  const int side = std::max(w, h);
+  double s = need.bytes > budget && budget > 0
+                 ? std::sqrt(static_cast<double>(budget) / static_cast<double>(need.bytes))
+                 : 1.0;
+  int fit = 0;
+  for (int iter = 0; iter < 200 && s * side >= 16; ++iter, s *= 0.95) {
+    const int fw = std::max(8, static_cast<int>(w * s)), fh = std::max(8, static_cast<int>(h * s));
+    const PassNeed n = pass_need(config, d, fw, fh);
+    if (n.texels_ok && n.bytes <= budget) {
+      fit = std::max(fw, fh);
+      break;
+    }
+  }
+  std::string msg = "vulkan: a " + std::to_string(w) + "x" + std::to_string(h) + " input needs " +
+                    gib(need.bytes) + " of device memory (" + gib(need.activations) + " of activations)";
+  if (need.bytes > budget) msg += ", more than the " + gib(budget) + " left in the largest heap of " + d.name;
+  if (!need.texels_ok)
+    msg += std::string(need.bytes > budget ? " and" : ",") +
+           " a tensor larger than the device's maxTexelBufferElements = " +
+           std::to_string(d.limits.max_texel_buffer_elements);
+  msg += fit ? "; downscale it to a longer side of at most " + std::to_string(fit) +
+                   " px (deeplsd detect --max-side " + std::to_string(fit) +
+                   ") or use the CPU engine (--device cpu)"
+             : "; use the CPU engine (--device cpu)";
+  fail(ErrorKind::Device, msg);
 }
 
 // Per input size: arena, tensors, io buffers and the recorded forward pass.
@@ -98,12 +170,13 @@ class VulkanBackend final : public net::Backend {
 
   net::Fields forward(ImageView<const float> img) override {
     if (img.empty()) fail(ErrorKind::Usage, "network input image is empty");
+    // Sized first: an input too large for the device fails before its pixels are read.
+    if (!pass_ || pass_->w != img.width || pass_->h != img.height) prepare(img.width, img.height);
     for (int y = 0; y < img.height; ++y)
       for (int x = 0; x < img.width; ++x)
         if (!std::isfinite(img(x, y)))
           fail(ErrorKind::Input,
                "network input pixel (" + std::to_string(x) + ", " + std::to_string(y) + ") is not finite");
-    if (!pass_ || pass_->w != img.width || pass_->h != img.height) prepare(img.width, img.height);
     SizedPass& p = *pass_;
     const size_t n = static_cast<size_t>(p.w) * static_cast<size_t>(p.h);
     std::vector<float> staged(n);
@@ -127,6 +200,7 @@ class VulkanBackend final : public net::Backend {
  private:
   void prepare(int w, int h) {
     pass_.reset();  // frees the previous size's memory first
+    check_fits(config_, ctx_->info(), weights_.uploaded_bytes(), w, h);
     const Program prog = build_program(config_, w, h);
     const rt::MemoryPlan plan = plan_arena(prog, arena_alignment(ctx_->info()));
     auto p = std::make_unique<SizedPass>();
