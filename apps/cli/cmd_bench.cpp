@@ -20,7 +20,9 @@ namespace dlsd::cli {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
 
 const std::vector<std::string> kStages{"decode", "resize", "network", "gradient", "lsd", "filter"};
 
@@ -30,11 +32,15 @@ struct DeviceRun {
   double sequential_ips = 0, pipelined_ips = 0, lines = 0;
 };
 
-DeviceRun bench_device(const std::vector<std::string>& files, DetectorOptions opt, const std::string& device) {
+DeviceRun bench_device(const std::vector<std::string>& files, DetectorOptions opt,
+                       const std::string& device) {
   opt.device = device;
   Detector det(opt);
   DeviceRun run{device, det.backend_name(), {}, 0, 0, 0};
-  { auto warm = io::load_gray(files[0]); det.detect(warm.view()); }  // warm-up (pipelines, caches)
+  {
+    auto warm = io::load_gray(files[0]);
+    det.detect(warm.view());
+  }  // warm-up (pipelines, caches)
   // Sequential: every stage timed on its own.
   auto t_all = Clock::now();
   for (const auto& f : files) {
@@ -55,7 +61,8 @@ DeviceRun bench_device(const std::vector<std::string>& files, DetectorOptions op
     auto img = std::make_shared<Image<std::uint8_t>>(io::load_gray(f));
     DetectResult r = det.fields(img->view());
     if (pending.valid()) pending.get();
-    pending = std::async(std::launch::async, [&det, img, r = std::move(r)]() mutable { det.lines(img->view(), r); });
+    pending = std::async(std::launch::async,
+                         [&det, img, r = std::move(r)]() mutable { det.lines(img->view(), r); });
   }
   if (pending.valid()) pending.get();
   run.pipelined_ips = double(files.size()) / (ms_since(t_all) / 1000);
@@ -65,7 +72,8 @@ DeviceRun bench_device(const std::vector<std::string>& files, DetectorOptions op
 void bar_chart(const std::string& png, const std::vector<DeviceRun>& runs) {
   const int W = 900, row = 60, H = 80 + row * int(runs.size()), L = 180;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
-  const cv::Scalar colours[] = {{180, 180, 180}, {120, 120, 120}, {200, 90, 0}, {0, 160, 0}, {0, 140, 255}, {160, 0, 160}};
+  const cv::Scalar colours[] = {{180, 180, 180}, {120, 120, 120}, {200, 90, 0},
+                                {0, 160, 0},     {0, 140, 255},   {160, 0, 160}};
   double maxv = 1;
   for (const auto& r : runs) {
     double s = 0;
@@ -91,58 +99,83 @@ void bar_chart(const std::string& png, const std::vector<DeviceRun>& runs) {
   if (!cv::imwrite(png, img)) fail(ErrorKind::Input, "cannot write " + png);
 }
 
-Register reg{"bench", "Throughput and per-stage times over a folder, per device", [](CLI::App& app) -> Runner {
-  struct Args {
-    std::vector<std::string> inputs;
-    std::string devices = "auto", json, chart;
-    int count = 20;
-    DetectorOptions opt;
-  };
-  auto a = std::make_shared<Args>();
-  app.add_option("inputs", a->inputs, "images, folders, globs or list files")->required();
-  app.add_option("--devices", a->devices, "comma-separated devices to compare (auto,cpu,vulkan,...)")->capture_default_str();
-  app.add_option("--weights", a->opt.weights, "model weights; default: the bundled model");
-  app.add_option("-n,--count", a->count, "images used (0 = all)")->capture_default_str();
-  app.add_option("--max-side", a->opt.max_side, "downscale larger images")->capture_default_str();
-  app.add_option("--threads", a->opt.threads, "CPU threads (0 = all)")->capture_default_str();
-  app.add_option("--json", a->json, "write the results as JSON");
-  app.add_option("--chart", a->chart, "write a PNG bar chart of the stages");
-  return [a]() {
-    auto files = expand_inputs(a->inputs, true);
-    if (a->count < 0) fail(ErrorKind::Usage, "--count must be >= 0");
-    if (a->count > 0 && int(files.size()) > a->count) files.resize(std::size_t(a->count));
-    std::vector<DeviceRun> runs;
-    std::stringstream list(a->devices);
-    for (std::string d; std::getline(list, d, ',');) runs.push_back(bench_device(files, a->opt, d));
-    const unsigned hw = std::thread::hardware_concurrency();
-    std::printf("deeplsd bench: %zu images, %u hardware threads, --threads %d\n", files.size(), hw, a->opt.threads);
-    std::printf("%-28s", "stage (ms/image)");
-    for (const auto& r : runs) std::printf(" %20s", r.backend.substr(0, 20).c_str());
-    std::printf("\n");
-    for (const auto& k : kStages) {
-      std::printf("%-28s", k.c_str());
-      for (const auto& r : runs) std::printf(" %20.1f", r.stage_ms.count(k) ? r.stage_ms.at(k) : 0.0);
-      std::printf("\n");
-    }
-    for (auto [label, f] : {std::pair{"sequential images/s", &DeviceRun::sequential_ips}, {"pipelined images/s", &DeviceRun::pipelined_ips},
-                            {"lines/image", &DeviceRun::lines}}) {
-      std::printf("%-28s", label);
-      for (const auto& r : runs) std::printf(" %20.2f", r.*f);
-      std::printf("\n");
-    }
-    if (!a->json.empty()) {
-      nlohmann::ordered_json j;
-      j["images"] = files.size();
-      j["hardware_threads"] = hw;
-      for (const auto& r : runs)
-        j["runs"].push_back({{"device", r.device}, {"backend", r.backend}, {"stage_ms", r.stage_ms},
-                             {"sequential_ips", r.sequential_ips}, {"pipelined_ips", r.pipelined_ips}, {"lines", r.lines}});
-      std::ofstream(a->json) << j.dump(1) << "\n";
-    }
-    if (!a->chart.empty()) bar_chart(a->chart, runs);
-    return 0;
-  };
-}};
+Register reg{
+    "bench", "Throughput and per-stage times over a folder, per device", [](CLI::App& app) -> Runner {
+      struct Args {
+        std::vector<std::string> inputs;
+        std::string devices = "auto", json, chart;
+        int count = 20;
+        DetectorOptions opt;
+      };
+      auto a = std::make_shared<Args>();
+      app.add_option("inputs", a->inputs, "images, folders, globs or list files")->required();
+      app.add_option("--devices", a->devices, "comma-separated devices to compare (auto,cpu,vulkan,...)")
+          ->capture_default_str();
+      app.add_option("--weights", a->opt.weights, "model weights; default: the bundled model");
+      app.add_option("-n,--count", a->count, "images used (0 = all)")->capture_default_str();
+      app.add_option("--max-side", a->opt.max_side, "downscale larger images")->capture_default_str();
+      app.add_option("--threads", a->opt.threads, "CPU threads (0 = all)")->capture_default_str();
+      app.add_option("--json", a->json, "write the results as JSON");
+      app.add_option("--chart", a->chart, "write a PNG bar chart of the stages");
+      return [a]() {
+        auto files = expand_inputs(a->inputs, true);
+        if (a->count < 0) fail(ErrorKind::Usage, "--count must be >= 0");
+        if (a->count > 0 && int(files.size()) > a->count) files.resize(std::size_t(a->count));
+        std::vector<DeviceRun> runs;
+        std::stringstream list(a->devices);
+        for (std::string d; std::getline(list, d, ',');) runs.push_back(bench_device(files, a->opt, d));
+        const unsigned hw = std::thread::hardware_concurrency();
+        std::printf("deeplsd bench: %zu images, %u hardware threads, --threads %d\n", files.size(), hw,
+                    a->opt.threads);
+        std::printf("%-28s", "stage (ms/image)");
+        for (const auto& r : runs) std::printf(" %20s", r.backend.substr(0, 20).c_str());
+        std::printf("\n");
+        for (const auto& k : kStages) {
+          std::printf("%-28s", k.c_str());
+          for (const auto& r : runs) std::printf(" %20.1f", r.stage_ms.count(k) ? r.stage_ms.at(k) : 0.0);
+          std::printf("\n");
+          if (k != "network") continue;
+          // The backends' split of the network stage, where they report one (Vulkan: host timers
+          // around upload / submit+wait / download, and the sum of the GPU timestamps).
+          for (const char* sub : {"upload", "unet", "unet-gpu", "download"}) {
+            const std::string key = "network." + std::string(sub);
+            bool any = false;
+            for (const auto& r : runs) any = any || r.stage_ms.count(key);
+            if (!any) continue;
+            std::printf("  %-26s", sub);
+            for (const auto& r : runs) {
+              if (r.stage_ms.count(key))
+                std::printf(" %20.1f", r.stage_ms.at(key));
+              else
+                std::printf(" %20s", "-");
+            }
+            std::printf("\n");
+          }
+        }
+        for (auto [label, f] : {std::pair{"sequential images/s", &DeviceRun::sequential_ips},
+                                {"pipelined images/s", &DeviceRun::pipelined_ips},
+                                {"lines/image", &DeviceRun::lines}}) {
+          std::printf("%-28s", label);
+          for (const auto& r : runs) std::printf(" %20.2f", r.*f);
+          std::printf("\n");
+        }
+        if (!a->json.empty()) {
+          nlohmann::ordered_json j;
+          j["images"] = files.size();
+          j["hardware_threads"] = hw;
+          for (const auto& r : runs)
+            j["runs"].push_back({{"device", r.device},
+                                 {"backend", r.backend},
+                                 {"stage_ms", r.stage_ms},
+                                 {"sequential_ips", r.sequential_ips},
+                                 {"pipelined_ips", r.pipelined_ips},
+                                 {"lines", r.lines}});
+          std::ofstream(a->json) << j.dump(1) << "\n";
+        }
+        if (!a->chart.empty()) bar_chart(a->chart, runs);
+        return 0;
+      };
+    }};
 
 }  // namespace
 }  // namespace dlsd::cli

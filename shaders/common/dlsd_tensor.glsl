@@ -10,9 +10,13 @@ int plane_size(int w, int h) { return (w + 2) * (h + 2); }
 bool is_border(int x, int y, int w, int h) { return x == 0 || y == 0 || x == w + 1 || y == h + 1; }
 
 // Flat invocation index of a 1D job dispatched as a 2D grid (workgroup counts are limited to
-// 65535 per axis): see linear_groups() in src/vknet/ops.cpp.
+// 65535 per axis): see linear_groups() in src/vknet/ops.cpp. The row length is read from the
+// specialization constant 0 (the one local_size_x_id = 0 names) rather than gl_WorkGroupSize:
+// with Debian 12's glslang + Mesa, gl_WorkGroupSize kept its unspecialized default (1) in this
+// expression, so every row after the first overwrote the first (wrong fields above ~2M texels).
+layout(constant_id = 0) const uint dlsd_local_size_x = 1u;
 int linear_index() {
-  return int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * gl_WorkGroupSize.x + gl_GlobalInvocationID.x);
+  return int(gl_GlobalInvocationID.y * gl_NumWorkGroups.x * dlsd_local_size_x + gl_GlobalInvocationID.x);
 }
 
 #endif

@@ -149,6 +149,10 @@ DetectResult Detector::fields(ImageView<const std::uint8_t> gray) {
   t0 = Clock::now();
   r.fields = impl_->forward(img);
   r.timings.push_back({"network", ms_since(t0)});
+  // The backend's own split of the network stage (upload / unet / download, GPU timestamps),
+  // reported as "network.<stage>"; one forward only, so not with multiscale.
+  if (!impl_->opt.multiscale)
+    for (const auto& s : impl_->backend->last_stages()) r.timings.push_back({"network." + s.name, s.ms});
   return r;
 }
 

@@ -1,6 +1,7 @@
 // VulkanBackend: weights packed once, and per input size a planned arena, texel views and a
 // recorded command list that is resubmitted for every image of that size.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -15,6 +16,11 @@
 namespace dlsd::vknet {
 
 namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
 
 uint64_t align_up(uint64_t v, uint64_t a) {
   return (v + a - 1) / a * a;
@@ -179,16 +185,27 @@ class VulkanBackend final : public net::Backend {
                "network input pixel (" + std::to_string(x) + ", " + std::to_string(y) + ") is not finite");
     SizedPass& p = *pass_;
     const size_t n = static_cast<size_t>(p.w) * static_cast<size_t>(p.h);
+    auto t0 = Clock::now();
     std::vector<float> staged(n);
     for (int y = 0; y < p.h; ++y)
       std::copy(img.row(y), img.row(y) + p.w, staged.begin() + static_cast<std::ptrdiff_t>(y) * p.w);
     p.image->upload(std::span<const float>(staged));
+    stages_.assign({{"upload", ms_since(t0)}});
+    t0 = Clock::now();
     p.cl->run();
+    stages_.push_back({"unet", ms_since(t0)});
+    double gpu_ms = 0;
+    for (const auto& t : p.cl->timings()) gpu_ms += t.ms;
+    if (!p.cl->timings().empty()) stages_.push_back({"unet-gpu", gpu_ms});
+    t0 = Clock::now();
     net::Fields f{Image<float>(p.w, p.h), Image<float>(p.w, p.h)};
     p.output->download(std::span<float>(f.df.data(), n), 0);
     p.output->download(std::span<float>(f.af.data(), n), n * 4);
+    stages_.push_back({"download", ms_since(t0)});
     return f;
   }
+
+  std::vector<net::LayerTime> last_stages() const override { return stages_; }
 
   std::vector<net::LayerTime> last_timings() const override {
     std::vector<net::LayerTime> out;
@@ -253,6 +270,7 @@ class VulkanBackend final : public net::Backend {
   std::vector<size_t> wseg_, eseg_;
   size_t heads_seg_ = 0;
   std::unique_ptr<SizedPass> pass_;
+  std::vector<net::LayerTime> stages_;  // of the last forward (last_stages)
 };
 
 }  // namespace

@@ -131,6 +131,37 @@ TEST_F(VkTest, TexelBuffersRgba32f) {
   EXPECT_THROW(rt::TexelView(ctx, b, 4, 16), Error);  // misaligned offset
 }
 
+// Texel buffers of photo-sized tensors (millions of texels, views at an offset): the UNet's
+// activations are this large, and the small case above would not show a size limit.
+TEST_F(VkTest, LargeTexelBuffersAtAnOffset) {
+  for (const uint32_t n : {(1u << 20) - 5, (1u << 20) + 3, 3u << 20}) {
+    const uint64_t off = 256 * 16;  // a multiple of every minTexelBufferOffsetAlignment
+    std::vector<float> x(size_t(n) * 4);
+    for (size_t i = 0; i < x.size(); ++i) x[i] = float(i % 100003);
+    rt::Buffer b(ctx, off + 2ull * n * 16);
+    b.upload(std::span<const float>(x), off);
+    rt::TexelView src(ctx, b, off, uint64_t(n) * 16), dst(ctx, b, off + uint64_t(n) * 16, uint64_t(n) * 16);
+    rt::Kernel k(ctx, shaders::texel_copy(),
+                 {"texel_copy",
+                  {rt::Binding::UniformTexelBuffer, rt::Binding::StorageTexelBuffer},
+                  4,
+                  {64, 1, 1},
+                  {}});
+    struct P {
+      uint32_t n;
+    } p{n};
+    rt::CommandList cl(ctx);
+    cl.dispatch(k, {rt::Arg::in(src), rt::Arg::out(dst)}, p, k.groups_for(n));
+    cl.run();
+    std::vector<float> y(x.size());
+    b.download(std::span<float>(y), off + uint64_t(n) * 16);
+    size_t bad = 0, first = 0;
+    for (size_t i = 0; i < y.size(); ++i)
+      if (y[i] != 2.0f * x[i] && bad++ == 0) first = i;
+    EXPECT_EQ(bad, 0u) << n << " texels: first wrong float " << first << " (texel " << first / 4 << ")";
+  }
+}
+
 TEST_F(VkTest, DispatchChecksItsContract) {
   rt::Kernel k = add_kernel(ctx);
   rt::Buffer a(ctx, 256), b(ctx, 256);

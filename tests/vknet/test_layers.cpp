@@ -81,7 +81,10 @@ INSTANTIATE_TEST_SUITE_P(Shapes, ConvTest,
                                            ConvCase{3, 5, 2, 3, false}, ConvCase{4, 4, 8, 8, true},
                                            ConvCase{5, 12, 13, 6, true}, ConvCase{16, 16, 3, 17, true},
                                            ConvCase{7, 9, 11, 33, false}, ConvCase{12, 20, 10, 10, true},
-                                           ConvCase{32, 24, 5, 31, true}, ConvCase{64, 64, 6, 5, true}));
+                                           ConvCase{32, 24, 5, 31, true}, ConvCase{64, 64, 6, 5, true},
+                                           // photo-sized planes (> 2^20 texels per tensor)
+                                           ConvCase{1, 32, 330, 440, true}, ConvCase{32, 32, 330, 440, true},
+                                           ConvCase{40, 32, 330, 440, true}));
 
 struct PoolCase {
   int c, h, w;
@@ -102,7 +105,7 @@ TEST_P(PoolTest, MatchesReference) {
 
 INSTANTIATE_TEST_SUITE_P(Shapes, PoolTest,
                          ::testing::Values(PoolCase{1, 2, 2}, PoolCase{3, 5, 7}, PoolCase{8, 9, 8},
-                                           PoolCase{6, 33, 3}, PoolCase{16, 10, 41}));
+                                           PoolCase{6, 33, 3}, PoolCase{16, 10, 41}, PoolCase{32, 330, 440}));
 
 struct UpCase {
   int cd, hd, wd, cs, hs, ws;
@@ -116,6 +119,13 @@ TEST_P(UpcatTest, MatchesReference) {
   const UpCase c = GetParam();
   const NCHW dec = random_nchw(c.cd, c.hd, c.wd, rng), skip = random_nchw(c.cs, c.hs, c.ws, rng);
   const NCHW got = run.upsample_concat(dec, skip), want = net::ref::upsample_concat(dec, skip);
+  ASSERT_EQ(got.data.size(), want.data.size());
+  for (size_t i = 0; i < got.data.size(); ++i)
+    if (!(std::fabs(got.data[i] - want.data[i]) <= 1e-5f * (1 + std::fabs(want.data[i])))) {
+      ADD_FAILURE() << "first difference at flat index " << i << " (channel " << i / (size_t(c.hs) * c.ws)
+                    << "): got " << got.data[i] << ", want " << want.data[i];
+      break;
+    }
   EXPECT_LT(max_rel(got.data, want.data), 1e-5)
       << "dec " << c.cd << "x" << c.hd << "x" << c.wd << " skip " << c.cs << "x" << c.hs << "x" << c.ws;
 }
@@ -123,7 +133,8 @@ TEST_P(UpcatTest, MatchesReference) {
 INSTANTIATE_TEST_SUITE_P(Shapes, UpcatTest,
                          ::testing::Values(UpCase{4, 4, 3, 4, 9, 7}, UpCase{3, 5, 4, 5, 10, 8},
                                            UpCase{8, 1, 1, 4, 2, 3}, UpCase{16, 20, 16, 8, 41, 33},
-                                           UpCase{5, 2, 2, 7, 5, 5}));
+                                           UpCase{5, 2, 2, 7, 5, 5}, UpCase{8, 165, 220, 32, 330, 440},
+                                           UpCase{64, 165, 220, 32, 330, 440}));
 
 TEST_F(LayerTest, HeadsMatchReference) {
   for (int c : {64, 6}) {

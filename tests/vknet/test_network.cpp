@@ -107,6 +107,28 @@ TEST(VkNet, SizesChangeAndRepeatAndMatchReference) {
   EXPECT_THROW(be->forward(bad.view()), Error);
 }
 
+// Photo-sized inputs: the fixtures above are small, and a bug that appeared only above about
+// 420 x 310 pixels (linear_index() of dlsd_tensor.glsl: every grid row after the first wrote
+// over the first, so DF/AF were wrong nearly everywhere) went unnoticed. A 32-wide first block
+// makes the 2D grids of a real photo; the narrow rest keeps the naive reference fast.
+TEST(VkNet, PhotoSizedInputsMatchReference) {
+  const net::NetConfig cfg{{32, 8, 8, 12}, 5.0f};
+  const net::Weights w = net::random_weights(cfg, 7, net::InitKind::Fixture);
+  auto log = std::make_shared<rt::ValidationLog>();
+  auto be = backend(w, log);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(0, 1);
+  for (auto [wd, h] : std::vector<std::pair<int, int>>{{440, 330}, {1500, 100}}) {
+    Image<float> img(wd, h);
+    for (auto& v : img.vec()) v = u(rng);
+    const net::Fields want = net::reference_forward(w, img.view());
+    const net::Fields got = be->forward(img.view());
+    EXPECT_LT(max_abs(got.df.vec(), want.df.vec()), 1e-4) << wd << "x" << h;
+    EXPECT_LT(max_abs(got.af.vec(), want.af.vec()), 1e-5) << wd << "x" << h;
+  }
+  EXPECT_TRUE(log->empty()) << joined(*log);
+}
+
 TEST(VkNet, MemoryPlanReusesActivations) {
   for (auto cfg : {net::NetConfig::full(), net::NetConfig::tiny()}) {
     const auto r = vknet::plan_memory(cfg, 512, 512);

@@ -80,6 +80,9 @@ class Backend {
   virtual Fields forward(ImageView<const float> image01) = 0;
   // Timings of the last forward (may be empty).
   virtual std::vector<LayerTime> last_timings() const { return {}; }
+  // Stage split of the last forward for throughput reports, e.g. "upload", "unet", "download"
+  // (host timers) and "unet-gpu" (the sum of GPU timestamps); may be empty.
+  virtual std::vector<LayerTime> last_stages() const { return {}; }
 };
 
 }  // namespace dlsd::net
