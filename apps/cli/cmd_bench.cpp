@@ -24,7 +24,7 @@ double ms_since(Clock::time_point t) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
 }
 
-const std::vector<std::string> kStages{"decode", "resize", "network", "gradient", "lsd", "filter"};
+const std::vector<std::string> kStages{"decode", "resize", "network", "gradient", "lsd", "filter", "refine"};
 
 struct DeviceRun {
   std::string device, backend;
@@ -72,8 +72,8 @@ DeviceRun bench_device(const std::vector<std::string>& files, DetectorOptions op
 void bar_chart(const std::string& png, const std::vector<DeviceRun>& runs) {
   const int W = 900, row = 60, H = 80 + row * int(runs.size()), L = 180;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
-  const cv::Scalar colours[] = {{180, 180, 180}, {120, 120, 120}, {200, 90, 0},
-                                {0, 160, 0},     {0, 140, 255},   {160, 0, 160}};
+  const cv::Scalar colours[] = {{180, 180, 180}, {120, 120, 120}, {200, 90, 0}, {0, 160, 0},
+                                {0, 140, 255},   {160, 0, 160},   {0, 0, 200}};
   double maxv = 1;
   for (const auto& r : runs) {
     double s = 0;
@@ -92,8 +92,8 @@ void bar_chart(const std::string& png, const std::vector<DeviceRun>& runs) {
     }
   }
   for (std::size_t k = 0; k < kStages.size(); ++k) {
-    cv::rectangle(img, cv::Rect(L + int(k) * 110, H - 30, 14, 14), colours[k], -1);
-    cv::putText(img, kStages[k], {L + int(k) * 110 + 18, H - 18}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0});
+    cv::rectangle(img, cv::Rect(L + int(k) * 100, H - 30, 14, 14), colours[k], -1);
+    cv::putText(img, kStages[k], {L + int(k) * 100 + 18, H - 18}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0});
   }
   cv::putText(img, "ms per image by stage (sequential)", {5, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0});
   if (!cv::imwrite(png, img)) fail(ErrorKind::Input, "cannot write " + png);
@@ -115,6 +115,7 @@ Register reg{
       app.add_option("-n,--count", a->count, "images used (0 = all)")->capture_default_str();
       app.add_option("--max-side", a->opt.max_side, "downscale larger images")->capture_default_str();
       app.add_option("--threads", a->opt.threads, "CPU threads (0 = all)")->capture_default_str();
+      app.add_flag("--refine", a->opt.refine, "include refinement against DF/AF and VPs (the refine stage)");
       app.add_option("--json", a->json, "write the results as JSON");
       app.add_option("--chart", a->chart, "write a PNG bar chart of the stages");
       return [a]() {
