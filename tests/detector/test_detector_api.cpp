@@ -1,9 +1,11 @@
 // Detector facade: weights handling, option validation, coordinates in input pixels.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include "dlsd/detector/detector.hpp"
 #include "dlsd/error.hpp"
@@ -106,8 +108,8 @@ TEST(Detector, RefineKeepsLinesOnTheTrueEdges) {
   for (int y = 30; y < 60; ++y)
     for (int x = 25; x < 95; ++x) img(x, y) = 200;
   // Edges in pixel-centre coordinates lie half-way between the last dark and first bright pixel.
-  const dlsd::Segments truth{{24.5, 29.5, 94.5, 29.5}, {94.5, 29.5, 94.5, 59.5}, {94.5, 59.5, 24.5, 59.5},
-                             {24.5, 59.5, 24.5, 29.5}};
+  const dlsd::Segments truth{
+      {24.5, 29.5, 94.5, 29.5}, {94.5, 29.5, 94.5, 59.5}, {94.5, 59.5, 24.5, 59.5}, {24.5, 59.5, 24.5, 29.5}};
   dlsd::gt::RasterOptions ro;
   ro.max_dist = 5;
   const auto f = dlsd::gt::rasterize(truth, w, h, ro);
@@ -130,4 +132,61 @@ TEST(Detector, RefineKeepsLinesOnTheTrueEdges) {
   bool timed = false;
   for (const auto& t : r.timings) timed |= t.stage == "refine";
   EXPECT_TRUE(timed);
+}
+
+// --min-length and --max-lines against the unfiltered result (the oracle): the filtered runs
+// must return exactly the full run's segments of length >= L, and its N best-scoring ones in
+// their original order.
+TEST(Detector, MinLengthAndMaxLinesSelectFromTheFullResult) {
+  const int w = 160, h = 120;
+  const dlsd::Segments truth{{10.5, 10.5, 150.5, 10.5},  {20.5, 30.5, 60.5, 30.5},
+                             {15.5, 50.5, 15.5, 110.5},  {40.5, 60.5, 40.5, 80.5},
+                             {70.5, 50.5, 140.5, 100.5}, {100.5, 20.5, 125.5, 20.5},
+                             {60.5, 105.5, 150.5, 105.5}};
+  dlsd::gt::RasterOptions ro;
+  ro.max_dist = 5;
+  const auto f = dlsd::gt::rasterize(truth, w, h, ro);
+  dlsd::Image<std::uint8_t> img(w, h, 40);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (f.df(x, y) < 1.0f) img(x, y) = 210;
+  auto run = [&](double min_length, int max_lines) {
+    dlsd::DetectorOptions o;
+    o.weights = tiny_weights();
+    o.device = "cpu";
+    o.min_length = min_length;
+    o.max_lines = max_lines;
+    dlsd::Detector d(o);
+    dlsd::DetectResult r;
+    r.width = w;
+    r.height = h;
+    r.fields = {f.df, f.af};
+    d.lines(img.view(), r);
+    return r;
+  };
+  const auto all = run(0, 0);
+  ASSERT_GE(all.lines.size(), 6u);
+  auto same = [](const dlsd::Segment& a, const dlsd::Segment& b) {
+    return a.x1 == b.x1 && a.y1 == b.y1 && a.x2 == b.x2 && a.y2 == b.y2;
+  };
+  const auto longer = run(45, 0);
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < all.lines.size(); ++i) {
+    if (all.lines[i].length() < 45) continue;
+    ASSERT_LT(k, longer.lines.size());
+    EXPECT_TRUE(same(all.lines[i], longer.lines[k])) << i;
+    EXPECT_EQ(all.scores[i], longer.scores[k]);
+    ++k;
+  }
+  EXPECT_EQ(k, longer.lines.size());
+  EXPECT_LT(longer.lines.size(), all.lines.size());  // some are shorter than 45 px
+  const auto best = run(0, 3);
+  ASSERT_EQ(best.lines.size(), 3u);
+  std::vector<double> sorted = all.scores;
+  std::sort(sorted.begin(), sorted.end(), std::greater<>());
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_GE(best.scores[i], sorted[2]);
+  std::size_t j = 0;  // the three keep the full run's order
+  for (std::size_t i = 0; i < all.lines.size() && j < 3; ++i)
+    if (same(all.lines[i], best.lines[j])) ++j;
+  EXPECT_EQ(j, 3u);
 }
