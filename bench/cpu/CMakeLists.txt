@@ -7,3 +7,10 @@ if(TARGET dlsd_cpu AND TARGET dlsd_net)
     DLSD_BENCH_TORCH_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/torch_bench.py")
   dlsd_enable_warnings(bench_cpu)
 endif()
+
+# bench_cpu_conv: every 3x3 convolution of the UNet alone, per Winograd variant (same run).
+if(TARGET dlsd_cpu)
+  add_executable(bench_cpu_conv bench_conv.cpp)
+  target_link_libraries(bench_cpu_conv PRIVATE dlsd_cpu)
+  dlsd_enable_warnings(bench_cpu_conv)
+endif()

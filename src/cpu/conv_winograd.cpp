@@ -57,6 +57,13 @@ struct Plan {
   std::size_t tiles;
 };
 
+// Floats per Winograd-domain matrix t in the V / M / D buffers: rows x ld plus one cache line,
+// so that the 36 stores (loads) of one tile's transform do not all fall into the same L1 set
+// (rows x ld x 4 bytes is a multiple of 4 KB for 32 or 64 channels: 12-way set conflicts).
+inline std::size_t tstride(int rows, int ld) {
+  return std::size_t(rows) * std::size_t(ld) + 16;
+}
+
 // Lane data of one vector of tiles: input offsets, output offsets, validity.
 struct Lanes {
   __m512i oy, ox;
@@ -137,6 +144,11 @@ __attribute__((target("avx512f"))) void input_transform(const Plan& P, const flo
           continue;
         }
         const float* p = base + std::ptrdiff_t(yy) * P.w + L.ox0 - 1;
+        // The next chunk (32 tiles = 128 pixels to the right) reads the same rows of every
+        // channel: hundreds of streams, more than the hardware prefetcher follows (measured:
+        // the loads here were the hot spot, missing to memory).
+        for (int k = 0; k < 5; ++k)
+          _mm_prefetch(reinterpret_cast<const char*>(p + 128 + 16 * k), _MM_HINT_T1);
         __m512 o[4];
         deinterleave4(p, first, d[i]);
         deinterleave4(p + 4, 0xFFFF, o, 0xFFFF, 0xFFFF, last);
@@ -159,7 +171,8 @@ __attribute__((target("avx512f"))) void input_transform(const Plan& P, const flo
       __m512 o[6];
       bt6(tmp[i], o);
       for (int j = 0; j < 6; ++j)
-        _mm512_store_ps(V + ((std::size_t(i * 6 + j) * P.cin + ci) * std::size_t(ld) + 16 * std::size_t(g)),
+        _mm512_store_ps(V + std::size_t(i * 6 + j) * tstride(P.cin, ld) + std::size_t(ci) * std::size_t(ld) +
+                            16 * std::size_t(g),
                         o[j]);
     }
   }
@@ -173,7 +186,7 @@ __attribute__((target("avx512f"))) void products(const Plan& P, const float* U, 
 #pragma GCC unroll 12
       for (int c = 0; c < kCB; ++c)
         for (int v = 0; v < kNV; ++v) acc[c][v] = _mm512_setzero_ps();
-      const float* vt = V + std::size_t(t) * P.cin * kTC;
+      const float* vt = V + std::size_t(t) * tstride(P.cin, kTC);
       const float* ut = U + (std::size_t(t) * P.ncob + cb) * P.cin * kCB;
       for (int ci = 0; ci < P.cin; ++ci) {
         const __m512 v0 = _mm512_load_ps(vt + std::size_t(ci) * kTC);
@@ -188,7 +201,7 @@ __attribute__((target("avx512f"))) void products(const Plan& P, const float* U, 
       }
 #pragma GCC unroll 12
       for (int c = 0; c < kCB; ++c) {
-        float* m = M + (std::size_t(t) * coutp + std::size_t(cb * kCB + c)) * kTC;
+        float* m = M + std::size_t(t) * tstride(coutp, kTC) + std::size_t(cb * kCB + c) * kTC;
         _mm512_store_ps(m, acc[c][0]);
         _mm512_store_ps(m + 16, acc[c][1]);
       }
@@ -211,7 +224,8 @@ __attribute__((target("avx512f"))) void output_transform(const Plan& P, const fl
     for (int j = 0; j < 6; ++j) {
       __m512 col[6];
       for (int i = 0; i < 6; ++i)
-        col[i] = _mm512_load_ps(M + (std::size_t(i * 6 + j) * coutp + std::size_t(co)) * kTC + 16 * g);
+        col[i] = _mm512_load_ps(M + std::size_t(i * 6 + j) * tstride(coutp, kTC) + std::size_t(co) * kTC +
+                                std::size_t(16 * g));
       __m512 o[4];
       at6(col, o);
       for (int i = 0; i < 4; ++i) tmp[i][j] = o[i];
@@ -238,6 +252,10 @@ __attribute__((target("avx512f"))) void output_transform(const Plan& P, const fl
         const __m512 v0 = _mm512_shuffle_f32x4(u0, u1, 0x44), v1 = _mm512_shuffle_f32x4(u2, u3, 0x44);
         const __m512 v2 = _mm512_shuffle_f32x4(u0, u1, 0xEE), v3 = _mm512_shuffle_f32x4(u2, u3, 0xEE);
         float* row = yc + std::size_t(L.oy0 + i) * std::size_t(P.w) + std::size_t(L.ox0);
+        // Owned lines for the next chunk's stores (128 pixels on): the stores to cout x 4 rows
+        // stalled on their read-for-ownership misses.
+        for (int k = 0; k < 4; ++k)
+          _mm_prefetch(reinterpret_cast<const char*>(row + 128 + 16 * k), _MM_HINT_ET0);
         _mm512_storeu_ps(row, _mm512_shuffle_f32x4(v0, v1, 0x88));
         _mm512_storeu_ps(row + 16, _mm512_shuffle_f32x4(v0, v1, 0xDD));
         _mm512_storeu_ps(row + 32, _mm512_shuffle_f32x4(v2, v3, 0x88));
@@ -310,7 +328,7 @@ void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bia
   transform_weights(P, w, ws.wpk, ws.threads);
   const std::size_t hw = xs.plane();
   const std::size_t chunks = (P.tiles + kTC - 1) / kTC;
-  const std::size_t vsize = std::size_t(36) * P.cin * kTC, msize = std::size_t(36) * P.ncob * kCB * kTC;
+  const std::size_t vsize = 36 * tstride(P.cin, kTC), msize = 36 * tstride(P.ncob * kCB, kTC);
   if (ws.col.size() < std::size_t(ws.threads)) ws.col.resize(std::size_t(ws.threads));
   if (ws.dw_part.size() < std::size_t(ws.threads)) ws.dw_part.resize(std::size_t(ws.threads));
   for (int t = 0; t < ws.threads; ++t) {
@@ -392,9 +410,9 @@ __attribute__((target("avx512f"))) void grad_transform(const Plan& P, const floa
       __m512 o[6];
       a6(tmp[i], o);
       for (int j = 0; j < 6; ++j)
-        _mm512_store_ps(
-            D + ((std::size_t(i * 6 + j) * P.cout + std::size_t(co)) * std::size_t(ld) + 16 * std::size_t(g)),
-            o[j]);
+        _mm512_store_ps(D + std::size_t(i * 6 + j) * tstride(P.cout, ld) + std::size_t(co) * std::size_t(ld) +
+                            16 * std::size_t(g),
+                        o[j]);
     }
   }
 }
@@ -419,7 +437,7 @@ void conv3x3_winograd_dweight(const float* x, Shape xs, int cout, const float* d
   P.tiles = std::size_t(P.ty) * P.tx;
   const std::size_t hw = xs.plane();
   const std::size_t chunks = (P.tiles + kDwChunk - 1) / kDwChunk;
-  const std::size_t vsize = std::size_t(36) * P.cin * kDwChunk, dsize = std::size_t(36) * P.cout * kDwChunk;
+  const std::size_t vsize = 36 * tstride(P.cin, kDwChunk), dsize = 36 * tstride(P.cout, kDwChunk);
   const std::size_t usize = std::size_t(36) * P.cout * P.cin;
   const int nt = std::max(1, ws.threads);
   ws.col.resize(std::max(ws.col.size(), std::size_t(2 * nt)));
@@ -447,8 +465,8 @@ void conv3x3_winograd_dweight(const float* x, Shape xs, int cout, const float* d
         // dU_t[co][ci] += sum over the chunk's tiles of D_t[co][tile] * V_t[ci][tile].
         for (int tt = 0; tt < 36; ++tt)
           cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, P.cout, P.cin, k, 1.f,
-                      D + std::size_t(tt) * P.cout * kDwChunk, kDwChunk,
-                      V + std::size_t(tt) * P.cin * kDwChunk, kDwChunk, 1.f,
+                      D + std::size_t(tt) * tstride(P.cout, kDwChunk), kDwChunk,
+                      V + std::size_t(tt) * tstride(P.cin, kDwChunk), kDwChunk, 1.f,
                       dU + std::size_t(tt) * P.cout * P.cin, P.cin);
       }
     });

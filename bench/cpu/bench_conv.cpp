@@ -1,0 +1,135 @@
+// bench_cpu_conv: each 3x3 convolution of the UNet (issue 5), timed alone, for every Winograd
+// variant the engine has (selected with DLSD_CPU_WINOGRAD, read by conv_winograd.cpp), measured in
+// the same run so the ratios are comparable on a shared machine. Prints per layer the best wall
+// time and CPU time of `repeats` runs and the effective GFLOP/s (2 * 9 * cin * cout * H * W).
+//
+// Usage: bench_cpu_conv [--width full|tiny] [--size 512] [--batch 1] [--repeats 5] [--threads 2]
+//                       [--variants 4,auto] [--layers block1.b,head.b]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "dlsd/cpu/kernels.hpp"
+
+namespace {
+
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string t; std::getline(ss, t, ',');) out.push_back(t);
+  return out;
+}
+
+struct Layer {
+  const char* name;
+  int cin, cout, div;  // div: input size / layer size
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string width = "full";
+  int size = 512, batch = 1, reps = 5, threads = 2;
+  std::vector<std::string> variants{"4", "auto"}, only;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
+    if (a == "--width")
+      width = next();
+    else if (a == "--size")
+      size = std::stoi(next());
+    else if (a == "--batch")
+      batch = std::stoi(next());
+    else if (a == "--repeats")
+      reps = std::max(1, std::stoi(next()));
+    else if (a == "--threads")
+      threads = std::stoi(next());
+    else if (a == "--variants")
+      variants = split(next());
+    else if (a == "--layers")
+      only = split(next());
+    else {
+      std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      return 1;
+    }
+  }
+  const int s = width == "tiny" ? 32 : 64;  // facts 1.2: widths s, 2s, 4s, 8s; heads 64 wide
+  const std::vector<Layer> layers = {{"block1.a", 1, s, 1},
+                                     {"block1.b", s, s, 1},
+                                     {"block2.a", s, 2 * s, 2},
+                                     {"block2.b", 2 * s, 2 * s, 2},
+                                     {"block3.a", 2 * s, 4 * s, 4},
+                                     {"block3.b", 4 * s, 4 * s, 4},
+                                     {"block4.a", 4 * s, 8 * s, 8},
+                                     {"block4.b", 8 * s, 8 * s, 8},
+                                     {"deblock4.a", 8 * s, 4 * s, 8},
+                                     {"deblock4.b", 4 * s, 4 * s, 8},
+                                     {"deblock3.a", 8 * s, 4 * s, 4},
+                                     {"deblock3.b", 4 * s, 2 * s, 4},
+                                     {"deblock2.a", 4 * s, 2 * s, 2},
+                                     {"deblock2.b", 2 * s, s, 2},
+                                     {"deblock1.a", 2 * s, s, 1},
+                                     {"deblock1.b", s, s, 1},
+                                     {"head.a", s, 64, 1},
+                                     {"head.b", 64, 64, 1}};
+  std::printf("%-11s %5s %5s %5s", "layer", "cin", "cout", "size");
+  for (const auto& v : variants)
+    std::printf(" | %-7s %8s %8s %7s", ("wino=" + v).c_str(), "ms", "cpu_ms", "GFLOP/s");
+  std::printf("\n");
+  std::vector<double> total(variants.size(), 0.0), total_cpu(variants.size(), 0.0);
+  for (const Layer& L : layers) {
+    if (!only.empty() && std::find(only.begin(), only.end(), std::string(L.name)) == only.end()) continue;
+    const int hw = size / L.div;
+    const dlsd::cpu::Shape xs{batch, L.cin, hw, hw};
+    std::mt19937 g(7);
+    std::uniform_real_distribution<float> u(-1.f, 1.f);
+    std::vector<float> x(xs.numel()), w(std::size_t(L.cout) * L.cin * 9), b(std::size_t(L.cout)),
+        sc(std::size_t(L.cout), 0.9f), sh(std::size_t(L.cout), 0.1f);
+    for (auto& v : x) v = u(g);
+    for (auto& v : w) v = u(g) * 0.1f;
+    for (auto& v : b) v = u(g);
+    std::vector<float> y(std::size_t(batch) * L.cout * xs.plane());
+    const double flop = 18.0 * L.cin * L.cout * double(xs.plane()) * batch;
+    const int mult = L.name[0] == 'h' ? 2 : 1;  // two heads
+    std::printf("%-11s %5d %5d %5d", L.name, L.cin, L.cout, hw);
+    for (std::size_t v = 0; v < variants.size(); ++v) {
+      setenv("DLSD_CPU_WINOGRAD", variants[v].c_str(), 1);
+      dlsd::cpu::Workspace ws;
+      ws.threads = threads;
+      double best = 1e30, best_cpu = 1e30;
+      for (int r = 0; r < reps + 1; ++r) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const double c0 = cpu_seconds();
+        dlsd::cpu::conv3x3_forward(x.data(), xs, w.data(), b.data(), L.cout, y.data(), ws,
+                                   {true, sc.data(), sh.data()});
+        const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (r > 0) {
+          best = std::min(best, t);
+          best_cpu = std::min(best_cpu, cpu_seconds() - c0);
+        }
+      }
+      total[v] += best * mult;
+      total_cpu[v] += best_cpu * mult;
+      std::printf(" | %-7s %8.2f %8.2f %7.1f", "", best * 1e3, best_cpu * 1e3, flop / best * 1e-9);
+    }
+    std::printf("\n");
+    std::fflush(stdout);
+  }
+  std::printf("%-11s %17s", "total", "");
+  for (std::size_t v = 0; v < variants.size(); ++v)
+    std::printf(" | %-7s %8.1f %8.1f %7s", "", total[v] * 1e3, total_cpu[v] * 1e3, "");
+  std::printf("\n");
+  return 0;
+}
