@@ -3,8 +3,12 @@
 // architecture and size) measured in the same run. --layers prints every conv dispatch's GPU
 // time and GFLOP/s (timestamps).
 //   bench_vknet [--sizes 512x512,640x480] [--widths full,tiny] [--repeats 2] [--device SEL]
-//               [--torch] [--layers] [--memory]
+//               [--torch] [--layers] [--memory] [--conv-variant N]
+//   --conv-variant N runs every conv layer with shader variant N (default: chosen per layer).
 //   --memory prints the planned device memory per size instead of running.
+//   --conv CIN:COUT:WxH,... times single 3x3 conv layers instead (GPU timestamps, best of
+//   --repeats, every shader variant of --variants 0,1,.. interleaved in each repeat so they
+//   share the machine's load; run with LP_NUM_THREADS=1 on a busy machine).
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -20,6 +24,7 @@
 #include "dlsd/error.hpp"
 #include "dlsd/net/architecture.hpp"
 #include "dlsd/vknet/backend.hpp"
+#include "dlsd/vknet/layers.hpp"
 
 namespace {
 
@@ -52,11 +57,60 @@ double torch_seconds(const std::string& widths, int w, int h, int reps) {
   return s;
 }
 
+net::Tensor random_tensor(std::vector<int64_t> shape, std::mt19937& rng) {
+  net::Tensor t{"t", std::move(shape), {}};
+  t.data.resize(static_cast<size_t>(t.numel()));
+  std::uniform_real_distribution<float> u(-1, 1);
+  for (auto& v : t.data) v = u(rng);
+  return t;
+}
+
+int run_convs(const std::vector<std::string>& shapes, std::vector<int> variants, int repeats,
+              const std::string& device) {
+  rt::ContextOptions co;
+  co.device = device;
+  rt::Context ctx(co);
+  vknet::LayerRunner runner(ctx);
+  if (variants.empty())
+    for (int v = 0; v < vknet::LayerRunner::conv_variants(); ++v) variants.push_back(v);
+  std::printf("%-22s", "conv (cin:cout:WxH)");
+  for (int v : variants) std::printf(" %14s", vknet::LayerRunner::conv_variant_name(v));
+  std::printf("   (GFLOP/s from GPU timestamps, best of %d; ratio to the first)\n", repeats);
+  std::mt19937 rng(1);
+  for (const auto& s : shapes) {
+    int cin = 0, cout = 0, w = 0, h = 0;
+    if (std::sscanf(s.c_str(), "%d:%d:%dx%d", &cin, &cout, &w, &h) != 4 || cin < 1 || cout < 1 || w < 1 ||
+        h < 1)
+      fail(ErrorKind::Usage, "--conv: bad shape '" + s + "' (want CIN:COUT:WxH)");
+    net::ref::NCHW x(1, cin, h, w);
+    std::uniform_real_distribution<float> u(-1, 1);
+    for (auto& v : x.data) v = u(rng);
+    const net::Tensor wt = random_tensor({cout, cin, 3, 3}, rng), b = random_tensor({cout}, rng);
+    std::vector<double> best(variants.size(), 1e30);
+    for (int r = 0; r < repeats; ++r)
+      for (size_t i = 0; i < variants.size(); ++i) {
+        runner.set_conv_variant(variants[i]);
+        runner.conv3x3(x, wt, b, nullptr);
+        best[i] = std::min(best[i], runner.last_ms());
+      }
+    const double flop = 2.0 * 9.0 * cin * cout * w * h;
+    std::printf("%-22s", s.c_str());
+    for (size_t i = 0; i < variants.size(); ++i)
+      std::printf(" %7.1f (%4.2fx)", flop / (best[i] * 1e-3) * 1e-9, best[0] / best[i]);
+    std::printf("\n");
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
 int run(int argc, char** argv) {
   std::vector<std::string> sizes = {"512x512", "640x480"}, widths = {"full", "tiny"};
   int repeats = 2;
   std::string device;
   bool torch = false, layers = false, memory_only = false;
+  std::vector<std::string> convs;
+  std::vector<int> variants;
+  int conv_variant = -1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -77,9 +131,16 @@ int run(int argc, char** argv) {
       layers = true;
     else if (a == "--memory")
       memory_only = true;
+    else if (a == "--conv-variant")
+      conv_variant = std::atoi(next().c_str());
+    else if (a == "--conv")
+      convs = split(next());
+    else if (a == "--variants")
+      for (const auto& v : split(next())) variants.push_back(std::atoi(v.c_str()));
     else
       fail(ErrorKind::Usage, "unknown option " + a);
   }
+  if (!convs.empty()) return run_convs(convs, variants, repeats, device);
   if (memory_only) {
     // Planned device memory only (no device needed): activations after reuse, without reuse,
     // packed weights, input/output buffers.
@@ -104,7 +165,10 @@ int run(int argc, char** argv) {
   for (const auto& wname : widths) {
     const net::NetConfig cfg = wname == "tiny" ? net::NetConfig::tiny() : net::NetConfig::full();
     const net::Weights wts = net::random_weights(cfg, 1);
-    auto be = vknet::make_vulkan_backend(wts, device, false);
+    vknet::VulkanOptions vo;
+    vo.device = device;
+    vo.conv_variant = conv_variant;
+    auto be = vknet::make_vulkan_backend(wts, vo);
     for (const auto& sz : sizes) {
       int w = 0, h = 0;
       if (std::sscanf(sz.c_str(), "%dx%d", &w, &h) != 2) fail(ErrorKind::Usage, "bad size " + sz);

@@ -1,6 +1,7 @@
 #include "dlsd/vknet/layers.hpp"
 
 #include <optional>
+#include <string>
 
 #include "dlsd/error.hpp"
 #include "ops.hpp"
@@ -18,6 +19,13 @@ uint64_t align_up(uint64_t v) {
 struct LayerRunner::Impl {
   rt::Context ctx;
   Kernels kernels;
+  ConvVariant variant = ConvVariant::Auto;
+  double last_ms = 0;
+  void timed(rt::CommandList& cl) {
+    cl.run();
+    last_ms = 0;
+    for (const auto& t : cl.timings()) last_ms += t.ms;
+  }
   explicit Impl(const rt::Context& c) : ctx(c.core()), kernels(c) {}
 
   // A fresh NaN-filled arena with one slot per tensor size in `bytes`.
@@ -46,6 +54,21 @@ struct LayerRunner::Impl {
 LayerRunner::LayerRunner(const rt::Context& ctx) : impl_(std::make_unique<Impl>(ctx)) {}
 LayerRunner::~LayerRunner() = default;
 
+void LayerRunner::set_conv_variant(int variant) {
+  if (variant < -1 || variant >= kConvVariants)
+    fail(ErrorKind::Usage, "LayerRunner::set_conv_variant: no variant " + std::to_string(variant));
+  impl_->variant = static_cast<ConvVariant>(variant);
+}
+int LayerRunner::conv_variants() {
+  return kConvVariants;
+}
+const char* LayerRunner::conv_variant_name(int variant) {
+  return vknet::conv_variant_name(static_cast<ConvVariant>(variant));
+}
+double LayerRunner::last_ms() const {
+  return impl_->last_ms;
+}
+
 net::ref::NCHW LayerRunner::conv3x3(const net::ref::NCHW& x, const net::Tensor& weight,
                                     const net::Tensor& bias, const BnParams* bn) {
   if (x.n != 1 || weight.shape.size() != 4 || weight.shape[1] != x.c)
@@ -65,8 +88,8 @@ net::ref::NCHW LayerRunner::conv3x3(const net::ref::NCHW& x, const net::Tensor& 
   const DevTensor in = make_tensor(I.ctx, *a.buf, a.offsets[0], cin4, x.w, x.h);
   const DevTensor out = make_tensor(I.ctx, *a.buf, a.offsets[1], cout4, x.w, x.h);
   rt::CommandList cl(I.ctx);
-  record_conv(cl, I.kernels, in, out, {&wv, &ev, cin4, cout4, bn != nullptr}, "conv3x3");
-  cl.run();
+  record_conv(cl, I.kernels, in, out, {&wv, &ev, cin4, cout4, bn != nullptr, I.variant}, "conv3x3");
+  I.timed(cl);
   return unpack_activation(I.download(*a.buf, a.offsets[1], tensor_bytes(cout4, x.w, x.h)), cout, x.w, x.h);
 }
 
@@ -79,7 +102,7 @@ net::ref::NCHW LayerRunner::avgpool2(const net::ref::NCHW& x) {
   const DevTensor out = make_tensor(I.ctx, *a.buf, a.offsets[1], c4, wo, ho);
   rt::CommandList cl(I.ctx);
   record_pool(cl, I.kernels, in, out, "avgpool2");
-  cl.run();
+  I.timed(cl);
   return unpack_activation(I.download(*a.buf, a.offsets[1], tensor_bytes(c4, wo, ho)), x.c, wo, ho);
 }
 
@@ -95,7 +118,7 @@ net::ref::NCHW LayerRunner::upsample_concat(const net::ref::NCHW& dec, const net
   const DevTensor out = make_tensor(I.ctx, *a.buf, a.offsets[2], c4d + c4s, skip.w, skip.h);
   rt::CommandList cl(I.ctx);
   record_upcat(cl, I.kernels, d, s, out, "upcat");
-  cl.run();
+  I.timed(cl);
   // Unpack through the concat map: packed channel of each PyTorch channel.
   const auto texels = I.download(*a.buf, a.offsets[2], tensor_bytes(c4d + c4s, skip.w, skip.h));
   const auto all = unpack_activation(texels, (c4d + c4s) * 4, skip.w, skip.h);
@@ -126,7 +149,7 @@ std::pair<Image<float>, Image<float>> LayerRunner::heads(const net::ref::NCHW& d
   const DevTensor af = make_tensor(I.ctx, *a.buf, a.offsets[1], c4, w, h);
   rt::CommandList cl(I.ctx);
   record_heads(cl, I.kernels, d, af, wv, out, r);
-  cl.run();
+  I.timed(cl);
   Image<float> dfi(w, h), afi(w, h);
   const size_t n = static_cast<size_t>(w) * h;
   out.download(std::span<float>(dfi.data(), n), 0);

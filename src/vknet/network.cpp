@@ -142,8 +142,11 @@ struct SizedPass {
 
 class VulkanBackend final : public net::Backend {
  public:
-  VulkanBackend(const net::Weights& w, const VulkanOptions& o) : config_(w.config) {
+  VulkanBackend(const net::Weights& w, const VulkanOptions& o)
+      : config_(w.config), conv_variant_(static_cast<ConvVariant>(o.conv_variant)) {
     net::validate_weights(w, "vulkan backend");
+    if (o.conv_variant < -1 || o.conv_variant >= kConvVariants)
+      fail(ErrorKind::Usage, "VulkanOptions::conv_variant: no variant " + std::to_string(o.conv_variant));
     rt::ContextOptions co;
     co.device = o.device;
     co.validation = o.validation;
@@ -241,8 +244,12 @@ class VulkanBackend final : public net::Backend {
           break;
         case StepKind::Conv: {
           const auto ci = static_cast<size_t>(s.conv);
-          const ConvParams cp{&weights_.view(wseg_[ci]), &weights_.view(eseg_[ci]), convs_[ci].cin4,
-                              convs_[ci].cout4, true};
+          const ConvParams cp{&weights_.view(wseg_[ci]),
+                              &weights_.view(eseg_[ci]),
+                              convs_[ci].cin4,
+                              convs_[ci].cout4,
+                              true,
+                              conv_variant_};
           record_conv(*p->cl, k, T(s.in[0]), T(s.out), cp, s.label);
           break;
         }
@@ -261,6 +268,7 @@ class VulkanBackend final : public net::Backend {
   }
 
   net::NetConfig config_;
+  ConvVariant conv_variant_;
   std::string name_;
   // Declaration order: the context first, so everything below is released before it.
   std::optional<rt::Context> ctx_;

@@ -31,10 +31,35 @@ std::array<uint32_t, 3> linear_groups(const rt::Kernel& k, int n) {
 }
 }  // namespace
 
+const char* conv_variant_name(ConvVariant v) {
+  switch (v) {
+    case ConvVariant::Row8:
+      return "conv3x3";
+    case ConvVariant::Flat8x1:
+      return "conv3x3_r1";
+    case ConvVariant::Flat8x2:
+      return "conv3x3_r2";
+    case ConvVariant::Auto:
+      break;
+  }
+  return "auto";
+}
+
+ConvVariant choose_conv(int /*cin4*/, int /*cout4*/, int /*w*/, int /*h*/) {
+  return ConvVariant::Flat8x1;
+}
+
 Kernels::Kernels(const rt::Context& ctx)
     : conv_lanes(ctx.info().is_cpu() ? std::max<uint32_t>(ctx.info().subgroup_size, 1) : 64) {
-  conv = rt::Kernel(ctx, shaders::conv3x3(),
-                    {"conv3x3", {kTex, kTex, kTex, kImg}, sizeof(ConvPush), {conv_lanes, 1, 1}, {}});
+  const std::span<const uint32_t> code[kConvVariants] = {shaders::conv3x3(), shaders::conv3x3_r1(),
+                                                         shaders::conv3x3_r2()};
+  for (int v = 0; v < kConvVariants; ++v)
+    conv[v] = rt::Kernel(ctx, code[v],
+                         {conv_variant_name(static_cast<ConvVariant>(v)),
+                          {kTex, kTex, kTex, kImg},
+                          sizeof(ConvPush),
+                          {conv_lanes, 1, 1},
+                          {}});
   pool =
       rt::Kernel(ctx, shaders::avgpool2(), {"avgpool2", {kTex, kImg}, sizeof(PoolPush), {kLinear, 1, 1}, {}});
   upcat = rt::Kernel(ctx, shaders::upcat(),
@@ -62,12 +87,28 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
                  const ConvParams& p, const std::string& label) {
   if (in.w != out.w || in.h != out.h || in.c4 != p.cin4 || out.c4 != p.cout4)
     fail(ErrorKind::Internal, "record_conv " + label + ": tensor shapes do not match the layer");
-  const ConvPush push{in.w, in.h, p.cin4, p.cout4, kSlackTexels, kSlackTexels, p.relu_bn ? 1 : 0};
-  const uint32_t lanes_x = u((in.w + 2 + kConvPixels - 1) / kConvPixels);
-  const std::array<uint32_t, 3> groups{(lanes_x + k.conv_lanes - 1) / k.conv_lanes, u(in.h + 2),
-                                       u((p.cout4 + 1) / 2)};
-  cl.dispatch(k.conv, {Arg::in(in.read), Arg::in(*p.weights), Arg::in(*p.epilogue), Arg::out(out.write)},
-              push, groups, label);
+  const uint32_t cblocks = u((p.cout4 + 1) / 2);
+  // Workgroup order of conv3x3_rows.glsl: 1 = every pixel block of one channel block before
+  // the next (measured on lavapipe: tiles of up to 64 channel blocks were no faster for r1).
+  const int tile = 1;
+  const ConvPush push{in.w, in.h, p.cin4, p.cout4, kSlackTexels, kSlackTexels, p.relu_bn ? 1 : 0, tile};
+  const ConvVariant v = p.variant == ConvVariant::Auto ? choose_conv(p.cin4, p.cout4, in.w, in.h) : p.variant;
+  std::array<uint32_t, 3> groups{};
+  if (v == ConvVariant::Row8) {
+    const uint32_t lanes_x = u((in.w + 2 + kConvPixels - 1) / kConvPixels);
+    groups = {(lanes_x + k.conv_lanes - 1) / k.conv_lanes, u(in.h + 2), cblocks};
+  } else {
+    // Lanes over the interior 8-pixel blocks x row groups, flattened (linear_index()).
+    const int rows = v == ConvVariant::Flat8x2 ? 2 : 1;
+    const int lanes = (in.w + kConvPixels - 1) / kConvPixels * ((in.h + rows - 1) / rows);
+    // Whole workgroups per channel block (the shader's tile order counts in workgroups).
+    const int lsx = static_cast<int>(k.conv_lanes);
+    groups =
+        linear_groups(k.conv[static_cast<int>(v)], (lanes + lsx - 1) / lsx * lsx * static_cast<int>(cblocks));
+  }
+  cl.dispatch(k.conv[static_cast<int>(v)],
+              {Arg::in(in.read), Arg::in(*p.weights), Arg::in(*p.epilogue), Arg::out(out.write)}, push,
+              groups, label);
 }
 
 void record_pool(rt::CommandList& cl, const Kernels& k, const DevTensor& in, const DevTensor& out,

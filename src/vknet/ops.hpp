@@ -11,8 +11,9 @@ namespace dlsd::vknet {
 
 struct ConvPush {
   int32_t w, h, cin4, cout4, in_base, out_base, relu_bn;
+  int32_t cb_tile;  // conv3x3_rows.glsl only
 };
-static_assert(sizeof(ConvPush) == 28, "mirrors conv3x3.comp");
+static_assert(sizeof(ConvPush) == 32, "mirrors conv3x3.comp and conv3x3_rows.glsl");
 struct PoolPush {
   int32_t wi, hi, wo, ho, c4, in_base, out_base;
 };
@@ -31,13 +32,25 @@ struct HeadsPush {
 };
 static_assert(sizeof(HeadsPush) == 24, "mirrors heads_out.comp");
 
-// The five pipelines. Convolutions use one subgroup-sized workgroup on CPU implementations
+// The 3x3 conv shaders (all with the same bindings, push block and weight layout):
+//   Row8     conv3x3.comp: a lane = 8 padded pixels of one row (border included) x 8 output
+//            channels, one workgroup row per image row (the first version, kept to compare).
+//   Flat8x1  conv3x3_r1.comp: 8 interior pixels x 8 channels, lanes flattened over the blocks.
+//   Flat8x2  conv3x3_r2.comp: 8 interior pixels x 2 rows x 8 channels, flattened.
+enum class ConvVariant { Auto = -1, Row8 = 0, Flat8x1 = 1, Flat8x2 = 2 };
+inline constexpr int kConvVariants = 3;
+const char* conv_variant_name(ConvVariant v);
+
+// The pipelines. Convolutions use one subgroup-sized workgroup on CPU implementations
 // (lavapipe: 8 lanes = one AVX2 vector, issue 4's measured recipe) and 64 lanes elsewhere.
 struct Kernels {
   explicit Kernels(const rt::Context& ctx);
-  rt::Kernel conv, pool, upcat, input, heads;
+  rt::Kernel conv[kConvVariants], pool, upcat, input, heads;
   uint32_t conv_lanes = 8;
 };
+
+// The variant a conv of this shape runs with (chosen by measurement, docs/vknet.md).
+ConvVariant choose_conv(int cin4, int cout4, int w, int h);
 
 // An activation tensor inside the arena: texel views for reading and writing.
 struct DevTensor {
@@ -51,6 +64,7 @@ struct ConvParams {
   const rt::TexelView* epilogue = nullptr;
   int cin4 = 0, cout4 = 0;
   bool relu_bn = true;
+  ConvVariant variant = ConvVariant::Auto;
 };
 
 void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, const DevTensor& out,

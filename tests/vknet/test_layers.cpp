@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 #include <sstream>
+#include <tuple>
 
 #include "../runtime/vk_test.hpp"
 #include "dlsd/net/reference.hpp"
@@ -58,10 +59,13 @@ std::ostream& operator<<(std::ostream& o, const ConvCase& c) {
   return o << "cin=" << c.cin << " cout=" << c.cout << " h=" << c.h << " w=" << c.w << " bn=" << c.bn;
 }
 
-class ConvTest : public LayerTest, public ::testing::WithParamInterface<ConvCase> {};
+// Every conv shader variant (src/vknet/ops.hpp ConvVariant; -1 = the network's choice).
+class ConvTest : public LayerTest, public ::testing::WithParamInterface<std::tuple<ConvCase, int>> {};
 
 TEST_P(ConvTest, MatchesReference) {
-  const ConvCase c = GetParam();
+  const ConvCase c = std::get<0>(GetParam());
+  const int variant = std::get<1>(GetParam());
+  run.set_conv_variant(variant);
   const NCHW x = random_nchw(c.cin, c.h, c.w, rng);
   const net::Tensor wt = random_tensor({c.cout, c.cin, 3, 3}, rng), b = random_tensor({c.cout}, rng);
   const net::Tensor g = random_tensor({c.cout}, rng, 0.5f, 1.5f), be = random_tensor({c.cout}, rng),
@@ -73,18 +77,28 @@ TEST_P(ConvTest, MatchesReference) {
     net::ref::batchnorm_inplace(want, g, be, mu, var);
   }
   const NCHW got = run.conv3x3(x, wt, b, c.bn ? &bn : nullptr);
-  EXPECT_LT(max_rel(got.data, want.data), 2e-5) << c;
+  EXPECT_LT(max_rel(got.data, want.data), 2e-5)
+      << c << " variant=" << variant << " (" << vknet::LayerRunner::conv_variant_name(variant) << ")";
 }
 
-INSTANTIATE_TEST_SUITE_P(Shapes, ConvTest,
-                         ::testing::Values(ConvCase{1, 8, 9, 7, true}, ConvCase{1, 4, 1, 1, true},
-                                           ConvCase{3, 5, 2, 3, false}, ConvCase{4, 4, 8, 8, true},
-                                           ConvCase{5, 12, 13, 6, true}, ConvCase{16, 16, 3, 17, true},
-                                           ConvCase{7, 9, 11, 33, false}, ConvCase{12, 20, 10, 10, true},
-                                           ConvCase{32, 24, 5, 31, true}, ConvCase{64, 64, 6, 5, true},
-                                           // photo-sized planes (> 2^20 texels per tensor)
-                                           ConvCase{1, 32, 330, 440, true}, ConvCase{32, 32, 330, 440, true},
-                                           ConvCase{40, 32, 330, 440, true}));
+// Small shapes cover every variant: odd sizes (1..41, widths not multiples of 8, odd heights for
+// the 2-row shader), channel counts that are not multiples of 4 or 8.
+INSTANTIATE_TEST_SUITE_P(
+    Shapes, ConvTest,
+    ::testing::Combine(::testing::Values(ConvCase{1, 8, 9, 7, true}, ConvCase{1, 4, 1, 1, true},
+                                         ConvCase{3, 5, 2, 3, false}, ConvCase{4, 4, 8, 8, true},
+                                         ConvCase{5, 12, 13, 6, true}, ConvCase{16, 16, 3, 17, true},
+                                         ConvCase{7, 9, 11, 33, false}, ConvCase{12, 20, 10, 10, true},
+                                         ConvCase{32, 24, 5, 31, true}, ConvCase{64, 64, 6, 5, true},
+                                         ConvCase{9, 13, 1, 16, true}, ConvCase{6, 3, 17, 8, true},
+                                         ConvCase{20, 36, 16, 41, true}),
+                       ::testing::Range(-1, vknet::LayerRunner::conv_variants())));
+// Photo-sized planes (> 2^20 texels per tensor: the 2D grid of linear_index()), the network's choice.
+INSTANTIATE_TEST_SUITE_P(PhotoShapes, ConvTest,
+                         ::testing::Combine(::testing::Values(ConvCase{1, 32, 330, 440, true},
+                                                              ConvCase{32, 32, 330, 440, true},
+                                                              ConvCase{40, 32, 330, 440, true}),
+                                            ::testing::Values(-1)));
 
 struct PoolCase {
   int c, h, w;

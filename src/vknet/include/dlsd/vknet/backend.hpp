@@ -21,6 +21,9 @@ struct VulkanOptions {
   // Validation layers (tests); messages go to `validation_log` when set.
   bool validation = false;
   std::shared_ptr<rt::ValidationLog> validation_log;
+  // 3x3 conv shader for every layer: -1 = chosen per layer by shape (the default), else a
+  // variant index as in LayerRunner::set_conv_variant (benchmarks compare them).
+  int conv_variant = -1;
 };
 
 // Copies what it needs from `w` (validated: dlsd::Error(Input) on a malformed set) and creates

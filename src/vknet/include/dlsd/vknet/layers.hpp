@@ -24,6 +24,14 @@ class LayerRunner {
   LayerRunner(const LayerRunner&) = delete;
   LayerRunner& operator=(const LayerRunner&) = delete;
 
+  // Shader variant of conv3x3(): -1 = the one the network uses for the shape, 0..conv_variants()-1
+  // a specific one (src/vknet/ops.hpp ConvVariant), for tests and benchmarks.
+  void set_conv_variant(int variant);
+  static int conv_variants();
+  static const char* conv_variant_name(int variant);
+  // GPU time (timestamps) of the last layer's dispatch in ms, 0 without timestamps.
+  double last_ms() const;
+
   // 3x3 conv (stride 1, zero pad 1, bias), then ReLU + BN when `bn` is given. x: 1 x cin x h x w.
   net::ref::NCHW conv3x3(const net::ref::NCHW& x, const net::Tensor& weight, const net::Tensor& bias,
                          const BnParams* bn);
