@@ -7,6 +7,7 @@ add_library(dlsd_cpu STATIC
   conv.cpp
   conv_direct.cpp
   conv_winograd.cpp
+  conv_winograd63.cpp
   elementwise.cpp
   network.cpp
   backend.cpp

@@ -1,9 +1,11 @@
-// Winograd F(4x4, 3x3) convolution (Lavin & Gray 2016), NCHW, AVX-512. Per chunk of 32 output
-// tiles of 4x4 pixels (one tile per vector lane, two vectors): the 6x6 input patches are
-// gathered from the image with masked gathers (zero padding) and transformed (V = B^T d B), then 36
-// independent products M_t[co][tile] = sum_ci U_t[co][ci] V_t[ci][tile] run in register tiles
-// (12 output channels x 32 tiles), and the output transform Y = A^T M A with the fused epilogue
-// scatters 4x4 pixels per lane. U = G g G^T is computed once per call.
+// Winograd F(4x4, 3x3) convolution (Lavin & Gray 2016), NCHW, AVX-512. Per chunk of kTC = 48
+// output tiles of 4x4 pixels (one tile per vector lane, three vectors): the 6x6 input patches are
+// read from the image (masked contiguous loads + de-interleave for runs of 16 tiles in one row,
+// masked gathers otherwise) and transformed (V = B^T d B), then 36 independent products
+// M_t[co][tile] = sum_ci U_t[co][ci] V_t[ci][tile] run in register tiles (8 output channels x 48
+// tiles), and the output transform Y = A^T M A with the fused epilogue stores 4x4 pixels per
+// lane. U = G g G^T is computed once per call. Layers where F(6x6, 3x3) measured faster go to
+// conv_winograd63.cpp instead.
 
 // GCC 12 flags the intentionally undefined lanes inside avx512fintrin.h (a known false positive).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
@@ -13,16 +15,21 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 
 #include "conv_direct.hpp"
+#include "conv_winograd63.hpp"
 #include "parallel.hpp"
 
 namespace dlsd::cpu::detail {
 
 namespace {
 
-constexpr int kNV = 2, kCB = 12, kTC = 16 * kNV;
+// Register tile of the products: kCB output channels x kNV vectors of 16 tiles (24 accumulators).
+// 8 x 3 rather than 12 x 2: no padded channels for the 64-wide layers (72 computed for 64 with
+// 12) and 11 loads per 24 FMAs instead of 14 (measured, docs/cpu.md).
+constexpr int kNV = 3, kCB = 8, kTC = 16 * kNV;
 
 #define DLSD_AVX512 __attribute__((target("avx512f"), always_inline)) inline
 
@@ -144,11 +151,10 @@ __attribute__((target("avx512f"))) void input_transform(const Plan& P, const flo
           continue;
         }
         const float* p = base + std::ptrdiff_t(yy) * P.w + L.ox0 - 1;
-        // The next chunk (32 tiles = 128 pixels to the right) reads the same rows of every
-        // channel: hundreds of streams, more than the hardware prefetcher follows (measured:
-        // the loads here were the hot spot, missing to memory).
-        for (int k = 0; k < 5; ++k)
-          _mm_prefetch(reinterpret_cast<const char*>(p + 128 + 16 * k), _MM_HINT_T1);
+        // The next vector of tiles (64 pixels to the right: the next g, or the next chunk's
+        // first) reads these rows again after this channel loop: cin x 6 short row streams are
+        // more than the hardware prefetcher follows (measured: these loads were the hot spot).
+        for (int k = 0; k < 5; ++k) _mm_prefetch(reinterpret_cast<const char*>(p + 64 + 16 * k), _MM_HINT_T0);
         __m512 o[4];
         deinterleave4(p, first, d[i]);
         deinterleave4(p + 4, 0xFFFF, o, 0xFFFF, 0xFFFF, last);
@@ -178,39 +184,43 @@ __attribute__((target("avx512f"))) void input_transform(const Plan& P, const flo
   }
 }
 
-__attribute__((target("avx512f"))) void products(const Plan& P, const float* U, const float* V, float* M) {
-  const int coutp = P.ncob * kCB;
-  for (int t = 0; t < 36; ++t)
-    for (int cb = 0; cb < P.ncob; ++cb) {
-      __m512 acc[kCB][kNV];
+// Floats per t of the per-block product buffer Mb[t][c][kTC] (+ one line: see tstride).
+constexpr std::size_t kMbStride = std::size_t(kCB) * kTC + 16;
+
+// M[t][c][tile] = sum_ci U_t[cb kCB + c][ci] V_t[ci][tile] for t in [t0, t1) and the kCB
+// output channels of block cb; `ms` = floats per t of M.
+__attribute__((target("avx512f"))) void products(const Plan& P, const float* U, const float* V, int cb,
+                                                 int t0, int t1, float* M, std::size_t ms) {
+  for (int t = t0; t < t1; ++t) {
+    __m512 acc[kCB][kNV];
 #pragma GCC unroll 12
-      for (int c = 0; c < kCB; ++c)
-        for (int v = 0; v < kNV; ++v) acc[c][v] = _mm512_setzero_ps();
-      const float* vt = V + std::size_t(t) * tstride(P.cin, kTC);
-      const float* ut = U + (std::size_t(t) * P.ncob + cb) * P.cin * kCB;
-      for (int ci = 0; ci < P.cin; ++ci) {
-        const __m512 v0 = _mm512_load_ps(vt + std::size_t(ci) * kTC);
-        const __m512 v1 = _mm512_load_ps(vt + std::size_t(ci) * kTC + 16);
-        const float* u = ut + std::size_t(ci) * kCB;
-#pragma GCC unroll 12
-        for (int c = 0; c < kCB; ++c) {
-          const __m512 b = _mm512_set1_ps(u[c]);
-          acc[c][0] = _mm512_fmadd_ps(v0, b, acc[c][0]);
-          acc[c][1] = _mm512_fmadd_ps(v1, b, acc[c][1]);
-        }
-      }
+    for (int c = 0; c < kCB; ++c)
+      for (int v = 0; v < kNV; ++v) acc[c][v] = _mm512_setzero_ps();
+    const float* vt = V + std::size_t(t) * tstride(P.cin, kTC);
+    const float* ut = U + (std::size_t(t) * P.ncob + std::size_t(cb)) * std::size_t(P.cin) * kCB;
+    for (int ci = 0; ci < P.cin; ++ci) {
+      __m512 v[kNV];
+      for (int k = 0; k < kNV; ++k) v[k] = _mm512_load_ps(vt + std::size_t(ci) * kTC + 16 * std::size_t(k));
+      const float* u = ut + std::size_t(ci) * kCB;
 #pragma GCC unroll 12
       for (int c = 0; c < kCB; ++c) {
-        float* m = M + std::size_t(t) * tstride(coutp, kTC) + std::size_t(cb * kCB + c) * kTC;
-        _mm512_store_ps(m, acc[c][0]);
-        _mm512_store_ps(m + 16, acc[c][1]);
+        const __m512 b = _mm512_set1_ps(u[c]);
+        for (int k = 0; k < kNV; ++k) acc[c][k] = _mm512_fmadd_ps(v[k], b, acc[c][k]);
       }
     }
+#pragma GCC unroll 12
+    for (int c = 0; c < kCB; ++c) {
+      float* m = M + std::size_t(t) * ms + std::size_t(c) * kTC;
+      for (int k = 0; k < kNV; ++k) _mm512_store_ps(m + 16 * k, acc[c][k]);
+    }
+  }
 }
 
-__attribute__((target("avx512f"))) void output_transform(const Plan& P, const float* M, const Lanes& L, int g,
+// Y = A^T M A + epilogue for the output channels [co0, co1); M points at channel co0's row of the
+// products, `ms` floats per t.
+__attribute__((target("avx512f"))) void output_transform(const Plan& P, const float* M, std::size_t ms,
+                                                         int co0, int co1, const Lanes& L, int g,
                                                          const float* bias, const Epilogue& ep, float* y) {
-  const int coutp = P.ncob * kCB;
   const std::size_t hw = std::size_t(P.h) * P.w;
   const __m512i out_base = _mm512_add_epi32(_mm512_mullo_epi32(L.oy, _mm512_set1_epi32(P.w)), L.ox);
   __mmask16 row_ok[4], col_ok[4];
@@ -219,13 +229,12 @@ __attribute__((target("avx512f"))) void output_transform(const Plan& P, const fl
     col_ok[i] = _mm512_cmplt_epi32_mask(_mm512_add_epi32(L.ox, _mm512_set1_epi32(i)), _mm512_set1_epi32(P.w));
   }
   const __m512 zero = _mm512_setzero_ps();
-  for (int co = 0; co < P.cout; ++co) {
+  for (int co = co0; co < co1; ++co) {
+    const float* mc = M + std::size_t(co - co0) * kTC + std::size_t(16 * g);
     __m512 tmp[4][6];
     for (int j = 0; j < 6; ++j) {
       __m512 col[6];
-      for (int i = 0; i < 6; ++i)
-        col[i] = _mm512_load_ps(M + std::size_t(i * 6 + j) * tstride(coutp, kTC) + std::size_t(co) * kTC +
-                                std::size_t(16 * g));
+      for (int i = 0; i < 6; ++i) col[i] = _mm512_load_ps(mc + std::size_t(i * 6 + j) * ms);
       __m512 o[4];
       at6(col, o);
       for (int i = 0; i < 4; ++i) tmp[i][j] = o[i];
@@ -252,10 +261,10 @@ __attribute__((target("avx512f"))) void output_transform(const Plan& P, const fl
         const __m512 v0 = _mm512_shuffle_f32x4(u0, u1, 0x44), v1 = _mm512_shuffle_f32x4(u2, u3, 0x44);
         const __m512 v2 = _mm512_shuffle_f32x4(u0, u1, 0xEE), v3 = _mm512_shuffle_f32x4(u2, u3, 0xEE);
         float* row = yc + std::size_t(L.oy0 + i) * std::size_t(P.w) + std::size_t(L.ox0);
-        // Owned lines for the next chunk's stores (128 pixels on): the stores to cout x 4 rows
-        // stalled on their read-for-ownership misses.
+        // Owned lines for the next vector's stores (64 pixels on, same channel, written soon):
+        // the stores to cout x 4 rows stalled on their read-for-ownership misses.
         for (int k = 0; k < 4; ++k)
-          _mm_prefetch(reinterpret_cast<const char*>(row + 128 + 16 * k), _MM_HINT_ET0);
+          _mm_prefetch(reinterpret_cast<const char*>(row + 64 + 16 * k), _MM_HINT_ET0);
         _mm512_storeu_ps(row, _mm512_shuffle_f32x4(v0, v1, 0x88));
         _mm512_storeu_ps(row + 16, _mm512_shuffle_f32x4(v0, v1, 0xDD));
         _mm512_storeu_ps(row + 32, _mm512_shuffle_f32x4(v2, v3, 0x88));
@@ -314,8 +323,27 @@ void transform_weights(const Plan& P, const float* w, std::vector<float>& U, int
 
 }  // namespace
 
+namespace {
+
+// F(6x6, 3x3) (conv_winograd63.cpp) or F(4x4, 3x3) (here). DLSD_CPU_WINOGRAD=4 or =6 forces one
+// (benchmarks compare them in one run, tests run both); otherwise the measured choice, docs/cpu.md.
+bool use_winograd63(Shape xs, int cout) {
+  const char* e = std::getenv("DLSD_CPU_WINOGRAD");
+  if (e && e[0] == '4') return false;
+  if (e && e[0] == '6') return true;
+  (void)xs;
+  (void)cout;
+  return false;
+}
+
+}  // namespace
+
 void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
                       const Epilogue& ep, Workspace& ws) {
+  if (use_winograd63(xs, cout)) {
+    conv3x3_winograd63(x, xs, w, bias, cout, y, ep, ws);
+    return;
+  }
   Plan P{};
   P.cin = xs.c;
   P.cout = cout;
@@ -328,7 +356,15 @@ void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bia
   transform_weights(P, w, ws.wpk, ws.threads);
   const std::size_t hw = xs.plane();
   const std::size_t chunks = (P.tiles + kTC - 1) / kTC;
-  const std::size_t vsize = 36 * tstride(P.cin, kTC), msize = 36 * tstride(P.ncob * kCB, kTC);
+  // Loop order (measured, docs/cpu.md): with few input channels V (36 x cin x kTC floats) stays
+  // in L2 while each block of kCB output channels runs its 36 products and, at once, its output
+  // transform ("fused": the products of a block stay in L1). With many input channels V does not
+  // fit, so each t runs all channel blocks while V_t is hot and the output transform reads the
+  // products of all channels afterwards.
+  const bool fused = P.cin <= 128;
+  const std::size_t ms = fused ? kMbStride : tstride(P.ncob * kCB, kTC);
+  const std::size_t vsize = 36 * tstride(P.cin, kTC), msize = 36 * ms;
+  const float* U = ws.wpk.data();
   if (ws.col.size() < std::size_t(ws.threads)) ws.col.resize(std::size_t(ws.threads));
   if (ws.dw_part.size() < std::size_t(ws.threads)) ws.dw_part.resize(std::size_t(ws.threads));
   for (int t = 0; t < ws.threads; ++t) {
@@ -347,12 +383,25 @@ void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bia
       float* V = aligned(ws.col[std::size_t(t)]);
       float* M = aligned(ws.dw_part[std::size_t(t)]);
       for (std::size_t c = b; c < e; ++c) {
-        const Lanes L0 = lanes(P, c * kTC), L1 = lanes(P, c * kTC + 16);
-        input_transform(P, xn, L0, 0, V);
-        input_transform(P, xn, L1, 1, V);
-        products(P, ws.wpk.data(), V, M);
-        output_transform(P, M, L0, 0, bias, ep, yn);
-        if (L1.valid) output_transform(P, M, L1, 1, bias, ep, yn);
+        Lanes L[kNV];
+        for (int g = 0; g < kNV; ++g) {
+          L[g] = lanes(P, c * kTC + 16 * std::size_t(g));
+          input_transform(P, xn, L[g], g, V);
+        }
+        if (fused) {
+          for (int cb = 0; cb < P.ncob; ++cb) {
+            products(P, U, V, cb, 0, 36, M, kMbStride);
+            const int co1 = std::min(cout, (cb + 1) * kCB);
+            for (int g = 0; g < kNV; ++g)
+              if (L[g].valid) output_transform(P, M, kMbStride, cb * kCB, co1, L[g], g, bias, ep, yn);
+          }
+        } else {
+          for (int tt = 0; tt < 36; ++tt)
+            for (int cb = 0; cb < P.ncob; ++cb)
+              products(P, U, V, cb, tt, tt + 1, M + std::size_t(cb) * kCB * kTC, ms);
+          for (int g = 0; g < kNV; ++g)
+            if (L[g].valid) output_transform(P, M, ms, 0, cout, L[g], g, bias, ep, yn);
+        }
       }
     });
   }
