@@ -45,6 +45,14 @@ double cpu_seconds() {
          static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
 }
 
+// CPU seconds of the calling thread only.
+double thread_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_THREAD, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+}
+
 double torch_seconds(const std::string& widths, int w, int h, int reps) {
   const std::string cmd = std::string("/usr/bin/python3 ") + DLSD_BENCH_TORCH_SCRIPT + " " + widths + " " +
                           std::to_string(w) + " " + std::to_string(h) + " " + std::to_string(reps) +
@@ -74,8 +82,11 @@ int run_convs(const std::vector<std::string>& shapes, std::vector<int> variants,
   if (variants.empty())
     for (int v = 0; v < vknet::LayerRunner::conv_variants(); ++v) variants.push_back(v);
   std::printf("%-22s", "conv (cin:cout:WxH)");
-  for (int v : variants) std::printf(" %14s", vknet::LayerRunner::conv_variant_name(v));
-  std::printf("   (GFLOP/s from GPU timestamps, best of %d; ratio to the first)\n", repeats);
+  for (int v : variants) std::printf(" %24s", vknet::LayerRunner::conv_variant_name(v));
+  std::printf(
+      "\n(GFLOP/s from GPU timestamps / GFLOP per CPU second of lavapipe's threads (process minus\n"
+      " this thread, which only waits), best of %d each; ratios to the first variant in the [])\n",
+      repeats);
   std::mt19937 rng(1);
   for (const auto& s : shapes) {
     int cin = 0, cout = 0, w = 0, h = 0;
@@ -86,17 +97,21 @@ int run_convs(const std::vector<std::string>& shapes, std::vector<int> variants,
     std::uniform_real_distribution<float> u(-1, 1);
     for (auto& v : x.data) v = u(rng);
     const net::Tensor wt = random_tensor({cout, cin, 3, 3}, rng), b = random_tensor({cout}, rng);
-    std::vector<double> best(variants.size(), 1e30);
+    std::vector<double> best(variants.size(), 1e30), best_cpu(variants.size(), 1e30);
     for (int r = 0; r < repeats; ++r)
       for (size_t i = 0; i < variants.size(); ++i) {
         runner.set_conv_variant(variants[i]);
+        const double c0 = cpu_seconds(), t0 = thread_cpu_seconds();
         runner.conv3x3(x, wt, b, nullptr);
+        const double worker = (cpu_seconds() - c0) - (thread_cpu_seconds() - t0);
         best[i] = std::min(best[i], runner.last_ms());
+        best_cpu[i] = std::min(best_cpu[i], worker);
       }
     const double flop = 2.0 * 9.0 * cin * cout * w * h;
     std::printf("%-22s", s.c_str());
     for (size_t i = 0; i < variants.size(); ++i)
-      std::printf(" %7.1f (%4.2fx)", flop / (best[i] * 1e-3) * 1e-9, best[0] / best[i]);
+      std::printf(" %5.1f / %5.1f [%4.2fx]", flop / (best[i] * 1e-3) * 1e-9, flop / best_cpu[i] * 1e-9,
+                  best_cpu[0] / best_cpu[i]);
     std::printf("\n");
     std::fflush(stdout);
   }

@@ -88,9 +88,13 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
   if (in.w != out.w || in.h != out.h || in.c4 != p.cin4 || out.c4 != p.cout4)
     fail(ErrorKind::Internal, "record_conv " + label + ": tensor shapes do not match the layer");
   const uint32_t cblocks = u((p.cout4 + 1) / 2);
-  // Workgroup order of conv3x3_rows.glsl: 1 = every pixel block of one channel block before
-  // the next (measured on lavapipe: tiles of up to 64 channel blocks were no faster for r1).
-  const int tile = 1;
+  // Workgroup order of conv3x3_rows.glsl: the channel block varies fastest (one tile of all
+  // blocks), so consecutive workgroups reuse the same input pixels from the cache. Measured on
+  // lavapipe (1 thread, GFLOP per CPU second, conv3x3_r1): 1 block per tile (every pixel block
+  // of a channel block before the next) 26.6 / 27.7 / 29.6 / 31.4 for 64:64 at 512x128, 192:64
+  // at 512x128, 256:256 at 128x128, 512:512 at 64x64; 4 blocks 27.7 / 31.3 / 32.4 / 33.2; all
+  // blocks 27.7 / 31.8 / 32.7 / 34.1.
+  const int tile = static_cast<int>(cblocks);
   const ConvPush push{in.w, in.h, p.cin4, p.cout4, kSlackTexels, kSlackTexels, p.relu_bn ? 1 : 0, tile};
   const ConvVariant v = p.variant == ConvVariant::Auto ? choose_conv(p.cin4, p.cout4, in.w, in.h) : p.variant;
   std::array<uint32_t, 3> groups{};
