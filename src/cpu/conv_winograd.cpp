@@ -115,12 +115,13 @@ DLSD_AVX512 void deinterleave4(const float* p, __mmask16 m0, __m512 o[4], __mmas
   }
 }
 
-// V[t][ci][16 g + lane] for one vector of tiles, gathered straight from the unpadded image x
-// [cin][h][w] with masks for the zero padding (no padded copy); `ld` = floats per V row.
-__attribute__((target("avx512f"))) void input_transform(const Plan& P, const float* x, const Lanes& L, int g,
-                                                        float* V, int ld = kTC) {
+// Gather indices and masks of one vector of tiles that is not a row run.
+struct GatherPlan {
   alignas(64) int idx[36][16];
   __mmask16 ok[36];
+};
+
+__attribute__((target("avx512f"))) void gather_plan(const Plan& P, const Lanes& L, GatherPlan& G) {
   const __m512i zero_i = _mm512_setzero_si512(), h = _mm512_set1_epi32(P.h), w = _mm512_set1_epi32(P.w);
   for (int i = 0; i < 6; ++i) {
     const __m512i iy = _mm512_add_epi32(L.oy, _mm512_set1_epi32(i - 1));
@@ -128,59 +129,87 @@ __attribute__((target("avx512f"))) void input_transform(const Plan& P, const flo
         __mmask16(L.valid & _mm512_cmpge_epi32_mask(iy, zero_i) & _mm512_cmplt_epi32_mask(iy, h));
     for (int j = 0; j < 6; ++j) {
       const __m512i ix = _mm512_add_epi32(L.ox, _mm512_set1_epi32(j - 1));
-      ok[i * 6 + j] =
+      G.ok[i * 6 + j] =
           __mmask16(row_ok & _mm512_cmpge_epi32_mask(ix, zero_i) & _mm512_cmplt_epi32_mask(ix, w));
-      _mm512_store_si512(idx[i * 6 + j], _mm512_add_epi32(_mm512_mullo_epi32(iy, w), ix));
+      _mm512_store_si512(G.idx[i * 6 + j], _mm512_add_epi32(_mm512_mullo_epi32(iy, w), ix));
     }
   }
-  const std::size_t hw = std::size_t(P.h) * std::size_t(P.w);
+}
+
+// V[t][ci][16 g + lane] of channel plane `base` for one vector of tiles, read straight from the
+// unpadded image (no padded copy); `ld` = floats per V row, `vs` = floats per t.
+__attribute__((target("avx512f"))) void transform_tiles(const Plan& P, const float* base, const Lanes& L,
+                                                        const GatherPlan* G, float* v, std::size_t vs) {
   const __m512 zero = _mm512_setzero_ps();
-  // Run of 16 same-row tiles: each patch row is 66 consecutive pixels from ox0 - 1, read with
-  // masked contiguous loads (the masks are the zero padding) and de-interleaved.
-  const __mmask16 first = L.ox0 == 0 ? __mmask16(0xFFFE) : __mmask16(0xFFFF);
-  const int tail = P.w - (L.ox0 + 51);  // valid lanes of the last load of the +4 shifted row
-  const __mmask16 last = tail >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << std::max(tail, 0)) - 1u);
+  __m512 d[6][6];
+  if (L.row_run) {
+    // Run of 16 same-row tiles: each patch row is 66 consecutive pixels from ox0 - 1, read with
+    // masked contiguous loads (the masks are the zero padding) and de-interleaved.
+    const __mmask16 first = L.ox0 == 0 ? __mmask16(0xFFFE) : __mmask16(0xFFFF);
+    const int tail = P.w - (L.ox0 + 51);  // valid lanes of the last load of the +4 shifted row
+    const __mmask16 last = tail >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << std::max(tail, 0)) - 1u);
+    for (int i = 0; i < 6; ++i) {
+      const int yy = L.oy0 + i - 1;
+      if (yy < 0 || yy >= P.h) {
+        for (int j = 0; j < 6; ++j) d[i][j] = zero;
+        continue;
+      }
+      const float* p = base + std::ptrdiff_t(yy) * P.w + L.ox0 - 1;
+      __m512 o[4];
+      deinterleave4(p, first, d[i]);
+      deinterleave4(p + 4, 0xFFFF, o, 0xFFFF, 0xFFFF, last);
+      d[i][4] = o[0];
+      d[i][5] = o[1];
+    }
+  } else {
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j)
+        d[i][j] =
+            _mm512_mask_i32gather_ps(zero, G->ok[i * 6 + j], _mm512_load_si512(G->idx[i * 6 + j]), base, 4);
+  }
+  __m512 tmp[6][6];
+  for (int j = 0; j < 6; ++j) {
+    const __m512 col[6] = {d[0][j], d[1][j], d[2][j], d[3][j], d[4][j], d[5][j]};
+    __m512 o[6];
+    bt6(col, o);
+    for (int i = 0; i < 6; ++i) tmp[i][j] = o[i];
+  }
+  for (int i = 0; i < 6; ++i) {
+    __m512 o[6];
+    bt6(tmp[i], o);
+    for (int j = 0; j < 6; ++j) _mm512_store_ps(v + std::size_t(i * 6 + j) * vs, o[j]);
+  }
+}
+
+constexpr int kMaxVec = 8;  // vectors per call of input_transform (the weight gradient's 128 tiles)
+static_assert(kNV <= kMaxVec);
+
+// V[t][ci][16 g + lane] for the vectors of tiles L[0..nv) (g = 0..nv-1); `ld` = floats per V row.
+// Channel-major: the nv vectors of a chunk read adjacent pixels of the same rows, and the rows
+// of the next channel are prefetched meanwhile (cin x 6 short row streams are more than the
+// hardware prefetcher follows; measured: these loads were the hot spot, missing to memory).
+__attribute__((target("avx512f"))) void input_transform(const Plan& P, const float* x, const Lanes* L, int nv,
+                                                        float* V, int ld) {
+  GatherPlan G[kMaxVec];
+  for (int g = 0; g < nv; ++g)
+    if (!L[g].row_run && L[g].valid) gather_plan(P, L[g], G[g]);
+  const std::size_t hw = std::size_t(P.h) * std::size_t(P.w), vs = tstride(P.cin, ld);
   for (int ci = 0; ci < P.cin; ++ci) {
     const float* base = x + std::size_t(ci) * hw;
-    __m512 d[6][6];
-    if (L.row_run) {
-      for (int i = 0; i < 6; ++i) {
-        const int yy = L.oy0 + i - 1;
-        if (yy < 0 || yy >= P.h) {
-          for (int j = 0; j < 6; ++j) d[i][j] = zero;
-          continue;
+    if (ci + 1 < P.cin)
+      for (int g = 0; g < nv; ++g) {
+        if (!L[g].row_run) continue;
+        for (int i = 0; i < 6; ++i) {
+          const int yy = L[g].oy0 + i - 1;
+          if (yy < 0 || yy >= P.h) continue;
+          const float* p = base + hw + std::ptrdiff_t(yy) * P.w + L[g].ox0 - 1;
+          for (int k = 0; k < 5; ++k) _mm_prefetch(reinterpret_cast<const char*>(p + 16 * k), _MM_HINT_T0);
         }
-        const float* p = base + std::ptrdiff_t(yy) * P.w + L.ox0 - 1;
-        // The next vector of tiles (64 pixels to the right: the next g, or the next chunk's
-        // first) reads these rows again after this channel loop: cin x 6 short row streams are
-        // more than the hardware prefetcher follows (measured: these loads were the hot spot).
-        for (int k = 0; k < 5; ++k) _mm_prefetch(reinterpret_cast<const char*>(p + 64 + 16 * k), _MM_HINT_T0);
-        __m512 o[4];
-        deinterleave4(p, first, d[i]);
-        deinterleave4(p + 4, 0xFFFF, o, 0xFFFF, 0xFFFF, last);
-        d[i][4] = o[0];
-        d[i][5] = o[1];
       }
-    } else {
-      for (int i = 0; i < 6; ++i)
-        for (int j = 0; j < 6; ++j)
-          d[i][j] = _mm512_mask_i32gather_ps(zero, ok[i * 6 + j], _mm512_load_si512(idx[i * 6 + j]), base, 4);
-    }
-    __m512 tmp[6][6];
-    for (int j = 0; j < 6; ++j) {
-      const __m512 col[6] = {d[0][j], d[1][j], d[2][j], d[3][j], d[4][j], d[5][j]};
-      __m512 o[6];
-      bt6(col, o);
-      for (int i = 0; i < 6; ++i) tmp[i][j] = o[i];
-    }
-    for (int i = 0; i < 6; ++i) {
-      __m512 o[6];
-      bt6(tmp[i], o);
-      for (int j = 0; j < 6; ++j)
-        _mm512_store_ps(V + std::size_t(i * 6 + j) * tstride(P.cin, ld) + std::size_t(ci) * std::size_t(ld) +
-                            16 * std::size_t(g),
-                        o[j]);
-    }
+    for (int g = 0; g < nv; ++g)
+      if (L[g].valid)
+        transform_tiles(P, base, L[g], &G[g], V + std::size_t(ci) * std::size_t(ld) + 16 * std::size_t(g),
+                        vs);
   }
 }
 
@@ -216,68 +245,81 @@ __attribute__((target("avx512f"))) void products(const Plan& P, const float* U, 
   }
 }
 
-// Y = A^T M A + epilogue for the output channels [co0, co1); M points at channel co0's row of the
-// products, `ms` floats per t.
+// Y = A^T M A + epilogue of output channel co for one vector of tiles; mc = the channel's row
+// of products for this vector, `ms` floats per t; yc = the channel's output plane.
+__attribute__((target("avx512f"))) void store_tiles(const Plan& P, const float* mc, std::size_t ms, int co,
+                                                    const Lanes& L, const float* bias, const Epilogue& ep,
+                                                    float* yc) {
+  const __m512 zero = _mm512_setzero_ps();
+  __m512 tmp[4][6];
+  for (int j = 0; j < 6; ++j) {
+    __m512 col[6];
+    for (int i = 0; i < 6; ++i) col[i] = _mm512_load_ps(mc + std::size_t(i * 6 + j) * ms);
+    __m512 o[4];
+    at6(col, o);
+    for (int i = 0; i < 4; ++i) tmp[i][j] = o[i];
+  }
+  const __m512 b = _mm512_set1_ps(bias ? bias[co] : 0.f);
+  const __m512 sc = _mm512_set1_ps(ep.scale ? ep.scale[co] : 1.f);
+  const __m512 sh = _mm512_set1_ps(ep.shift ? ep.shift[co] : 0.f);
+  for (int i = 0; i < 4; ++i) {
+    __m512 o[4];
+    at6(tmp[i], o);
+    for (int j = 0; j < 4; ++j) {
+      o[j] = _mm512_add_ps(o[j], b);
+      if (ep.relu) o[j] = _mm512_max_ps(o[j], zero);
+      if (ep.scale) o[j] = _mm512_fmadd_ps(o[j], sc, sh);
+    }
+    if (L.row_run) {
+      // Row i of 16 tiles = 64 contiguous pixels, pixel 4l + j = o[j][l]: a 4 x 16 transpose
+      // (unpack, in-lane shuffle, then 128-bit lane shuffles) and 4 stores.
+      const __m512 t0 = _mm512_unpacklo_ps(o[0], o[1]), t1 = _mm512_unpackhi_ps(o[0], o[1]);
+      const __m512 t2 = _mm512_unpacklo_ps(o[2], o[3]), t3 = _mm512_unpackhi_ps(o[2], o[3]);
+      const __m512 u0 = _mm512_shuffle_ps(t0, t2, 0x44), u1 = _mm512_shuffle_ps(t0, t2, 0xEE);
+      const __m512 u2 = _mm512_shuffle_ps(t1, t3, 0x44), u3 = _mm512_shuffle_ps(t1, t3, 0xEE);
+      const __m512 v0 = _mm512_shuffle_f32x4(u0, u1, 0x44), v1 = _mm512_shuffle_f32x4(u2, u3, 0x44);
+      const __m512 v2 = _mm512_shuffle_f32x4(u0, u1, 0xEE), v3 = _mm512_shuffle_f32x4(u2, u3, 0xEE);
+      float* row = yc + std::size_t(L.oy0 + i) * std::size_t(P.w) + std::size_t(L.ox0);
+      _mm512_storeu_ps(row, _mm512_shuffle_f32x4(v0, v1, 0x88));
+      _mm512_storeu_ps(row + 16, _mm512_shuffle_f32x4(v0, v1, 0xDD));
+      _mm512_storeu_ps(row + 32, _mm512_shuffle_f32x4(v2, v3, 0x88));
+      _mm512_storeu_ps(row + 48, _mm512_shuffle_f32x4(v2, v3, 0xDD));
+      continue;
+    }
+    const __m512i out_base = _mm512_add_epi32(_mm512_mullo_epi32(L.oy, _mm512_set1_epi32(P.w)), L.ox);
+    const __mmask16 row_ok =
+        _mm512_cmplt_epi32_mask(_mm512_add_epi32(L.oy, _mm512_set1_epi32(i)), _mm512_set1_epi32(P.h));
+    for (int j = 0; j < 4; ++j) {
+      const __mmask16 col_ok =
+          _mm512_cmplt_epi32_mask(_mm512_add_epi32(L.ox, _mm512_set1_epi32(j)), _mm512_set1_epi32(P.w));
+      const __mmask16 m = __mmask16(L.valid & row_ok & col_ok);
+      const __m512i idx = _mm512_add_epi32(out_base, _mm512_set1_epi32(i * P.w + j));
+      _mm512_mask_i32scatter_ps(yc, m, idx, o[j], 4);
+    }
+  }
+}
+
+// Output transform of channels [co0, co1) for the vectors L[0..nv); M points at channel co0's
+// row of products, `ms` floats per t. Channel-major like the input: the nv vectors write
+// adjacent pixels of the same rows while the next channel's lines are fetched for ownership
+// (the stores to cout x 4 rows stalled on their read-for-ownership misses).
 __attribute__((target("avx512f"))) void output_transform(const Plan& P, const float* M, std::size_t ms,
-                                                         int co0, int co1, const Lanes& L, int g,
+                                                         int co0, int co1, const Lanes* L, int nv,
                                                          const float* bias, const Epilogue& ep, float* y) {
   const std::size_t hw = std::size_t(P.h) * P.w;
-  const __m512i out_base = _mm512_add_epi32(_mm512_mullo_epi32(L.oy, _mm512_set1_epi32(P.w)), L.ox);
-  __mmask16 row_ok[4], col_ok[4];
-  for (int i = 0; i < 4; ++i) {
-    row_ok[i] = _mm512_cmplt_epi32_mask(_mm512_add_epi32(L.oy, _mm512_set1_epi32(i)), _mm512_set1_epi32(P.h));
-    col_ok[i] = _mm512_cmplt_epi32_mask(_mm512_add_epi32(L.ox, _mm512_set1_epi32(i)), _mm512_set1_epi32(P.w));
-  }
-  const __m512 zero = _mm512_setzero_ps();
   for (int co = co0; co < co1; ++co) {
-    const float* mc = M + std::size_t(co - co0) * kTC + std::size_t(16 * g);
-    __m512 tmp[4][6];
-    for (int j = 0; j < 6; ++j) {
-      __m512 col[6];
-      for (int i = 0; i < 6; ++i) col[i] = _mm512_load_ps(mc + std::size_t(i * 6 + j) * ms);
-      __m512 o[4];
-      at6(col, o);
-      for (int i = 0; i < 4; ++i) tmp[i][j] = o[i];
-    }
-    const __m512 b = _mm512_set1_ps(bias ? bias[co] : 0.f);
-    const __m512 sc = _mm512_set1_ps(ep.scale ? ep.scale[co] : 1.f);
-    const __m512 sh = _mm512_set1_ps(ep.shift ? ep.shift[co] : 0.f);
     float* yc = y + std::size_t(co) * hw;
-    for (int i = 0; i < 4; ++i) {
-      __m512 o[4];
-      at6(tmp[i], o);
-      for (int j = 0; j < 4; ++j) {
-        o[j] = _mm512_add_ps(o[j], b);
-        if (ep.relu) o[j] = _mm512_max_ps(o[j], zero);
-        if (ep.scale) o[j] = _mm512_fmadd_ps(o[j], sc, sh);
+    if (co + 1 < co1)
+      for (int g = 0; g < nv; ++g) {
+        if (!L[g].row_run) continue;
+        for (int i = 0; i < 4; ++i) {
+          const float* row = yc + hw + std::size_t(L[g].oy0 + i) * std::size_t(P.w) + std::size_t(L[g].ox0);
+          for (int k = 0; k < 4; ++k) _mm_prefetch(reinterpret_cast<const char*>(row + 16 * k), _MM_HINT_ET0);
+        }
       }
-      if (L.row_run) {
-        // Row i of 16 tiles = 64 contiguous pixels, pixel 4l + j = o[j][l]: a 4 x 16 transpose
-        // (unpack, in-lane shuffle, then 128-bit lane shuffles) and 4 stores.
-        const __m512 t0 = _mm512_unpacklo_ps(o[0], o[1]), t1 = _mm512_unpackhi_ps(o[0], o[1]);
-        const __m512 t2 = _mm512_unpacklo_ps(o[2], o[3]), t3 = _mm512_unpackhi_ps(o[2], o[3]);
-        const __m512 u0 = _mm512_shuffle_ps(t0, t2, 0x44), u1 = _mm512_shuffle_ps(t0, t2, 0xEE);
-        const __m512 u2 = _mm512_shuffle_ps(t1, t3, 0x44), u3 = _mm512_shuffle_ps(t1, t3, 0xEE);
-        const __m512 v0 = _mm512_shuffle_f32x4(u0, u1, 0x44), v1 = _mm512_shuffle_f32x4(u2, u3, 0x44);
-        const __m512 v2 = _mm512_shuffle_f32x4(u0, u1, 0xEE), v3 = _mm512_shuffle_f32x4(u2, u3, 0xEE);
-        float* row = yc + std::size_t(L.oy0 + i) * std::size_t(P.w) + std::size_t(L.ox0);
-        // Owned lines for the next vector's stores (64 pixels on, same channel, written soon):
-        // the stores to cout x 4 rows stalled on their read-for-ownership misses.
-        for (int k = 0; k < 4; ++k)
-          _mm_prefetch(reinterpret_cast<const char*>(row + 64 + 16 * k), _MM_HINT_ET0);
-        _mm512_storeu_ps(row, _mm512_shuffle_f32x4(v0, v1, 0x88));
-        _mm512_storeu_ps(row + 16, _mm512_shuffle_f32x4(v0, v1, 0xDD));
-        _mm512_storeu_ps(row + 32, _mm512_shuffle_f32x4(v2, v3, 0x88));
-        _mm512_storeu_ps(row + 48, _mm512_shuffle_f32x4(v2, v3, 0xDD));
-        continue;
-      }
-      for (int j = 0; j < 4; ++j) {
-        const __m512 r = o[j];
-        const __mmask16 m = __mmask16(L.valid & row_ok[i] & col_ok[j]);
-        const __m512i idx = _mm512_add_epi32(out_base, _mm512_set1_epi32(i * P.w + j));
-        _mm512_mask_i32scatter_ps(yc, m, idx, r, 4);
-      }
-    }
+    for (int g = 0; g < nv; ++g)
+      if (L[g].valid)
+        store_tiles(P, M + std::size_t(co - co0) * kTC + std::size_t(16 * g), ms, co, L[g], bias, ep, yc);
   }
 }
 
@@ -384,23 +426,18 @@ void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bia
       float* M = aligned(ws.dw_part[std::size_t(t)]);
       for (std::size_t c = b; c < e; ++c) {
         Lanes L[kNV];
-        for (int g = 0; g < kNV; ++g) {
-          L[g] = lanes(P, c * kTC + 16 * std::size_t(g));
-          input_transform(P, xn, L[g], g, V);
-        }
+        for (int g = 0; g < kNV; ++g) L[g] = lanes(P, c * kTC + 16 * std::size_t(g));
+        input_transform(P, xn, L, kNV, V, kTC);
         if (fused) {
           for (int cb = 0; cb < P.ncob; ++cb) {
             products(P, U, V, cb, 0, 36, M, kMbStride);
-            const int co1 = std::min(cout, (cb + 1) * kCB);
-            for (int g = 0; g < kNV; ++g)
-              if (L[g].valid) output_transform(P, M, kMbStride, cb * kCB, co1, L[g], g, bias, ep, yn);
+            output_transform(P, M, kMbStride, cb * kCB, std::min(cout, (cb + 1) * kCB), L, kNV, bias, ep, yn);
           }
         } else {
           for (int tt = 0; tt < 36; ++tt)
             for (int cb = 0; cb < P.ncob; ++cb)
               products(P, U, V, cb, tt, tt + 1, M + std::size_t(cb) * kCB * kTC, ms);
-          for (int g = 0; g < kNV; ++g)
-            if (L[g].valid) output_transform(P, M, ms, 0, cout, L[g], g, bias, ep, yn);
+          output_transform(P, M, ms, 0, cout, L, kNV, bias, ep, yn);
         }
       }
     });
@@ -503,13 +540,12 @@ void conv3x3_winograd_dweight(const float* x, Shape xs, int cout, const float* d
       for (std::size_t c = b; c < e; ++c) {
         const std::size_t t0 = c * kDwChunk;
         const int groups = int(std::min<std::size_t>(kDwChunk, P.tiles - t0) + 15) / 16;
-        for (int g = 0; g < kDwChunk / 16; ++g) {
-          if (g < groups) {
-            const Lanes L = lanes(P, t0 + std::size_t(16 * g));
-            input_transform(P, xn, L, g, V, kDwChunk);
-            grad_transform(P, dyn, L, g, D, kDwChunk);
-          }
+        Lanes L[kDwChunk / 16];
+        for (int g = 0; g < groups; ++g) {
+          L[g] = lanes(P, t0 + std::size_t(16 * g));
+          grad_transform(P, dyn, L[g], g, D, kDwChunk);
         }
+        input_transform(P, xn, L, groups, V, kDwChunk);
         const int k = 16 * groups;
         // dU_t[co][ci] += sum over the chunk's tiles of D_t[co][tile] * V_t[ci][tile].
         for (int tt = 0; tt < 36; ++tt)
