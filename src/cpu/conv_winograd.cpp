@@ -334,32 +334,55 @@ inline void g6(float g0, float g1, float g2, float u[6]) {
   u[5] = g2;
 }
 
+// o = G g for 3 kernel values, 8 output channels per lane (points 0, 1, -1, 2, -2, inf).
+__attribute__((target("avx512f"), always_inline)) inline void g6v(__m256 g0, __m256 g1, __m256 g2,
+                                                                  __m256 o[6]) {
+  const __m256 a = _mm256_add_ps(g0, g2);
+  const __m256 b =
+      _mm256_add_ps(_mm256_mul_ps(g0, _mm256_set1_ps(1.f / 24)), _mm256_mul_ps(g2, _mm256_set1_ps(1.f / 6)));
+  const __m256 c = _mm256_mul_ps(g1, _mm256_set1_ps(1.f / 12)), m6 = _mm256_set1_ps(-1.f / 6);
+  o[0] = _mm256_mul_ps(g0, _mm256_set1_ps(0.25f));
+  o[1] = _mm256_mul_ps(_mm256_add_ps(a, g1), m6);
+  o[2] = _mm256_mul_ps(_mm256_sub_ps(a, g1), m6);
+  o[3] = _mm256_add_ps(b, c);
+  o[4] = _mm256_sub_ps(b, c);
+  o[5] = g2;
+}
+
 // U[t][cob][ci][CB] = (G g G^T)[t] for each (co, ci), zero for padded channels. Runs on every
-// call (weights change every training step), so it is kept cheap: two separable passes.
+// call (weights change every training step), so it is kept cheap: the kCB = 8 channels of a
+// block are the 8 lanes of the two separable passes and of one store per t (a scalar version
+// with a zero-filled U took a fifth of the time of the 512-channel layers, measured). Every
+// float of U is written, so U is only resized.
+static_assert(kCB == 8, "transform_weights: one __m256 lane per channel of a block");
+__attribute__((target("avx512f"))) void transform_block(const Plan& P, const float* w, std::size_t cb,
+                                                        float* u) {
+  const std::size_t tstep = std::size_t(P.ncob) * std::size_t(P.cin) * kCB;  // floats per t
+  for (int ci = 0; ci < P.cin; ++ci) {
+    alignas(32) float g[9][kCB];  // tap x channel of the block
+    for (int cc = 0; cc < kCB; ++cc) {
+      const std::size_t co = cb * kCB + std::size_t(cc);
+      const float* src = w + (co * std::size_t(P.cin) + std::size_t(ci)) * 9;
+      for (int k = 0; k < 9; ++k) g[k][cc] = co < std::size_t(P.cout) ? src[k] : 0.f;
+    }
+    __m256 col[3][6];  // G applied to each kernel column
+    for (int k = 0; k < 3; ++k)
+      g6v(_mm256_load_ps(g[k]), _mm256_load_ps(g[3 + k]), _mm256_load_ps(g[6 + k]), col[k]);
+    float* dst = u + (cb * std::size_t(P.cin) + std::size_t(ci)) * kCB;
+    for (int i = 0; i < 6; ++i) {
+      __m256 row[6];
+      g6v(col[0][i], col[1][i], col[2][i], row);
+      for (int j = 0; j < 6; ++j) _mm256_storeu_ps(dst + std::size_t(i * 6 + j) * tstep, row[j]);
+    }
+  }
+}
+
 void transform_weights(const Plan& P, const float* w, std::vector<float>& U, int threads) {
-  U.assign(std::size_t(36) * P.ncob * P.cin * kCB, 0.f);
-  // Loop order (channel block, input channel, channel in block): the 12 channels of a block
-  // share the cache lines of their 36 outputs.
-  parallel_for(threads, std::size_t(P.ncob), std::size_t(P.cin) * kCB * 120,
+  U.resize(std::size_t(36) * P.ncob * P.cin * kCB);
+  float* u = U.data();
+  parallel_for(threads, std::size_t(P.ncob), std::size_t(P.cin) * kCB * 60,
                [&](std::size_t b, std::size_t e) {
-                 for (std::size_t cb = b; cb < e; ++cb)
-                   for (int ci = 0; ci < P.cin; ++ci)
-                     for (std::size_t cc = 0; cc < std::size_t(kCB); ++cc) {
-                       const std::size_t co = cb * kCB + cc;
-                       if (co >= std::size_t(P.cout)) break;
-                       const float* g = w + (co * std::size_t(P.cin) + std::size_t(ci)) * 9;
-                       float col[3][6];  // G applied to each kernel column
-                       for (int k = 0; k < 3; ++k) g6(g[k], g[3 + k], g[6 + k], col[k]);
-                       for (int i = 0; i < 6; ++i) {
-                         float row[6];
-                         g6(col[0][i], col[1][i], col[2][i], row);
-                         for (int j = 0; j < 6; ++j)
-                           U[((std::size_t(i * 6 + j) * std::size_t(P.ncob) + cb) * std::size_t(P.cin) +
-                              std::size_t(ci)) *
-                                 kCB +
-                             cc] = row[j];
-                       }
-                     }
+                 for (std::size_t cb = b; cb < e; ++cb) transform_block(P, w, cb, u);
                });
 }
 
