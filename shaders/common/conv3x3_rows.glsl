@@ -1,15 +1,21 @@
-// Body of the conv3x3_r<R>.comp shaders (define DLSD_ROWS = 1 or 2 before including): 3x3
-// convolution (stride 1, zero pad 1, bias) + ReLU + BatchNorm (eval scale/shift) epilogue,
-// facts 1.2 / 1.5. Same bindings, push block and weight layout as conv3x3.comp.
+// Body of the conv3x3_r<R>[c4].comp shaders (define DLSD_ROWS = 1 or 2 and DLSD_COUT = 8 or
+// 4 output channels per lane before including): 3x3 convolution (stride 1, zero pad 1, bias) +
+// ReLU + BatchNorm (eval scale/shift) epilogue, facts 1.2 / 1.5. Same bindings, push block and
+// weight layout as conv3x3.comp.
 //
-// One lane computes 8 consecutive interior pixels x DLSD_ROWS rows x 8 output channels. Lanes
-// are numbered over the interior blocks only ((ceil(w/8) x ceil(h/R)) per output-channel
-// block, flattened, so consecutive lanes of a workgroup continue on the next row): no lane
-// of a workgroup idles on a narrow tensor (the old per-row grid used 16 lanes for the 9 blocks
-// of a 64-pixel row) and no lane computes a border pixel. The lanes at the tensor's edges
-// also write the zero border (the next conv's padding). With 2 rows, the 8 weight texels of a
-// tap serve 16 pixels: fewer fetches per multiply-add (the fetches, gathers on llvmpipe, cost
-// about as much as the arithmetic).
+// One lane computes 8 consecutive interior pixels x DLSD_ROWS rows x DLSD_COUT output
+// channels. Lanes are numbered over the interior blocks only (ceil(w/8) x ceil(h/R) per
+// output-channel block, flattened, so consecutive lanes of a workgroup continue on the next
+// row): no lane of a workgroup idles on a narrow tensor (the old per-row grid used 16 lanes for
+// the 9 blocks of a 64-pixel row) and no lane computes a border pixel. The lanes at the
+// tensor's edges also write the zero border (the next conv's padding).
+//
+// On llvmpipe every texelFetch is a gather (also at a uniform address), and the weight fetches
+// cost more than the multiply-adds they feed; 16 vec4 accumulators per lane is the most that
+// does not slow the loop down (32, as in 8 px x 2 rows x 8 channels or 8 px x 16 channels, was
+// 15% slower). 8 px x 2 rows x 4 channels keeps 16 accumulators and needs 76 fetches per input
+// texel plane for 2304 multiply-adds instead of 102 (8 px x 1 row x 8 channels): the network's
+// choice (docs/vknet.md has the measurements).
 #extension GL_GOOGLE_include_directive : require
 #include "dlsd_tensor.glsl"
 
@@ -32,7 +38,11 @@ layout(push_constant) uniform Push {
 } p;
 
 // Accumulators of output row o: o<k>a (channels 0..3) and o<k>b (4..7) of pixel k.
+#if DLSD_COUT == 4
+#define DLSD_ZERO2(o) vec4 o##a = vec4(0);
+#else
 #define DLSD_ZERO2(o) vec4 o##a = vec4(0), o##b = vec4(0);
+#endif
 #define DLSD_ZERO_ROW(o) DLSD_ZERO2(o##0) DLSD_ZERO2(o##1) DLSD_ZERO2(o##2) DLSD_ZERO2(o##3) \
   DLSD_ZERO2(o##4) DLSD_ZERO2(o##5) DLSD_ZERO2(o##6) DLSD_ZERO2(o##7)
 #define DLSD_ROW10(r, at) \
@@ -41,9 +51,13 @@ layout(push_constant) uniform Push {
              r##4 = texelFetch(act_in, at + 4), r##5 = texelFetch(act_in, at + 5), \
              r##6 = texelFetch(act_in, at + 6), r##7 = texelFetch(act_in, at + 7), \
              r##8 = texelFetch(act_in, at + 8), r##9 = texelFetch(act_in, at + 9);
+#if DLSD_COUT == 4
+#define DLSD_FMA(acc, v) acc##a += v.x * wa0 + v.y * wa1 + v.z * wa2 + v.w * wa3;
+#else
 #define DLSD_FMA(acc, v) \
   acc##a += v.x * wa0 + v.y * wa1 + v.z * wa2 + v.w * wa3; \
   acc##b += v.x * wb0 + v.y * wb1 + v.z * wb2 + v.w * wb3;
+#endif
 // The 8 pixels of output row `o` with input row `r` shifted by dx.
 #define DLSD_ROW_D0(o, r) DLSD_FMA(o##0, r##0) DLSD_FMA(o##1, r##1) DLSD_FMA(o##2, r##2) \
   DLSD_FMA(o##3, r##3) DLSD_FMA(o##4, r##4) DLSD_FMA(o##5, r##5) DLSD_FMA(o##6, r##6) DLSD_FMA(o##7, r##7)
@@ -67,6 +81,9 @@ layout(push_constant) uniform Push {
 #endif
 
 // Epilogue of one accumulator pair and its store (border columns: never computed here).
+#if DLSD_COUT == 4
+#define DLSD_EPI(acc) acc##a = p.relu_bn != 0 ? max(acc##a + bias_a, vec4(0)) * scale_a + shift_a : acc##a + bias_a;
+#else
 #define DLSD_EPI(acc) \
   if (p.relu_bn != 0) { \
     acc##a = max(acc##a + bias_a, vec4(0)) * scale_a + shift_a; \
@@ -75,12 +92,19 @@ layout(push_constant) uniform Push {
     acc##a += bias_a; \
     acc##b += bias_b; \
   }
+#endif
 #define DLSD_STORE(k, acc, row_at) \
   if (x0 + k <= p.w) { \
     DLSD_EPI(acc) \
     imageStore(act_out, row_at + k + oa, acc##a); \
-    if (has_b) imageStore(act_out, row_at + k + ob, acc##b); \
+    DLSD_STORE_B(k, acc, row_at) \
   }
+#if DLSD_COUT == 4
+#define DLSD_STORE_B(k, acc, row_at)
+#else
+#define DLSD_STORE_B(k, acc, row_at) \
+  if (has_b) imageStore(act_out, row_at + k + ob, acc##b);
+#endif
 #define DLSD_STORE_ROW(o, row_at) \
   DLSD_STORE(0, o##0, row_at) DLSD_STORE(1, o##1, row_at) DLSD_STORE(2, o##2, row_at) \
   DLSD_STORE(3, o##3, row_at) DLSD_STORE(4, o##4, row_at) DLSD_STORE(5, o##5, row_at) \
@@ -103,19 +127,20 @@ void main() {
   // blocks; inside a tile the channel block varies fastest, so consecutive workgroups read the
   // same input pixels (cached) with the tile's weights.
   const int lsx = int(dlsd_local_size_x);
-  const int npg = (nb * ng + lsx - 1) / lsx, ncb = (p.cout4 + 1) / 2;
+  const int npg = (nb * ng + lsx - 1) / lsx, ncb = (p.cout4 + DLSD_COUT / 4 - 1) / (DLSD_COUT / 4);
   const int wg = int(gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x);
+  if (wg >= npg * ncb) return;  // whole workgroups past the end of the 2D grid
   const int tile = wg / (p.cb_tile * npg), tile_cbs = min(p.cb_tile, ncb - tile * p.cb_tile);
   const int r = wg - tile * p.cb_tile * npg;
   const int cb = tile * p.cb_tile + r % tile_cbs;
   const int i = (r / tile_cbs) * lsx + int(gl_LocalInvocationID.x);
-  if (cb >= ncb || i >= nb * ng) return;
+  if (i >= nb * ng) return;
   const int xb = i % nb, g = i / nb;
   const int x0 = 1 + 8 * xb, y0 = 1 + DLSD_ROWS * g;  // padded coordinates of the first pixel
   const int pw = p.w + 2;
   const int plane = plane_size(p.w, p.h);
-  const int co4a = 2 * cb, co4b = 2 * cb + 1;
-  const bool has_b = co4b < p.cout4;
+  const int co4a = (DLSD_COUT / 4) * cb, co4b = co4a + 1;
+  const bool has_b = DLSD_COUT == 8 && co4b < p.cout4;
   const int oa = co4a * plane, ob = co4b * plane;
 
   // Everything below is unrolled by hand (named registers, no arrays): llvmpipe keeps
@@ -125,7 +150,11 @@ void main() {
   DLSD_ZERO_ROW(q1_)
 #endif
   const int ibase = p.in_base + (y0 - 1) * pw + x0 - 1;
+#if DLSD_COUT == 4
+  int wb = (cb / 2) * p.cin4 * 72 + (cb % 2) * 4;  // half cb % 2 of an 8-channel weight block
+#else
   int wb = cb * p.cin4 * 72;
+#endif
   for (int ci = 0; ci < p.cin4; ++ci) {
     const int ib = ibase + ci * plane;
     // Input rows y0-1 .. y0+DLSD_ROWS. Reads past the last row land in the zero border row

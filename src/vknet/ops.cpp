@@ -39,6 +39,8 @@ const char* conv_variant_name(ConvVariant v) {
       return "conv3x3_r1";
     case ConvVariant::Flat8x2:
       return "conv3x3_r2";
+    case ConvVariant::Flat8x2c4:
+      return "conv3x3_r2c4";
     case ConvVariant::Auto:
       break;
   }
@@ -46,13 +48,13 @@ const char* conv_variant_name(ConvVariant v) {
 }
 
 ConvVariant choose_conv(int /*cin4*/, int /*cout4*/, int /*w*/, int /*h*/) {
-  return ConvVariant::Flat8x1;
+  return ConvVariant::Flat8x2c4;
 }
 
 Kernels::Kernels(const rt::Context& ctx)
     : conv_lanes(ctx.info().is_cpu() ? std::max<uint32_t>(ctx.info().subgroup_size, 1) : 64) {
   const std::span<const uint32_t> code[kConvVariants] = {shaders::conv3x3(), shaders::conv3x3_r1(),
-                                                         shaders::conv3x3_r2()};
+                                                         shaders::conv3x3_r2(), shaders::conv3x3_r2c4()};
   for (int v = 0; v < kConvVariants; ++v)
     conv[v] = rt::Kernel(ctx, code[v],
                          {conv_variant_name(static_cast<ConvVariant>(v)),
@@ -87,7 +89,9 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
                  const ConvParams& p, const std::string& label) {
   if (in.w != out.w || in.h != out.h || in.c4 != p.cin4 || out.c4 != p.cout4)
     fail(ErrorKind::Internal, "record_conv " + label + ": tensor shapes do not match the layer");
-  const uint32_t cblocks = u((p.cout4 + 1) / 2);
+  const ConvVariant v = p.variant == ConvVariant::Auto ? choose_conv(p.cin4, p.cout4, in.w, in.h) : p.variant;
+  const int planes_per_block = v == ConvVariant::Flat8x2c4 ? 1 : 2;
+  const uint32_t cblocks = u((p.cout4 + planes_per_block - 1) / planes_per_block);
   // Workgroup order of conv3x3_rows.glsl: the channel block varies fastest (one tile of all
   // blocks), so consecutive workgroups reuse the same input pixels from the cache. Measured on
   // lavapipe (1 thread, GFLOP per CPU second, conv3x3_r1): 1 block per tile (every pixel block
@@ -96,14 +100,13 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
   // blocks 27.7 / 31.8 / 32.7 / 34.1.
   const int tile = static_cast<int>(cblocks);
   const ConvPush push{in.w, in.h, p.cin4, p.cout4, kSlackTexels, kSlackTexels, p.relu_bn ? 1 : 0, tile};
-  const ConvVariant v = p.variant == ConvVariant::Auto ? choose_conv(p.cin4, p.cout4, in.w, in.h) : p.variant;
   std::array<uint32_t, 3> groups{};
   if (v == ConvVariant::Row8) {
     const uint32_t lanes_x = u((in.w + 2 + kConvPixels - 1) / kConvPixels);
     groups = {(lanes_x + k.conv_lanes - 1) / k.conv_lanes, u(in.h + 2), cblocks};
   } else {
     // Lanes over the interior 8-pixel blocks x row groups, flattened (linear_index()).
-    const int rows = v == ConvVariant::Flat8x2 ? 2 : 1;
+    const int rows = v == ConvVariant::Flat8x2 || v == ConvVariant::Flat8x2c4 ? 2 : 1;
     const int lanes = (in.w + kConvPixels - 1) / kConvPixels * ((in.h + rows - 1) / rows);
     // Whole workgroups per channel block (the shader's tile order counts in workgroups).
     const int lsx = static_cast<int>(k.conv_lanes);

@@ -37,8 +37,10 @@ static_assert(sizeof(HeadsPush) == 24, "mirrors heads_out.comp");
 //            channels, one workgroup row per image row (the first version, kept to compare).
 //   Flat8x1  conv3x3_r1.comp: 8 interior pixels x 8 channels, lanes flattened over the blocks.
 //   Flat8x2  conv3x3_r2.comp: 8 interior pixels x 2 rows x 8 channels, flattened.
-enum class ConvVariant { Auto = -1, Row8 = 0, Flat8x1 = 1, Flat8x2 = 2 };
-inline constexpr int kConvVariants = 3;
+//   Flat8x2c4 conv3x3_r2c4.comp: 8 interior pixels x 2 rows x 4 channels, flattened (the
+//            network's choice: same 16 accumulators as Flat8x1, 25% fewer fetches per FLOP).
+enum class ConvVariant { Auto = -1, Row8 = 0, Flat8x1 = 1, Flat8x2 = 2, Flat8x2c4 = 3 };
+inline constexpr int kConvVariants = 4;
 const char* conv_variant_name(ConvVariant v);
 
 // The pipelines. Convolutions use one subgroup-sized workgroup on CPU implementations
