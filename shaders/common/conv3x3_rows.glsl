@@ -1,7 +1,7 @@
-// Body of the conv3x3_r<R>[c4].comp shaders (define DLSD_ROWS = 1 or 2 and DLSD_COUT = 8 or
-// 4 output channels per lane before including): 3x3 convolution (stride 1, zero pad 1, bias) +
-// ReLU + BatchNorm (eval scale/shift) epilogue, facts 1.2 / 1.5. Same bindings, push block and
-// weight layout as conv3x3.comp.
+// Body of the conv3x3_r1 / _r2c4 / _r3c4 shaders (define DLSD_ROWS = 1, 2 or 3 and DLSD_COUT =
+// 8 or 4 output channels per lane before including): 3x3 convolution (stride 1, zero pad 1,
+// bias) + ReLU + BatchNorm (eval scale/shift) epilogue, facts 1.2 / 1.5. Same bindings, push
+// block (plus cb_tile) and weight layout as conv3x3.comp.
 //
 // One lane computes 8 consecutive interior pixels x DLSD_ROWS rows x DLSD_COUT output
 // channels. Lanes are numbered over the interior blocks only (ceil(w/8) x ceil(h/R) per
@@ -10,12 +10,13 @@
 // the 9 blocks of a 64-pixel row) and no lane computes a border pixel. The lanes at the
 // tensor's edges also write the zero border (the next conv's padding).
 //
-// On llvmpipe every texelFetch is a gather (also at a uniform address), and the weight fetches
-// cost more than the multiply-adds they feed; 16 vec4 accumulators per lane is the most that
-// does not slow the loop down (32, as in 8 px x 2 rows x 8 channels or 8 px x 16 channels, was
-// 15% slower). 8 px x 2 rows x 4 channels keeps 16 accumulators and needs 76 fetches per input
-// texel plane for 2304 multiply-adds instead of 102 (8 px x 1 row x 8 channels): the network's
-// choice (docs/vknet.md has the measurements).
+// On llvmpipe every texelFetch is a gather (also at a uniform address) and the fetches cost
+// more than the multiply-adds they feed, so the block per lane is chosen to need few fetches
+// per multiply-add without too many accumulators: per input texel plane a lane fetches
+// 9 * DLSD_COUT weight texels and (DLSD_ROWS + 2) * 10 input texels for 288 * DLSD_ROWS *
+// DLSD_COUT multiply-adds. 8 px x 3 rows x 4 channels (24 vec4 accumulators, 86 fetches per
+// 3456) is the fastest measured; 32 accumulators (8 x 4 x 4, 8 x 2 x 8, 8 x 1 x 16) were 15%
+// slower than 16 (docs/vknet.md).
 #extension GL_GOOGLE_include_directive : require
 #include "dlsd_tensor.glsl"
 
@@ -73,11 +74,15 @@ layout(push_constant) uniform Push {
   wb += 8;
 // Tap (dy, dx): r0 = input row y0-1+dy (for output row y0), r1 = the next one (output row y0+1).
 #if DLSD_ROWS == 1
-#define DLSD_TAP(dx, r0, r1) { DLSD_WEIGHTS DLSD_ROW_D##dx(q0_, r0) }
+#define DLSD_TAP(dx, r0, r1, r2, r3) { DLSD_WEIGHTS DLSD_ROW_D##dx(q0_, r0) }
 #elif DLSD_ROWS == 2
-#define DLSD_TAP(dx, r0, r1) { DLSD_WEIGHTS DLSD_ROW_D##dx(q0_, r0) DLSD_ROW_D##dx(q1_, r1) }
+#define DLSD_TAP(dx, r0, r1, r2, r3) { DLSD_WEIGHTS DLSD_ROW_D##dx(q0_, r0) DLSD_ROW_D##dx(q1_, r1) }
+#elif DLSD_ROWS == 3
+#define DLSD_TAP(dx, r0, r1, r2, r3) \
+  { DLSD_WEIGHTS DLSD_ROW_D##dx(q0_, r0) DLSD_ROW_D##dx(q1_, r1) DLSD_ROW_D##dx(q2_, r2) }
+
 #else
-#error "DLSD_ROWS must be 1 or 2"
+#error "DLSD_ROWS must be 1, 2 or 3"
 #endif
 
 // Epilogue of one accumulator pair and its store (border columns: never computed here).
@@ -146,9 +151,13 @@ void main() {
   // Everything below is unrolled by hand (named registers, no arrays): llvmpipe keeps
   // dynamically indexed arrays in memory, which costs a factor of several.
   DLSD_ZERO_ROW(q0_)
-#if DLSD_ROWS == 2
+#if DLSD_ROWS >= 2
   DLSD_ZERO_ROW(q1_)
 #endif
+#if DLSD_ROWS >= 3
+  DLSD_ZERO_ROW(q2_)
+#endif
+
   const int ibase = p.in_base + (y0 - 1) * pw + x0 - 1;
 #if DLSD_COUT == 4
   int wb = (cb / 2) * p.cin4 * 72 + (cb % 2) * 4;  // half cb % 2 of an 8-channel weight block
@@ -162,13 +171,17 @@ void main() {
     DLSD_ROW10(i0_, ib)
     DLSD_ROW10(i1_, ib + pw)
     DLSD_ROW10(i2_, ib + 2 * pw)
-#if DLSD_ROWS == 2
-    // (on the last row of an odd height: row h+1 again instead of a row past the tensor)
-    DLSD_ROW10(i3_, ib + (y0 + 1 <= p.h ? 3 : 2) * pw)
+    // (rows below h+1, in the last row group: row h+1 again instead of a row past the tensor)
+#if DLSD_ROWS >= 2
+    DLSD_ROW10(i3_, ib + min(3, p.h + 2 - y0) * pw)
 #endif
-    DLSD_TAP(0, i0_, i1_) DLSD_TAP(1, i0_, i1_) DLSD_TAP(2, i0_, i1_)
-    DLSD_TAP(0, i1_, i2_) DLSD_TAP(1, i1_, i2_) DLSD_TAP(2, i1_, i2_)
-    DLSD_TAP(0, i2_, i3_) DLSD_TAP(1, i2_, i3_) DLSD_TAP(2, i2_, i3_)
+#if DLSD_ROWS >= 3
+    DLSD_ROW10(i4_, ib + min(4, p.h + 2 - y0) * pw)
+#endif
+
+    DLSD_TAP(0, i0_, i1_, i2_, i3_) DLSD_TAP(1, i0_, i1_, i2_, i3_) DLSD_TAP(2, i0_, i1_, i2_, i3_)
+    DLSD_TAP(0, i1_, i2_, i3_, i4_) DLSD_TAP(1, i1_, i2_, i3_, i4_) DLSD_TAP(2, i1_, i2_, i3_, i4_)
+    DLSD_TAP(0, i2_, i3_, i4_, i5_) DLSD_TAP(1, i2_, i3_, i4_, i5_) DLSD_TAP(2, i2_, i3_, i4_, i5_)
   }
   const vec4 bias_a = texelFetch(epi, co4a * 3), scale_a = texelFetch(epi, co4a * 3 + 1),
              shift_a = texelFetch(epi, co4a * 3 + 2);
@@ -176,11 +189,17 @@ void main() {
              shift_b = texelFetch(epi, co4b * 3 + 2);
   const int row0 = p.out_base + y0 * pw + x0;
   DLSD_STORE_ROW(q0_, row0)
-#if DLSD_ROWS == 2
+#if DLSD_ROWS >= 2
   if (y0 + 1 <= p.h) {
     DLSD_STORE_ROW(q1_, row0 + pw)
   }
 #endif
+#if DLSD_ROWS >= 3
+  if (y0 + 2 <= p.h) {
+    DLSD_STORE_ROW(q2_, row0 + 2 * pw)
+  }
+#endif
+
   // Zero border: columns 0 and w+1 of the rows computed here, rows 0 and h+1 above / below.
   for (int k = 0; k < DLSD_ROWS && y0 + k <= p.h; ++k) {
     const int at = p.out_base + (y0 + k) * pw;

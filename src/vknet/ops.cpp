@@ -37,24 +37,35 @@ const char* conv_variant_name(ConvVariant v) {
       return "conv3x3";
     case ConvVariant::Flat8x1:
       return "conv3x3_r1";
-    case ConvVariant::Flat8x2:
-      return "conv3x3_r2";
     case ConvVariant::Flat8x2c4:
       return "conv3x3_r2c4";
+    case ConvVariant::Flat8x3c4:
+      return "conv3x3_r3c4";
     case ConvVariant::Auto:
       break;
   }
   return "auto";
 }
 
+namespace {
+// Lanes of the flattened variants: pixel rows and output texel planes per lane.
+int conv_rows(ConvVariant v) {
+  return v == ConvVariant::Flat8x3c4 ? 3 : v == ConvVariant::Flat8x2c4 ? 2 : 1;
+}
+int conv_planes(ConvVariant v) {
+  return v == ConvVariant::Flat8x2c4 || v == ConvVariant::Flat8x3c4 ? 1 : 2;
+}
+}  // namespace
+
 ConvVariant choose_conv(int /*cin4*/, int /*cout4*/, int /*w*/, int /*h*/) {
-  return ConvVariant::Flat8x2c4;
+  // The fastest variant for every layer shape of the UNet measured on lavapipe (docs/vknet.md).
+  return ConvVariant::Flat8x3c4;
 }
 
 Kernels::Kernels(const rt::Context& ctx)
     : conv_lanes(ctx.info().is_cpu() ? std::max<uint32_t>(ctx.info().subgroup_size, 1) : 64) {
   const std::span<const uint32_t> code[kConvVariants] = {shaders::conv3x3(), shaders::conv3x3_r1(),
-                                                         shaders::conv3x3_r2(), shaders::conv3x3_r2c4()};
+                                                         shaders::conv3x3_r2c4(), shaders::conv3x3_r3c4()};
   for (int v = 0; v < kConvVariants; ++v)
     conv[v] = rt::Kernel(ctx, code[v],
                          {conv_variant_name(static_cast<ConvVariant>(v)),
@@ -90,7 +101,7 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
   if (in.w != out.w || in.h != out.h || in.c4 != p.cin4 || out.c4 != p.cout4)
     fail(ErrorKind::Internal, "record_conv " + label + ": tensor shapes do not match the layer");
   const ConvVariant v = p.variant == ConvVariant::Auto ? choose_conv(p.cin4, p.cout4, in.w, in.h) : p.variant;
-  const int planes_per_block = v == ConvVariant::Flat8x2c4 ? 1 : 2;
+  const int planes_per_block = conv_planes(v);
   const uint32_t cblocks = u((p.cout4 + planes_per_block - 1) / planes_per_block);
   // Workgroup order of conv3x3_rows.glsl: the channel block varies fastest (one tile of all
   // blocks), so consecutive workgroups reuse the same input pixels from the cache. Measured on
@@ -106,7 +117,7 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
     groups = {(lanes_x + k.conv_lanes - 1) / k.conv_lanes, u(in.h + 2), cblocks};
   } else {
     // Lanes over the interior 8-pixel blocks x row groups, flattened (linear_index()).
-    const int rows = v == ConvVariant::Flat8x2 || v == ConvVariant::Flat8x2c4 ? 2 : 1;
+    const int rows = conv_rows(v);
     const int lanes = (in.w + kConvPixels - 1) / kConvPixels * ((in.h + rows - 1) / rows);
     // Whole workgroups per channel block (the shader's tile order counts in workgroups).
     const int lsx = static_cast<int>(k.conv_lanes);

@@ -32,14 +32,15 @@ struct HeadsPush {
 };
 static_assert(sizeof(HeadsPush) == 24, "mirrors heads_out.comp");
 
-// The 3x3 conv shaders (all with the same bindings, push block and weight layout):
-//   Row8     conv3x3.comp: a lane = 8 padded pixels of one row (border included) x 8 output
-//            channels, one workgroup row per image row (the first version, kept to compare).
-//   Flat8x1  conv3x3_r1.comp: 8 interior pixels x 8 channels, lanes flattened over the blocks.
-//   Flat8x2  conv3x3_r2.comp: 8 interior pixels x 2 rows x 8 channels, flattened.
-//   Flat8x2c4 conv3x3_r2c4.comp: 8 interior pixels x 2 rows x 4 channels, flattened (the
-//            network's choice: same 16 accumulators as Flat8x1, 25% fewer fetches per FLOP).
-enum class ConvVariant { Auto = -1, Row8 = 0, Flat8x1 = 1, Flat8x2 = 2, Flat8x2c4 = 3 };
+// The 3x3 conv shaders (all with the same bindings, push block and weight layout; measured on
+// lavapipe in docs/vknet.md):
+//   Row8      conv3x3.comp: a lane = 8 padded pixels of one row (border included) x 8 output
+//             channels, one workgroup row per image row (the first version, kept to compare).
+//   Flat8x1   conv3x3_r1.comp: 8 interior pixels x 8 channels, lanes flattened over the blocks.
+//   Flat8x2c4 conv3x3_r2c4.comp: 8 interior pixels x 2 rows x 4 channels, flattened.
+//   Flat8x3c4 conv3x3_r3c4.comp: 8 interior pixels x 3 rows x 4 channels, flattened (the
+//             network's choice: 86 texel fetches per 3456 multiply-adds, 24 accumulators).
+enum class ConvVariant { Auto = -1, Row8 = 0, Flat8x1 = 1, Flat8x2c4 = 2, Flat8x3c4 = 3 };
 inline constexpr int kConvVariants = 4;
 const char* conv_variant_name(ConvVariant v);
 
