@@ -4,7 +4,8 @@
 // time and CPU time of `repeats` runs and the effective GFLOP/s (2 * 9 * cin * cout * H * W).
 //
 // Usage: bench_cpu_conv [--width full|tiny] [--size 512] [--batch 1] [--repeats 5] [--threads 2]
-//                       [--variants 4,auto] [--layers block1.b,head.b]
+//                       [--variants 4,auto] [--layers block1.b,head.b] [--winograd-min PIXELS]
+// (--winograd-min 0: the direct kernel everywhere; 1: Winograd everywhere)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -42,6 +43,7 @@ struct Layer {
 int main(int argc, char** argv) {
   std::string width = "full";
   int size = 512, batch = 1, reps = 5, threads = 2;
+  std::size_t wmin = dlsd::cpu::Workspace{}.winograd_min_pixels;
   std::vector<std::string> variants{"4", "auto"}, only;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -60,6 +62,8 @@ int main(int argc, char** argv) {
       variants = split(next());
     else if (a == "--layers")
       only = split(next());
+    else if (a == "--winograd-min")
+      wmin = std::stoul(next());
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 1;
@@ -108,6 +112,7 @@ int main(int argc, char** argv) {
       setenv("DLSD_CPU_WINOGRAD", variants[v].c_str(), 1);
       dlsd::cpu::Workspace ws;
       ws.threads = threads;
+      ws.winograd_min_pixels = wmin;
       double best = 1e30, best_cpu = 1e30;
       for (int r = 0; r < reps + 1; ++r) {
         const auto t0 = std::chrono::steady_clock::now();

@@ -88,6 +88,12 @@ int main(int argc, char** argv) {
       threads = std::stoi(next());
     else if (a == "--torch")
       torch = true;
+    else if (a == "--gemm")
+      gemm = true;
+    else if (a == "--big")
+      big = true;
+    else if (a == "--winograd-min")
+      winograd_min = std::stoul(next());
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 1;
