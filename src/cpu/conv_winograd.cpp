@@ -144,10 +144,12 @@ __attribute__((target("avx512f"))) void transform_tiles(const Plan& P, const flo
   __m512 d[6][6];
   if (L.row_run) {
     // Run of 16 same-row tiles: each patch row is 66 consecutive pixels from ox0 - 1, read with
-    // masked contiguous loads (the masks are the zero padding) and de-interleaved.
+    // masked contiguous loads (the mask is the left zero padding) and de-interleaved. Patch
+    // columns 4 and 5 are columns 0 and 1 of the next tile: the same vectors shifted by one lane,
+    // with pixels 64 and 65 appended (ox0 + 63 is inside the run, ox0 + 64 may be past the edge).
+    // That saves a second de-interleave (measured: the permutes bound this loop).
     const __mmask16 first = L.ox0 == 0 ? __mmask16(0xFFFE) : __mmask16(0xFFFF);
-    const int tail = P.w - (L.ox0 + 51);  // valid lanes of the last load of the +4 shifted row
-    const __mmask16 last = tail >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << std::max(tail, 0)) - 1u);
+    const bool right = L.ox0 + 64 < P.w;
     for (int i = 0; i < 6; ++i) {
       const int yy = L.oy0 + i - 1;
       if (yy < 0 || yy >= P.h) {
@@ -155,11 +157,11 @@ __attribute__((target("avx512f"))) void transform_tiles(const Plan& P, const flo
         continue;
       }
       const float* p = base + std::ptrdiff_t(yy) * P.w + L.ox0 - 1;
-      __m512 o[4];
       deinterleave4(p, first, d[i]);
-      deinterleave4(p + 4, 0xFFFF, o, 0xFFFF, 0xFFFF, last);
-      d[i][4] = o[0];
-      d[i][5] = o[1];
+      const __m512i e4 = _mm512_castps_si512(_mm512_set1_ps(p[64]));
+      const __m512i e5 = _mm512_castps_si512(right ? _mm512_set1_ps(p[65]) : zero);
+      d[i][4] = _mm512_castsi512_ps(_mm512_alignr_epi32(e4, _mm512_castps_si512(d[i][0]), 1));
+      d[i][5] = _mm512_castsi512_ps(_mm512_alignr_epi32(e5, _mm512_castps_si512(d[i][1]), 1));
     }
   } else {
     for (int i = 0; i < 6; ++i)
