@@ -29,10 +29,10 @@ namespace dlsd::cpu::detail {
 
 namespace {
 
-constexpr int kCB = 12, kTC = 32;  // register tile: 12 output channels x 32 tiles (2 vectors)
-constexpr int kIn = 98;            // floats of one patch row of 16 tiles (6 * 15 + 8)
-constexpr int kSW = 128;           // floats per scratch row (the de-interleave reads up to 103)
-constexpr int kMaxSeg = 40;        // virtual-row segments of one vector (w >= 8: >= 18 floats each)
+constexpr int kCB = 8, kTC = 32;  // register tile: 8 output channels x 32 tiles (2 vectors)
+constexpr int kIn = 98;           // floats of one patch row of 16 tiles (6 * 15 + 8)
+constexpr int kSW = 128;          // floats per scratch row (the de-interleave reads up to 103)
+constexpr int kMaxSeg = 40;       // virtual-row segments of one vector (w >= 8: >= 18 floats each)
 
 #define DLSD_AVX512 __attribute__((target("avx512f"), always_inline)) inline
 
@@ -171,155 +171,203 @@ DLSD_AVX512 void fill_row(const float* row, int col0, int n, int w, float* dst) 
   }
 }
 
-// V[t][ci][16 g + lane] for the 16 tiles from q0 (t = 8 i + j of B^T d B).
-__attribute__((target("avx512f"))) void input_transform(const Plan& P, const float* x, std::size_t q0, int g,
+// V[t][ci][16 g + lane] for the 16 tiles from q0 (t = 8 i + j of B^T d B) of one channel plane.
+__attribute__((target("avx512f"))) void transform_tiles(const Plan& P, const float* plane, const Seg* seg,
+                                                        int ns, float* v, float (*S)[kSW]) {
+  for (int r = 0; r < 8; ++r)
+    for (int s = 0; s < ns; ++s) {
+      const int yy = 6 * seg[s].k - 1 + r;
+      const bool in = yy >= 0 && yy < P.h;
+      const float* row = in ? plane + std::size_t(yy) * std::size_t(P.w) : nullptr;
+      fill_row(row, seg[s].col0, seg[s].u1 - seg[s].u0, P.w, S[r] + seg[s].u0);
+    }
+  alignas(64) __m512 T[8][8];
+  for (int r = 0; r < 8; ++r) {
+    __m512 d[8];
+    deinterleave6(S[r], d);
+    bt8(d, T[r]);
+  }
+  for (int j = 0; j < 8; ++j) {
+    const __m512 col[8] = {T[0][j], T[1][j], T[2][j], T[3][j], T[4][j], T[5][j], T[6][j], T[7][j]};
+    __m512 o[8];
+    bt8(col, o);
+    for (int i = 0; i < 8; ++i) _mm512_store_ps(v + std::size_t(i * 8 + j) * tstride(P.cin), o[i]);
+  }
+}
+
+// Both vectors of a chunk, channel-major (adjacent pixels of the same rows), prefetching the
+// next channel's rows (cin x 8 short row streams are more than the hardware prefetcher follows).
+__attribute__((target("avx512f"))) void input_transform(const Plan& P, const float* x, std::size_t q0,
                                                         float* V, float (*S)[kSW]) {
-  Seg seg[kMaxSeg];
-  const int ns = segments(P, q0, kIn, 1, seg);
+  Seg seg[2][kMaxSeg];
+  const int ns[2] = {segments(P, q0, kIn, 1, seg[0]), segments(P, q0 + 16, kIn, 1, seg[1])};
   const std::size_t hw = std::size_t(P.h) * std::size_t(P.w);
   for (int ci = 0; ci < P.cin; ++ci) {
     const float* plane = x + std::size_t(ci) * hw;
-    for (int r = 0; r < 8; ++r)
-      for (int s = 0; s < ns; ++s) {
-        const int yy = 6 * seg[s].k - 1 + r;
-        const bool in = yy >= 0 && yy < P.h;
-        const float* row = in ? plane + std::size_t(yy) * std::size_t(P.w) : nullptr;
-        fill_row(row, seg[s].col0, seg[s].u1 - seg[s].u0, P.w, S[r] + seg[s].u0);
-        // The next chunk (32 tiles on) reads this row too; the hardware prefetcher does not
-        // follow cin x 8 row streams.
-        if (row && seg[s].col0 + 192 < P.w)
-          for (int k = 0; k < 7; ++k)
-            _mm_prefetch(reinterpret_cast<const char*>(row + seg[s].col0 + 192 + 16 * k), _MM_HINT_T0);
-      }
-    alignas(64) __m512 T[8][8];
-    for (int r = 0; r < 8; ++r) {
-      __m512 d[8];
-      deinterleave6(S[r], d);
-      bt8(d, T[r]);
-    }
-    float* vc = V + std::size_t(ci) * kTC + 16 * std::size_t(g);
-    for (int j = 0; j < 8; ++j) {
-      const __m512 col[8] = {T[0][j], T[1][j], T[2][j], T[3][j], T[4][j], T[5][j], T[6][j], T[7][j]};
-      __m512 o[8];
-      bt8(col, o);
-      for (int i = 0; i < 8; ++i) _mm512_store_ps(vc + std::size_t(i * 8 + j) * tstride(P.cin), o[i]);
-    }
+    if (ci + 1 < P.cin)
+      for (int g = 0; g < 2; ++g)
+        for (int s = 0; s < ns[g]; ++s)
+          for (int r = 0; r < 8; ++r) {
+            const int yy = 6 * seg[g][s].k - 1 + r, c0 = std::max(seg[g][s].col0, 0);
+            if (yy < 0 || yy >= P.h || c0 >= P.w) continue;
+            const float* row = plane + hw + std::size_t(yy) * std::size_t(P.w) + std::size_t(c0);
+            for (int u = 0; u < seg[g][s].u1 - seg[g][s].u0; u += 16)
+              _mm_prefetch(reinterpret_cast<const char*>(row + u), _MM_HINT_T0);
+          }
+    for (int g = 0; g < 2; ++g)
+      transform_tiles(P, plane, seg[g], ns[g], V + std::size_t(ci) * kTC + 16 * std::size_t(g), S);
   }
 }
 
-__attribute__((target("avx512f"))) void products(const Plan& P, const float* U, const float* V, float* M) {
-  const int coutp = P.ncob * kCB;
-  for (int t = 0; t < 64; ++t)
-    for (int cb = 0; cb < P.ncob; ++cb) {
-      __m512 acc[kCB][2];
-#pragma GCC unroll 12
-      for (int c = 0; c < kCB; ++c) acc[c][0] = acc[c][1] = _mm512_setzero_ps();
-      const float* vt = V + std::size_t(t) * tstride(P.cin);
-      const float* ut = U + (std::size_t(t) * P.ncob + std::size_t(cb)) * std::size_t(P.cin) * kCB;
-      for (int ci = 0; ci < P.cin; ++ci) {
-        const __m512 v0 = _mm512_load_ps(vt + std::size_t(ci) * kTC);
-        const __m512 v1 = _mm512_load_ps(vt + std::size_t(ci) * kTC + 16);
-        const float* u = ut + std::size_t(ci) * kCB;
-#pragma GCC unroll 12
-        for (int c = 0; c < kCB; ++c) {
-          const __m512 b = _mm512_set1_ps(u[c]);
-          acc[c][0] = _mm512_fmadd_ps(v0, b, acc[c][0]);
-          acc[c][1] = _mm512_fmadd_ps(v1, b, acc[c][1]);
-        }
-      }
-#pragma GCC unroll 12
+// Floats per t of the per-block product buffer Mb[t][c][kTC].
+constexpr std::size_t kMbStride = std::size_t(kCB) * kTC + 16;
+
+// Mb[t][c][tile] = sum_ci U_t[cb kCB + c][ci] V_t[ci][tile], the 64 t of one block of kCB output
+// channels; its output transform follows at once (the block's products stay in L1/L2).
+__attribute__((target("avx512f"))) void products(const Plan& P, const float* U, const float* V, int cb,
+                                                 float* Mb) {
+  for (int t = 0; t < 64; ++t) {
+    __m512 acc[kCB][2];
+#pragma GCC unroll 8
+    for (int c = 0; c < kCB; ++c) acc[c][0] = acc[c][1] = _mm512_setzero_ps();
+    const float* vt = V + std::size_t(t) * tstride(P.cin);
+    const float* ut = U + (std::size_t(t) * P.ncob + std::size_t(cb)) * std::size_t(P.cin) * kCB;
+    for (int ci = 0; ci < P.cin; ++ci) {
+      const __m512 v0 = _mm512_load_ps(vt + std::size_t(ci) * kTC);
+      const __m512 v1 = _mm512_load_ps(vt + std::size_t(ci) * kTC + 16);
+      const float* u = ut + std::size_t(ci) * kCB;
+#pragma GCC unroll 8
       for (int c = 0; c < kCB; ++c) {
-        float* m = M + std::size_t(t) * tstride(coutp) + std::size_t(cb * kCB + c) * kTC;
-        _mm512_store_ps(m, acc[c][0]);
-        _mm512_store_ps(m + 16, acc[c][1]);
+        const __m512 b = _mm512_set1_ps(u[c]);
+        acc[c][0] = _mm512_fmadd_ps(v0, b, acc[c][0]);
+        acc[c][1] = _mm512_fmadd_ps(v1, b, acc[c][1]);
       }
     }
-}
-
-__attribute__((target("avx512f"))) void output_transform(const Plan& P, const float* M, std::size_t q0, int g,
-                                                         const float* bias, const Epilogue& ep, float* y,
-                                                         float* O) {
-  Seg seg[kMaxSeg];
-  const int ns = segments(P, q0, 96, 0, seg);
-  const int coutp = P.ncob * kCB;
-  const std::size_t hw = std::size_t(P.h) * std::size_t(P.w);
-  const __m512 zero = _mm512_setzero_ps();
-  for (int co = 0; co < P.cout; ++co) {
-    const float* mc = M + std::size_t(co) * kTC + 16 * std::size_t(g);
-    __m512 tmp[6][8];
-    for (int j = 0; j < 8; ++j) {
-      __m512 col[8];
-      for (int i = 0; i < 8; ++i) col[i] = _mm512_load_ps(mc + std::size_t(i * 8 + j) * tstride(coutp));
-      __m512 o[6];
-      at8(col, o);
-      for (int i = 0; i < 6; ++i) tmp[i][j] = o[i];
-    }
-    const __m512 b = _mm512_set1_ps(bias ? bias[co] : 0.f);
-    const __m512 sc = _mm512_set1_ps(ep.scale ? ep.scale[co] : 1.f);
-    const __m512 sh = _mm512_set1_ps(ep.shift ? ep.shift[co] : 0.f);
-    float* yc = y + std::size_t(co) * hw;
-    for (int i = 0; i < 6; ++i) {
-      __m512 o[6];
-      at8(tmp[i], o);
-      for (int j = 0; j < 6; ++j) {
-        o[j] = _mm512_add_ps(o[j], b);
-        if (ep.relu) o[j] = _mm512_max_ps(o[j], zero);
-        if (ep.scale) o[j] = _mm512_fmadd_ps(o[j], sc, sh);
-      }
-      for (int v = 0; v < 6; ++v) _mm512_store_ps(O + 16 * v, interleave6(o, v));
-      for (int s = 0; s < ns; ++s) {
-        const int yy = 6 * seg[s].k + i, c0 = seg[s].col0;
-        const int n = std::min(seg[s].u1 - seg[s].u0, P.w - c0);
-        if (yy >= P.h || n <= 0) continue;
-        float* row = yc + std::size_t(yy) * std::size_t(P.w) + std::size_t(c0);
-        const float* src = O + seg[s].u0;
-        for (int u = 0; u < n; u += 16)
-          _mm512_mask_storeu_ps(row + u, range_mask(0, n - u), _mm512_loadu_ps(src + u));
-        // Owned lines for the next chunk's stores (192 pixels on).
-        if (c0 + 192 < P.w)
-          for (int k = 0; k < 6; ++k)
-            _mm_prefetch(reinterpret_cast<const char*>(row + 192 + 16 * k), _MM_HINT_ET0);
-      }
+#pragma GCC unroll 8
+    for (int c = 0; c < kCB; ++c) {
+      float* m = Mb + std::size_t(t) * kMbStride + std::size_t(c) * kTC;
+      _mm512_store_ps(m, acc[c][0]);
+      _mm512_store_ps(m + 16, acc[c][1]);
     }
   }
 }
 
-// u = G g for the 3 taps (ncnn's winograd63 kernel transform rows).
-inline void g8(float g0, float g1, float g2, float u[8]) {
-  u[0] = g0;
-  u[1] = -2.f / 9 * (g0 + g1 + g2);
-  u[2] = -2.f / 9 * (g0 - g1 + g2);
-  u[3] = g0 / 90 + g1 / 45 + 2 * g2 / 45;
-  u[4] = g0 / 90 - g1 / 45 + 2 * g2 / 45;
-  u[5] = g0 / 45 + g1 / 90 + g2 / 180;
-  u[6] = g0 / 45 - g1 / 90 + g2 / 180;
-  u[7] = g2;
+// Y = A^T M A + epilogue of channel co for the 16 tiles of one vector (mc = its products).
+__attribute__((target("avx512f"))) void store_tiles(const Plan& P, const float* mc, const Seg* seg, int ns,
+                                                    int co, const float* bias, const Epilogue& ep, float* yc,
+                                                    float* O) {
+  const __m512 zero = _mm512_setzero_ps();
+  __m512 tmp[6][8];
+  for (int j = 0; j < 8; ++j) {
+    __m512 col[8];
+    for (int i = 0; i < 8; ++i) col[i] = _mm512_load_ps(mc + std::size_t(i * 8 + j) * kMbStride);
+    __m512 o[6];
+    at8(col, o);
+    for (int i = 0; i < 6; ++i) tmp[i][j] = o[i];
+  }
+  const __m512 b = _mm512_set1_ps(bias ? bias[co] : 0.f);
+  const __m512 sc = _mm512_set1_ps(ep.scale ? ep.scale[co] : 1.f);
+  const __m512 sh = _mm512_set1_ps(ep.shift ? ep.shift[co] : 0.f);
+  for (int i = 0; i < 6; ++i) {
+    __m512 o[6];
+    at8(tmp[i], o);
+    for (int j = 0; j < 6; ++j) {
+      o[j] = _mm512_add_ps(o[j], b);
+      if (ep.relu) o[j] = _mm512_max_ps(o[j], zero);
+      if (ep.scale) o[j] = _mm512_fmadd_ps(o[j], sc, sh);
+    }
+    for (int v = 0; v < 6; ++v) _mm512_store_ps(O + 16 * v, interleave6(o, v));
+    for (int s = 0; s < ns; ++s) {
+      const int yy = 6 * seg[s].k + i, c0 = seg[s].col0;
+      const int n = std::min(seg[s].u1 - seg[s].u0, P.w - c0);
+      if (yy >= P.h || n <= 0) continue;
+      float* row = yc + std::size_t(yy) * std::size_t(P.w) + std::size_t(c0);
+      const float* src = O + seg[s].u0;
+      for (int u = 0; u < n; u += 16)
+        _mm512_mask_storeu_ps(row + u, range_mask(0, n - u), _mm512_loadu_ps(src + u));
+    }
+  }
+}
+
+// Output channels of block cb for both vectors of the chunk at q0 (the second only if it has
+// tiles), channel-major, fetching the next channel's lines ahead of the stores.
+__attribute__((target("avx512f"))) void output_transform(const Plan& P, const float* Mb, int cb,
+                                                         std::size_t q0, const float* bias,
+                                                         const Epilogue& ep, float* y, float* O) {
+  Seg seg[2][kMaxSeg];
+  const int nv = q0 + 16 < P.tiles ? 2 : 1;
+  const int ns[2] = {segments(P, q0, 96, 0, seg[0]), segments(P, q0 + 16, 96, 0, seg[1])};
+  const std::size_t hw = std::size_t(P.h) * std::size_t(P.w);
+  const int co1 = std::min(P.cout, (cb + 1) * kCB);
+  for (int co = cb * kCB; co < co1; ++co) {
+    float* yc = y + std::size_t(co) * hw;
+    if (co + 1 < co1)
+      for (int g = 0; g < nv; ++g)
+        for (int s = 0; s < ns[g]; ++s)
+          for (int i = 0; i < 6; ++i) {
+            const int yy = 6 * seg[g][s].k + i, c0 = seg[g][s].col0;
+            const int n = std::min(seg[g][s].u1 - seg[g][s].u0, P.w - c0);
+            if (yy >= P.h || n <= 0) continue;
+            const float* row = yc + hw + std::size_t(yy) * std::size_t(P.w) + std::size_t(c0);
+            for (int u = 0; u < n; u += 16) _mm_prefetch(reinterpret_cast<const char*>(row + u), _MM_HINT_T0);
+          }
+    for (int g = 0; g < nv; ++g)
+      store_tiles(P, Mb + std::size_t(co - cb * kCB) * kTC + 16 * std::size_t(g), seg[g], ns[g], co, bias, ep,
+                  yc, O);
+  }
+}
+
+// o = G g for the 3 taps, 8 output channels per lane (ncnn's winograd63 kernel transform rows).
+__attribute__((target("avx512f"), always_inline)) inline void g8v(__m256 g0, __m256 g1, __m256 g2,
+                                                                  __m256 o[8]) {
+  const __m256 s = _mm256_add_ps(g0, g2), m29 = _mm256_set1_ps(-2.f / 9);
+  const __m256 a3 =
+      _mm256_add_ps(_mm256_mul_ps(g0, _mm256_set1_ps(1.f / 90)), _mm256_mul_ps(g2, _mm256_set1_ps(2.f / 45)));
+  const __m256 b3 = _mm256_mul_ps(g1, _mm256_set1_ps(1.f / 45));
+  const __m256 a5 = _mm256_add_ps(_mm256_mul_ps(g0, _mm256_set1_ps(1.f / 45)),
+                                  _mm256_mul_ps(g2, _mm256_set1_ps(1.f / 180)));
+  const __m256 b5 = _mm256_mul_ps(g1, _mm256_set1_ps(1.f / 90));
+  o[0] = g0;
+  o[1] = _mm256_mul_ps(_mm256_add_ps(s, g1), m29);
+  o[2] = _mm256_mul_ps(_mm256_sub_ps(s, g1), m29);
+  o[3] = _mm256_add_ps(a3, b3);
+  o[4] = _mm256_sub_ps(a3, b3);
+  o[5] = _mm256_add_ps(a5, b5);
+  o[6] = _mm256_sub_ps(a5, b5);
+  o[7] = g2;
 }
 
 // U[t][cob][ci][CB] = (G g G^T)[t], zero for the padded channels; on every call (the weights
-// change every training step).
+// change every training step), the kCB = 8 channels of a block in the lanes of one AVX vector.
+static_assert(kCB == 8, "transform_weights: one __m256 lane per channel of a block");
+__attribute__((target("avx512f"))) void transform_block(const Plan& P, const float* w, std::size_t cb,
+                                                        float* u) {
+  const std::size_t tstep = std::size_t(P.ncob) * std::size_t(P.cin) * kCB;  // floats per t
+  for (int ci = 0; ci < P.cin; ++ci) {
+    alignas(32) float g[9][kCB];
+    for (int cc = 0; cc < kCB; ++cc) {
+      const std::size_t co = cb * kCB + std::size_t(cc);
+      const float* src = w + (co * std::size_t(P.cin) + std::size_t(ci)) * 9;
+      for (int k = 0; k < 9; ++k) g[k][cc] = co < std::size_t(P.cout) ? src[k] : 0.f;
+    }
+    __m256 col[3][8];  // G applied to each kernel column (taps along y)
+    for (int k = 0; k < 3; ++k)
+      g8v(_mm256_load_ps(g[k]), _mm256_load_ps(g[3 + k]), _mm256_load_ps(g[6 + k]), col[k]);
+    float* dst = u + (cb * std::size_t(P.cin) + std::size_t(ci)) * kCB;
+    for (int i = 0; i < 8; ++i) {
+      __m256 row[8];
+      g8v(col[0][i], col[1][i], col[2][i], row);
+      for (int j = 0; j < 8; ++j) _mm256_storeu_ps(dst + std::size_t(i * 8 + j) * tstep, row[j]);
+    }
+  }
+}
+
 void transform_weights(const Plan& P, const float* w, std::vector<float>& U, int threads) {
-  U.assign(std::size_t(64) * P.ncob * P.cin * kCB, 0.f);
-  parallel_for(threads, std::size_t(P.ncob), std::size_t(P.cin) * kCB * 200,
+  U.resize(std::size_t(64) * P.ncob * P.cin * kCB);
+  float* u = U.data();
+  parallel_for(threads, std::size_t(P.ncob), std::size_t(P.cin) * kCB * 100,
                [&](std::size_t b, std::size_t e) {
-                 for (std::size_t cb = b; cb < e; ++cb)
-                   for (int ci = 0; ci < P.cin; ++ci)
-                     for (std::size_t cc = 0; cc < std::size_t(kCB); ++cc) {
-                       const std::size_t co = cb * kCB + cc;
-                       if (co >= std::size_t(P.cout)) break;
-                       const float* g = w + (co * std::size_t(P.cin) + std::size_t(ci)) * 9;
-                       float col[3][8];  // G applied to each kernel column (taps along y)
-                       for (int k = 0; k < 3; ++k) g8(g[k], g[3 + k], g[6 + k], col[k]);
-                       for (int i = 0; i < 8; ++i) {
-                         float row[8];
-                         g8(col[0][i], col[1][i], col[2][i], row);
-                         for (int j = 0; j < 8; ++j)
-                           U[((std::size_t(i * 8 + j) * std::size_t(P.ncob) + cb) * std::size_t(P.cin) +
-                              std::size_t(ci)) *
-                                 kCB +
-                             cc] = row[j];
-                       }
-                     }
+                 for (std::size_t cb = b; cb < e; ++cb) transform_block(P, w, cb, u);
                });
 }
 
@@ -346,7 +394,7 @@ void conv3x3_winograd63(const float* x, Shape xs, const float* w, const float* b
   transform_weights(P, w, ws.wpk, nt);
   const std::size_t hw = xs.plane();
   const std::size_t chunks = (P.tiles + kTC - 1) / kTC;
-  const std::size_t vsize = 64 * tstride(P.cin), msize = 64 * tstride(P.ncob * kCB);
+  const std::size_t vsize = 64 * tstride(P.cin), msize = 64 * kMbStride;
   if (ws.col.size() < std::size_t(nt)) ws.col.resize(std::size_t(nt));
   if (ws.dw_part.size() < std::size_t(nt)) ws.dw_part.resize(std::size_t(nt));
   for (int t = 0; t < nt; ++t) {
@@ -363,11 +411,11 @@ void conv3x3_winograd63(const float* x, Shape xs, const float* w, const float* b
       alignas(64) float O[96 + 16] = {};
       for (std::size_t c = b; c < e; ++c) {
         const std::size_t q0 = c * kTC;
-        input_transform(P, xn, q0, 0, V, S);
-        input_transform(P, xn, q0 + 16, 1, V, S);
-        products(P, ws.wpk.data(), V, M);
-        output_transform(P, M, q0, 0, bias, ep, yn, O);
-        if (q0 + 16 < P.tiles) output_transform(P, M, q0 + 16, 1, bias, ep, yn, O);
+        input_transform(P, xn, q0, V, S);
+        for (int cb = 0; cb < P.ncob; ++cb) {
+          products(P, ws.wpk.data(), V, cb, M);
+          output_transform(P, M, cb, q0, bias, ep, yn, O);
+        }
       }
     });
   }
