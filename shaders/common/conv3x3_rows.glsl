@@ -27,7 +27,14 @@ layout(binding = 0) uniform samplerBuffer act_in;
 layout(binding = 1) uniform samplerBuffer wts;
 // [co4][0..2]: bias, BN scale, BN shift of 4 output channels.
 layout(binding = 2) uniform samplerBuffer epi;
+#ifdef DLSD_SSBO_OUT
+// The output as a storage buffer of vec4 (same texel indices as the texel-buffer view).
+layout(binding = 3, std430) writeonly buffer ActOut { vec4 act_out_d[]; };
+#define DLSD_OUT(i, v) act_out_d[i] = v
+#else
 layout(binding = 3, rgba32f) uniform writeonly imageBuffer act_out;
+#define DLSD_OUT(i, v) imageStore(act_out, i, v)
+#endif
 layout(push_constant) uniform Push {
   int w, h;       // unpadded size of input and output
   int cin4;       // input texel planes
@@ -53,7 +60,13 @@ layout(push_constant) uniform Push {
              r##6 = texelFetch(act_in, at + 6), r##7 = texelFetch(act_in, at + 7), \
              r##8 = texelFetch(act_in, at + 8), r##9 = texelFetch(act_in, at + 9);
 #if DLSD_COUT == 4
+#ifdef DLSD_CIN1
+// One input channel (the first conv): only component x of the input texel is non-zero, so the
+// other three products (and the weight fetches they need, removed as dead code) are skipped.
+#define DLSD_FMA(acc, v) acc##a += v.x * wa0;
+#else
 #define DLSD_FMA(acc, v) acc##a += v.x * wa0 + v.y * wa1 + v.z * wa2 + v.w * wa3;
+#endif
 #else
 #define DLSD_FMA(acc, v) \
   acc##a += v.x * wa0 + v.y * wa1 + v.z * wa2 + v.w * wa3; \
@@ -101,14 +114,14 @@ layout(push_constant) uniform Push {
 #define DLSD_STORE(k, acc, row_at) \
   if (x0 + k <= p.w) { \
     DLSD_EPI(acc) \
-    imageStore(act_out, row_at + k + oa, acc##a); \
+    DLSD_OUT(row_at + k + oa, acc##a); \
     DLSD_STORE_B(k, acc, row_at) \
   }
 #if DLSD_COUT == 4
 #define DLSD_STORE_B(k, acc, row_at)
 #else
 #define DLSD_STORE_B(k, acc, row_at) \
-  if (has_b) imageStore(act_out, row_at + k + ob, acc##b);
+  if (has_b) DLSD_OUT(row_at + k + ob, acc##b);
 #endif
 #define DLSD_STORE_ROW(o, row_at) \
   DLSD_STORE(0, o##0, row_at) DLSD_STORE(1, o##1, row_at) DLSD_STORE(2, o##2, row_at) \
@@ -121,8 +134,8 @@ void store_zero_row(int y, int x0, bool last, int pw, int oa, int ob, bool has_b
   const int at = p.out_base + y * pw;
   const int xs = x0 == 1 ? 0 : x0, xe = last ? p.w + 2 : x0 + 8;
   for (int x = xs; x < xe; ++x) {
-    imageStore(act_out, at + x + oa, vec4(0));
-    if (has_b) imageStore(act_out, at + x + ob, vec4(0));
+    DLSD_OUT(at + x + oa, vec4(0));
+    if (has_b) DLSD_OUT(at + x + ob, vec4(0));
   }
 }
 
@@ -204,12 +217,12 @@ void main() {
   for (int k = 0; k < DLSD_ROWS && y0 + k <= p.h; ++k) {
     const int at = p.out_base + (y0 + k) * pw;
     if (xb == 0) {
-      imageStore(act_out, at + oa, vec4(0));
-      if (has_b) imageStore(act_out, at + ob, vec4(0));
+      DLSD_OUT(at + oa, vec4(0));
+      if (has_b) DLSD_OUT(at + ob, vec4(0));
     }
     if (xb == nb - 1) {
-      imageStore(act_out, at + p.w + 1 + oa, vec4(0));
-      if (has_b) imageStore(act_out, at + p.w + 1 + ob, vec4(0));
+      DLSD_OUT(at + p.w + 1 + oa, vec4(0));
+      if (has_b) DLSD_OUT(at + p.w + 1 + ob, vec4(0));
     }
   }
   if (y0 == 1) store_zero_row(0, x0, xb == nb - 1, pw, oa, ob, has_b);

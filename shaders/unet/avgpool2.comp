@@ -1,5 +1,6 @@
 #version 450
-// AvgPool2d(2, 2), floor, no padding (facts 1.2): one invocation per padded output texel.
+// AvgPool2d(2, 2), floor, no padding (facts 1.2): one invocation per padded output texel,
+// dispatched as (column, row, texel plane) (no integer divisions: scalar on llvmpipe).
 #extension GL_GOOGLE_include_directive : require
 #include "dlsd_tensor.glsl"
 
@@ -12,9 +13,9 @@ layout(push_constant) uniform Push {
 
 void main() {
   const int pwo = p.wo + 2, planeo = plane_size(p.wo, p.ho);
-  const int idx = linear_index();
-  if (idx >= p.c4 * planeo) return;
-  const int c = idx / planeo, r = idx - c * planeo, y = r / pwo, x = r - y * pwo;
+  const int x = int(gl_GlobalInvocationID.x), y = int(gl_GlobalInvocationID.y), c = int(gl_GlobalInvocationID.z);
+  if (x >= pwo || y >= p.ho + 2) return;
+  const int idx = c * planeo + y * pwo + x;
   vec4 v = vec4(0);
   if (!is_border(x, y, p.wo, p.ho)) {
     const int pwi = p.wi + 2;

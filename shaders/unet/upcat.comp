@@ -1,6 +1,7 @@
 #version 450
 // cat([bilinear_up(dec -> skip size), skip]) along channels (facts 1.2), one invocation per
-// padded output texel. PyTorch align_corners=False with an explicit size:
+// padded output texel, dispatched as (column, row, texel plane): no integer divisions (scalar
+// on llvmpipe: 8 per vector each). PyTorch align_corners=False with an explicit size:
 // src = max((dst + 0.5) * in / out - 0.5, 0), i0 = floor(src), i1 = min(i0 + 1, in - 1).
 #extension GL_GOOGLE_include_directive : require
 #include "dlsd_tensor.glsl"
@@ -18,9 +19,9 @@ layout(push_constant) uniform Push {
 
 void main() {
   const int pwo = p.wo + 2, planeo = plane_size(p.wo, p.ho);
-  const int idx = linear_index();
-  if (idx >= (p.c4_dec + p.c4_skip) * planeo) return;
-  const int c = idx / planeo, r = idx - c * planeo, y = r / pwo, x = r - y * pwo;
+  const int x = int(gl_GlobalInvocationID.x), y = int(gl_GlobalInvocationID.y), c = int(gl_GlobalInvocationID.z);
+  if (x >= pwo || y >= p.ho + 2) return;
+  const int r = y * pwo + x, idx = c * planeo + r;
   vec4 v = vec4(0);
   if (!is_border(x, y, p.wo, p.ho)) {
     if (c < p.c4_dec) {

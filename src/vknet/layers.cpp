@@ -88,7 +88,7 @@ net::ref::NCHW LayerRunner::conv3x3(const net::ref::NCHW& x, const net::Tensor& 
   const DevTensor in = make_tensor(I.ctx, *a.buf, a.offsets[0], cin4, x.w, x.h);
   const DevTensor out = make_tensor(I.ctx, *a.buf, a.offsets[1], cout4, x.w, x.h);
   rt::CommandList cl(I.ctx);
-  record_conv(cl, I.kernels, in, out, {&wv, &ev, cin4, cout4, bn != nullptr, I.variant}, "conv3x3");
+  record_conv(cl, I.kernels, in, out, {&wv, &ev, cin4, cout4, bn != nullptr, I.variant, x.c}, "conv3x3");
   I.timed(cl);
   return unpack_activation(I.download(*a.buf, a.offsets[1], tensor_bytes(cout4, x.w, x.h)), cout, x.w, x.h);
 }

@@ -249,7 +249,8 @@ class VulkanBackend final : public net::Backend {
                               convs_[ci].cin4,
                               convs_[ci].cout4,
                               true,
-                              conv_variant_};
+                              conv_variant_,
+                              convs_[ci].cin};
           record_conv(*p->cl, k, T(s.in[0]), T(s.out), cp, s.label);
           break;
         }

@@ -12,6 +12,7 @@ using rt::Arg;
 using rt::Binding;
 constexpr Binding kTex = Binding::UniformTexelBuffer;
 constexpr Binding kImg = Binding::StorageTexelBuffer;
+constexpr Binding kBuf = Binding::StorageBuffer;
 constexpr uint32_t kLinear = 64;
 constexpr int kConvPixels = 8;  // pixels per lane of conv3x3.comp
 
@@ -29,6 +30,10 @@ std::array<uint32_t, 3> linear_groups(const rt::Kernel& k, int n) {
   const uint32_t gx = std::min<uint32_t>(std::max<uint32_t>(groups, 1), 32768);
   return {gx, (groups + gx - 1) / gx, 1};
 }
+// Workgroups over (padded column, padded row, texel plane) of a w x h tensor with c4 planes.
+std::array<uint32_t, 3> plane_groups(const rt::Kernel& k, int w, int h, int c4) {
+  return {(u(w + 2) + k.desc().local_size[0] - 1) / k.desc().local_size[0], u(h + 2), u(c4)};
+}
 }  // namespace
 
 const char* conv_variant_name(ConvVariant v) {
@@ -41,6 +46,10 @@ const char* conv_variant_name(ConvVariant v) {
       return "conv3x3_r2c4";
     case ConvVariant::Flat8x3c4:
       return "conv3x3_r3c4";
+    case ConvVariant::Flat8x3c4In1:
+      return "conv3x3_r3c4i1";
+    case ConvVariant::Flat8x3c4Ssbo:
+      return "conv3x3_r3c4s";
     case ConvVariant::Auto:
       break;
   }
@@ -50,33 +59,39 @@ const char* conv_variant_name(ConvVariant v) {
 namespace {
 // Lanes of the flattened variants: pixel rows and output texel planes per lane.
 int conv_rows(ConvVariant v) {
-  return v == ConvVariant::Flat8x3c4 ? 3 : v == ConvVariant::Flat8x2c4 ? 2 : 1;
+  return v == ConvVariant::Flat8x3c4 || v == ConvVariant::Flat8x3c4In1 || v == ConvVariant::Flat8x3c4Ssbo ? 3
+         : v == ConvVariant::Flat8x2c4                                                                    ? 2
+                                                                                                          : 1;
+}
+bool conv_ssbo_out(ConvVariant v) {
+  return v == ConvVariant::Flat8x3c4Ssbo || v == ConvVariant::Flat8x3c4In1;
 }
 int conv_planes(ConvVariant v) {
-  return v == ConvVariant::Flat8x2c4 || v == ConvVariant::Flat8x3c4 ? 1 : 2;
+  return v == ConvVariant::Row8 || v == ConvVariant::Flat8x1 ? 2 : 1;
 }
 }  // namespace
 
-ConvVariant choose_conv(int /*cin4*/, int /*cout4*/, int /*w*/, int /*h*/) {
+ConvVariant choose_conv(int cin, int /*cin4*/, int /*cout4*/, int /*w*/, int /*h*/) {
   // The fastest variant for every layer shape of the UNet measured on lavapipe (docs/vknet.md).
-  return ConvVariant::Flat8x3c4;
+  return cin == 1 ? ConvVariant::Flat8x3c4In1 : ConvVariant::Flat8x3c4Ssbo;
 }
 
 Kernels::Kernels(const rt::Context& ctx)
     : conv_lanes(ctx.info().is_cpu() ? std::max<uint32_t>(ctx.info().subgroup_size, 1) : 64) {
-  const std::span<const uint32_t> code[kConvVariants] = {shaders::conv3x3(), shaders::conv3x3_r1(),
-                                                         shaders::conv3x3_r2c4(), shaders::conv3x3_r3c4()};
+  const std::span<const uint32_t> code[kConvVariants] = {shaders::conv3x3(),        shaders::conv3x3_r1(),
+                                                         shaders::conv3x3_r2c4(),   shaders::conv3x3_r3c4(),
+                                                         shaders::conv3x3_r3c4i1(), shaders::conv3x3_r3c4s()};
   for (int v = 0; v < kConvVariants; ++v)
     conv[v] = rt::Kernel(ctx, code[v],
                          {conv_variant_name(static_cast<ConvVariant>(v)),
-                          {kTex, kTex, kTex, kImg},
+                          {kTex, kTex, kTex, conv_ssbo_out(static_cast<ConvVariant>(v)) ? kBuf : kImg},
                           sizeof(ConvPush),
                           {conv_lanes, 1, 1},
                           {}});
-  pool =
-      rt::Kernel(ctx, shaders::avgpool2(), {"avgpool2", {kTex, kImg}, sizeof(PoolPush), {kLinear, 1, 1}, {}});
+  pool = rt::Kernel(ctx, shaders::avgpool2(),
+                    {"avgpool2", {kTex, kImg}, sizeof(PoolPush), {conv_lanes, 1, 1}, {}});
   upcat = rt::Kernel(ctx, shaders::upcat(),
-                     {"upcat", {kTex, kTex, kImg}, sizeof(UpcatPush), {kLinear, 1, 1}, {}});
+                     {"upcat", {kTex, kTex, kImg}, sizeof(UpcatPush), {conv_lanes, 1, 1}, {}});
   input = rt::Kernel(ctx, shaders::pack_input(),
                      {"pack_input", {Binding::StorageBuffer, kImg}, sizeof(InputPush), {kLinear, 1, 1}, {}});
   heads = rt::Kernel(
@@ -100,7 +115,11 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
                  const ConvParams& p, const std::string& label) {
   if (in.w != out.w || in.h != out.h || in.c4 != p.cin4 || out.c4 != p.cout4)
     fail(ErrorKind::Internal, "record_conv " + label + ": tensor shapes do not match the layer");
-  const ConvVariant v = p.variant == ConvVariant::Auto ? choose_conv(p.cin4, p.cout4, in.w, in.h) : p.variant;
+  const ConvVariant v =
+      p.variant == ConvVariant::Auto ? choose_conv(p.cin, p.cin4, p.cout4, in.w, in.h) : p.variant;
+  if (v == ConvVariant::Flat8x3c4In1 && (p.cin != 1 || p.cin4 != 1))
+    fail(ErrorKind::Usage, "record_conv " + label + ": " + conv_variant_name(v) +
+                               " needs one input channel, not " + std::to_string(p.cin));
   const int planes_per_block = conv_planes(v);
   const uint32_t cblocks = u((p.cout4 + planes_per_block - 1) / planes_per_block);
   // Workgroup order of conv3x3_rows.glsl: the channel block varies fastest (one tile of all
@@ -124,9 +143,11 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
     groups =
         linear_groups(k.conv[static_cast<int>(v)], (lanes + lsx - 1) / lsx * lsx * static_cast<int>(cblocks));
   }
+  const rt::BufferRange out_range{out.write.buffer(), out.write.offset(), out.write.bytes()};
   cl.dispatch(k.conv[static_cast<int>(v)],
-              {Arg::in(in.read), Arg::in(*p.weights), Arg::in(*p.epilogue), Arg::out(out.write)}, push,
-              groups, label);
+              {Arg::in(in.read), Arg::in(*p.weights), Arg::in(*p.epilogue),
+               conv_ssbo_out(v) ? Arg::out(out_range) : Arg::out(out.write)},
+              push, groups, label);
 }
 
 void record_pool(rt::CommandList& cl, const Kernels& k, const DevTensor& in, const DevTensor& out,
@@ -135,7 +156,7 @@ void record_pool(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
     fail(ErrorKind::Internal, "record_pool " + label + ": bad shapes");
   const PoolPush push{in.w, in.h, out.w, out.h, out.c4, kSlackTexels, kSlackTexels};
   cl.dispatch(k.pool, {Arg::in(in.read), Arg::out(out.write)}, push,
-              linear_groups(k.pool, out.c4 * plane(out.w, out.h)), label);
+              plane_groups(k.pool, out.w, out.h, out.c4), label);
 }
 
 void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, const DevTensor& skip,
@@ -145,7 +166,7 @@ void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, c
   const UpcatPush push{dec.w,   dec.h,        skip.w,       skip.h,      dec.c4,
                        skip.c4, kSlackTexels, kSlackTexels, kSlackTexels};
   cl.dispatch(k.upcat, {Arg::in(dec.read), Arg::in(skip.read), Arg::out(out.write)}, push,
-              linear_groups(k.upcat, out.c4 * plane(out.w, out.h)), label);
+              plane_groups(k.upcat, out.w, out.h, out.c4), label);
 }
 
 void record_input(rt::CommandList& cl, const Kernels& k, const rt::Buffer& image, const DevTensor& out) {

@@ -34,14 +34,26 @@ static_assert(sizeof(HeadsPush) == 24, "mirrors heads_out.comp");
 
 // The 3x3 conv shaders (all with the same bindings, push block and weight layout; measured on
 // lavapipe in docs/vknet.md):
-//   Row8      conv3x3.comp: a lane = 8 padded pixels of one row (border included) x 8 output
-//             channels, one workgroup row per image row (the first version, kept to compare).
-//   Flat8x1   conv3x3_r1.comp: 8 interior pixels x 8 channels, lanes flattened over the blocks.
-//   Flat8x2c4 conv3x3_r2c4.comp: 8 interior pixels x 2 rows x 4 channels, flattened.
-//   Flat8x3c4 conv3x3_r3c4.comp: 8 interior pixels x 3 rows x 4 channels, flattened (the
-//             network's choice: 86 texel fetches per 3456 multiply-adds, 24 accumulators).
-enum class ConvVariant { Auto = -1, Row8 = 0, Flat8x1 = 1, Flat8x2c4 = 2, Flat8x3c4 = 3 };
-inline constexpr int kConvVariants = 4;
+//   Row8       conv3x3.comp: a lane = 8 padded pixels of one row (border included) x 8 output
+//              channels, one workgroup row per image row (the first version, kept to compare).
+//   Flat8x1    conv3x3_r1.comp: 8 interior pixels x 8 channels, lanes flattened over the blocks.
+//   Flat8x2c4  conv3x3_r2c4.comp: 8 interior pixels x 2 rows x 4 channels, flattened.
+//   Flat8x3c4  conv3x3_r3c4.comp: 8 interior pixels x 3 rows x 4 channels, flattened.
+//   Flat8x3c4In1 conv3x3_r3c4i1.comp: Flat8x3c4Ssbo for one input channel only (block1.0).
+//   Flat8x3c4Ssbo conv3x3_r3c4s.comp: Flat8x3c4 writing its output through a storage buffer
+//              instead of imageStore (much cheaper on llvmpipe): the network's choice.
+// The first four write through the storage texel view (binding 3 = StorageTexelBuffer), the
+// last two through a storage buffer over the same range (binding 3 = StorageBuffer).
+enum class ConvVariant {
+  Auto = -1,
+  Row8 = 0,
+  Flat8x1 = 1,
+  Flat8x2c4 = 2,
+  Flat8x3c4 = 3,
+  Flat8x3c4In1 = 4,
+  Flat8x3c4Ssbo = 5
+};
+inline constexpr int kConvVariants = 6;
 const char* conv_variant_name(ConvVariant v);
 
 // The pipelines. Convolutions use one subgroup-sized workgroup on CPU implementations
@@ -53,7 +65,8 @@ struct Kernels {
 };
 
 // The variant a conv of this shape runs with (chosen by measurement, docs/vknet.md).
-ConvVariant choose_conv(int cin4, int cout4, int w, int h);
+// `cin` = input channels (packed identity map), `cin4` texel planes.
+ConvVariant choose_conv(int cin, int cin4, int cout4, int w, int h);
 
 // An activation tensor inside the arena: texel views for reading and writing.
 struct DevTensor {
@@ -68,6 +81,7 @@ struct ConvParams {
   int cin4 = 0, cout4 = 0;
   bool relu_bn = true;
   ConvVariant variant = ConvVariant::Auto;
+  int cin = 0;  // input channels when they are packed as the identity (0: unknown)
 };
 
 void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, const DevTensor& out,

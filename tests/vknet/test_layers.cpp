@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 #include <sstream>
+#include <string>
 #include <tuple>
 
 #include "../runtime/vk_test.hpp"
@@ -65,6 +66,8 @@ class ConvTest : public LayerTest, public ::testing::WithParamInterface<std::tup
 TEST_P(ConvTest, MatchesReference) {
   const ConvCase c = std::get<0>(GetParam());
   const int variant = std::get<1>(GetParam());
+  const std::string name = variant < 0 ? "auto" : vknet::LayerRunner::conv_variant_name(variant);
+  if (name == "conv3x3_r3c4i1" && c.cin != 1) GTEST_SKIP() << name << " is for one input channel only";
   run.set_conv_variant(variant);
   const NCHW x = random_nchw(c.cin, c.h, c.w, rng);
   const net::Tensor wt = random_tensor({c.cout, c.cin, 3, 3}, rng), b = random_tensor({c.cout}, rng);
