@@ -27,14 +27,8 @@ layout(binding = 0) uniform samplerBuffer act_in;
 layout(binding = 1) uniform samplerBuffer wts;
 // [co4][0..2]: bias, BN scale, BN shift of 4 output channels.
 layout(binding = 2) uniform samplerBuffer epi;
-#ifdef DLSD_SSBO_OUT
-// The output as a storage buffer of vec4 (same texel indices as the texel-buffer view).
-layout(binding = 3, std430) writeonly buffer ActOut { vec4 act_out_d[]; };
-#define DLSD_OUT(i, v) act_out_d[i] = v
-#else
-layout(binding = 3, rgba32f) uniform writeonly imageBuffer act_out;
-#define DLSD_OUT(i, v) imageStore(act_out, i, v)
-#endif
+#define DLSD_OUT_BINDING 3
+#include "dlsd_out.glsl"
 layout(push_constant) uniform Push {
   int w, h;       // unpadded size of input and output
   int cin4;       // input texel planes

@@ -1,5 +1,6 @@
 #include "dlsd/vknet/layers.hpp"
 
+#include <algorithm>
 #include <optional>
 #include <string>
 
@@ -64,6 +65,9 @@ int LayerRunner::conv_variants() {
 }
 const char* LayerRunner::conv_variant_name(int variant) {
   return vknet::conv_variant_name(static_cast<ConvVariant>(variant));
+}
+void LayerRunner::set_storage_limit(uint64_t bytes) {
+  impl_->kernels.max_storage_range = std::min<uint64_t>(bytes, impl_->ctx.info().limits.max_storage_buffer_range);
 }
 double LayerRunner::last_ms() const {
   return impl_->last_ms;

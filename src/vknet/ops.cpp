@@ -71,13 +71,15 @@ int conv_planes(ConvVariant v) {
 }
 }  // namespace
 
-ConvVariant choose_conv(int cin, int /*cin4*/, int /*cout4*/, int /*w*/, int /*h*/) {
+ConvVariant choose_conv(int cin, int /*cin4*/, int /*cout4*/, int /*w*/, int /*h*/, bool ssbo_ok) {
   // The fastest variant for every layer shape of the UNet measured on lavapipe (docs/vknet.md).
+  if (!ssbo_ok) return ConvVariant::Flat8x3c4;
   return cin == 1 ? ConvVariant::Flat8x3c4In1 : ConvVariant::Flat8x3c4Ssbo;
 }
 
 Kernels::Kernels(const rt::Context& ctx)
-    : conv_lanes(ctx.info().is_cpu() ? std::max<uint32_t>(ctx.info().subgroup_size, 1) : 64) {
+    : conv_lanes(ctx.info().is_cpu() ? std::max<uint32_t>(ctx.info().subgroup_size, 1) : 64),
+      max_storage_range(ctx.info().limits.max_storage_buffer_range) {
   const std::span<const uint32_t> code[kConvVariants] = {shaders::conv3x3(),        shaders::conv3x3_r1(),
                                                          shaders::conv3x3_r2c4(),   shaders::conv3x3_r3c4(),
                                                          shaders::conv3x3_r3c4i1(), shaders::conv3x3_r3c4s()};
@@ -88,12 +90,18 @@ Kernels::Kernels(const rt::Context& ctx)
                           sizeof(ConvPush),
                           {conv_lanes, 1, 1},
                           {}});
-  pool = rt::Kernel(ctx, shaders::avgpool2(),
-                    {"avgpool2", {kTex, kImg}, sizeof(PoolPush), {conv_lanes, 1, 1}, {}});
-  upcat = rt::Kernel(ctx, shaders::upcat(),
-                     {"upcat", {kTex, kTex, kImg}, sizeof(UpcatPush), {conv_lanes, 1, 1}, {}});
-  input = rt::Kernel(ctx, shaders::pack_input(),
-                     {"pack_input", {Binding::StorageBuffer, kImg}, sizeof(InputPush), {kLinear, 1, 1}, {}});
+  const std::span<const uint32_t> pool_code[2] = {shaders::avgpool2(), shaders::avgpool2_s()};
+  const std::span<const uint32_t> upcat_code[2] = {shaders::upcat(), shaders::upcat_s()};
+  const std::span<const uint32_t> input_code[2] = {shaders::pack_input(), shaders::pack_input_s()};
+  for (int i = 0; i < 2; ++i) {
+    const Binding out = i == 1 ? kBuf : kImg;
+    pool[i] =
+        rt::Kernel(ctx, pool_code[i], {"avgpool2", {kTex, out}, sizeof(PoolPush), {conv_lanes, 1, 1}, {}});
+    upcat[i] = rt::Kernel(ctx, upcat_code[i],
+                          {"upcat", {kTex, kTex, out}, sizeof(UpcatPush), {conv_lanes, 1, 1}, {}});
+    input[i] =
+        rt::Kernel(ctx, input_code[i], {"pack_input", {kBuf, out}, sizeof(InputPush), {kLinear, 1, 1}, {}});
+  }
   heads = rt::Kernel(
       ctx, shaders::heads_out(),
       {"heads_out", {kTex, kTex, kTex, Binding::StorageBuffer}, sizeof(HeadsPush), {kLinear, 1, 1}, {}});
@@ -115,8 +123,12 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
                  const ConvParams& p, const std::string& label) {
   if (in.w != out.w || in.h != out.h || in.c4 != p.cin4 || out.c4 != p.cout4)
     fail(ErrorKind::Internal, "record_conv " + label + ": tensor shapes do not match the layer");
+  const bool ssbo_ok = out.write.bytes() <= k.max_storage_range;
   const ConvVariant v =
-      p.variant == ConvVariant::Auto ? choose_conv(p.cin, p.cin4, p.cout4, in.w, in.h) : p.variant;
+      p.variant == ConvVariant::Auto ? choose_conv(p.cin, p.cin4, p.cout4, in.w, in.h, ssbo_ok) : p.variant;
+  if (conv_ssbo_out(v) && !ssbo_ok)
+    fail(ErrorKind::Usage, "record_conv " + label + ": the output is too large for " + conv_variant_name(v) +
+                               " (maxStorageBufferRange " + std::to_string(k.max_storage_range) + " bytes)");
   if (v == ConvVariant::Flat8x3c4In1 && (p.cin != 1 || p.cin4 != 1))
     fail(ErrorKind::Usage, "record_conv " + label + ": " + conv_variant_name(v) +
                                " needs one input channel, not " + std::to_string(p.cin));
@@ -143,10 +155,9 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
     groups =
         linear_groups(k.conv[static_cast<int>(v)], (lanes + lsx - 1) / lsx * lsx * static_cast<int>(cblocks));
   }
-  const rt::BufferRange out_range{out.write.buffer(), out.write.offset(), out.write.bytes()};
   cl.dispatch(k.conv[static_cast<int>(v)],
               {Arg::in(in.read), Arg::in(*p.weights), Arg::in(*p.epilogue),
-               conv_ssbo_out(v) ? Arg::out(out_range) : Arg::out(out.write)},
+               conv_ssbo_out(v) ? Arg::out(out.range()) : Arg::out(out.write)},
               push, groups, label);
 }
 
@@ -155,8 +166,9 @@ void record_pool(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
   if (out.w != in.w / 2 || out.h != in.h / 2 || in.c4 != out.c4)
     fail(ErrorKind::Internal, "record_pool " + label + ": bad shapes");
   const PoolPush push{in.w, in.h, out.w, out.h, out.c4, kSlackTexels, kSlackTexels};
-  cl.dispatch(k.pool, {Arg::in(in.read), Arg::out(out.write)}, push,
-              plane_groups(k.pool, out.w, out.h, out.c4), label);
+  const int o = k.out_path(out.write.bytes());
+  cl.dispatch(k.pool[o], {Arg::in(in.read), o ? Arg::out(out.range()) : Arg::out(out.write)}, push,
+              plane_groups(k.pool[o], out.w, out.h, out.c4), label);
 }
 
 void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, const DevTensor& skip,
@@ -165,14 +177,17 @@ void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, c
     fail(ErrorKind::Internal, "record_upcat " + label + ": bad shapes");
   const UpcatPush push{dec.w,   dec.h,        skip.w,       skip.h,      dec.c4,
                        skip.c4, kSlackTexels, kSlackTexels, kSlackTexels};
-  cl.dispatch(k.upcat, {Arg::in(dec.read), Arg::in(skip.read), Arg::out(out.write)}, push,
-              plane_groups(k.upcat, out.w, out.h, out.c4), label);
+  const int o = k.out_path(out.write.bytes());
+  cl.dispatch(k.upcat[o],
+              {Arg::in(dec.read), Arg::in(skip.read), o ? Arg::out(out.range()) : Arg::out(out.write)}, push,
+              plane_groups(k.upcat[o], out.w, out.h, out.c4), label);
 }
 
 void record_input(rt::CommandList& cl, const Kernels& k, const rt::Buffer& image, const DevTensor& out) {
   const InputPush push{out.w, out.h, kSlackTexels};
-  cl.dispatch(k.input, {Arg::in(image), Arg::out(out.write)}, push,
-              linear_groups(k.input, plane(out.w, out.h)), "input");
+  const int o = k.out_path(out.write.bytes());
+  cl.dispatch(k.input[o], {Arg::in(image), o ? Arg::out(out.range()) : Arg::out(out.write)}, push,
+              linear_groups(k.input[o], plane(out.w, out.h)), "input");
 }
 
 void record_heads(rt::CommandList& cl, const Kernels& k, const DevTensor& df, const DevTensor& af,

@@ -58,20 +58,28 @@ const char* conv_variant_name(ConvVariant v);
 
 // The pipelines. Convolutions use one subgroup-sized workgroup on CPU implementations
 // (lavapipe: 8 lanes = one AVX2 vector, issue 4's measured recipe) and 64 lanes elsewhere.
+// pool, upcat and input: [0] writes through the storage texel view, [1] through a storage
+// buffer (faster on llvmpipe; only for outputs within maxStorageBufferRange).
 struct Kernels {
   explicit Kernels(const rt::Context& ctx);
-  rt::Kernel conv[kConvVariants], pool, upcat, input, heads;
+  rt::Kernel conv[kConvVariants], pool[2], upcat[2], input[2], heads;
   uint32_t conv_lanes = 8;
+  uint64_t max_storage_range = 0;
+  // Index of the pool/upcat/input kernel for an output of `bytes`.
+  int out_path(uint64_t bytes) const { return bytes <= max_storage_range ? 1 : 0; }
 };
 
 // The variant a conv of this shape runs with (chosen by measurement, docs/vknet.md).
-// `cin` = input channels (packed identity map), `cin4` texel planes.
-ConvVariant choose_conv(int cin, int cin4, int cout4, int w, int h);
+// `cin` = input channels (packed identity map), `cin4` texel planes; `ssbo_ok`: the output fits
+// in a storage-buffer binding.
+ConvVariant choose_conv(int cin, int cin4, int cout4, int w, int h, bool ssbo_ok);
 
 // An activation tensor inside the arena: texel views for reading and writing.
 struct DevTensor {
   int w = 0, h = 0, c4 = 0;
   rt::TexelView read, write;
+  // The same bytes as a storage-buffer range (outputs written without imageStore).
+  rt::BufferRange range() const { return {write.buffer(), write.offset(), write.bytes()}; }
 };
 DevTensor make_tensor(const rt::Context& ctx, const rt::Buffer& arena, uint64_t offset, int c4, int w, int h);
 

@@ -109,10 +109,13 @@ struct PoolCase {
 std::ostream& operator<<(std::ostream& o, const PoolCase& c) {
   return o << "c=" << c.c << " h=" << c.h << " w=" << c.w;
 }
-class PoolTest : public LayerTest, public ::testing::WithParamInterface<PoolCase> {};
+// Second parameter: outputs through storage buffers (true, the default path) or through storage
+// texel buffers (false: the fallback for outputs beyond maxStorageBufferRange).
+class PoolTest : public LayerTest, public ::testing::WithParamInterface<std::tuple<PoolCase, bool>> {};
 
 TEST_P(PoolTest, MatchesReference) {
-  const PoolCase c = GetParam();
+  const PoolCase c = std::get<0>(GetParam());
+  if (!std::get<1>(GetParam())) run.set_storage_limit(0);
   const NCHW x = random_nchw(c.c, c.h, c.w, rng);
   const NCHW got = run.avgpool2(x), want = net::ref::avgpool2(x);
   ASSERT_EQ(got.h, want.h);
@@ -121,8 +124,10 @@ TEST_P(PoolTest, MatchesReference) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, PoolTest,
-                         ::testing::Values(PoolCase{1, 2, 2}, PoolCase{3, 5, 7}, PoolCase{8, 9, 8},
-                                           PoolCase{6, 33, 3}, PoolCase{16, 10, 41}, PoolCase{32, 330, 440}));
+                         ::testing::Combine(::testing::Values(PoolCase{1, 2, 2}, PoolCase{3, 5, 7},
+                                                              PoolCase{8, 9, 8}, PoolCase{6, 33, 3},
+                                                              PoolCase{16, 10, 41}, PoolCase{32, 330, 440}),
+                                            ::testing::Bool()));
 
 struct UpCase {
   int cd, hd, wd, cs, hs, ws;
@@ -130,10 +135,11 @@ struct UpCase {
 std::ostream& operator<<(std::ostream& o, const UpCase& c) {
   return o << "dec " << c.cd << "x" << c.hd << "x" << c.wd << " skip " << c.cs << "x" << c.hs << "x" << c.ws;
 }
-class UpcatTest : public LayerTest, public ::testing::WithParamInterface<UpCase> {};
+class UpcatTest : public LayerTest, public ::testing::WithParamInterface<std::tuple<UpCase, bool>> {};
 
 TEST_P(UpcatTest, MatchesReference) {
-  const UpCase c = GetParam();
+  const UpCase c = std::get<0>(GetParam());
+  if (!std::get<1>(GetParam())) run.set_storage_limit(0);
   const NCHW dec = random_nchw(c.cd, c.hd, c.wd, rng), skip = random_nchw(c.cs, c.hs, c.ws, rng);
   const NCHW got = run.upsample_concat(dec, skip), want = net::ref::upsample_concat(dec, skip);
   ASSERT_EQ(got.data.size(), want.data.size());
@@ -147,11 +153,13 @@ TEST_P(UpcatTest, MatchesReference) {
       << "dec " << c.cd << "x" << c.hd << "x" << c.wd << " skip " << c.cs << "x" << c.hs << "x" << c.ws;
 }
 
-INSTANTIATE_TEST_SUITE_P(Shapes, UpcatTest,
-                         ::testing::Values(UpCase{4, 4, 3, 4, 9, 7}, UpCase{3, 5, 4, 5, 10, 8},
-                                           UpCase{8, 1, 1, 4, 2, 3}, UpCase{16, 20, 16, 8, 41, 33},
-                                           UpCase{5, 2, 2, 7, 5, 5}, UpCase{8, 165, 220, 32, 330, 440},
-                                           UpCase{64, 165, 220, 32, 330, 440}));
+INSTANTIATE_TEST_SUITE_P(
+    Shapes, UpcatTest,
+    ::testing::Combine(::testing::Values(UpCase{4, 4, 3, 4, 9, 7}, UpCase{3, 5, 4, 5, 10, 8},
+                                         UpCase{8, 1, 1, 4, 2, 3}, UpCase{16, 20, 16, 8, 41, 33},
+                                         UpCase{5, 2, 2, 7, 5, 5}, UpCase{8, 165, 220, 32, 330, 440},
+                                         UpCase{64, 165, 220, 32, 330, 440}),
+                       ::testing::Bool()));
 
 TEST_F(LayerTest, HeadsMatchReference) {
   for (int c : {64, 6}) {

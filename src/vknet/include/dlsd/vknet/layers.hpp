@@ -3,6 +3,7 @@
 // (backend.hpp) records the same dispatches without host round trips.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <utility>
 
@@ -29,6 +30,9 @@ class LayerRunner {
   void set_conv_variant(int variant);
   static int conv_variants();
   static const char* conv_variant_name(int variant);
+  // Outputs larger than `bytes` (at most the device's maxStorageBufferRange) are written
+  // through storage texel buffers instead of storage buffers: tests of that fallback path.
+  void set_storage_limit(uint64_t bytes);
   // GPU time (timestamps) of the last layer's dispatch in ms, 0 without timestamps.
   double last_ms() const;
 
