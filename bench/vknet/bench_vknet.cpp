@@ -212,7 +212,15 @@ int run(int argc, char** argv) {
                   static_cast<double>(mem.activations) / (1 << 20));
       if (layers) {
         std::map<std::string, double> fl(flops.begin(), flops.end());
-        for (const auto& t : be->last_timings()) {
+        // A layer may be several dispatches (conv outputs split over storage bindings): one
+        // line per layer with their summed time.
+        std::vector<net::LayerTime> merged;
+        for (const auto& t : be->last_timings())
+          if (!merged.empty() && merged.back().name == t.name)
+            merged.back().ms += t.ms;
+          else
+            merged.push_back(t);
+        for (const auto& t : merged) {
           const auto it = fl.find(t.name);
           if (it == fl.end())
             std::printf("    %-28s %9.2f ms\n", t.name.c_str(), t.ms);

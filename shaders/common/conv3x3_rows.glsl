@@ -37,6 +37,8 @@ layout(push_constant) uniform Push {
   int out_base;
   int relu_bn;    // 1: ReLU then BN scale/shift; 0: bias only
   int cb_tile;    // output-channel blocks per tile of the workgroup order (see main)
+  int cb_first, cb_count;  // the output-channel blocks of this dispatch
+  int out_plane0;  // output texel plane at out_base (the binding may start at a later plane)
 } p;
 
 // Accumulators of output row o: o<k>a (channels 0..3) and o<k>b (4..7) of pixel k.
@@ -139,12 +141,12 @@ void main() {
   // blocks; inside a tile the channel block varies fastest, so consecutive workgroups read the
   // same input pixels (cached) with the tile's weights.
   const int lsx = int(dlsd_local_size_x);
-  const int npg = (nb * ng + lsx - 1) / lsx, ncb = (p.cout4 + DLSD_COUT / 4 - 1) / (DLSD_COUT / 4);
+  const int npg = (nb * ng + lsx - 1) / lsx, ncb = p.cb_count;
   const int wg = int(gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x);
   if (wg >= npg * ncb) return;  // whole workgroups past the end of the 2D grid
   const int tile = wg / (p.cb_tile * npg), tile_cbs = min(p.cb_tile, ncb - tile * p.cb_tile);
   const int r = wg - tile * p.cb_tile * npg;
-  const int cb = tile * p.cb_tile + r % tile_cbs;
+  const int cb = p.cb_first + tile * p.cb_tile + r % tile_cbs;
   const int i = (r / tile_cbs) * lsx + int(gl_LocalInvocationID.x);
   if (i >= nb * ng) return;
   const int xb = i % nb, g = i / nb;
@@ -153,7 +155,7 @@ void main() {
   const int plane = plane_size(p.w, p.h);
   const int co4a = (DLSD_COUT / 4) * cb, co4b = co4a + 1;
   const bool has_b = DLSD_COUT == 8 && co4b < p.cout4;
-  const int oa = co4a * plane, ob = co4b * plane;
+  const int oa = (co4a - p.out_plane0) * plane, ob = (co4b - p.out_plane0) * plane;
 
   // Everything below is unrolled by hand (named registers, no arrays): llvmpipe keeps
   // dynamically indexed arrays in memory, which costs a factor of several.

@@ -73,13 +73,16 @@ int conv_planes(ConvVariant v) {
 
 ConvVariant choose_conv(int cin, int /*cin4*/, int /*cout4*/, int /*w*/, int /*h*/, bool ssbo_ok) {
   // The fastest variant for every layer shape of the UNet measured on lavapipe (docs/vknet.md).
+  // ssbo_ok: an output plane fits in a storage-buffer binding (larger outputs are written in
+  // several dispatches of whole planes, see record_conv).
   if (!ssbo_ok) return ConvVariant::Flat8x3c4;
   return cin == 1 ? ConvVariant::Flat8x3c4In1 : ConvVariant::Flat8x3c4Ssbo;
 }
 
 Kernels::Kernels(const rt::Context& ctx)
     : conv_lanes(ctx.info().is_cpu() ? std::max<uint32_t>(ctx.info().subgroup_size, 1) : 64),
-      max_storage_range(ctx.info().limits.max_storage_buffer_range) {
+      max_storage_range(ctx.info().limits.max_storage_buffer_range),
+      storage_align(std::max<uint64_t>(ctx.info().limits.min_storage_offset_alignment, 16)) {
   const std::span<const uint32_t> code[kConvVariants] = {shaders::conv3x3(),        shaders::conv3x3_r1(),
                                                          shaders::conv3x3_r2c4(),   shaders::conv3x3_r3c4(),
                                                          shaders::conv3x3_r3c4i1(), shaders::conv3x3_r3c4s()};
@@ -123,42 +126,61 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
                  const ConvParams& p, const std::string& label) {
   if (in.w != out.w || in.h != out.h || in.c4 != p.cin4 || out.c4 != p.cout4)
     fail(ErrorKind::Internal, "record_conv " + label + ": tensor shapes do not match the layer");
-  const bool ssbo_ok = out.write.bytes() <= k.max_storage_range;
+  // Output planes per storage-buffer binding (whole channel blocks; at least one block, else
+  // the image-store variant).
+  const uint64_t plane_bytes = static_cast<uint64_t>(plane(out.w, out.h)) * 16;
+  const uint64_t fit =
+      k.max_storage_range > k.storage_align ? (k.max_storage_range - k.storage_align) / plane_bytes : 0;
   const ConvVariant v =
-      p.variant == ConvVariant::Auto ? choose_conv(p.cin, p.cin4, p.cout4, in.w, in.h, ssbo_ok) : p.variant;
-  if (conv_ssbo_out(v) && !ssbo_ok)
-    fail(ErrorKind::Usage, "record_conv " + label + ": the output is too large for " + conv_variant_name(v) +
-                               " (maxStorageBufferRange " + std::to_string(k.max_storage_range) + " bytes)");
+      p.variant == ConvVariant::Auto ? choose_conv(p.cin, p.cin4, p.cout4, in.w, in.h, fit >= 2) : p.variant;
+  const int planes_per_block = conv_planes(v);
+  if (conv_ssbo_out(v) && fit < static_cast<uint64_t>(planes_per_block))
+    fail(ErrorKind::Usage, "record_conv " + label + ": an output plane is too large for " +
+                               conv_variant_name(v) + " (maxStorageBufferRange " +
+                               std::to_string(k.max_storage_range) + " bytes)");
   if (v == ConvVariant::Flat8x3c4In1 && (p.cin != 1 || p.cin4 != 1))
     fail(ErrorKind::Usage, "record_conv " + label + ": " + conv_variant_name(v) +
                                " needs one input channel, not " + std::to_string(p.cin));
-  const int planes_per_block = conv_planes(v);
-  const uint32_t cblocks = u((p.cout4 + planes_per_block - 1) / planes_per_block);
-  // Workgroup order of conv3x3_rows.glsl: the channel block varies fastest (one tile of all
-  // blocks), so consecutive workgroups reuse the same input pixels from the cache. Measured on
-  // lavapipe (1 thread, GFLOP per CPU second, conv3x3_r1): 1 block per tile (every pixel block
-  // of a channel block before the next) 26.6 / 27.7 / 29.6 / 31.4 for 64:64 at 512x128, 192:64
-  // at 512x128, 256:256 at 128x128, 512:512 at 64x64; 4 blocks 27.7 / 31.3 / 32.4 / 33.2; all
-  // blocks 27.7 / 31.8 / 32.7 / 34.1.
-  const int tile = static_cast<int>(cblocks);
-  const ConvPush push{in.w, in.h, p.cin4, p.cout4, kSlackTexels, kSlackTexels, p.relu_bn ? 1 : 0, tile};
-  std::array<uint32_t, 3> groups{};
-  if (v == ConvVariant::Row8) {
-    const uint32_t lanes_x = u((in.w + 2 + kConvPixels - 1) / kConvPixels);
-    groups = {(lanes_x + k.conv_lanes - 1) / k.conv_lanes, u(in.h + 2), cblocks};
-  } else {
-    // Lanes over the interior 8-pixel blocks x row groups, flattened (linear_index()).
-    const int rows = conv_rows(v);
-    const int lanes = (in.w + kConvPixels - 1) / kConvPixels * ((in.h + rows - 1) / rows);
-    // Whole workgroups per channel block (the shader's tile order counts in workgroups).
-    const int lsx = static_cast<int>(k.conv_lanes);
-    groups =
-        linear_groups(k.conv[static_cast<int>(v)], (lanes + lsx - 1) / lsx * lsx * static_cast<int>(cblocks));
+  const int cblocks = (p.cout4 + planes_per_block - 1) / planes_per_block;
+  // Channel blocks per dispatch: all, or as many whole blocks as one storage binding holds.
+  const int chunk =
+      conv_ssbo_out(v) ? std::min<int>(cblocks, static_cast<int>(fit / planes_per_block)) : cblocks;
+  for (int cb0 = 0; cb0 < cblocks; cb0 += chunk) {
+    const int ncb = std::min(chunk, cblocks - cb0);
+    // Workgroup order of conv3x3_rows.glsl: the channel block varies fastest (one tile of all
+    // blocks), so consecutive workgroups reuse the same input pixels from the cache. Measured
+    // on lavapipe (1 thread, GFLOP per CPU second, conv3x3_r1): 1 block per tile (every pixel
+    // block of a channel block before the next) 26.6 / 27.7 / 29.6 / 31.4 for 64:64 at 512x128,
+    // 192:64 at 512x128, 256:256 at 128x128, 512:512 at 64x64; 4 blocks 27.7 / 31.3 / 32.4 /
+    // 33.2; all blocks 27.7 / 31.8 / 32.7 / 34.1.
+    ConvPush push{in.w, in.h, p.cin4, p.cout4, kSlackTexels, kSlackTexels, p.relu_bn ? 1 : 0,
+                  ncb,  cb0,  ncb,    0};
+    rt::Arg out_arg = Arg::out(out.write);
+    if (conv_ssbo_out(v)) {
+      // Bind from the chunk's first plane (aligned down); out_base says where its (0, 0) is.
+      const int plane0 = cb0 * planes_per_block, planes = std::min(ncb * planes_per_block, p.cout4 - plane0);
+      const uint64_t start =
+          out.write.offset() + (kSlackTexels + static_cast<uint64_t>(plane0) * plane(out.w, out.h)) * 16;
+      const uint64_t s0 = start / k.storage_align * k.storage_align;
+      const uint64_t bytes = start - s0 + static_cast<uint64_t>(planes) * plane_bytes;
+      push.out_base = static_cast<int32_t>((start - s0) / 16);
+      push.out_plane0 = plane0;
+      out_arg = Arg::out(rt::BufferRange{out.write.buffer(), s0, bytes});
+    }
+    std::array<uint32_t, 3> groups{};
+    if (v == ConvVariant::Row8) {
+      const uint32_t lanes_x = u((in.w + 2 + kConvPixels - 1) / kConvPixels);
+      groups = {(lanes_x + k.conv_lanes - 1) / k.conv_lanes, u(in.h + 2), u(cblocks)};
+    } else {
+      // Lanes over the interior 8-pixel blocks x row groups, flattened (linear_index()); whole
+      // workgroups per channel block (the shader's tile order counts in workgroups).
+      const int rows = conv_rows(v), lsx = static_cast<int>(k.conv_lanes);
+      const int lanes = (in.w + kConvPixels - 1) / kConvPixels * ((in.h + rows - 1) / rows);
+      groups = linear_groups(k.conv[static_cast<int>(v)], (lanes + lsx - 1) / lsx * lsx * ncb);
+    }
+    cl.dispatch(k.conv[static_cast<int>(v)],
+                {Arg::in(in.read), Arg::in(*p.weights), Arg::in(*p.epilogue), out_arg}, push, groups, label);
   }
-  cl.dispatch(k.conv[static_cast<int>(v)],
-              {Arg::in(in.read), Arg::in(*p.weights), Arg::in(*p.epilogue),
-               conv_ssbo_out(v) ? Arg::out(out.range()) : Arg::out(out.write)},
-              push, groups, label);
 }
 
 void record_pool(rt::CommandList& cl, const Kernels& k, const DevTensor& in, const DevTensor& out,

@@ -11,9 +11,9 @@ namespace dlsd::vknet {
 
 struct ConvPush {
   int32_t w, h, cin4, cout4, in_base, out_base, relu_bn;
-  int32_t cb_tile;  // conv3x3_rows.glsl only
+  int32_t cb_tile, cb_first, cb_count, out_plane0;  // conv3x3_rows.glsl only
 };
-static_assert(sizeof(ConvPush) == 32, "mirrors conv3x3.comp and conv3x3_rows.glsl");
+static_assert(sizeof(ConvPush) == 44, "mirrors conv3x3.comp and conv3x3_rows.glsl");
 struct PoolPush {
   int32_t wi, hi, wo, ho, c4, in_base, out_base;
 };
@@ -64,7 +64,7 @@ struct Kernels {
   explicit Kernels(const rt::Context& ctx);
   rt::Kernel conv[kConvVariants], pool[2], upcat[2], input[2], heads;
   uint32_t conv_lanes = 8;
-  uint64_t max_storage_range = 0;
+  uint64_t max_storage_range = 0, storage_align = 16;
   // Index of the pool/upcat/input kernel for an output of `bytes`.
   int out_path(uint64_t bytes) const { return bytes <= max_storage_range ? 1 : 0; }
 };

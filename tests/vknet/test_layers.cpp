@@ -103,6 +103,29 @@ INSTANTIATE_TEST_SUITE_P(PhotoShapes, ConvTest,
                                                               ConvCase{40, 32, 330, 440, true}),
                                             ::testing::Values(-1)));
 
+// Outputs larger than a storage-buffer binding are written in several dispatches of whole
+// output planes (each binding starts at its first plane): forced here with a small limit.
+TEST_F(LayerTest, ConvSplitsOutputsLargerThanAStorageBinding) {
+  for (const ConvCase c : {ConvCase{20, 36, 16, 41, true}, ConvCase{7, 9, 11, 33, false},
+                           ConvCase{1, 32, 13, 20, true}, ConvCase{12, 20, 10, 10, true}})
+    for (int planes : {1, 2, 3}) {
+      const NCHW x = random_nchw(c.cin, c.h, c.w, rng);
+      const net::Tensor wt = random_tensor({c.cout, c.cin, 3, 3}, rng), b = random_tensor({c.cout}, rng);
+      const net::Tensor g = random_tensor({c.cout}, rng, 0.5f, 1.5f), be = random_tensor({c.cout}, rng),
+                        mu = random_tensor({c.cout}, rng), var = random_tensor({c.cout}, rng, 0.5f, 2.0f);
+      NCHW want = net::ref::conv2d(x, wt, b);
+      const vknet::BnParams bn{&g, &be, &mu, &var};
+      if (c.bn) {
+        net::ref::relu_inplace(want);
+        net::ref::batchnorm_inplace(want, g, be, mu, var);
+      }
+      // `planes` output planes per binding (+ alignment slack).
+      run.set_storage_limit(static_cast<uint64_t>(planes) * (c.w + 2) * (c.h + 2) * 16 + 256);
+      const NCHW got = run.conv3x3(x, wt, b, c.bn ? &bn : nullptr);
+      EXPECT_LT(max_rel(got.data, want.data), 2e-5) << c << " planes per binding=" << planes;
+    }
+}
+
 struct PoolCase {
   int c, h, w;
 };
