@@ -15,13 +15,15 @@ layout(push_constant) uniform Push {
   int wo, ho;       // skip (= output) size
   int c4_dec, c4_skip;
   int dec_base, skip_base, out_base;
+  int c_first;      // output texel plane of z = 0 (out_base is the padded (0, 0) of that plane)
 } p;
 
 void main() {
   const int pwo = p.wo + 2, planeo = plane_size(p.wo, p.ho);
-  const int x = int(gl_GlobalInvocationID.x), y = int(gl_GlobalInvocationID.y), c = int(gl_GlobalInvocationID.z);
+  const int x = int(gl_GlobalInvocationID.x), y = int(gl_GlobalInvocationID.y);
+  const int c = int(gl_GlobalInvocationID.z) + p.c_first;
   if (x >= pwo || y >= p.ho + 2) return;
-  const int r = y * pwo + x, idx = c * planeo + r;
+  const int r = y * pwo + x, idx = int(gl_GlobalInvocationID.z) * planeo + r;
   vec4 v = vec4(0);
   if (!is_border(x, y, p.wo, p.ho)) {
     if (c < p.c4_dec) {

@@ -30,6 +30,25 @@ std::array<uint32_t, 3> linear_groups(const rt::Kernel& k, int n) {
   const uint32_t gx = std::min<uint32_t>(std::max<uint32_t>(groups, 1), 32768);
   return {gx, (groups + gx - 1) / gx, 1};
 }
+// Whole output planes of `out` per storage-buffer binding (0: not even one fits).
+int planes_per_binding(const Kernels& k, const DevTensor& out) {
+  const uint64_t plane_bytes = static_cast<uint64_t>(plane(out.w, out.h)) * 16;
+  return k.max_storage_range > k.storage_align
+             ? static_cast<int>(
+                   std::min<uint64_t>((k.max_storage_range - k.storage_align) / plane_bytes, 1 << 30))
+             : 0;
+}
+// Planes [plane0, plane0 + planes) of `out` as a storage-buffer range that starts at plane0's
+// padded (0, 0), aligned down; *out_base = that texel's index in the range.
+rt::BufferRange plane_range(const Kernels& k, const DevTensor& out, int plane0, int planes,
+                            int32_t* out_base) {
+  const uint64_t plane_bytes = static_cast<uint64_t>(plane(out.w, out.h)) * 16;
+  const uint64_t start = out.write.offset() + kSlackTexels * 16 + static_cast<uint64_t>(plane0) * plane_bytes;
+  const uint64_t s0 = start / k.storage_align * k.storage_align;
+  *out_base = static_cast<int32_t>((start - s0) / 16);
+  return {out.write.buffer(), s0, start - s0 + static_cast<uint64_t>(planes) * plane_bytes};
+}
+
 // Workgroups over (padded column, padded row, texel plane) of a w x h tensor with c4 planes.
 std::array<uint32_t, 3> plane_groups(const rt::Kernel& k, int w, int h, int c4) {
   return {(u(w + 2) + k.desc().local_size[0] - 1) / k.desc().local_size[0], u(h + 2), u(c4)};
@@ -126,11 +145,9 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
                  const ConvParams& p, const std::string& label) {
   if (in.w != out.w || in.h != out.h || in.c4 != p.cin4 || out.c4 != p.cout4)
     fail(ErrorKind::Internal, "record_conv " + label + ": tensor shapes do not match the layer");
-  // Output planes per storage-buffer binding (whole channel blocks; at least one block, else
-  // the image-store variant).
-  const uint64_t plane_bytes = static_cast<uint64_t>(plane(out.w, out.h)) * 16;
-  const uint64_t fit =
-      k.max_storage_range > k.storage_align ? (k.max_storage_range - k.storage_align) / plane_bytes : 0;
+  // Output planes per storage-buffer binding (whole channel blocks; at least 2 planes, else the
+  // image-store variant).
+  const auto fit = static_cast<uint64_t>(planes_per_binding(k, out));
   const ConvVariant v =
       p.variant == ConvVariant::Auto ? choose_conv(p.cin, p.cin4, p.cout4, in.w, in.h, fit >= 2) : p.variant;
   const int planes_per_block = conv_planes(v);
@@ -157,15 +174,9 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
                   ncb,  cb0,  ncb,    0};
     rt::Arg out_arg = Arg::out(out.write);
     if (conv_ssbo_out(v)) {
-      // Bind from the chunk's first plane (aligned down); out_base says where its (0, 0) is.
       const int plane0 = cb0 * planes_per_block, planes = std::min(ncb * planes_per_block, p.cout4 - plane0);
-      const uint64_t start =
-          out.write.offset() + (kSlackTexels + static_cast<uint64_t>(plane0) * plane(out.w, out.h)) * 16;
-      const uint64_t s0 = start / k.storage_align * k.storage_align;
-      const uint64_t bytes = start - s0 + static_cast<uint64_t>(planes) * plane_bytes;
-      push.out_base = static_cast<int32_t>((start - s0) / 16);
+      out_arg = Arg::out(plane_range(k, out, plane0, planes, &push.out_base));
       push.out_plane0 = plane0;
-      out_arg = Arg::out(rt::BufferRange{out.write.buffer(), s0, bytes});
     }
     std::array<uint32_t, 3> groups{};
     if (v == ConvVariant::Row8) {
@@ -197,12 +208,19 @@ void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, c
                   const DevTensor& out, const std::string& label) {
   if (out.w != skip.w || out.h != skip.h || out.c4 != dec.c4 + skip.c4)
     fail(ErrorKind::Internal, "record_upcat " + label + ": bad shapes");
-  const UpcatPush push{dec.w,   dec.h,        skip.w,       skip.h,      dec.c4,
-                       skip.c4, kSlackTexels, kSlackTexels, kSlackTexels};
-  const int o = k.out_path(out.write.bytes());
-  cl.dispatch(k.upcat[o],
-              {Arg::in(dec.read), Arg::in(skip.read), o ? Arg::out(out.range()) : Arg::out(out.write)}, push,
-              plane_groups(k.upcat[o], out.w, out.h, out.c4), label);
+  UpcatPush push{dec.w, dec.h, skip.w, skip.h, dec.c4, skip.c4, kSlackTexels, kSlackTexels, kSlackTexels, 0};
+  // Storage-buffer output in chunks of whole planes (image stores when not even one fits).
+  const int fit = planes_per_binding(k, out);
+  const int chunk = fit > 0 ? std::min(fit, out.c4) : out.c4;
+  for (int c0 = 0; c0 < out.c4; c0 += chunk) {
+    const int planes = std::min(chunk, out.c4 - c0);
+    push.c_first = c0;
+    rt::Arg out_arg = Arg::out(out.write);
+    if (fit > 0) out_arg = Arg::out(plane_range(k, out, c0, planes, &push.out_base));
+    const rt::Kernel& kern = k.upcat[fit > 0 ? 1 : 0];
+    cl.dispatch(kern, {Arg::in(dec.read), Arg::in(skip.read), out_arg}, push,
+                plane_groups(kern, out.w, out.h, planes), label);
+  }
 }
 
 void record_input(rt::CommandList& cl, const Kernels& k, const rt::Buffer& image, const DevTensor& out) {

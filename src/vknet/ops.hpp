@@ -19,9 +19,9 @@ struct PoolPush {
 };
 static_assert(sizeof(PoolPush) == 28, "mirrors avgpool2.comp");
 struct UpcatPush {
-  int32_t wi, hi, wo, ho, c4_dec, c4_skip, dec_base, skip_base, out_base;
+  int32_t wi, hi, wo, ho, c4_dec, c4_skip, dec_base, skip_base, out_base, c_first;
 };
-static_assert(sizeof(UpcatPush) == 36, "mirrors upcat.comp");
+static_assert(sizeof(UpcatPush) == 40, "mirrors upcat_body.glsl");
 struct InputPush {
   int32_t w, h, out_base;
 };

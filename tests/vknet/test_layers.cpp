@@ -158,11 +158,14 @@ struct UpCase {
 std::ostream& operator<<(std::ostream& o, const UpCase& c) {
   return o << "dec " << c.cd << "x" << c.hd << "x" << c.wd << " skip " << c.cs << "x" << c.hs << "x" << c.ws;
 }
-class UpcatTest : public LayerTest, public ::testing::WithParamInterface<std::tuple<UpCase, bool>> {};
+// Output path: 0 = storage texel buffer (fallback), 1 = one storage-buffer binding, 2 = bindings
+// of 2 planes each (several dispatches).
+class UpcatTest : public LayerTest, public ::testing::WithParamInterface<std::tuple<UpCase, int>> {};
 
 TEST_P(UpcatTest, MatchesReference) {
   const UpCase c = std::get<0>(GetParam());
-  if (!std::get<1>(GetParam())) run.set_storage_limit(0);
+  if (std::get<1>(GetParam()) == 0) run.set_storage_limit(0);
+  if (std::get<1>(GetParam()) == 2) run.set_storage_limit(2ull * (c.ws + 2) * (c.hs + 2) * 16 + 256);
   const NCHW dec = random_nchw(c.cd, c.hd, c.wd, rng), skip = random_nchw(c.cs, c.hs, c.ws, rng);
   const NCHW got = run.upsample_concat(dec, skip), want = net::ref::upsample_concat(dec, skip);
   ASSERT_EQ(got.data.size(), want.data.size());
@@ -182,7 +185,7 @@ INSTANTIATE_TEST_SUITE_P(
                                          UpCase{8, 1, 1, 4, 2, 3}, UpCase{16, 20, 16, 8, 41, 33},
                                          UpCase{5, 2, 2, 7, 5, 5}, UpCase{8, 165, 220, 32, 330, 440},
                                          UpCase{64, 165, 220, 32, 330, 440}),
-                       ::testing::Bool()));
+                       ::testing::Values(0, 1, 2)));
 
 TEST_F(LayerTest, HeadsMatchReference) {
   for (int c : {64, 6}) {
