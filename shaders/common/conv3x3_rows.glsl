@@ -41,7 +41,8 @@ layout(push_constant) uniform Push {
   int out_plane0;  // output texel plane at out_base (the binding may start at a later plane)
 } p;
 
-// Accumulators of output row o: o<k>a (channels 0..3) and o<k>b (4..7) of pixel k.
+// Accumulators of output row o: o<k>a (channels 0..3) and, with 8 channels, o<k>b (4..7) of
+// pixel k.
 #if DLSD_COUT == 4
 #define DLSD_ZERO2(o) vec4 o##a = vec4(0);
 #else
@@ -81,7 +82,8 @@ layout(push_constant) uniform Push {
   const vec4 wb0 = texelFetch(wts, wb + 4), wb1 = texelFetch(wts, wb + 5); \
   const vec4 wb2 = texelFetch(wts, wb + 6), wb3 = texelFetch(wts, wb + 7); \
   wb += 8;
-// Tap (dy, dx): r0 = input row y0-1+dy (for output row y0), r1 = the next one (output row y0+1).
+// Tap (dy, dx): r0 = input row y0-1+dy (for output row y0), r1 and r2 the next ones (output
+// rows y0+1, y0+2); r3 is unused (call sites stay the same for every DLSD_ROWS).
 #if DLSD_ROWS == 1
 #define DLSD_TAP(dx, r0, r1, r2, r3) { DLSD_WEIGHTS DLSD_ROW_D##dx(q0_, r0) }
 #elif DLSD_ROWS == 2
@@ -89,7 +91,6 @@ layout(push_constant) uniform Push {
 #elif DLSD_ROWS == 3
 #define DLSD_TAP(dx, r0, r1, r2, r3) \
   { DLSD_WEIGHTS DLSD_ROW_D##dx(q0_, r0) DLSD_ROW_D##dx(q1_, r1) DLSD_ROW_D##dx(q2_, r2) }
-
 #else
 #error "DLSD_ROWS must be 1, 2 or 3"
 #endif
