@@ -24,7 +24,8 @@ double ms_since(Clock::time_point t) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
 }
 
-const std::vector<std::string> kStages{"decode", "resize", "network", "gradient", "lsd", "filter", "refine"};
+const std::vector<std::string> kStages{"decode", "resize", "network", "gradient",
+                                       "lsd",    "filter", "refine",  "df-fit"};
 
 struct DeviceRun {
   std::string device, backend;
@@ -70,10 +71,10 @@ DeviceRun bench_device(const std::vector<std::string>& files, DetectorOptions op
 }
 
 void bar_chart(const std::string& png, const std::vector<DeviceRun>& runs) {
-  const int W = 900, row = 60, H = 80 + row * int(runs.size()), L = 180;
+  const int W = 1000, row = 60, H = 80 + row * int(runs.size()), L = 180;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   const cv::Scalar colours[] = {{180, 180, 180}, {120, 120, 120}, {200, 90, 0}, {0, 160, 0},
-                                {0, 140, 255},   {160, 0, 160},   {0, 0, 200}};
+                                {0, 140, 255},   {160, 0, 160},   {0, 0, 200},  {0, 200, 200}};
   double maxv = 1;
   for (const auto& r : runs) {
     double s = 0;

@@ -47,8 +47,10 @@ std::vector<std::string> split(const std::string& s) {
 }
 
 #ifdef DLSD_EVAL_HAVE_DEEPLSD
-std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine) {
+std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine, bool df_fit, bool multiscale) {
   DetectorOptions o;
+  o.df_fit = df_fit;
+  o.multiscale = multiscale;
   o.device = a.device;
   o.weights = a.weights;
   o.refine = refine;  // the Detector's own --refine path (paper lambdas, VPs)
@@ -61,18 +63,26 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine) {
 eval::DetectorRegistry make_registry(const EvalArgs& a) {
   eval::DetectorRegistry reg;
 #ifdef DLSD_EVAL_HAVE_DEEPLSD
-  reg.add("deeplsd-refine", "DeepLSD + line/VP refinement (deeplsd detect --refine)", [a] {
-    auto det = make_deeplsd(a, true);
-    return eval::NamedDetector{"deeplsd-refine", [det](ImageView<const std::uint8_t> g, const std::string&) {
-                                 return det->detect(g).lines;
-                               }};
-  });
-  reg.add("deeplsd", "DeepLSD (this project; --device, --weights)", [a] {
-    auto det = make_deeplsd(a, false);
-    return eval::NamedDetector{"deeplsd", [det](ImageView<const std::uint8_t> g, const std::string&) {
-                                 return det->detect(g).lines;
-                               }};
-  });
+  // Name, help, refine, DF fit, multiscale. The -nofit variants are the reference pipeline exactly.
+  const struct {
+    const char *name, *help;
+    bool refine, fit, multiscale;
+  } variants[] = {
+      {"deeplsd", "DeepLSD (this project; --device, --weights)", false, true, false},
+      {"deeplsd-refine", "DeepLSD + line/VP refinement (deeplsd detect --refine)", true, true, false},
+      {"deeplsd-nofit", "DeepLSD without the sub-pixel DF fit (the reference pipeline)", false, false, false},
+      {"deeplsd-refine-nofit", "DeepLSD + refinement without the DF fit (the reference)", true, false, false},
+      {"deeplsd-ms", "DeepLSD on fields fused over scales 1 and 1.5 (deeplsd detect --multiscale)", false,
+       true, true},
+      {"deeplsd-ms-refine", "DeepLSD --multiscale --refine", true, true, true},
+  };
+  for (const auto& v : variants)
+    reg.add(v.name, v.help, [a, v] {
+      auto det = make_deeplsd(a, v.refine, v.fit, v.multiscale);
+      return eval::NamedDetector{v.name, [det](ImageView<const std::uint8_t> g, const std::string&) {
+                                   return det->detect(g).lines;
+                                 }};
+    });
 #else
   (void)a;
 #endif

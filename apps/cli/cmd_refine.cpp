@@ -11,6 +11,7 @@
 #include "dlsd/io/image_io.hpp"
 #include "dlsd/io/lines_io.hpp"
 #include "dlsd/io/pfm.hpp"
+#include "dlsd/refine/df_fit.hpp"
 #include "dlsd/refine/refine.hpp"
 
 namespace fs = std::filesystem;
@@ -26,7 +27,7 @@ namespace {
 
 struct RefineArgs {
   std::string image, lines, out, df, af, vps_out, preset = "refiner";
-  bool no_vp = false, overwrite = false, quiet = false;
+  bool no_vp = false, df_fit = false, overwrite = false, quiet = false;
   std::optional<double> lambda_df, lambda_angle, lambda_vp;
   double vp_threshold = 1.0;
   int threads = 2;
@@ -78,7 +79,8 @@ int run(const RefineArgs& a) {
     af = fields::oriented_level_angle(af.view(), img.view(), false);
   }
   io::LinesFile in = io::read_lines(a.lines);
-  const refine::Result r = refine::refine(df.view(), af.view(), in.lines, opt);
+  refine::Result r = refine::refine(df.view(), af.view(), in.lines, opt);
+  if (a.df_fit) r.lines = refine::fit_to_distance_field(df.view(), r.lines).lines;  // after, as detect does
 
   io::LinesFile out;
   out.width = df.width();
@@ -111,6 +113,9 @@ Register reg{
       app.add_option("--df", a->df, "distance field (PFM, pixels), e.g. from `deeplsd fields`");
       app.add_option("--af", a->af, "angle field (PFM, radians in [0, pi) or oriented in [0, 2 pi))");
       app.add_flag("--no-vp", a->no_vp, "no vanishing points: one pass of line refinement");
+      app.add_flag(
+          "--df-fit", a->df_fit,
+          "then fit each segment to the DF at pixel centres (sub-pixel; our addition, docs/refine.md)");
       app.add_option("--preset", a->preset,
                      "refiner: raw DF, lambda_vp 0.2 (LineRefiner); deeplsd: DF^(1/4), lambda_vp 0.5")
           ->capture_default_str();

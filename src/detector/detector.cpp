@@ -9,6 +9,7 @@
 #include "dlsd/error.hpp"
 #include "dlsd/net/weights_io.hpp"
 #ifdef DLSD_HAVE_REFINE
+#include "dlsd/refine/df_fit.hpp"
 #include "dlsd/refine/refine.hpp"
 #endif
 
@@ -170,6 +171,7 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   r.timings.push_back({"lines", ms_since(t0)});  // the whole CPU stage
   Segments segs = fl.lines;
   if (opt.refine) refine_lines(fl.oriented, r, segs);
+  if (opt.df_fit) fit_lines(r, segs);
   // Pixel-centre coordinates: x_in + 0.5 = (x + 0.5) * (W_in / W_processed).
   const double sx = double(gray.width) / img.width(), sy = double(gray.height) / img.height();
   auto to_input = [&](const Segment& s) {
@@ -213,6 +215,16 @@ void Detector::refine_lines(const Image<float>& oriented, DetectResult& r, Segme
 #else
   (void)oriented, (void)r, (void)segs;
   fail(ErrorKind::Usage, "this build has no refinement module");
+#endif
+}
+
+void Detector::fit_lines(DetectResult& r, Segments& segs) const {
+#ifdef DLSD_HAVE_REFINE
+  const auto t0 = Clock::now();
+  segs = refine::fit_to_distance_field(r.fields.df.view(), segs).lines;
+  r.timings.push_back({"df-fit", ms_since(t0)});
+#else
+  (void)r, (void)segs;
 #endif
 }
 

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -189,4 +190,52 @@ TEST(Detector, MinLengthAndMaxLinesSelectFromTheFullResult) {
   for (std::size_t i = 0; i < all.lines.size() && j < 3; ++i)
     if (same(all.lines[i], best.lines[j])) ++j;
   EXPECT_EQ(j, 3u);
+}
+
+// The DF fit (default) against the reference pipeline (df_fit = false) on exact fields of a
+// rectangle whose edges sit at fractional pixel positions: LSD's centroid is biased by the
+// sub-pixel phase, the fit removes it. Oracle: the known edges.
+TEST(Detector, DfFitRemovesTheSubPixelPhaseBias) {
+  const int w = 120, h = 90;
+  const double x0 = 24.3, x1 = 94.7, y0 = 29.6, y1 = 59.2;  // pixel-centre coordinates
+  const dlsd::Segments truth{{x0, y0, x1, y0}, {x1, y0, x1, y1}, {x1, y1, x0, y1}, {x0, y1, x0, y0}};
+  // Anti-aliased rectangle: pixel (x, y) covers [x - 0.5, x + 0.5] x [y - 0.5, y + 0.5].
+  auto cover = [](double p, double a, double b) {
+    return std::clamp(std::min(p + 0.5, b) - std::max(p - 0.5, a), 0.0, 1.0);
+  };
+  dlsd::Image<std::uint8_t> img(w, h, 40);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      img(x, y) = std::uint8_t(std::lround(40 + 160 * cover(x, x0, x1) * cover(y, y0, y1)));
+  dlsd::gt::RasterOptions ro;
+  ro.max_dist = 5;
+  const auto f = dlsd::gt::rasterize(truth, w, h, ro);
+  auto worst_error = [&](bool fit) {
+    dlsd::DetectorOptions o;
+    o.weights = tiny_weights();
+    o.device = "cpu";
+    o.df_fit = fit;
+    dlsd::Detector d(o);
+    dlsd::DetectResult r;
+    r.width = w;
+    r.height = h;
+    r.fields = {f.df, f.af};
+    d.lines(img.view(), r);
+    EXPECT_EQ(r.lines.size(), 4u) << "fit " << fit;
+    double worst = 0;
+    for (const auto& s : r.lines) {
+      double best = 1e9;
+      for (const auto& t : truth) {
+        const double dx = t.x2 - t.x1, dy = t.y2 - t.y1, n = std::hypot(dx, dy);
+        auto dist = [&](double x, double y) { return std::fabs(dy * (x - t.x1) - dx * (y - t.y1)) / n; };
+        best = std::min(best, std::max(dist(s.x1, s.y1), dist(s.x2, s.y2)));
+      }
+      worst = std::max(worst, best);
+    }
+    return worst;
+  };
+  const double with_fit = worst_error(true), without = worst_error(false);
+  EXPECT_LT(with_fit, 0.02);
+  EXPECT_GT(without, 0.1);  // the bias the fit exists for (measured: see the message)
+  std::printf("worst edge error: %.4f px with the DF fit, %.4f px without\n", with_fit, without);
 }

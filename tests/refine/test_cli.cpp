@@ -11,6 +11,7 @@
 #include "dlsd/gt/rasterize.hpp"
 #include "dlsd/io/lines_io.hpp"
 #include "dlsd/io/pfm.hpp"
+#include "dlsd/refine/df_fit.hpp"
 #include "dlsd/refine/refine.hpp"
 #include "ref_data.hpp"
 
@@ -91,6 +92,21 @@ TEST(RefineCli, WritesTheLibraryResult) {
       EXPECT_EQ(j.at("vps").size(), want.vps.size());
       EXPECT_EQ(j.at("assignment").size(), f.in.size());
     }
+  }
+  // --df-fit: what the library's refinement followed by its DF fit gives (the fit's own accuracy
+  // is tested in refine_df_fit_test).
+  {
+    const std::string out = f.p("out_fit.json");
+    ASSERT_EQ(run("refine -q --no-vp --df-fit --lines " + f.p("in.csv") + " -o " + out + " --df " +
+                  f.p("df.pfm") + " --af " + f.p("af.pfm")),
+              0);
+    Options o;
+    o.use_vps = false;
+    const Segments want =
+        fit_to_distance_field(f.df.view(), refine(f.df.view(), f.af.view(), f.in, o).lines).lines;
+    const io::LinesFile got = io::read_lines(out);
+    ASSERT_EQ(got.lines.size(), want.size());
+    for (std::size_t i = 0; i < want.size(); ++i) EXPECT_LT(test::seg_diff(got.lines[i], want[i]), 1e-9);
   }
   // Existing output without --overwrite, missing fields, bad preset: usage errors (exit 1).
   const std::string fields = " --df " + f.p("df.pfm") + " --af " + f.p("af.pfm");

@@ -32,8 +32,11 @@ struct DetectorOptions {
   int threads = 0;         // CPU backend threads; 0 = all
   bool refine = false;     // refine the segments against DF/AF (facts 7; docs/refine.md)
   bool refine_vps = true;  // ... with vanishing points (alternating VP refits)
-  bool verbose = false;    // say on stderr which device/backend was chosen and why
-  void validate() const;   // throws dlsd::Error(Usage)
+  // Sub-pixel fit of every segment to the DF (dlsd/refine/df_fit.hpp; our addition, not in the
+  // reference), after the filter and after refine; false = the reference pipeline exactly.
+  bool df_fit = true;
+  bool verbose = false;   // say on stderr which device/backend was chosen and why
+  void validate() const;  // throws dlsd::Error(Usage)
 };
 
 struct StageTime {
@@ -80,6 +83,7 @@ class Detector {
 
  private:
   void refine_lines(const Image<float>& oriented, DetectResult& r, Segments& segs) const;
+  void fit_lines(DetectResult& r, Segments& segs) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
