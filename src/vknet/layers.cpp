@@ -27,7 +27,7 @@ struct LayerRunner::Impl {
     last_ms = 0;
     for (const auto& t : cl.timings()) last_ms += t.ms;
   }
-  explicit Impl(const rt::Context& c) : ctx(c.core()), kernels(c) {}
+  explicit Impl(const rt::Context& c) : ctx(c.core()), kernels(ctx) {}
 
   // A fresh NaN-filled arena with one slot per tensor size in `bytes`.
   struct Arena {
@@ -67,7 +67,8 @@ const char* LayerRunner::conv_variant_name(int variant) {
   return vknet::conv_variant_name(static_cast<ConvVariant>(variant));
 }
 void LayerRunner::set_storage_limit(uint64_t bytes) {
-  impl_->kernels.max_storage_range = std::min<uint64_t>(bytes, impl_->ctx.info().limits.max_storage_buffer_range);
+  impl_->kernels.max_storage_range =
+      std::min<uint64_t>(bytes, impl_->ctx.info().limits.max_storage_buffer_range);
 }
 double LayerRunner::last_ms() const {
   return impl_->last_ms;

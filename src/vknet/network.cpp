@@ -161,6 +161,14 @@ class VulkanBackend final : public net::Backend {
                   << " is a CPU implementation of Vulkan (much slower than a GPU)\n";
     }
     kernels_.emplace(*ctx_);
+    // The pipelines a forward uses by default, created now so that a shader the driver rejects
+    // fails here (the others, for very large inputs, are created when first recorded).
+    kernels_->conv(conv_variant_ == ConvVariant::Auto ? ConvVariant::Flat8x3c4Ssbo : conv_variant_);
+    if (conv_variant_ == ConvVariant::Auto) kernels_->conv(ConvVariant::Flat8x3c4In1);
+    kernels_->pool(1);
+    kernels_->upcat(1);
+    kernels_->input(1);
+    kernels_->heads();
     convs_ = conv_specs(config_);
     for (const auto& c : convs_) {
       const BnParams bn{&w.at(c.bn + ".weight"), &w.at(c.bn + ".bias"), &w.at(c.bn + ".running_mean"),

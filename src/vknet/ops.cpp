@@ -101,32 +101,57 @@ ConvVariant choose_conv(int cin, int /*cin4*/, int /*cout4*/, int /*w*/, int /*h
 Kernels::Kernels(const rt::Context& ctx)
     : conv_lanes(ctx.info().is_cpu() ? std::max<uint32_t>(ctx.info().subgroup_size, 1) : 64),
       max_storage_range(ctx.info().limits.max_storage_buffer_range),
-      storage_align(std::max<uint64_t>(ctx.info().limits.min_storage_offset_alignment, 16)) {
-  const std::span<const uint32_t> code[kConvVariants] = {shaders::conv3x3(),        shaders::conv3x3_r1(),
-                                                         shaders::conv3x3_r2c4(),   shaders::conv3x3_r3c4(),
-                                                         shaders::conv3x3_r3c4i1(), shaders::conv3x3_r3c4s()};
-  for (int v = 0; v < kConvVariants; ++v)
-    conv[v] = rt::Kernel(ctx, code[v],
-                         {conv_variant_name(static_cast<ConvVariant>(v)),
-                          {kTex, kTex, kTex, conv_ssbo_out(static_cast<ConvVariant>(v)) ? kBuf : kImg},
-                          sizeof(ConvPush),
-                          {conv_lanes, 1, 1},
-                          {}});
-  const std::span<const uint32_t> pool_code[2] = {shaders::avgpool2(), shaders::avgpool2_s()};
-  const std::span<const uint32_t> upcat_code[2] = {shaders::upcat(), shaders::upcat_s()};
-  const std::span<const uint32_t> input_code[2] = {shaders::pack_input(), shaders::pack_input_s()};
-  for (int i = 0; i < 2; ++i) {
-    const Binding out = i == 1 ? kBuf : kImg;
-    pool[i] =
-        rt::Kernel(ctx, pool_code[i], {"avgpool2", {kTex, out}, sizeof(PoolPush), {conv_lanes, 1, 1}, {}});
-    upcat[i] = rt::Kernel(ctx, upcat_code[i],
-                          {"upcat", {kTex, kTex, out}, sizeof(UpcatPush), {conv_lanes, 1, 1}, {}});
-    input[i] =
-        rt::Kernel(ctx, input_code[i], {"pack_input", {kBuf, out}, sizeof(InputPush), {kLinear, 1, 1}, {}});
+      storage_align(std::max<uint64_t>(ctx.info().limits.min_storage_offset_alignment, 16)),
+      ctx_(&ctx) {}
+
+const rt::Kernel& Kernels::conv(ConvVariant v) const {
+  const int i = static_cast<int>(v);
+  if (i < 0 || i >= kConvVariants)
+    fail(ErrorKind::Internal, "Kernels::conv: no variant " + std::to_string(i));
+  if (!conv_[i]) {
+    const std::span<const uint32_t> code[kConvVariants] = {
+        shaders::conv3x3(),      shaders::conv3x3_r1(),     shaders::conv3x3_r2c4(),
+        shaders::conv3x3_r3c4(), shaders::conv3x3_r3c4i1(), shaders::conv3x3_r3c4s()};
+    conv_[i].emplace(*ctx_, code[i],
+                     rt::KernelDesc{conv_variant_name(v),
+                                    {kTex, kTex, kTex, conv_ssbo_out(v) ? kBuf : kImg},
+                                    sizeof(ConvPush),
+                                    {conv_lanes, 1, 1},
+                                    {}});
   }
-  heads = rt::Kernel(
-      ctx, shaders::heads_out(),
-      {"heads_out", {kTex, kTex, kTex, Binding::StorageBuffer}, sizeof(HeadsPush), {kLinear, 1, 1}, {}});
+  return *conv_[i];
+}
+
+const rt::Kernel& Kernels::pool(int path) const {
+  if (!pool_[path])
+    pool_[path].emplace(
+        *ctx_, path ? shaders::avgpool2_s() : shaders::avgpool2(),
+        rt::KernelDesc{"avgpool2", {kTex, path ? kBuf : kImg}, sizeof(PoolPush), {conv_lanes, 1, 1}, {}});
+  return *pool_[path];
+}
+
+const rt::Kernel& Kernels::upcat(int path) const {
+  if (!upcat_[path])
+    upcat_[path].emplace(
+        *ctx_, path ? shaders::upcat_s() : shaders::upcat(),
+        rt::KernelDesc{"upcat", {kTex, kTex, path ? kBuf : kImg}, sizeof(UpcatPush), {conv_lanes, 1, 1}, {}});
+  return *upcat_[path];
+}
+
+const rt::Kernel& Kernels::input(int path) const {
+  if (!input_[path])
+    input_[path].emplace(
+        *ctx_, path ? shaders::pack_input_s() : shaders::pack_input(),
+        rt::KernelDesc{"pack_input", {kBuf, path ? kBuf : kImg}, sizeof(InputPush), {kLinear, 1, 1}, {}});
+  return *input_[path];
+}
+
+const rt::Kernel& Kernels::heads() const {
+  if (!heads_)
+    heads_.emplace(
+        *ctx_, shaders::heads_out(),
+        rt::KernelDesc{"heads_out", {kTex, kTex, kTex, kBuf}, sizeof(HeadsPush), {kLinear, 1, 1}, {}});
+  return *heads_;
 }
 
 DevTensor make_tensor(const rt::Context& ctx, const rt::Buffer& arena, uint64_t offset, int c4, int w,
@@ -187,10 +212,10 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
       // workgroups per channel block (the shader's tile order counts in workgroups).
       const int rows = conv_rows(v), lsx = static_cast<int>(k.conv_lanes);
       const int lanes = (in.w + kConvPixels - 1) / kConvPixels * ((in.h + rows - 1) / rows);
-      groups = linear_groups(k.conv[static_cast<int>(v)], (lanes + lsx - 1) / lsx * lsx * ncb);
+      groups = linear_groups(k.conv(v), (lanes + lsx - 1) / lsx * lsx * ncb);
     }
-    cl.dispatch(k.conv[static_cast<int>(v)],
-                {Arg::in(in.read), Arg::in(*p.weights), Arg::in(*p.epilogue), out_arg}, push, groups, label);
+    cl.dispatch(k.conv(v), {Arg::in(in.read), Arg::in(*p.weights), Arg::in(*p.epilogue), out_arg}, push,
+                groups, label);
   }
 }
 
@@ -200,8 +225,8 @@ void record_pool(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
     fail(ErrorKind::Internal, "record_pool " + label + ": bad shapes");
   const PoolPush push{in.w, in.h, out.w, out.h, out.c4, kSlackTexels, kSlackTexels};
   const int o = k.out_path(out.write.bytes());
-  cl.dispatch(k.pool[o], {Arg::in(in.read), o ? Arg::out(out.range()) : Arg::out(out.write)}, push,
-              plane_groups(k.pool[o], out.w, out.h, out.c4), label);
+  cl.dispatch(k.pool(o), {Arg::in(in.read), o ? Arg::out(out.range()) : Arg::out(out.write)}, push,
+              plane_groups(k.pool(o), out.w, out.h, out.c4), label);
 }
 
 void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, const DevTensor& skip,
@@ -217,7 +242,7 @@ void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, c
     push.c_first = c0;
     rt::Arg out_arg = Arg::out(out.write);
     if (fit > 0) out_arg = Arg::out(plane_range(k, out, c0, planes, &push.out_base));
-    const rt::Kernel& kern = k.upcat[fit > 0 ? 1 : 0];
+    const rt::Kernel& kern = k.upcat(fit > 0 ? 1 : 0);
     cl.dispatch(kern, {Arg::in(dec.read), Arg::in(skip.read), out_arg}, push,
                 plane_groups(kern, out.w, out.h, planes), label);
   }
@@ -226,15 +251,15 @@ void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, c
 void record_input(rt::CommandList& cl, const Kernels& k, const rt::Buffer& image, const DevTensor& out) {
   const InputPush push{out.w, out.h, kSlackTexels};
   const int o = k.out_path(out.write.bytes());
-  cl.dispatch(k.input[o], {Arg::in(image), o ? Arg::out(out.range()) : Arg::out(out.write)}, push,
-              linear_groups(k.input[o], plane(out.w, out.h)), "input");
+  cl.dispatch(k.input(o), {Arg::in(image), o ? Arg::out(out.range()) : Arg::out(out.write)}, push,
+              linear_groups(k.input(o), plane(out.w, out.h)), "input");
 }
 
 void record_heads(rt::CommandList& cl, const Kernels& k, const DevTensor& df, const DevTensor& af,
                   const rt::TexelView& weights, const rt::Buffer& out, float r) {
   const HeadsPush push{df.w, df.h, df.c4, kSlackTexels, kSlackTexels, r};
-  cl.dispatch(k.heads, {Arg::in(df.read), Arg::in(af.read), Arg::in(weights), Arg::out(out)}, push,
-              linear_groups(k.heads, df.w * df.h), "heads.1x1+transforms");
+  cl.dispatch(k.heads(), {Arg::in(df.read), Arg::in(af.read), Arg::in(weights), Arg::out(out)}, push,
+              linear_groups(k.heads(), df.w * df.h), "heads.1x1+transforms");
 }
 
 }  // namespace dlsd::vknet

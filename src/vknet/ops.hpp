@@ -2,6 +2,7 @@
 // blocks that mirror the shaders' `layout(push_constant)` structs.
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "dlsd/runtime/runtime.hpp"
@@ -58,15 +59,25 @@ const char* conv_variant_name(ConvVariant v);
 
 // The pipelines. Convolutions use one subgroup-sized workgroup on CPU implementations
 // (lavapipe: 8 lanes = one AVX2 vector, issue 4's measured recipe) and 64 lanes elsewhere.
-// pool, upcat and input: [0] writes through the storage texel view, [1] through a storage
-// buffer (faster on llvmpipe; only for outputs within maxStorageBufferRange).
+// The pipelines, created on first use (a test or a network needs only a few of the variants,
+// and each costs ~20-100 ms of shader compilation on lavapipe). pool, upcat and input: path 0
+// writes through the storage texel view, 1 through a storage buffer (faster on llvmpipe; only
+// for outputs within maxStorageBufferRange). Not thread-safe (like the backend).
 struct Kernels {
   explicit Kernels(const rt::Context& ctx);
-  rt::Kernel conv[kConvVariants], pool[2], upcat[2], input[2], heads;
+  const rt::Kernel& conv(ConvVariant v) const;
+  const rt::Kernel& pool(int path) const;
+  const rt::Kernel& upcat(int path) const;
+  const rt::Kernel& input(int path) const;
+  const rt::Kernel& heads() const;
   uint32_t conv_lanes = 8;
   uint64_t max_storage_range = 0, storage_align = 16;
-  // Index of the pool/upcat/input kernel for an output of `bytes`.
+  // Path of the pool/upcat/input kernel for an output of `bytes`.
   int out_path(uint64_t bytes) const { return bytes <= max_storage_range ? 1 : 0; }
+
+ private:
+  const rt::Context* ctx_;
+  mutable std::optional<rt::Kernel> conv_[kConvVariants], pool_[2], upcat_[2], input_[2], heads_;
 };
 
 // The variant a conv of this shape runs with (chosen by measurement, docs/vknet.md).
