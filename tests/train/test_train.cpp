@@ -2,6 +2,7 @@
 // synthetic dataset; an interrupted + resumed run equals an uninterrupted one bit for bit.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -124,29 +125,34 @@ TEST(Train, LossDecreasesOnSyntheticLines) {
   c.val_every = 40;
   c.aug.photometric = false;
   dlsd::train::run_training(c);
-  // The CSV has the first validation at step 40; compare the trained model's validation loss
-  // with a fresh random model through a second (1-step) run's first validation.
-  std::ifstream f(c.out + ".log.csv");
-  std::string header, row;
-  std::getline(f, header);
-  std::getline(f, row);
-  ASSERT_FALSE(row.empty());
-  double step, t, lr, train_loss, val_loss;
-  char comma;
-  std::istringstream ss(row);
-  ss >> step >> comma >> t >> comma >> lr >> comma >> train_loss >> comma >> val_loss;
+  // The training loss logged at step 40 (the mean over the steps since the last log) against a
+  // fresh random model's loss on its first batch (a second, 1-step run with lr 1e-9). The
+  // validation loss is not used: after 40 steps of batch 2 on 48^2 crops it still swings by
+  // +-20% with float rounding alone (measured at step 40: 0.94, 1.07 and 1.34 for Winograd
+  // kernels that agree to 1e-5), while the training loss halves in every variant (0.71-0.74 from
+  // 1.49). A broken gradient would not lower it.
+  auto last_row = [](const std::string& csv) {
+    std::ifstream f(csv);
+    std::string header, row, r;
+    std::getline(f, header);
+    while (std::getline(f, r)) row = r;
+    double step, t, lr, train_loss, val_loss;
+    char comma;
+    std::istringstream ss(row);
+    ss >> step >> comma >> t >> comma >> lr >> comma >> train_loss >> comma >> val_loss;
+    return std::array<double, 3>{step, train_loss, val_loss};
+  };
+  const auto trained = last_row(c.out + ".log.csv");
+  ASSERT_EQ(trained[0], 40);
   auto c0 = small_config(tmpdir("baseline"));
   c0.max_steps = 1;
   c0.val_every = 1;
   c0.lr = 1e-9;  // effectively untrained
   dlsd::train::run_training(c0);
-  std::ifstream f0(c0.out + ".log.csv");
-  std::getline(f0, header);
-  std::getline(f0, row);
-  std::istringstream s0(row);
-  double v0;
-  s0 >> step >> comma >> t >> comma >> lr >> comma >> train_loss >> comma >> v0;
-  EXPECT_LT(val_loss, 0.8 * v0) << "trained " << val_loss << " vs untrained " << v0;
+  const auto untrained = last_row(c0.out + ".log.csv");
+  ASSERT_EQ(untrained[0], 1);
+  EXPECT_LT(trained[1], 0.8 * untrained[1]) << "trained " << trained[1] << " vs untrained " << untrained[1];
+  EXPECT_TRUE(std::isfinite(trained[2]));
   EXPECT_TRUE(fs::exists(c.out + ".curves.png"));
 }
 
