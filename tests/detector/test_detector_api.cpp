@@ -39,6 +39,21 @@ dlsd::ErrorKind error_kind(const std::function<void()>& f) {
   return dlsd::ErrorKind::Internal;  // "no error" is reported as a mismatch below
 }
 
+// Largest over `lines` of the distance to the closest line of `truth` (the farther endpoint).
+double worst_distance_to_truth(const dlsd::Segments& lines, const dlsd::Segments& truth) {
+  double worst = 0;
+  for (const auto& s : lines) {
+    double best = 1e9;
+    for (const auto& t : truth) {
+      const double dx = t.x2 - t.x1, dy = t.y2 - t.y1, n = std::hypot(dx, dy);
+      auto dist = [&](double x, double y) { return std::fabs(dy * (x - t.x1) - dx * (y - t.y1)) / n; };
+      best = std::min(best, std::max(dist(s.x1, s.y1), dist(s.x2, s.y2)));
+    }
+    worst = std::max(worst, best);
+  }
+  return worst;
+}
+
 }  // namespace
 
 TEST(Detector, MissingOrCorruptWeightsAreInputErrors) {
@@ -120,15 +135,7 @@ TEST(Detector, RefineKeepsLinesOnTheTrueEdges) {
   r.fields = {f.df, f.af};
   d.lines(img.view(), r);
   ASSERT_EQ(r.lines.size(), 4u);
-  for (const auto& s : r.lines) {
-    double best = 1e9;
-    for (const auto& t : truth) {
-      const double dx = t.x2 - t.x1, dy = t.y2 - t.y1, n = std::hypot(dx, dy);
-      auto dist = [&](double x, double y) { return std::fabs(dy * (x - t.x1) - dx * (y - t.y1)) / n; };
-      best = std::min(best, std::max(dist(s.x1, s.y1), dist(s.x2, s.y2)));
-    }
-    EXPECT_LT(best, 0.3) << s.x1 << "," << s.y1 << " " << s.x2 << "," << s.y2;
-  }
+  EXPECT_LT(worst_distance_to_truth(r.lines, truth), 0.3);
   EXPECT_EQ(r.vp_index.size(), r.lines.size());
   bool timed = false;
   for (const auto& t : r.timings) timed |= t.stage == "refine";
@@ -222,17 +229,7 @@ TEST(Detector, DfFitRemovesTheSubPixelPhaseBias) {
     r.fields = {f.df, f.af};
     d.lines(img.view(), r);
     EXPECT_EQ(r.lines.size(), 4u) << "fit " << fit;
-    double worst = 0;
-    for (const auto& s : r.lines) {
-      double best = 1e9;
-      for (const auto& t : truth) {
-        const double dx = t.x2 - t.x1, dy = t.y2 - t.y1, n = std::hypot(dx, dy);
-        auto dist = [&](double x, double y) { return std::fabs(dy * (x - t.x1) - dx * (y - t.y1)) / n; };
-        best = std::min(best, std::max(dist(s.x1, s.y1), dist(s.x2, s.y2)));
-      }
-      worst = std::max(worst, best);
-    }
-    return worst;
+    return worst_distance_to_truth(r.lines, truth);
   };
   const double with_fit = worst_error(true), without = worst_error(false);
   EXPECT_LT(with_fit, 0.02);

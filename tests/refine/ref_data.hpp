@@ -87,4 +87,13 @@ inline double vp_angle_deg(const refine::Vp& a, const refine::Vp& b, double f, d
   return std::acos(std::min(1.0, c)) * 180.0 / M_PI;
 }
 
+// Shift along the normal by d px and rotate by a degrees about the shifted midpoint.
+inline Segment perturb(const Segment& s, double d, double a_deg) {
+  const double L = s.length(), th = s.angle() + a_deg * M_PI / 180;
+  const double nx = -(s.y2 - s.y1) / L, ny = (s.x2 - s.x1) / L;
+  const double mx = 0.5 * (s.x1 + s.x2) + d * nx, my = 0.5 * (s.y1 + s.y2) + d * ny;
+  return {mx - 0.5 * L * std::cos(th), my - 0.5 * L * std::sin(th), mx + 0.5 * L * std::cos(th),
+          my + 0.5 * L * std::sin(th)};
+}
+
 }  // namespace dlsd::test

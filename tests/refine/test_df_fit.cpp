@@ -11,6 +11,7 @@
 #include "dlsd/error.hpp"
 #include "dlsd/gt/rasterize.hpp"
 #include "dlsd/refine/df_fit.hpp"
+#include "ref_data.hpp"
 
 namespace dlsd::refine {
 namespace {
@@ -33,13 +34,7 @@ double max_end_dist(const Segment& a, const Segment& truth) {
   return std::max(dist(a.x1, a.y1, truth), dist(a.x2, a.y2, truth));
 }
 
-Segment perturb(const Segment& s, double d, double a_deg) {
-  const double L = s.length(), th = s.angle() + a_deg * M_PI / 180;
-  const double nx = -(s.y2 - s.y1) / L, ny = (s.x2 - s.x1) / L;
-  const double mx = 0.5 * (s.x1 + s.x2) + d * nx, my = 0.5 * (s.y1 + s.y2) + d * ny;
-  return {mx - 0.5 * L * std::cos(th), my - 0.5 * L * std::sin(th), mx + 0.5 * L * std::cos(th),
-          my + 0.5 * L * std::sin(th)};
-}
+using test::perturb;
 
 // Every sub-pixel phase and several angles, started 0.4 px and 1 degree off: the exact DF gives
 // the line back to 0.01 px (the residual is zero at the truth, so only the stopping rule is left).

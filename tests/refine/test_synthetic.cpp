@@ -22,14 +22,7 @@ gt::Raster raster(const Segments& s, int w, int h) {
   return r;
 }
 
-// Shift along the normal by d px and rotate by a degrees about the shifted midpoint.
-Segment perturb(const Segment& s, double d, double a_deg) {
-  const double L = s.length(), th = s.angle() + a_deg * M_PI / 180;
-  const double nx = -(s.y2 - s.y1) / L, ny = (s.x2 - s.x1) / L;
-  const double mx = 0.5 * (s.x1 + s.x2) + d * nx, my = 0.5 * (s.y1 + s.y2) + d * ny;
-  return {mx - 0.5 * L * std::cos(th), my - 0.5 * L * std::sin(th), mx + 0.5 * L * std::cos(th),
-          my + 0.5 * L * std::sin(th)};
-}
+using test::perturb;
 
 double max_endpoint_dist_to_line(const Segment& a, const Segment& truth) {
   return 2 * test::perp_dist(a, truth) - std::min(test::perp_dist({a.x1, a.y1, a.x1, a.y1}, truth),
