@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <iostream>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 
 #include "dlsd/error.hpp"
 #include "dlsd/net/weights_io.hpp"
@@ -78,14 +80,34 @@ struct Detector::Impl {
   DetectorOptions opt;
   std::unique_ptr<net::Backend> backend;
   std::string name;
+  // --device auto on a Vulkan device: an image the device cannot hold (the backend refuses it
+  // with Error(Device) before allocating) runs on the CPU engine instead, made on first need.
+  std::optional<net::Weights> fallback_weights;
+  std::unique_ptr<net::Backend> cpu_fallback;
+  net::Backend* last = nullptr;  // the backend of the latest forward (for its stage times)
+
+  net::Fields run(ImageView<const float> x) {
+    last = backend.get();
+    if (!fallback_weights) return backend->forward(x);
+    try {
+      return backend->forward(x);
+    } catch (const Error& e) {
+      if (e.kind() != ErrorKind::Device) throw;
+      if (!cpu_fallback) cpu_fallback = make_backend(*fallback_weights, "cpu", opt.threads, false);
+      std::cerr << "deeplsd: " << e.what()
+                << "\ndeeplsd: --device auto: running this image on the CPU engine\n";
+      last = cpu_fallback.get();
+      return cpu_fallback->forward(x);
+    }
+  }
 
   // One forward at scale s of the processing image, resized back to its size (facts 1.6).
   net::Fields forward_at(const cv::Mat& u8, double s) {
-    if (s == 1.0) return backend->forward(to_unit(u8).view());
+    if (s == 1.0) return run(to_unit(u8).view());
     cv::Mat scaled;
     const int w = std::max(1, int(std::floor(u8.cols * s))), h = std::max(1, int(std::floor(u8.rows * s)));
     cv::resize(u8, scaled, cv::Size(w, h), 0, 0, cv::INTER_LINEAR);
-    net::Fields f = backend->forward(to_unit(scaled).view());
+    net::Fields f = run(to_unit(scaled).view());
     cv::Mat df, af;
     cv::resize(as_mat(f.df), df, u8.size(), 0, 0, cv::INTER_LINEAR);
     cv::resize(as_mat(f.af), af, u8.size(), 0, 0, cv::INTER_NEAREST);
@@ -123,6 +145,7 @@ Detector::Detector(const DetectorOptions& options) : impl_(std::make_unique<Impl
   impl_->opt.lines.r = w.config.r;
   impl_->backend = make_backend(w, options.device, options.threads, options.verbose);
   impl_->name = impl_->backend->name();
+  if (options.device == "auto" && impl_->name.rfind("vulkan", 0) == 0) impl_->fallback_weights = w;
 }
 
 Detector::~Detector() = default;
@@ -153,7 +176,7 @@ DetectResult Detector::fields(ImageView<const std::uint8_t> gray) {
   // The backend's own split of the network stage (upload / unet / download, GPU timestamps),
   // reported as "network.<stage>"; one forward only, so not with multiscale.
   if (!impl_->opt.multiscale)
-    for (const auto& s : impl_->backend->last_stages()) r.timings.push_back({"network." + s.name, s.ms});
+    for (const auto& s : impl_->last->last_stages()) r.timings.push_back({"network." + s.name, s.ms});
   return r;
 }
 

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <optional>
 
@@ -58,6 +59,15 @@ class WeightStore {
   std::vector<rt::TexelView> views_;  // declared after the buffer: destroyed first
 };
 
+// DLSD_TEST_SMALL_GPU_MB=N (tests only, docs/reliability.md): pretend the device is a GPU with
+// N MiB in its largest heap, so the --device auto fallback can be tested on lavapipe.
+uint64_t test_small_gpu_mb() {
+  const char* e = std::getenv("DLSD_TEST_SMALL_GPU_MB");
+  if (e == nullptr || *e == 0) return 0;
+  const long long v = std::atoll(e);
+  return v > 0 ? static_cast<uint64_t>(v) : 0;
+}
+
 uint64_t arena_alignment(const rt::DeviceInfo& d) {
   return std::max<uint64_t>(
       {256, d.limits.min_texel_offset_alignment, d.limits.min_storage_offset_alignment});
@@ -71,7 +81,9 @@ uint64_t largest_heap(const rt::DeviceInfo& d) {
     any = std::max(any, h.size);
     if (h.device_local) local = std::max(local, h.size);
   }
-  return local ? local : any;
+  const uint64_t heap = local ? local : any;
+  const uint64_t cap = test_small_gpu_mb() << 20;
+  return cap > 0 ? std::min(heap, cap) : heap;
 }
 
 // Device bytes of one forward at w x h besides the weights (arena + input + output buffers), and
@@ -307,7 +319,7 @@ std::unique_ptr<net::Backend> make_vulkan_backend(const net::Weights& w, const s
 bool has_gpu_device() {
   try {
     for (const auto& d : rt::list_devices())
-      if (d.has_compute_queue && !d.is_cpu()) return true;
+      if (d.has_compute_queue && (!d.is_cpu() || test_small_gpu_mb() > 0)) return true;
   } catch (const Error&) {
   }
   return false;

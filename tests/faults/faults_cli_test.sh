@@ -117,6 +117,19 @@ if "$BIN" devices >/dev/null 2>&1; then
   else
     bad "huge input: exit $rc, output: $out"
   fi
+
+  echo "== --device auto on a GPU too small for the image: the CPU engine takes over"
+  # DLSD_TEST_SMALL_GPU_MB: auto accepts lavapipe as a GPU with a 16 MiB heap (tests only).
+  SMALL=(env DLSD_TEST_SMALL_GPU_MB=16)
+  expect 3 "device memory" -- "${SMALL[@]}" "$BIN" detect "$IMG" -o "$T/small_vk.json" --device vulkan --max-side 320
+  expect 0 "running this image on the CPU engine" -- "${SMALL[@]}" "$BIN" detect "$IMG" -o "$T/small_auto.json" \
+    --device auto --max-side 320
+  expect 0 "" -- "$BIN" detect "$IMG" -o "$T/small_cpu.json" --device cpu --max-side 320
+  cmp -s "$T/small_auto.json" "$T/small_cpu.json" || bad "auto fallback output differs from --device cpu"
+  # An image that fits stays on the device (no fallback message).
+  out=$("${SMALL[@]}" "$BIN" detect "$IMG" -o "$T/tiny_auto.json" --device auto --max-side 16 2>&1)
+  grep -qF "CPU engine" <<<"$out" && bad "a 16 px image fell back to the CPU engine: $out"
+  [ -s "$T/tiny_auto.json" ] || bad "auto on a 16 px image wrote nothing"
 else
   echo "skip: no Vulkan device for the device-memory case"
 fi
