@@ -39,6 +39,21 @@ dlsd::ErrorKind error_kind(const std::function<void()>& f) {
   return dlsd::ErrorKind::Internal;  // "no error" is reported as a mismatch below
 }
 
+// The CPU stage alone on fields rasterized from known segments (standing in for the network),
+// with the tiny random weights and the CPU device.
+dlsd::DetectResult lines_on_fields(dlsd::DetectorOptions o, const dlsd::Image<std::uint8_t>& img,
+                                   const dlsd::gt::Raster& f) {
+  o.weights = tiny_weights();
+  o.device = "cpu";
+  dlsd::Detector d(o);
+  dlsd::DetectResult r;
+  r.width = img.width();
+  r.height = img.height();
+  r.fields = {f.df, f.af};
+  d.lines(img.view(), r);
+  return r;
+}
+
 // Largest over `lines` of the distance to the closest line of `truth` (the farther endpoint).
 double worst_distance_to_truth(const dlsd::Segments& lines, const dlsd::Segments& truth) {
   double worst = 0;
@@ -160,17 +175,9 @@ TEST(Detector, MinLengthAndMaxLinesSelectFromTheFullResult) {
       if (f.df(x, y) < 1.0f) img(x, y) = 210;
   auto run = [&](double min_length, int max_lines) {
     dlsd::DetectorOptions o;
-    o.weights = tiny_weights();
-    o.device = "cpu";
     o.min_length = min_length;
     o.max_lines = max_lines;
-    dlsd::Detector d(o);
-    dlsd::DetectResult r;
-    r.width = w;
-    r.height = h;
-    r.fields = {f.df, f.af};
-    d.lines(img.view(), r);
-    return r;
+    return lines_on_fields(o, img, f);
   };
   const auto all = run(0, 0);
   ASSERT_GE(all.lines.size(), 6u);
@@ -219,15 +226,8 @@ TEST(Detector, DfFitRemovesTheSubPixelPhaseBias) {
   const auto f = dlsd::gt::rasterize(truth, w, h, ro);
   auto worst_error = [&](bool fit) {
     dlsd::DetectorOptions o;
-    o.weights = tiny_weights();
-    o.device = "cpu";
     o.df_fit = fit;
-    dlsd::Detector d(o);
-    dlsd::DetectResult r;
-    r.width = w;
-    r.height = h;
-    r.fields = {f.df, f.af};
-    d.lines(img.view(), r);
+    const dlsd::DetectResult r = lines_on_fields(o, img, f);
     EXPECT_EQ(r.lines.size(), 4u) << "fit " << fit;
     return worst_distance_to_truth(r.lines, truth);
   };
