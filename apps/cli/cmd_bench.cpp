@@ -25,7 +25,7 @@ double ms_since(Clock::time_point t) {
 }
 
 const std::vector<std::string> kStages{"decode", "resize", "network", "gradient",
-                                       "lsd",    "filter", "refine",  "df-fit"};
+                                       "lsd",    "filter", "refine",  "df-fit", "grad-fit"};
 
 struct DeviceRun {
   std::string device, backend;

@@ -47,9 +47,11 @@ std::vector<std::string> split(const std::string& s) {
 }
 
 #ifdef DLSD_EVAL_HAVE_DEEPLSD
-std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine, bool df_fit, bool multiscale) {
+std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine, bool df_fit, bool multiscale,
+                                       bool grad_fit) {
   DetectorOptions o;
   o.df_fit = df_fit;
+  o.grad_fit = grad_fit;
   o.multiscale = multiscale;
   o.device = a.device;
   o.weights = a.weights;
@@ -63,22 +65,28 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine, bool df_f
 eval::DetectorRegistry make_registry(const EvalArgs& a) {
   eval::DetectorRegistry reg;
 #ifdef DLSD_EVAL_HAVE_DEEPLSD
-  // Name, help, refine, DF fit, multiscale. The -nofit variants are the reference pipeline exactly.
+  // Name, help, refine, DF fit, multiscale, gradient fit. The -nofit variants are the reference
+  // pipeline exactly; the -dfonly ones stop after the DF fit.
   const struct {
     const char *name, *help;
-    bool refine, fit, multiscale;
+    bool refine, fit, multiscale, grad_fit;
   } variants[] = {
-      {"deeplsd", "DeepLSD (this project; --device, --weights)", false, true, false},
-      {"deeplsd-refine", "DeepLSD + line/VP refinement (deeplsd detect --refine)", true, true, false},
-      {"deeplsd-nofit", "DeepLSD without the sub-pixel DF fit (the reference pipeline)", false, false, false},
-      {"deeplsd-refine-nofit", "DeepLSD + refinement without the DF fit (the reference)", true, false, false},
+      {"deeplsd", "DeepLSD (this project; --device, --weights)", false, true, false, true},
+      {"deeplsd-refine", "DeepLSD + line/VP refinement (deeplsd detect --refine)", true, true, false, true},
+      {"deeplsd-dfonly", "DeepLSD with the DF fit but no gradient fit (--no-grad-fit)", false, true, false,
+       false},
+      {"deeplsd-refine-dfonly", "DeepLSD + refinement, DF fit, no gradient fit", true, true, false, false},
+      {"deeplsd-nofit", "DeepLSD without the sub-pixel fits (the reference pipeline)", false, false, false,
+       false},
+      {"deeplsd-refine-nofit", "DeepLSD + refinement without the sub-pixel fits (the reference)", true, false,
+       false, false},
       {"deeplsd-ms", "DeepLSD on fields fused over scales 1 and 1.5 (deeplsd detect --multiscale)", false,
-       true, true},
-      {"deeplsd-ms-refine", "DeepLSD --multiscale --refine", true, true, true},
+       true, true, true},
+      {"deeplsd-ms-refine", "DeepLSD --multiscale --refine", true, true, true, true},
   };
   for (const auto& v : variants)
     reg.add(v.name, v.help, [a, v] {
-      auto det = make_deeplsd(a, v.refine, v.fit, v.multiscale);
+      auto det = make_deeplsd(a, v.refine, v.fit, v.multiscale, v.grad_fit);
       return eval::NamedDetector{v.name, [det](ImageView<const std::uint8_t> g, const std::string&) {
                                    return det->detect(g).lines;
                                  }};

@@ -12,6 +12,7 @@
 #include "dlsd/io/lines_io.hpp"
 #include "dlsd/io/pfm.hpp"
 #include "dlsd/refine/df_fit.hpp"
+#include "dlsd/refine/grad_fit.hpp"
 #include "dlsd/refine/refine.hpp"
 
 namespace fs = std::filesystem;
@@ -27,7 +28,7 @@ namespace {
 
 struct RefineArgs {
   std::string image, lines, out, df, af, vps_out, preset = "refiner";
-  bool no_vp = false, df_fit = false, overwrite = false, quiet = false;
+  bool no_vp = false, df_fit = false, grad_fit = false, overwrite = false, quiet = false;
   std::optional<double> lambda_df, lambda_angle, lambda_vp;
   double vp_threshold = 1.0;
   int threads = 2;
@@ -42,6 +43,7 @@ void check_size(const Image<float>& f, int w, int h, const std::string& what, co
 }
 
 int run(const RefineArgs& a) {
+  if (a.grad_fit && a.image.empty()) fail(ErrorKind::Usage, "--grad-fit needs --image");
   if (a.df.empty() || a.af.empty())
     fail(ErrorKind::Usage,
          "refine needs the distance and angle fields as PFM files, --df DF.pfm --af AF.pfm (make them with "
@@ -69,18 +71,19 @@ int run(const RefineArgs& a) {
   const Image<float> df = io::read_pfm(a.df);
   Image<float> af = io::read_pfm(a.af);
   check_size(af, df.width(), df.height(), "--af", a.af);
+  Image<std::uint8_t> gray;
   if (!a.image.empty()) {
-    // Orient the AF by the image gradient as DeepLSD's wrappers do (facts 7.1).
-    const Image<std::uint8_t> img = io::load_gray(a.image);
-    if (img.width() != df.width() || img.height() != df.height())
-      fail(ErrorKind::Input, "--image " + a.image + " is " + std::to_string(img.width()) + "x" +
-                                 std::to_string(img.height()) + " but the fields are " +
+    gray = io::load_gray(a.image);
+    if (gray.width() != df.width() || gray.height() != df.height())
+      fail(ErrorKind::Input, "--image " + a.image + " is " + std::to_string(gray.width()) + "x" +
+                                 std::to_string(gray.height()) + " but the fields are " +
                                  std::to_string(df.width()) + "x" + std::to_string(df.height()));
-    af = fields::oriented_level_angle(af.view(), img.view(), false);
+    af = fields::oriented_level_angle(af.view(), gray.view(), false);  // as DeepLSD's wrappers (facts 7.1)
   }
   io::LinesFile in = io::read_lines(a.lines);
   refine::Result r = refine::refine(df.view(), af.view(), in.lines, opt);
   if (a.df_fit) r.lines = refine::fit_to_distance_field(df.view(), r.lines).lines;  // after, as detect does
+  if (a.grad_fit) r.lines = refine::fit_to_image_gradient(gray.view(), r.lines).lines;  // last, as detect
 
   io::LinesFile out;
   out.width = df.width();
@@ -116,6 +119,8 @@ Register reg{
       app.add_flag(
           "--df-fit", a->df_fit,
           "then fit each segment to the DF at pixel centres (sub-pixel; our addition, docs/refine.md)");
+      app.add_flag("--grad-fit", a->grad_fit,
+                   "then fit each segment to the image gradient (needs --image; our addition, docs/refine.md)");
       app.add_option("--preset", a->preset,
                      "refiner: raw DF, lambda_vp 0.2 (LineRefiner); deeplsd: DF^(1/4), lambda_vp 0.5")
           ->capture_default_str();

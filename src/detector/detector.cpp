@@ -12,6 +12,7 @@
 #include "dlsd/net/weights_io.hpp"
 #ifdef DLSD_HAVE_REFINE
 #include "dlsd/refine/df_fit.hpp"
+#include "dlsd/refine/grad_fit.hpp"
 #include "dlsd/refine/refine.hpp"
 #endif
 
@@ -195,6 +196,7 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   Segments segs = fl.lines;
   if (opt.refine) refine_lines(fl.oriented, r, segs);
   if (opt.df_fit) fit_lines(r, segs);
+  if (opt.grad_fit) grad_fit_lines(img, r, segs);
   // Pixel-centre coordinates: x_in + 0.5 = (x + 0.5) * (W_in / W_processed).
   const double sx = double(gray.width) / img.width(), sy = double(gray.height) / img.height();
   auto to_input = [&](const Segment& s) {
@@ -248,6 +250,16 @@ void Detector::fit_lines(DetectResult& r, Segments& segs) const {
   r.timings.push_back({"df-fit", ms_since(t0)});
 #else
   (void)r, (void)segs;
+#endif
+}
+
+void Detector::grad_fit_lines(const Image<std::uint8_t>& img, DetectResult& r, Segments& segs) const {
+#ifdef DLSD_HAVE_REFINE
+  const auto t0 = Clock::now();
+  segs = refine::fit_to_image_gradient(img.view(), segs).lines;
+  r.timings.push_back({"grad-fit", ms_since(t0)});
+#else
+  (void)img, (void)r, (void)segs;
 #endif
 }
 

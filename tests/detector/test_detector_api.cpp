@@ -227,6 +227,7 @@ TEST(Detector, DfFitRemovesTheSubPixelPhaseBias) {
   auto worst_error = [&](bool fit) {
     dlsd::DetectorOptions o;
     o.df_fit = fit;
+    o.grad_fit = false;  // the DF fit alone (the gradient fit has its own test below)
     const dlsd::DetectResult r = lines_on_fields(o, img, f);
     EXPECT_EQ(r.lines.size(), 4u) << "fit " << fit;
     return worst_distance_to_truth(r.lines, truth);
@@ -235,4 +236,37 @@ TEST(Detector, DfFitRemovesTheSubPixelPhaseBias) {
   EXPECT_LT(with_fit, 0.02);
   EXPECT_GT(without, 0.1);  // the bias the fit exists for (measured: see the message)
   std::printf("worst edge error: %.4f px with the DF fit, %.4f px without\n", with_fit, without);
+}
+
+// The gradient fit (default) when the fields are off: the same anti-aliased rectangle, but the
+// DF and AF drawn from edges shifted by (0.3, -0.25) px, as a network's small errors would be.
+// The fit must bring the lines back to the image's edges; without it they stay on the fields'.
+// Oracle: the known edges of the image.
+TEST(Detector, GradFitMovesLinesFromOffsetFieldsToTheImageEdges) {
+  const int w = 120, h = 90;
+  const double x0 = 24.3, x1 = 94.7, y0 = 29.6, y1 = 59.2;
+  const dlsd::Segments truth{{x0, y0, x1, y0}, {x1, y0, x1, y1}, {x1, y1, x0, y1}, {x0, y1, x0, y0}};
+  auto cover = [](double p, double a, double b) {
+    return std::clamp(std::min(p + 0.5, b) - std::max(p - 0.5, a), 0.0, 1.0);
+  };
+  dlsd::Image<std::uint8_t> img(w, h, 40);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      img(x, y) = std::uint8_t(std::lround(40 + 160 * cover(x, x0, x1) * cover(y, y0, y1)));
+  dlsd::Segments off = truth;
+  for (auto& s : off) s.x1 += 0.3, s.x2 += 0.3, s.y1 -= 0.25, s.y2 -= 0.25;
+  dlsd::gt::RasterOptions ro;
+  ro.max_dist = 5;
+  const auto f = dlsd::gt::rasterize(off, w, h, ro);
+  auto worst_error = [&](bool grad_fit) {
+    dlsd::DetectorOptions o;
+    o.grad_fit = grad_fit;
+    const dlsd::DetectResult r = lines_on_fields(o, img, f);
+    EXPECT_EQ(r.lines.size(), 4u) << "grad_fit " << grad_fit;
+    return worst_distance_to_truth(r.lines, truth);
+  };
+  const double with_fit = worst_error(true), without = worst_error(false);
+  EXPECT_LT(with_fit, 0.08);  // measured 0.047: the corners' other edge disturbs the last columns
+  EXPECT_GT(without, 0.2);
+  std::printf("worst edge error: %.4f px with the gradient fit, %.4f px without\n", with_fit, without);
 }

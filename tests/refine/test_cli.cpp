@@ -11,7 +11,10 @@
 #include "dlsd/gt/rasterize.hpp"
 #include "dlsd/io/lines_io.hpp"
 #include "dlsd/io/pfm.hpp"
+#include "dlsd/fields/orientation.hpp"
+#include "dlsd/io/image_io.hpp"
 #include "dlsd/refine/df_fit.hpp"
+#include "dlsd/refine/grad_fit.hpp"
 #include "dlsd/refine/refine.hpp"
 #include "ref_data.hpp"
 
@@ -107,6 +110,30 @@ TEST(RefineCli, WritesTheLibraryResult) {
     const io::LinesFile got = io::read_lines(out);
     ASSERT_EQ(got.lines.size(), want.size());
     for (std::size_t i = 0; i < want.size(); ++i) EXPECT_LT(test::seg_diff(got.lines[i], want[i]), 1e-9);
+  }
+  // --image --grad-fit: the AF oriented by the image, refinement, then the gradient fit (its own
+  // accuracy is tested in refine_grad_fit_test). The image has an edge along every DF line.
+  {
+    Image<std::uint8_t> gray(f.df.width(), f.df.height());
+    for (int y = 0; y < gray.height(); ++y)
+      for (int x = 0; x < gray.width(); ++x) gray(x, y) = std::uint8_t(f.df(x, y) < 1.0f ? 200 : 60);
+    io::save_image(f.p("img.png"), gray.data(), gray.width(), gray.height(), 1);
+    const std::string out = f.p("out_grad.json");
+    ASSERT_EQ(run("refine -q --no-vp --grad-fit --image " + f.p("img.png") + " --lines " + f.p("in.csv") +
+                  " -o " + out + " --df " + f.p("df.pfm") + " --af " + f.p("af.pfm")),
+              0);
+    Options o;
+    o.use_vps = false;
+    const Image<float> af = fields::oriented_level_angle(f.af.view(), gray.view(), false);
+    const GradFitResult want = fit_to_image_gradient(gray.view(), refine(f.df.view(), af.view(), f.in, o).lines);
+    const io::LinesFile got = io::read_lines(out);
+    ASSERT_EQ(got.lines.size(), want.lines.size());
+    for (std::size_t i = 0; i < want.lines.size(); ++i)
+      EXPECT_LT(test::seg_diff(got.lines[i], want.lines[i]), 1e-9);
+    // --grad-fit without --image is a usage error.
+    EXPECT_EQ(run("refine --grad-fit --lines " + f.p("in.csv") + " -o " + f.p("new.json") + " --df " +
+                  f.p("df.pfm") + " --af " + f.p("af.pfm")),
+              1);
   }
   // Existing output without --overwrite, missing fields, bad preset: usage errors (exit 1).
   const std::string fields = " --df " + f.p("df.pfm") + " --af " + f.p("af.pfm");

@@ -35,6 +35,9 @@ struct DetectorOptions {
   // Sub-pixel fit of every segment to the DF (dlsd/refine/df_fit.hpp; our addition, not in the
   // reference), after the filter and after refine; false = the reference pipeline exactly.
   bool df_fit = true;
+  // Then a sub-pixel fit to the image's own gradient, fused with the line by its uncertainty
+  // (dlsd/refine/grad_fit.hpp; our addition): moves lines on clean images, barely on noisy ones.
+  bool grad_fit = true;
   bool verbose = false;   // say on stderr which device/backend was chosen and why
   void validate() const;  // throws dlsd::Error(Usage)
 };
@@ -84,6 +87,7 @@ class Detector {
  private:
   void refine_lines(const Image<float>& oriented, DetectResult& r, Segments& segs) const;
   void fit_lines(DetectResult& r, Segments& segs) const;
+  void grad_fit_lines(const Image<std::uint8_t>& img, DetectResult& r, Segments& segs) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
