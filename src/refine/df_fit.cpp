@@ -120,7 +120,11 @@ DfFitResult fit_to_distance_field(ImageView<const float> df, const Segments& seg
     if (!std::isfinite(s.x1) || !std::isfinite(s.y1) || !std::isfinite(s.x2) || !std::isfinite(s.y2))
       fail(ErrorKind::Input, "fit_to_distance_field: segment " + std::to_string(i) + " is not finite");
     const double len = s.length();
-    if (len <= 2 * opt.end_margin + 1) continue;
+    // Far outside any field (also keeps the int conversions in step() defined): kept.
+    const double far = 1e6 + df.width + df.height;
+    if (len <= 2 * opt.end_margin + 1 ||
+        std::max({std::abs(s.x1), std::abs(s.y1), std::abs(s.x2), std::abs(s.y2)}) > far)
+      continue;
     const Point2 c = s.mid();
     const Line start{c.x, c.y, 0.0, s.angle()};
     Line L = start;

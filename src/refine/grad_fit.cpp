@@ -189,7 +189,11 @@ GradFitResult fit_to_image_gradient(const ImageGradient& g, const Segments& segs
     if (!std::isfinite(s.x1) || !std::isfinite(s.y1) || !std::isfinite(s.x2) || !std::isfinite(s.y2))
       fail(ErrorKind::Input, "fit_to_image_gradient: segment " + std::to_string(i) + " is not finite");
     const double len = s.length();
-    if (len <= 2 * opt.end_margin + 2) continue;
+    // Far outside any image (also keeps the int conversions below defined): kept.
+    const double far = 1e6 + g.gx.width() + g.gx.height();
+    if (len <= 2 * opt.end_margin + 2 ||
+        std::max({std::abs(s.x1), std::abs(s.y1), std::abs(s.x2), std::abs(s.y2)}) > far)
+      continue;
     const Point2 c = s.mid();
     const double ux = (s.x2 - s.x1) / len, uy = (s.y2 - s.y1) / len;
     const Frame F{c.x, c.y, ux, uy, -uy, ux, 0.5 * len, std::abs(ux) >= std::abs(uy)};

@@ -140,10 +140,11 @@ TEST(GradFit, KeepsWhatItCannotSupport) {
   EXPECT_EQ(r.lines[0].y2, s.y2);
   // Too short for crossings beyond the end margins, or lying outside the image.
   const Image<std::uint8_t> img = render({{s, 80, 1.0}}, 100, 80);
-  const Segment outside{300, 300, 360, 310};
-  const GradFitResult q = fit_to_image_gradient(img.view(), {tiny, outside});
+  const Segment outside{300, 300, 360, 310}, huge{1e12, 5, 2e12, 9};
+  const GradFitResult q = fit_to_image_gradient(img.view(), {tiny, outside, huge});
   EXPECT_EQ(q.fit[0], 0);
   EXPECT_EQ(q.fit[1], 0);
+  EXPECT_EQ(q.fit[2], 0);
   EXPECT_EQ(q.lines[1].x1, 300);
   // An edge 5 px away is out of reach (search 1.5 px): kept.
   EXPECT_EQ(fit_to_image_gradient(img.view(), {perturb(s, 5.0, 0)}).fit[0], 0);
