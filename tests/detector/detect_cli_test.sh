@@ -40,4 +40,21 @@ grep -q '"lines"' "$T/a.json" || { echo "FAIL: no lines array in a.json"; fail=1
 expect 1 "pass --overwrite" -- "$BIN" detect "$IMG" -o "$T/a.json" --max-side 256
 expect 2 "1 of 2 images failed" -- "$BIN" detect "$T/batch" -o "$T/bout" --max-side 256 --format csv
 [ -s "$T/bout/good.csv" ] || { echo "FAIL: the good image of the batch has no output"; fail=1; }
+# The sub-pixel fits move segments but never add, drop or reorder them: the same rows, the
+# coordinates differ, and by little on average: under 1 input px (building.jpg is 868 px wide,
+# so 0.3 px at --max-side 256; the fits reject moves over 1 px at the centre).
+"$BIN" detect "$IMG" -o "$T/fit.csv" --max-side 256 -q 2>/dev/null
+"$BIN" detect "$IMG" -o "$T/dfonly.csv" --max-side 256 --no-grad-fit -q 2>/dev/null
+"$BIN" detect "$IMG" -o "$T/nofit.csv" --max-side 256 --no-grad-fit --no-df-fit -q 2>/dev/null
+compare() {  # compare A B: same rows and scores, coordinates differ, mean |d| < 1 px
+  paste -d, "$1" "$2" | awk -F, -v what="$1 vs $2" 'NR > 1 {
+      n++; if ($5 != $10) bad = 1
+      for (i = 1; i <= 4; i++) { d = $i - $(i + 5); s += d < 0 ? -d : d; if (d != 0) moved++ } }
+    END { if (n < 10 || bad || moved == 0 || s / (4 * n) >= 1.0) {
+            printf "FAIL: %s: %d rows, scores differ %d, moved %d, mean |d| %.3f\n", what, n, bad, moved, s / (4 * n); exit 1 }
+          printf "ok: %s: %d rows, %d coordinates moved, mean |d| %.3f px\n", what, n, moved, s / (4 * n) }' || fail=1
+  [ "$(wc -l <"$1")" = "$(wc -l <"$2")" ] || { echo "FAIL: $1 and $2 differ in rows"; fail=1; }
+}
+compare "$T/fit.csv" "$T/dfonly.csv"
+compare "$T/dfonly.csv" "$T/nofit.csv"
 exit $fail
