@@ -48,8 +48,9 @@ std::vector<std::string> split(const std::string& s) {
 
 #ifdef DLSD_EVAL_HAVE_DEEPLSD
 std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine, bool df_fit, bool multiscale,
-                                       bool grad_fit) {
+                                       bool grad_fit, bool grad_nfa) {
   DetectorOptions o;
+  o.lines.grad_nfa = grad_nfa;
   o.df_fit = df_fit;
   o.grad_fit = grad_fit;
   o.multiscale = multiscale;
@@ -65,11 +66,11 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine, bool df_f
 eval::DetectorRegistry make_registry(const EvalArgs& a) {
   eval::DetectorRegistry reg;
 #ifdef DLSD_EVAL_HAVE_DEEPLSD
-  // Name, help, refine, DF fit, multiscale, gradient fit. The -nofit variants are the reference
-  // pipeline exactly; the -dfonly ones stop after the DF fit.
+  // Name, help, refine, DF fit, multiscale, gradient fit, grad_nfa. The -nofit variants are the
+  // reference pipeline exactly; the -dfonly ones stop after the DF fit.
   const struct {
     const char *name, *help;
-    bool refine, fit, multiscale, grad_fit;
+    bool refine, fit, multiscale, grad_fit, grad_nfa = true;
   } variants[] = {
       {"deeplsd", "DeepLSD (this project; --device, --weights)", false, true, false, true},
       {"deeplsd-refine", "DeepLSD + line/VP refinement (deeplsd detect --refine)", true, true, false, true},
@@ -83,10 +84,13 @@ eval::DetectorRegistry make_registry(const EvalArgs& a) {
       {"deeplsd-ms", "DeepLSD on fields fused over scales 1 and 1.5 (deeplsd detect --multiscale)", false,
        true, true, true},
       {"deeplsd-ms-refine", "DeepLSD --multiscale --refine", true, true, true, true},
+      {"deeplsd-nognfa", "DeepLSD validating segments on the fields only (deeplsd detect --no-grad-nfa)",
+       false, true, false, true, false},
+      {"deeplsd-refine-nognfa", "DeepLSD --no-grad-nfa --refine", true, true, false, true, false},
   };
   for (const auto& v : variants)
     reg.add(v.name, v.help, [a, v] {
-      auto det = make_deeplsd(a, v.refine, v.fit, v.multiscale, v.grad_fit);
+      auto det = make_deeplsd(a, v.refine, v.fit, v.multiscale, v.grad_fit, v.grad_nfa);
       return eval::NamedDetector{v.name, [det](ImageView<const std::uint8_t> g, const std::string&) {
                                    return det->detect(g).lines;
                                  }};
