@@ -206,21 +206,34 @@ TEST(Detector, MinLengthAndMaxLinesSelectFromTheFullResult) {
   EXPECT_EQ(j, 3u);
 }
 
+// An anti-aliased bright rectangle whose edges sit at fractional pixel positions (pixel-centre
+// coordinates; pixel (x, y) covers [x - 0.5, x + 0.5] x [y - 0.5, y + 0.5]), and its four edges.
+namespace {
+struct Rectangle {
+  int w = 120, h = 90;
+  double x0 = 24.3, x1 = 94.7, y0 = 29.6, y1 = 59.2;
+  dlsd::Segments edges{{x0, y0, x1, y0}, {x1, y0, x1, y1}, {x1, y1, x0, y1}, {x0, y1, x0, y0}};
+  dlsd::Image<std::uint8_t> image() const {
+    auto cover = [](double p, double a, double b) {
+      return std::clamp(std::min(p + 0.5, b) - std::max(p - 0.5, a), 0.0, 1.0);
+    };
+    dlsd::Image<std::uint8_t> img(w, h, 40);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        img(x, y) = std::uint8_t(std::lround(40 + 160 * cover(x, x0, x1) * cover(y, y0, y1)));
+    return img;
+  }
+};
+}  // namespace
+
 // The DF fit (default) against the reference pipeline (df_fit = false) on exact fields of a
 // rectangle whose edges sit at fractional pixel positions: LSD's centroid is biased by the
 // sub-pixel phase, the fit removes it. Oracle: the known edges.
 TEST(Detector, DfFitRemovesTheSubPixelPhaseBias) {
-  const int w = 120, h = 90;
-  const double x0 = 24.3, x1 = 94.7, y0 = 29.6, y1 = 59.2;  // pixel-centre coordinates
-  const dlsd::Segments truth{{x0, y0, x1, y0}, {x1, y0, x1, y1}, {x1, y1, x0, y1}, {x0, y1, x0, y0}};
-  // Anti-aliased rectangle: pixel (x, y) covers [x - 0.5, x + 0.5] x [y - 0.5, y + 0.5].
-  auto cover = [](double p, double a, double b) {
-    return std::clamp(std::min(p + 0.5, b) - std::max(p - 0.5, a), 0.0, 1.0);
-  };
-  dlsd::Image<std::uint8_t> img(w, h, 40);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x)
-      img(x, y) = std::uint8_t(std::lround(40 + 160 * cover(x, x0, x1) * cover(y, y0, y1)));
+  const Rectangle R;
+  const int w = R.w, h = R.h;
+  const dlsd::Segments& truth = R.edges;
+  const dlsd::Image<std::uint8_t> img = R.image();
   dlsd::gt::RasterOptions ro;
   ro.max_dist = 5;
   const auto f = dlsd::gt::rasterize(truth, w, h, ro);
@@ -243,16 +256,10 @@ TEST(Detector, DfFitRemovesTheSubPixelPhaseBias) {
 // The fit must bring the lines back to the image's edges; without it they stay on the fields'.
 // Oracle: the known edges of the image.
 TEST(Detector, GradFitMovesLinesFromOffsetFieldsToTheImageEdges) {
-  const int w = 120, h = 90;
-  const double x0 = 24.3, x1 = 94.7, y0 = 29.6, y1 = 59.2;
-  const dlsd::Segments truth{{x0, y0, x1, y0}, {x1, y0, x1, y1}, {x1, y1, x0, y1}, {x0, y1, x0, y0}};
-  auto cover = [](double p, double a, double b) {
-    return std::clamp(std::min(p + 0.5, b) - std::max(p - 0.5, a), 0.0, 1.0);
-  };
-  dlsd::Image<std::uint8_t> img(w, h, 40);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x)
-      img(x, y) = std::uint8_t(std::lround(40 + 160 * cover(x, x0, x1) * cover(y, y0, y1)));
+  const Rectangle R;
+  const int w = R.w, h = R.h;
+  const dlsd::Segments& truth = R.edges;
+  const dlsd::Image<std::uint8_t> img = R.image();
   dlsd::Segments off = truth;
   for (auto& s : off) s.x1 += 0.3, s.x2 += 0.3, s.y1 -= 0.25, s.y2 -= 0.25;
   dlsd::gt::RasterOptions ro;

@@ -1,6 +1,7 @@
 // Readers for ../shared/data/refine-reference (see its README) and small geometry helpers.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -94,6 +95,16 @@ inline Segment perturb(const Segment& s, double d, double a_deg) {
   const double mx = 0.5 * (s.x1 + s.x2) + d * nx, my = 0.5 * (s.y1 + s.y2) + d * ny;
   return {mx - 0.5 * L * std::cos(th), my - 0.5 * L * std::sin(th), mx + 0.5 * L * std::cos(th),
           my + 0.5 * L * std::sin(th)};
+}
+
+// Distance of a point to the infinite line through `l`, and the larger of a segment's two end
+// distances to the line of `truth`.
+inline double dist_to_line(double x, double y, const Segment& l) {
+  const double L = l.length();
+  return std::abs((l.x2 - l.x1) * (l.y1 - y) - (l.x1 - x) * (l.y2 - l.y1)) / L;
+}
+inline double max_end_dist(const Segment& a, const Segment& truth) {
+  return std::max(dist_to_line(a.x1, a.y1, truth), dist_to_line(a.x2, a.y2, truth));
 }
 
 }  // namespace dlsd::test

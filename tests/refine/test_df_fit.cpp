@@ -25,14 +25,7 @@ Image<float> exact_df(const Segments& s, int w, int h, double noise = 0, std::ui
   return df;
 }
 
-// Distance of a point to the infinite line through `l`.
-double dist(double x, double y, const Segment& l) {
-  const double L = l.length();
-  return std::abs((l.x2 - l.x1) * (l.y1 - y) - (l.x1 - x) * (l.y2 - l.y1)) / L;
-}
-double max_end_dist(const Segment& a, const Segment& truth) {
-  return std::max(dist(a.x1, a.y1, truth), dist(a.x2, a.y2, truth));
-}
+using test::max_end_dist;
 
 using test::perturb;
 

@@ -43,13 +43,7 @@ Image<std::uint8_t> render(const std::vector<Edge>& edges, int w, int h, double 
   return img;
 }
 
-double dist(double x, double y, const Segment& l) {
-  const double L = l.length();
-  return std::abs((l.x2 - l.x1) * (l.y1 - y) - (l.x1 - x) * (l.y2 - l.y1)) / L;
-}
-double max_end_dist(const Segment& a, const Segment& truth) {
-  return std::max(dist(a.x1, a.y1, truth), dist(a.x2, a.y2, truth));
-}
+using test::max_end_dist;
 
 Segment line_at(double ang_deg, double cx, double cy, double L) {
   const double a = ang_deg * M_PI / 180;
