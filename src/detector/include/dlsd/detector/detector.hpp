@@ -33,7 +33,8 @@ struct DetectorOptions {
   bool refine = false;     // refine the segments against DF/AF (facts 7; docs/refine.md)
   bool refine_vps = true;  // ... with vanishing points (alternating VP refits)
   // Sub-pixel fit of every segment to the DF (dlsd/refine/df_fit.hpp; our addition, not in the
-  // reference), after the filter and after refine; false = the reference pipeline exactly.
+  // reference), after the filter and after refine; with grad_fit also false, the reference
+  // pipeline exactly.
   bool df_fit = true;
   // Then a sub-pixel fit to the image's own gradient, fused with the line by its uncertainty
   // (dlsd/refine/grad_fit.hpp; our addition): moves lines on clean images, barely on noisy ones.
