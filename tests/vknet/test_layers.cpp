@@ -60,6 +60,30 @@ std::ostream& operator<<(std::ostream& o, const ConvCase& c) {
   return o << "cin=" << c.cin << " cout=" << c.cout << " h=" << c.h << " w=" << c.w << " bn=" << c.bn;
 }
 
+// Random input, weights and BN parameters of a conv case (drawn in this order), and the
+// reference output: conv, then ReLU and BN when c.bn (the network's order).
+struct ConvProblem {
+  NCHW x, want;
+  net::Tensor wt, b, g, be, mu, var;
+  vknet::BnParams bn() const { return {&g, &be, &mu, &var}; }
+};
+ConvProblem conv_problem(const ConvCase& c, std::mt19937& rng) {
+  ConvProblem p;
+  p.x = random_nchw(c.cin, c.h, c.w, rng);
+  p.wt = random_tensor({c.cout, c.cin, 3, 3}, rng);
+  p.b = random_tensor({c.cout}, rng);
+  p.g = random_tensor({c.cout}, rng, 0.5f, 1.5f);
+  p.be = random_tensor({c.cout}, rng);
+  p.mu = random_tensor({c.cout}, rng);
+  p.var = random_tensor({c.cout}, rng, 0.5f, 2.0f);
+  p.want = net::ref::conv2d(p.x, p.wt, p.b);
+  if (c.bn) {
+    net::ref::relu_inplace(p.want);
+    net::ref::batchnorm_inplace(p.want, p.g, p.be, p.mu, p.var);
+  }
+  return p;
+}
+
 // Every conv shader variant (src/vknet/ops.hpp ConvVariant; -1 = the network's choice).
 class ConvTest : public LayerTest, public ::testing::WithParamInterface<std::tuple<ConvCase, int>> {};
 
@@ -69,18 +93,10 @@ TEST_P(ConvTest, MatchesReference) {
   const std::string name = variant < 0 ? "auto" : vknet::LayerRunner::conv_variant_name(variant);
   if (name == "conv3x3_r3c4i1" && c.cin != 1) GTEST_SKIP() << name << " is for one input channel only";
   run.set_conv_variant(variant);
-  const NCHW x = random_nchw(c.cin, c.h, c.w, rng);
-  const net::Tensor wt = random_tensor({c.cout, c.cin, 3, 3}, rng), b = random_tensor({c.cout}, rng);
-  const net::Tensor g = random_tensor({c.cout}, rng, 0.5f, 1.5f), be = random_tensor({c.cout}, rng),
-                    mu = random_tensor({c.cout}, rng), var = random_tensor({c.cout}, rng, 0.5f, 2.0f);
-  NCHW want = net::ref::conv2d(x, wt, b);
-  const vknet::BnParams bn{&g, &be, &mu, &var};
-  if (c.bn) {
-    net::ref::relu_inplace(want);
-    net::ref::batchnorm_inplace(want, g, be, mu, var);
-  }
-  const NCHW got = run.conv3x3(x, wt, b, c.bn ? &bn : nullptr);
-  EXPECT_LT(max_rel(got.data, want.data), 2e-5)
+  const ConvProblem p = conv_problem(c, rng);
+  const vknet::BnParams bn = p.bn();
+  const NCHW got = run.conv3x3(p.x, p.wt, p.b, c.bn ? &bn : nullptr);
+  EXPECT_LT(max_rel(got.data, p.want.data), 2e-5)
       << c << " variant=" << variant << " (" << vknet::LayerRunner::conv_variant_name(variant) << ")";
 }
 
@@ -109,20 +125,12 @@ TEST_F(LayerTest, ConvSplitsOutputsLargerThanAStorageBinding) {
   for (const ConvCase c : {ConvCase{20, 36, 16, 41, true}, ConvCase{7, 9, 11, 33, false},
                            ConvCase{1, 32, 13, 20, true}, ConvCase{12, 20, 10, 10, true}})
     for (int planes : {1, 2, 3}) {
-      const NCHW x = random_nchw(c.cin, c.h, c.w, rng);
-      const net::Tensor wt = random_tensor({c.cout, c.cin, 3, 3}, rng), b = random_tensor({c.cout}, rng);
-      const net::Tensor g = random_tensor({c.cout}, rng, 0.5f, 1.5f), be = random_tensor({c.cout}, rng),
-                        mu = random_tensor({c.cout}, rng), var = random_tensor({c.cout}, rng, 0.5f, 2.0f);
-      NCHW want = net::ref::conv2d(x, wt, b);
-      const vknet::BnParams bn{&g, &be, &mu, &var};
-      if (c.bn) {
-        net::ref::relu_inplace(want);
-        net::ref::batchnorm_inplace(want, g, be, mu, var);
-      }
+      const ConvProblem p = conv_problem(c, rng);
+      const vknet::BnParams bn = p.bn();
       // `planes` output planes per binding (+ alignment slack).
       run.set_storage_limit(static_cast<uint64_t>(planes) * (c.w + 2) * (c.h + 2) * 16 + 256);
-      const NCHW got = run.conv3x3(x, wt, b, c.bn ? &bn : nullptr);
-      EXPECT_LT(max_rel(got.data, want.data), 2e-5) << c << " planes per binding=" << planes;
+      const NCHW got = run.conv3x3(p.x, p.wt, p.b, c.bn ? &bn : nullptr);
+      EXPECT_LT(max_rel(got.data, p.want.data), 2e-5) << c << " planes per binding=" << planes;
     }
 }
 
