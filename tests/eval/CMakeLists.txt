@@ -3,3 +3,9 @@ dlsd_add_test(test_eval_reference SOURCES test_eval_reference.cpp LIBS dlsd_eval
 dlsd_add_test(test_eval_homography SOURCES test_eval_homography.cpp LIBS dlsd_eval LABELS eval)
 dlsd_add_test(test_eval_vp SOURCES test_eval_vp.cpp LIBS dlsd_eval LABELS eval)
 dlsd_add_test(test_eval_protocols SOURCES test_eval_protocols.cpp LIBS dlsd_eval dlsd_io LABELS eval)
+# The DeepLSD variants of `deeplsd eval` (needs the CLI and the bundled model).
+if(TARGET deeplsd AND EXISTS ${PROJECT_SOURCE_DIR}/models/deeplsd.dlsd)
+  add_test(NAME eval_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/eval_cli_test.sh
+    $<TARGET_FILE:deeplsd> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(eval_cli_test PROPERTIES LABELS "eval;cli" TIMEOUT 300)
+endif()
