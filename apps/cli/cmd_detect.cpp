@@ -184,6 +184,9 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   app.add_option("--device", a->opt.device, "auto | cpu | reference | vulkan | vulkan:<index|name>")->capture_default_str();
   app.add_option("--filtering", a->filtering, "DF/AF inlier filter: normal | strict | off")->capture_default_str();
   app.add_flag("--no-grad-nfa", a->no_grad_nfa, "validate segments on the fields only (night, fog, blur)");
+  app.add_option("--nfa-sigma", a->opt.lines.nfa_sigma,
+                 "blur (px) of the image whose gradient validates segments (0 = raw image, as the reference)")
+      ->capture_default_str();
   app.add_option("--grad-thresh", a->opt.lines.grad_thresh, "surrogate gradient threshold (DF > r - t is undefined)")->capture_default_str();
   app.add_flag("--multiscale", a->opt.multiscale, "fuse the fields of scales 1 and 1.5");
   app.add_option("--max-side", a->opt.max_side, "downscale images whose longer side exceeds this (0 = native, any size)")->capture_default_str();
@@ -193,7 +196,7 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   app.add_flag("--refine", a->opt.refine, "refine segments against DF/AF and vanishing points (docs/refine.md)");
   app.add_flag("--no-vp", [a](int64_t) { a->opt.refine_vps = false; }, "refine without vanishing points");
   app.add_flag("--no-df-fit", [a](int64_t) { a->opt.df_fit = false; },
-               "skip the sub-pixel fit of each segment to the DF (with --no-grad-fit: the reference pipeline)");
+               "skip the sub-pixel fit of each segment to the DF (with --no-grad-fit --nfa-sigma 0: the reference)");
   app.add_flag("--no-grad-fit", [a](int64_t) { a->opt.grad_fit = false; },
                "skip the sub-pixel fit of each segment to the image gradient (docs/refine.md)");
   app.add_option("--format", a->format, "file format in batch mode: json | csv | txt | npy")->capture_default_str();

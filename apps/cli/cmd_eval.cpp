@@ -48,9 +48,10 @@ std::vector<std::string> split(const std::string& s) {
 
 #ifdef DLSD_EVAL_HAVE_DEEPLSD
 std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine, bool df_fit, bool multiscale,
-                                       bool grad_fit, bool grad_nfa) {
+                                       bool grad_fit, bool grad_nfa, double nfa_sigma) {
   DetectorOptions o;
   o.lines.grad_nfa = grad_nfa;
+  o.lines.nfa_sigma = nfa_sigma;
   o.df_fit = df_fit;
   o.grad_fit = grad_fit;
   o.multiscale = multiscale;
@@ -66,21 +67,25 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine, bool df_f
 eval::DetectorRegistry make_registry(const EvalArgs& a) {
   eval::DetectorRegistry reg;
 #ifdef DLSD_EVAL_HAVE_DEEPLSD
-  // Name, help, refine, DF fit, multiscale, gradient fit, grad_nfa. The -nofit variants are the
-  // reference pipeline exactly; the -dfonly ones stop after the DF fit.
+  // Name, help, refine, DF fit, multiscale, gradient fit, grad_nfa, blur of the NFA image (-1:
+  // the default). The -nofit variants are the reference pipeline exactly (raw-image NFA); the
+  // -dfonly ones stop after the DF fit; -rawnfa is the default with the reference's NFA image.
   const struct {
     const char *name, *help;
     bool refine, fit, multiscale, grad_fit, grad_nfa = true;
+    double nfa_sigma = -1;
   } variants[] = {
       {"deeplsd", "DeepLSD (this project; --device, --weights)", false, true, false, true},
       {"deeplsd-refine", "DeepLSD + line/VP refinement (deeplsd detect --refine)", true, true, false, true},
       {"deeplsd-dfonly", "DeepLSD with the DF fit but no gradient fit (--no-grad-fit)", false, true, false,
        false},
       {"deeplsd-refine-dfonly", "DeepLSD + refinement, DF fit, no gradient fit", true, true, false, false},
+      {"deeplsd-rawnfa", "DeepLSD validating on the raw image gradient (deeplsd detect --nfa-sigma 0)", false,
+       true, false, true, true, 0.0},
       {"deeplsd-nofit", "DeepLSD without the sub-pixel fits (the reference pipeline)", false, false, false,
-       false},
+       false, true, 0.0},
       {"deeplsd-refine-nofit", "DeepLSD + refinement without the sub-pixel fits (the reference)", true, false,
-       false, false},
+       false, false, true, 0.0},
       {"deeplsd-ms", "DeepLSD on fields fused over scales 1 and 1.5 (deeplsd detect --multiscale)", false,
        true, true, true},
       {"deeplsd-ms-refine", "DeepLSD --multiscale --refine", true, true, true, true},
@@ -90,7 +95,8 @@ eval::DetectorRegistry make_registry(const EvalArgs& a) {
   };
   for (const auto& v : variants)
     reg.add(v.name, v.help, [a, v] {
-      auto det = make_deeplsd(a, v.refine, v.fit, v.multiscale, v.grad_fit, v.grad_nfa);
+      auto det = make_deeplsd(a, v.refine, v.fit, v.multiscale, v.grad_fit, v.grad_nfa,
+                              v.nfa_sigma < 0 ? detector::LineOptions{}.nfa_sigma : v.nfa_sigma);
       return eval::NamedDetector{v.name, [det](ImageView<const std::uint8_t> g, const std::string&) {
                                    return det->detect(g).lines;
                                  }};

@@ -7,6 +7,7 @@
 
 #include "dlsd/error.hpp"
 #include "dlsd/fields/orientation.hpp"
+#include "dlsd/gaussian_blur.hpp"
 #include "dlsd/lsd/lsd.hpp"
 
 namespace dlsd::detector {
@@ -65,6 +66,8 @@ const char* to_string(Filtering f) {
 void LineOptions::validate() const {
   if (!std::isfinite(r) || r <= 0 || r > 100)
     fail(ErrorKind::Usage, "r must be in (0, 100], got " + std::to_string(r));
+  if (!std::isfinite(nfa_sigma) || nfa_sigma < 0 || nfa_sigma > 10)
+    fail(ErrorKind::Usage, "nfa_sigma must be in [0, 10] px, got " + std::to_string(nfa_sigma));
   if (!std::isfinite(grad_thresh) || grad_thresh <= 0 || grad_thresh >= r)
     fail(ErrorKind::Usage,
          "grad_thresh must be in (0, r = " + std::to_string(r) + "), got " + std::to_string(grad_thresh));
@@ -125,9 +128,11 @@ FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const
   FieldLines out;
   out.oriented = fields::oriented_level_angle(af, gray, /*mask=*/false);
   const SurrogateGradient g = surrogate_gradient(df, out.oriented.view(), opt);
-  Image<float> img(gray.width, gray.height);
-  for (int y = 0; y < gray.height; ++y)
-    for (int x = 0; x < gray.width; ++x) img(x, y) = gray(x, y);
+  // The image whose gradient the NFA counts (grad_nfa). The reference uses the raw image at scale
+  // 1, where pixel noise scatters the 2x2 gradient angles and rejects faint true lines; a blur of
+  // nfa_sigma restores the smoothing LSD applies before its own gradient (facts 4.2 step 1).
+  // Only the validation sees it: region growing and rectangles come from the fields.
+  const Image<float> img = gaussian_blur(gray, opt.grad_nfa ? opt.nfa_sigma : 0.0);
   lsd::Options lo;
   lo.variant = lsd::Variant::Pytlsd;
   lo.scale = 1.0;

@@ -7,38 +7,10 @@
 #include <string>
 
 #include "dlsd/error.hpp"
+#include "dlsd/gaussian_blur.hpp"
 
 namespace dlsd::refine {
 namespace {
-
-// Separable Gaussian blur, borders replicated; sigma <= 0 copies the image.
-Image<float> blur(ImageView<const std::uint8_t> gray, double sigma) {
-  const int W = gray.width, H = gray.height;
-  Image<float> src(W, H);
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) src(x, y) = float(gray(x, y));
-  if (sigma <= 0) return src;
-  const int R = std::max(1, int(std::ceil(3 * sigma)));
-  std::vector<float> k(std::size_t(2 * R + 1));
-  double sum = 0;
-  for (int i = -R; i <= R; ++i)
-    sum += k[std::size_t(i + R)] = float(std::exp(-0.5 * i * i / (sigma * sigma)));
-  for (float& v : k) v = float(v / sum);
-  Image<float> tmp(W, H), out(W, H);
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      float s = 0;
-      for (int i = -R; i <= R; ++i) s += k[std::size_t(i + R)] * src(std::clamp(x + i, 0, W - 1), y);
-      tmp(x, y) = s;
-    }
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      float s = 0;
-      for (int i = -R; i <= R; ++i) s += k[std::size_t(i + R)] * tmp(x, std::clamp(y + i, 0, H - 1));
-      out(x, y) = s;
-    }
-  return out;
-}
 
 // The geometry of one segment in its original frame, and the pixel access along its major axis
 // (x for a line closer to horizontal, y otherwise): pixel (M, m) is (x, y) or (y, x).
@@ -164,7 +136,7 @@ void GradFitOptions::validate() const {
 ImageGradient smoothed_gradient(ImageView<const std::uint8_t> gray, double sigma) {
   if (gray.empty()) fail(ErrorKind::Usage, "smoothed_gradient: empty image");
   if (!(sigma >= 0 && sigma <= 10)) fail(ErrorKind::Usage, "smoothed_gradient: sigma out of [0, 10]");
-  const Image<float> I = blur(gray, sigma);
+  const Image<float> I = gaussian_blur(gray, sigma);
   const int W = I.width(), H = I.height();
   ImageGradient g{Image<float>(W, H), Image<float>(W, H)};
   for (int y = 0; y < H; ++y)

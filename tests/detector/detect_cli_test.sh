@@ -33,6 +33,7 @@ expect 2 "smaller than the network's 8x8 minimum" -- "$BIN" detect "$T/tiny.pgm"
 expect 2 "no images found" -- "$BIN" detect "$T/empty" -o "$T/out"
 expect 2 "wrong magic" -- "$BIN" detect "$IMG" -o "$T/a.json" --weights "$T/bad.dlsd"
 expect 1 "grad_thresh must be in" -- "$BIN" detect "$IMG" -o "$T/a.json" --grad-thresh nan
+expect 1 "nfa_sigma must be in" -- "$BIN" detect "$IMG" -o "$T/a.json" --nfa-sigma -1
 expect 1 "unknown filtering" -- "$BIN" detect "$IMG" -o "$T/a.json" --filtering lenient
 expect 0 "->" -- "$BIN" detect "$IMG" -o "$T/a.json" --max-side 256 --draw "$T/a.png"
 grep -q '"lines"' "$T/a.json" || { echo "FAIL: no lines array in a.json"; fail=1; }
@@ -55,6 +56,12 @@ compare() {  # compare A B: same rows and scores, coordinates differ, mean |d| <
           printf "ok: %s: %d rows, %d coordinates moved, mean |d| %.3f px\n", what, n, moved, s / (4 * n) }' || fail=1
   [ "$(wc -l <"$1")" = "$(wc -l <"$2")" ] || { echo "FAIL: $1 and $2 differ in rows"; fail=1; }
 }
+# --nfa-sigma reaches the validation: a 10 px blur flattens the image gradient below LSD's rho,
+# so almost nothing is validated (building.jpg at 256 px: 136 segments by default, 1 at 10 px).
+"$BIN" detect "$IMG" -o "$T/blur10.csv" --max-side 256 --nfa-sigma 10 -q 2>/dev/null
+n_def=$(($(wc -l <"$T/fit.csv") - 1)) n_b10=$(($(wc -l <"$T/blur10.csv") - 1))
+if [ "$n_def" -ge 50 ] && [ "$n_b10" -le $((n_def / 10)) ]; then echo "ok: --nfa-sigma 10: $n_b10 of $n_def"
+else echo "FAIL: --nfa-sigma 10 gave $n_b10 segments, the default $n_def"; fail=1; fi
 compare "$T/fit.csv" "$T/dfonly.csv"
 compare "$T/dfonly.csv" "$T/nofit.csv"
 exit $fail

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
 #include "dlsd/detector/lines_from_fields.hpp"
 #include "dlsd/error.hpp"
@@ -25,8 +26,10 @@ bool inside(const Poly& p, double x, double y) {
     const auto& b = p.v[(i + 1) % p.v.size()];
     const double c = (b.x - a.x) * (y - a.y) - (b.y - a.y) * (x - a.x);
     const int s = c > 0 ? 1 : -1;
-    if (sign == 0) sign = s;
-    else if (s != sign) return false;
+    if (sign == 0)
+      sign = s;
+    else if (s != sign)
+      return false;
   }
   return true;
 }
@@ -116,12 +119,69 @@ TEST(FieldsToLines, FilterDropsLinesTheFieldsContradict) {
   ASSERT_EQ(good.lines.size(), 1u);
   // With grad_nfa on, the flat image does not support the line.
   opt.grad_nfa = true;
-  EXPECT_EQ(dlsd::detector::lines_from_fields(img.view(), field.df.view(), field.af.view(), opt).lines.size(), 0u);
+  EXPECT_EQ(dlsd::detector::lines_from_fields(img.view(), field.df.view(), field.af.view(), opt).lines.size(),
+            0u);
   // The filter alone, on a contradicting AF.
   dlsd::Image<float> oriented(w, h, float(std::numbers::pi / 2));
   EXPECT_LT(dlsd::detector::inlier_fraction(good.lines[0], field.df.view(), oriented.view(),
                                             dlsd::detector::Filtering::Normal),
             0.5);
+}
+
+// A faint step edge (contrast `step`) under Gaussian pixel noise, with exact fields of the edge:
+// the length of the detected segments within 1.5 px and 5 deg of it, as a fraction of its length.
+static double found_fraction(double step, double noise_sigma, double nfa_sigma, unsigned seed) {
+  const int w = 128, h = 64;
+  const Segment truth{8, 30.3, 120, 33.1};
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, noise_sigma);
+  dlsd::Image<std::uint8_t> img(w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const double side = (truth.x2 - truth.x1) * (y - truth.y1) - (truth.y2 - truth.y1) * (x - truth.x1);
+      img(x, y) = std::uint8_t(std::clamp(std::lround(100 + (side > 0 ? step : 0) + noise(rng)), 0L, 255L));
+    }
+  dlsd::gt::RasterOptions ro;
+  ro.max_dist = 5;
+  const auto field = dlsd::gt::rasterize({truth}, w, h, ro);
+  dlsd::detector::LineOptions opt;
+  opt.nfa_sigma = nfa_sigma;
+  double len = 0;
+  for (const auto& d :
+       dlsd::detector::lines_from_fields(img.view(), field.df.view(), field.af.view(), opt).lines)
+    if (std::max(point_line_dist(d.x1, d.y1, truth), point_line_dist(d.x2, d.y2, truth)) < 1.5 &&
+        angle_diff_deg(d, truth) < 5)
+      len += d.length();
+  return len / truth.length();
+}
+
+TEST(FieldsToLines, BlurredNfaImageValidatesFaintEdgesUnderNoise) {
+  // The reference validates on the raw image: noise scatters the 2x2 gradient angles and a faint
+  // true edge fails the NFA. With the default blur (nfa_sigma) it passes in almost every noise
+  // draw. (Measured, 30 draws, contrast 14, noise sigma 12: 8 raw, 29 blurred. The price: a
+  // noise-free edge under about 10 grey levels falls below LSD's gradient threshold rho after the
+  // blur; docs/detect.md.)
+  const double blur = dlsd::detector::LineOptions{}.nfa_sigma;
+  int raw = 0, blurred = 0;
+  for (unsigned seed = 0; seed < 30; ++seed) {
+    raw += found_fraction(14, 12, 0.0, seed) > 0.8;
+    blurred += found_fraction(14, 12, blur, seed) > 0.8;
+  }
+  EXPECT_GE(blurred, 27);
+  EXPECT_LE(raw, 12);
+  // Clean edges pass either way.
+  EXPECT_GT(found_fraction(40, 0, 0.0, 0), 0.95);
+  EXPECT_GT(found_fraction(40, 0, blur, 0), 0.95);
+}
+
+TEST(FieldsToLines, BlurredNfaImageStillRejectsPureNoise) {
+  // Blurring correlates neighbouring gradient angles, which the a-contrario count assumes
+  // independent: the fields of a line over pure noise must still be rejected, at every blur
+  // the option allows in practice.
+  for (double s : {0.0, 0.8, 1.2, 2.0})
+    for (unsigned seed = 0; seed < 10; ++seed)
+      for (double n : {2.0, 6.0, 20.0})
+        EXPECT_EQ(found_fraction(0, n, s, seed), 0.0) << s << " " << seed << " " << n;
 }
 
 TEST(FieldsToLines, RejectsAbsurdOptions) {
@@ -131,4 +191,9 @@ TEST(FieldsToLines, RejectsAbsurdOptions) {
   opt.grad_thresh = 6;  // >= r: nothing could ever be defined
   EXPECT_THROW(opt.validate(), dlsd::Error);
   EXPECT_THROW(dlsd::detector::parse_filtering("lenient"), dlsd::Error);
+  opt = {};
+  for (double s : {-0.1, 10.5, std::nan(""), HUGE_VAL}) {
+    opt.nfa_sigma = s;
+    EXPECT_THROW(opt.validate(), dlsd::Error) << s;
+  }
 }

@@ -23,6 +23,11 @@ const char* to_string(Filtering f);
 struct LineOptions {
   double grad_thresh = 3.0;  // surrogate magnitude r - DF below this is undefined (DF > r - 3)
   bool grad_nfa = true;      // validate segments against the real image gradient (off: night/fog/blur)
+  // Gaussian sigma (px) of the blur applied to the image before its gradient validates segments
+  // (grad_nfa). 0 is the reference (the raw image, facts 4.3). The default follows LSD's own
+  // anti-aliasing (sigma_scale / scale = 0.6 / 0.8 = 0.75), rounded up to 0.8; docs/detect.md
+  // has the measurements that chose it.
+  double nfa_sigma = 0.8;
   Filtering filtering = Filtering::Normal;
   double r = 5.0;  // line neighbourhood: the DF saturation of the model (5 px)
   // Throws dlsd::Error(Usage) for NaN or out-of-range values.
