@@ -54,6 +54,22 @@ std::vector<CurvePoint> read_log(const std::string& csv) {
   return pts;
 }
 
+// On --resume: drop the log rows after the checkpoint's step. A run killed between a checkpoint
+// and the next one has logged validations that the resumed run will log again.
+void truncate_log(const std::string& csv, long step) {
+  std::ifstream f(csv);
+  if (!f) return;
+  std::string header, line, kept;
+  std::getline(f, header);
+  while (std::getline(f, line)) {
+    std::istringstream ss(line);
+    long row_step = 0;
+    if (ss >> row_step && row_step <= step) kept += line + "\n";
+  }
+  f.close();
+  std::ofstream(csv) << header << "\n" << kept;
+}
+
 std::string rng_state(const std::mt19937_64& r) {
   std::ostringstream s;
   s << r;
@@ -117,6 +133,7 @@ int64_t run_training(const TrainConfig& cfg) {
       st.bad_validations = 0;
       trainer.set_learning_rate(st.lr);
     }
+    truncate_log(csv, long(st.step));
     std::cerr << "train: resumed at step " << st.step << ", lr " << st.lr << ", best val " << st.best_val
               << "\n";
   } else {

@@ -171,6 +171,25 @@ TEST(Train, ResumeEqualsUninterrupted) {
   EXPECT_EQ(mean_abs_diff(wa, wb), 0.0);
 }
 
+// A run killed after logging a validation but before its next checkpoint: the resumed run
+// logs that step again, and the CSV (and so the curves) must hold every step once.
+TEST(Train, ResumeDropsLogRowsAfterTheCheckpoint) {
+  auto c = small_config(tmpdir("resume_log"));
+  c.max_steps = 3;
+  c.val_every = 1;
+  dlsd::train::run_training(c);  // rows 1-3, checkpoint at step 3
+  std::ofstream(c.out + ".log.csv", std::ios::app) << "4,9.9,0.001,0.5,0.5,0.3,0.2\n";  // the lost row
+  c.resume = true;
+  c.max_steps = 5;
+  EXPECT_EQ(dlsd::train::run_training(c), 5);
+  std::ifstream f(c.out + ".log.csv");
+  std::string row;
+  std::vector<int> steps;
+  std::getline(f, row);  // header
+  while (std::getline(f, row)) steps.push_back(std::stoi(row));
+  EXPECT_EQ(steps, (std::vector<int>{1, 2, 3, 4, 5}));
+}
+
 TEST(Train, RefusesToOverwriteAndRejectsBadConfig) {
   auto c = small_config(tmpdir("refuse"));
   c.max_steps = 1;
