@@ -67,13 +67,13 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine, bool df_f
 eval::DetectorRegistry make_registry(const EvalArgs& a) {
   eval::DetectorRegistry reg;
 #ifdef DLSD_EVAL_HAVE_DEEPLSD
-  // Name, help, refine, DF fit, multiscale, gradient fit, grad_nfa, blur of the NFA image (-1:
-  // the default). The -nofit variants are the reference pipeline exactly (raw-image NFA); the
-  // -dfonly ones stop after the DF fit; -rawnfa is the default with the reference's NFA image.
+  // Name, help, refine, DF fit, multiscale, gradient fit, grad_nfa, blur of the NFA image. The
+  // -nofit variants are the reference pipeline exactly (raw-image NFA); the -dfonly ones stop
+  // after the DF fit; -rawnfa is the default with the reference's NFA image.
   const struct {
     const char *name, *help;
     bool refine, fit, multiscale, grad_fit, grad_nfa = true;
-    double nfa_sigma = -1;
+    double nfa_sigma = detector::LineOptions{}.nfa_sigma;
   } variants[] = {
       {"deeplsd", "DeepLSD (this project; --device, --weights)", false, true, false, true},
       {"deeplsd-refine", "DeepLSD + line/VP refinement (deeplsd detect --refine)", true, true, false, true},
@@ -95,8 +95,7 @@ eval::DetectorRegistry make_registry(const EvalArgs& a) {
   };
   for (const auto& v : variants)
     reg.add(v.name, v.help, [a, v] {
-      auto det = make_deeplsd(a, v.refine, v.fit, v.multiscale, v.grad_fit, v.grad_nfa,
-                              v.nfa_sigma < 0 ? detector::LineOptions{}.nfa_sigma : v.nfa_sigma);
+      auto det = make_deeplsd(a, v.refine, v.fit, v.multiscale, v.grad_fit, v.grad_nfa, v.nfa_sigma);
       return eval::NamedDetector{v.name, [det](ImageView<const std::uint8_t> g, const std::string&) {
                                    return det->detect(g).lines;
                                  }};
