@@ -196,7 +196,7 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   app.add_flag("--refine", a->opt.refine, "refine segments against DF/AF and vanishing points (docs/refine.md)");
   app.add_flag("--no-vp", [a](int64_t) { a->opt.refine_vps = false; }, "refine without vanishing points");
   app.add_flag("--no-df-fit", [a](int64_t) { a->opt.df_fit = false; },
-               "skip the sub-pixel fit of each segment to the DF (with --no-grad-fit --nfa-sigma 0: the reference)");
+               "skip the sub-pixel fit of each segment to the DF (with --no-grad-fit --nfa-sigma 0 --grad-thresh 3: the reference)");
   app.add_flag("--no-grad-fit", [a](int64_t) { a->opt.grad_fit = false; },
                "skip the sub-pixel fit of each segment to the image gradient (docs/refine.md)");
   app.add_option("--format", a->format, "file format in batch mode: json | csv | txt | npy")->capture_default_str();

@@ -47,17 +47,25 @@ std::vector<std::string> split(const std::string& s) {
 }
 
 #ifdef DLSD_EVAL_HAVE_DEEPLSD
-std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine, bool df_fit, bool multiscale,
-                                       bool grad_fit, bool grad_nfa, double nfa_sigma) {
+// One DeepLSD configuration of the eval registry; the defaults are `deeplsd detect`'s.
+struct DeepLsdVariant {
+  const char *name, *help;
+  bool refine = false, df_fit = true, multiscale = false, grad_fit = true, grad_nfa = true;
+  double nfa_sigma = detector::LineOptions{}.nfa_sigma;
+  double grad_thresh = detector::LineOptions{}.grad_thresh;
+};
+
+std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, const DeepLsdVariant& v) {
   DetectorOptions o;
-  o.lines.grad_nfa = grad_nfa;
-  o.lines.nfa_sigma = nfa_sigma;
-  o.df_fit = df_fit;
-  o.grad_fit = grad_fit;
-  o.multiscale = multiscale;
+  o.lines.grad_nfa = v.grad_nfa;
+  o.lines.nfa_sigma = v.nfa_sigma;
+  o.lines.grad_thresh = v.grad_thresh;
+  o.df_fit = v.df_fit;
+  o.grad_fit = v.grad_fit;
+  o.multiscale = v.multiscale;
   o.device = a.device;
   o.weights = a.weights;
-  o.refine = refine;  // the Detector's own --refine path (paper lambdas, VPs)
+  o.refine = v.refine;  // the Detector's own --refine path (paper lambdas, VPs)
   return std::make_shared<Detector>(o);
 }
 #endif
@@ -67,35 +75,59 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, bool refine, bool df_f
 eval::DetectorRegistry make_registry(const EvalArgs& a) {
   eval::DetectorRegistry reg;
 #ifdef DLSD_EVAL_HAVE_DEEPLSD
-  // Name, help, refine, DF fit, multiscale, gradient fit, grad_nfa, blur of the NFA image. The
-  // -nofit variants are the reference pipeline exactly (raw-image NFA); the -dfonly ones stop
-  // after the DF fit; -rawnfa is the default with the reference's NFA image.
-  const struct {
-    const char *name, *help;
-    bool refine, fit, multiscale, grad_fit, grad_nfa = true;
-    double nfa_sigma = detector::LineOptions{}.nfa_sigma;
-  } variants[] = {
-      {"deeplsd", "DeepLSD (this project; --device, --weights)", false, true, false, true},
-      {"deeplsd-refine", "DeepLSD + line/VP refinement (deeplsd detect --refine)", true, true, false, true},
-      {"deeplsd-dfonly", "DeepLSD with the DF fit but no gradient fit (--no-grad-fit)", false, true, false,
-       false},
-      {"deeplsd-refine-dfonly", "DeepLSD + refinement, DF fit, no gradient fit", true, true, false, false},
-      {"deeplsd-rawnfa", "DeepLSD validating on the raw image gradient (deeplsd detect --nfa-sigma 0)", false,
-       true, false, true, true, 0.0},
-      {"deeplsd-nofit", "DeepLSD without the sub-pixel fits (the reference pipeline)", false, false, false,
-       false, true, 0.0},
-      {"deeplsd-refine-nofit", "DeepLSD + refinement without the sub-pixel fits (the reference)", true, false,
-       false, false, true, 0.0},
-      {"deeplsd-ms", "DeepLSD on fields fused over scales 1 and 1.5 (deeplsd detect --multiscale)", false,
-       true, true, true},
-      {"deeplsd-ms-refine", "DeepLSD --multiscale --refine", true, true, true, true},
-      {"deeplsd-nognfa", "DeepLSD validating segments on the fields only (deeplsd detect --no-grad-nfa)",
-       false, true, false, true, false},
-      {"deeplsd-refine-nognfa", "DeepLSD --no-grad-nfa --refine", true, true, false, true, false},
+  // The -nofit variants are the reference pipeline exactly (raw-image NFA, grad_thresh 3, no
+  // fits); -dfonly stops after the DF fit; -rawnfa and -gt3 change one default back to the
+  // reference's (the NFA image, the gradient threshold).
+  constexpr double kRefThresh = 3.0;
+  const DeepLsdVariant variants[] = {
+      {.name = "deeplsd", .help = "DeepLSD (this project; --device, --weights)"},
+      {.name = "deeplsd-refine",
+       .help = "DeepLSD + line/VP refinement (deeplsd detect --refine)",
+       .refine = true},
+      {.name = "deeplsd-dfonly",
+       .help = "DeepLSD with the DF fit but no gradient fit (--no-grad-fit)",
+       .grad_fit = false},
+      {.name = "deeplsd-refine-dfonly",
+       .help = "DeepLSD + refinement, DF fit, no gradient fit",
+       .refine = true,
+       .grad_fit = false},
+      {.name = "deeplsd-rawnfa",
+       .help = "DeepLSD validating on the raw image gradient (deeplsd detect --nfa-sigma 0)",
+       .nfa_sigma = 0.0},
+      {.name = "deeplsd-gt3",
+       .help = "DeepLSD with the reference's gradient threshold (deeplsd detect --grad-thresh 3)",
+       .grad_thresh = kRefThresh},
+      {.name = "deeplsd-nofit",
+       .help = "DeepLSD without the sub-pixel fits (the reference pipeline)",
+       .df_fit = false,
+       .grad_fit = false,
+       .nfa_sigma = 0.0,
+       .grad_thresh = kRefThresh},
+      {.name = "deeplsd-refine-nofit",
+       .help = "DeepLSD + refinement without the sub-pixel fits (the reference)",
+       .refine = true,
+       .df_fit = false,
+       .grad_fit = false,
+       .nfa_sigma = 0.0,
+       .grad_thresh = kRefThresh},
+      {.name = "deeplsd-ms",
+       .help = "DeepLSD on fields fused over scales 1 and 1.5 (deeplsd detect --multiscale)",
+       .multiscale = true},
+      {.name = "deeplsd-ms-refine",
+       .help = "DeepLSD --multiscale --refine",
+       .refine = true,
+       .multiscale = true},
+      {.name = "deeplsd-nognfa",
+       .help = "DeepLSD validating segments on the fields only (deeplsd detect --no-grad-nfa)",
+       .grad_nfa = false},
+      {.name = "deeplsd-refine-nognfa",
+       .help = "DeepLSD --no-grad-nfa --refine",
+       .refine = true,
+       .grad_nfa = false},
   };
   for (const auto& v : variants)
     reg.add(v.name, v.help, [a, v] {
-      auto det = make_deeplsd(a, v.refine, v.fit, v.multiscale, v.grad_fit, v.grad_nfa, v.nfa_sigma);
+      auto det = make_deeplsd(a, v);
       return eval::NamedDetector{v.name, [det](ImageView<const std::uint8_t> g, const std::string&) {
                                    return det->detect(g).lines;
                                  }};

@@ -197,3 +197,51 @@ TEST(FieldsToLines, RejectsAbsurdOptions) {
     EXPECT_THROW(opt.validate(), dlsd::Error) << s;
   }
 }
+
+// Two parallel edges of the same polarity (a two-step staircase, as on window frames and kerbs)
+// `gap` px apart, with exact fields of both: how many of the two come back within 0.5 px and
+// 2 deg, over their length.
+static int close_edges_found(double gap, double grad_thresh) {
+  const int w = 140, h = 64;
+  const Segment a{10, 28.3, 130, 30.1};
+  const Segment b{a.x1, a.y1 + gap, a.x2, a.y2 + gap};
+  auto below = [](const Segment& s, int x, int y) {
+    return (s.x2 - s.x1) * (y - s.y1) - (s.y2 - s.y1) * (x - s.x1) > 0;
+  };
+  dlsd::Image<std::uint8_t> img(w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) img(x, y) = std::uint8_t(40 + 75 * below(a, x, y) + 75 * below(b, x, y));
+  dlsd::gt::RasterOptions ro;
+  ro.max_dist = 5;
+  const auto field = dlsd::gt::rasterize({a, b}, w, h, ro);
+  dlsd::detector::LineOptions opt;
+  opt.grad_thresh = grad_thresh;
+  const auto res = dlsd::detector::lines_from_fields(img.view(), field.df.view(), field.af.view(), opt);
+  int found = 0;
+  for (const Segment& t : {a, b}) {
+    double len = 0;
+    for (const auto& d : res.lines)
+      if (std::max(point_line_dist(d.x1, d.y1, t), point_line_dist(d.x2, d.y2, t)) < 0.5 &&
+          angle_diff_deg(d, t) < 2)
+        len += d.length();
+    found += len > 0.8 * t.length();
+  }
+  return found;
+}
+
+TEST(FieldsToLines, DefaultBandSeparatesCloseParallelEdges) {
+  // With the reference's threshold (3: DF < 2 px defined) the bands of two edges 4-5 px apart
+  // touch: region growing joins them into one region between the edges, which yields no segment,
+  // and both edges are lost. The default band (DF < r - 3.75 = 1.25 px) keeps them apart
+  // (docs/detect.md, "Gradient threshold"). Measured: 0 of 2 at threshold 3, 2 of 2 by default,
+  // for gaps 4, 4.5 and 5; both find 2 from 5.5 px on. (At 3 px both give one line in between.)
+  const double def = dlsd::detector::LineOptions{}.grad_thresh;
+  for (double gap : {4.0, 4.5, 5.0}) {
+    EXPECT_EQ(close_edges_found(gap, 3.0), 0) << gap;
+    EXPECT_EQ(close_edges_found(gap, def), 2) << gap;
+  }
+  for (double gap : {5.5, 7.0}) {
+    EXPECT_EQ(close_edges_found(gap, 3.0), 2) << gap;
+    EXPECT_EQ(close_edges_found(gap, def), 2) << gap;
+  }
+}

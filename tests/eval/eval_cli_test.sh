@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # deeplsd eval: the DeepLSD variants of the detector registry run and report (one synthetic pair
-# of the bundled image). Oracles: the sub-pixel fits move segments but never add or drop any, so
-# deeplsd and deeplsd-dfonly report the same lines/image, and so do deeplsd-rawnfa and
-# deeplsd-nofit (both validate on the raw image, as the reference); the fits do move them, so the
-# orthogonal LE of deeplsd-rawnfa and deeplsd-nofit differ. Usage: eval_cli_test.sh DEEPLSD SOURCE_DIR
+# of the bundled image). Oracles: the gradient fit moves segments but never adds or drops any, so
+# deeplsd and deeplsd-dfonly report the same lines/image and different orthogonal LE; the
+# reference's gradient threshold (deeplsd-gt3) and pipeline (deeplsd-nofit) reach the detector,
+# so they report other line counts than the default. Usage: eval_cli_test.sh DEEPLSD SOURCE_DIR
 set -u
 BIN=$1
 SRC=$2
@@ -12,18 +12,20 @@ trap 'rm -rf "$T"' EXIT
 fail=0
 mkdir -p "$T/images"
 cp "$SRC/assets/building.jpg" "$T/images/"
-"$BIN" eval "$T/images" --detectors deeplsd,deeplsd-dfonly,deeplsd-rawnfa,deeplsd-nofit,deeplsd-nognfa \
+"$BIN" eval "$T/images" --detectors deeplsd,deeplsd-dfonly,deeplsd-gt3,deeplsd-nofit,deeplsd-nognfa \
   --variants clean --device cpu --seed 0 -o "$T/out" --quiet >"$T/log" 2>&1 || {
   echo "FAIL: eval exited $?"; cat "$T/log"; exit 1; }
 md=$T/out/eval.md
 row() { grep -F "| $1 " "$md" | head -1; }
 echo "$(row metric)"; echo "$(row 'lines/image')"; echo "$(row 'Orth-LE@50')"
-[ "$(row metric)" = "| metric | deeplsd | deeplsd-dfonly | deeplsd-rawnfa | deeplsd-nofit | deeplsd-nognfa |" ] ||
+[ "$(row metric)" = "| metric | deeplsd | deeplsd-dfonly | deeplsd-gt3 | deeplsd-nofit | deeplsd-nognfa |" ] ||
   { echo "FAIL: header"; fail=1; }
-row 'lines/image' | awk -F'|' '{ if (!($3 == $4 && $5 == $6 && $3 + 0 > 0 && $5 + 0 > 0 && $7 + 0 > 0)) exit 1 }' ||
-  { echo "FAIL: lines/image should agree for the fit variants and be > 0"; fail=1; }
-row 'Orth-LE@50' | awk -F'|' '{ if ($5 == $6) exit 1 }' ||
-  { echo "FAIL: the fits did not change the localization error"; fail=1; }
+row 'lines/image' | awk -F'|' '{ if (!($3 == $4 && $3 + 0 > 0 && $5 + 0 > 0 && $6 + 0 > 0 && $7 + 0 > 0)) exit 1 }' ||
+  { echo "FAIL: lines/image should agree for deeplsd and deeplsd-dfonly and be > 0"; fail=1; }
+row 'lines/image' | awk -F'|' '{ if ($3 == $5 || $3 == $6) exit 1 }' ||
+  { echo "FAIL: the reference's threshold / pipeline gave the default's line count"; fail=1; }
+row 'Orth-LE@50' | awk -F'|' '{ if ($3 == $4) exit 1 }' ||
+  { echo "FAIL: the gradient fit did not change the localization error"; fail=1; }
 # An unknown variant is a usage error (exit 1) naming it.
 out=$("$BIN" eval "$T/images" --detectors deeplsd-nope -o "$T/out2" 2>&1)
 rc=$?

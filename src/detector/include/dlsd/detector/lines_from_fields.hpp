@@ -21,7 +21,11 @@ Filtering parse_filtering(const std::string& s);  // "off" | "normal" | "strict"
 const char* to_string(Filtering f);
 
 struct LineOptions {
-  double grad_thresh = 3.0;  // surrogate magnitude r - DF below this is undefined (DF > r - 3)
+  // Surrogate magnitude r - DF below this is undefined: pixels farther than r - grad_thresh from
+  // a line (1.25 px) do not take part in region growing. The reference uses 3 (DF > 2 px, facts
+  // 3.2 step 3); the narrower band localizes our model's segments better (docs/detect.md,
+  // "Gradient threshold", measured on training images).
+  double grad_thresh = 3.75;
   bool grad_nfa = true;      // validate segments against the real image gradient (off: night/fog/blur)
   // Gaussian sigma (px) of the blur applied to the image before its gradient validates segments
   // (grad_nfa). 0 is the reference (the raw image, facts 4.3). The default follows LSD's own
