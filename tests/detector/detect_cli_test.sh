@@ -1,25 +1,7 @@
 #!/usr/bin/env bash
 # deeplsd detect: documented exit codes and messages for bad input, and a working batch that
 # survives a corrupt file (issue 7). Usage: detect_cli_test.sh DEEPLSD SOURCE_DIR
-set -u
-BIN=$1
-SRC=$2
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-fail=0
-expect() {  # expect CODE NEEDLE -- command...
-  local code=$1 needle=$2
-  shift 3
-  local out rc
-  out=$("$@" 2>&1)
-  rc=$?
-  if [ "$rc" != "$code" ] || ! grep -qF -- "$needle" <<<"$out"; then
-    echo "FAIL: '$*' gave $rc (want $code), output: $out"
-    fail=1
-  else
-    echo "ok: exit $rc: $needle"
-  fi
-}
+source "$(dirname "$0")/../cli_common.sh"
 IMG=$SRC/assets/building.jpg
 printf 'P5\n4 4\n255\n0123456789abcdef' > "$T/tiny.pgm"
 printf 'not an image' > "$T/corrupt.jpg"
@@ -36,11 +18,11 @@ expect 1 "grad_thresh must be in" -- "$BIN" detect "$IMG" -o "$T/a.json" --grad-
 expect 1 "nfa_sigma must be in" -- "$BIN" detect "$IMG" -o "$T/a.json" --nfa-sigma -1
 expect 1 "unknown filtering" -- "$BIN" detect "$IMG" -o "$T/a.json" --filtering lenient
 expect 0 "->" -- "$BIN" detect "$IMG" -o "$T/a.json" --max-side 256 --draw "$T/a.png"
-grep -q '"lines"' "$T/a.json" || { echo "FAIL: no lines array in a.json"; fail=1; }
-[ -s "$T/a.png" ] || { echo "FAIL: no overlay"; fail=1; }
+grep -q '"lines"' "$T/a.json" || bad "no lines array in a.json"
+[ -s "$T/a.png" ] || bad "no overlay"
 expect 1 "pass --overwrite" -- "$BIN" detect "$IMG" -o "$T/a.json" --max-side 256
 expect 2 "1 of 2 images failed" -- "$BIN" detect "$T/batch" -o "$T/bout" --max-side 256 --format csv
-[ -s "$T/bout/good.csv" ] || { echo "FAIL: the good image of the batch has no output"; fail=1; }
+[ -s "$T/bout/good.csv" ] || bad "the good image of the batch has no output"
 # The sub-pixel fits move segments but never add, drop or reorder them: the same rows, the
 # coordinates differ, and by little on average: under 1 input px (building.jpg is 868 px wide,
 # so 0.3 px at --max-side 256; the fits reject moves over 1 px at the centre).
@@ -54,14 +36,14 @@ compare() {  # compare A B: same rows and scores, coordinates differ, mean |d| <
     END { if (n < 10 || bad || moved == 0 || s / (4 * n) >= 1.0) {
             printf "FAIL: %s: %d rows, scores differ %d, moved %d, mean |d| %.3f\n", what, n, bad, moved, s / (4 * n); exit 1 }
           printf "ok: %s: %d rows, %d coordinates moved, mean |d| %.3f px\n", what, n, moved, s / (4 * n) }' || fail=1
-  [ "$(wc -l <"$1")" = "$(wc -l <"$2")" ] || { echo "FAIL: $1 and $2 differ in rows"; fail=1; }
+  [ "$(wc -l <"$1")" = "$(wc -l <"$2")" ] || bad "$1 and $2 differ in rows"
 }
 # --nfa-sigma reaches the validation: a 10 px blur flattens the image gradient below LSD's rho,
 # so almost nothing is validated (building.jpg at 256 px: 136 segments by default, 1 at 10 px).
 "$BIN" detect "$IMG" -o "$T/blur10.csv" --max-side 256 --nfa-sigma 10 -q 2>/dev/null
 n_def=$(($(wc -l <"$T/fit.csv") - 1)) n_b10=$(($(wc -l <"$T/blur10.csv") - 1))
 if [ "$n_def" -ge 50 ] && [ "$n_b10" -le $((n_def / 10)) ]; then echo "ok: --nfa-sigma 10: $n_b10 of $n_def"
-else echo "FAIL: --nfa-sigma 10 gave $n_b10 segments, the default $n_def"; fail=1; fi
+else bad "--nfa-sigma 10 gave $n_b10 segments, the default $n_def"; fi
 compare "$T/fit.csv" "$T/dfonly.csv"
 compare "$T/dfonly.csv" "$T/nofit.csv"
 exit $fail

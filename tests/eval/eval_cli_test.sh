@@ -4,12 +4,7 @@
 # deeplsd and deeplsd-dfonly report the same lines/image and different orthogonal LE; the
 # reference's gradient threshold (deeplsd-gt3) and pipeline (deeplsd-nofit) reach the detector,
 # so they report other line counts than the default. Usage: eval_cli_test.sh DEEPLSD SOURCE_DIR
-set -u
-BIN=$1
-SRC=$2
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-fail=0
+source "$(dirname "$0")/../cli_common.sh"
 mkdir -p "$T/images"
 cp "$SRC/assets/building.jpg" "$T/images/"
 "$BIN" eval "$T/images" --detectors deeplsd,deeplsd-dfonly,deeplsd-gt3,deeplsd-nofit,deeplsd-nognfa \
@@ -19,17 +14,17 @@ md=$T/out/eval.md
 row() { grep -F "| $1 " "$md" | head -1; }
 echo "$(row metric)"; echo "$(row 'lines/image')"; echo "$(row 'Orth-LE@50')"
 [ "$(row metric)" = "| metric | deeplsd | deeplsd-dfonly | deeplsd-gt3 | deeplsd-nofit | deeplsd-nognfa |" ] ||
-  { echo "FAIL: header"; fail=1; }
+  bad "header"
 row 'lines/image' | awk -F'|' '{ if (!($3 == $4 && $3 + 0 > 0 && $5 + 0 > 0 && $6 + 0 > 0 && $7 + 0 > 0)) exit 1 }' ||
-  { echo "FAIL: lines/image should agree for deeplsd and deeplsd-dfonly and be > 0"; fail=1; }
+  bad "lines/image should agree for deeplsd and deeplsd-dfonly and be > 0"
 row 'lines/image' | awk -F'|' '{ if ($3 == $5 || $3 == $6) exit 1 }' ||
-  { echo "FAIL: the reference's threshold / pipeline gave the default's line count"; fail=1; }
+  bad "the reference's threshold / pipeline gave the default's line count"
 row 'Orth-LE@50' | awk -F'|' '{ if ($3 == $4) exit 1 }' ||
-  { echo "FAIL: the gradient fit did not change the localization error"; fail=1; }
+  bad "the gradient fit did not change the localization error"
 # An unknown variant is a usage error (exit 1) naming it.
 out=$("$BIN" eval "$T/images" --detectors deeplsd-nope -o "$T/out2" 2>&1)
 rc=$?
 if [ "$rc" != 1 ] || ! grep -qF "deeplsd-nope" <<<"$out"; then
-  echo "FAIL: unknown detector gave $rc: $out"; fail=1
+  bad "unknown detector gave $rc: $out"
 fi
 exit $fail

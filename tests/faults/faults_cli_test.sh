@@ -3,25 +3,7 @@
 # written, an interrupted batch that resumes without redoing finished images, a Vulkan device
 # that cannot be created, and an input too large for the device. Every case checks the exit
 # code and the message. Usage: faults_cli_test.sh DEEPLSD SOURCE_DIR
-set -u
-BIN=$1
-SRC=$2
-T=$(mktemp -d)
-trap 'chmod -R u+w "$T" 2>/dev/null; rm -rf "$T"' EXIT
-fail=0
-bad() { echo "FAIL: $*"; fail=1; }
-expect() {  # expect CODE NEEDLE -- command...
-  local code=$1 needle=$2
-  shift 3
-  local out rc
-  out=$("$@" 2>&1)
-  rc=$?
-  if [ "$rc" != "$code" ] || ! grep -qF -- "$needle" <<<"$out"; then
-    bad "'$*' gave $rc (want $code and '$needle'), output: $out"
-  else
-    echo "ok: exit $rc: $needle"
-  fi
-}
+source "$(dirname "$0")/../cli_common.sh"
 IMG=$SRC/assets/building.jpg
 FAST=(--device cpu --max-side 160 -q)
 mkdir -p "$T/batch"
