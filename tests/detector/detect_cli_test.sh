@@ -39,7 +39,7 @@ compare() {  # compare A B: same rows and scores, coordinates differ, mean |d| <
   [ "$(wc -l <"$1")" = "$(wc -l <"$2")" ] || bad "$1 and $2 differ in rows"
 }
 # --nfa-sigma reaches the validation: a 10 px blur flattens the image gradient below LSD's rho,
-# so almost nothing is validated (building.jpg at 256 px: 136 segments by default, 1 at 10 px).
+# so almost nothing is validated (building.jpg at 256 px: 146 segments by default, 3 at 10 px).
 "$BIN" detect "$IMG" -o "$T/blur10.csv" --max-side 256 --nfa-sigma 10 -q 2>/dev/null
 n_def=$(($(wc -l <"$T/fit.csv") - 1)) n_b10=$(($(wc -l <"$T/blur10.csv") - 1))
 if [ "$n_def" -ge 50 ] && [ "$n_b10" -le $((n_def / 10)) ]; then echo "ok: --nfa-sigma 10: $n_b10 of $n_def"

@@ -58,9 +58,14 @@ Segments edges(const Poly& p) {
   return s;
 }
 
+// Cross product of the segment's direction and (x, y) - its start: the side of the line the
+// point is on (> 0: the side the rendering makes bright), times the segment's length.
+double side(const Segment& l, double x, double y) {
+  return (l.x2 - l.x1) * (y - l.y1) - (l.y2 - l.y1) * (x - l.x1);
+}
+
 double point_line_dist(double x, double y, const Segment& l) {
-  const double dx = l.x2 - l.x1, dy = l.y2 - l.y1;
-  return std::fabs(dy * (x - l.x1) - dx * (y - l.y1)) / std::hypot(dx, dy);
+  return std::fabs(side(l, x, y)) / l.length();
 }
 
 double angle_diff_deg(const Segment& a, const Segment& b) {
@@ -138,8 +143,8 @@ static double found_fraction(double step, double noise_sigma, double nfa_sigma, 
   dlsd::Image<std::uint8_t> img(w, h);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
-      const double side = (truth.x2 - truth.x1) * (y - truth.y1) - (truth.y2 - truth.y1) * (x - truth.x1);
-      img(x, y) = std::uint8_t(std::clamp(std::lround(100 + (side > 0 ? step : 0) + noise(rng)), 0L, 255L));
+      img(x, y) = std::uint8_t(
+          std::clamp(std::lround(100 + (side(truth, x, y) > 0 ? step : 0) + noise(rng)), 0L, 255L));
     }
   dlsd::gt::RasterOptions ro;
   ro.max_dist = 5;
@@ -205,12 +210,10 @@ static int close_edges_found(double gap, double grad_thresh) {
   const int w = 140, h = 64;
   const Segment a{10, 28.3, 130, 30.1};
   const Segment b{a.x1, a.y1 + gap, a.x2, a.y2 + gap};
-  auto below = [](const Segment& s, int x, int y) {
-    return (s.x2 - s.x1) * (y - s.y1) - (s.y2 - s.y1) * (x - s.x1) > 0;
-  };
   dlsd::Image<std::uint8_t> img(w, h);
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) img(x, y) = std::uint8_t(40 + 75 * below(a, x, y) + 75 * below(b, x, y));
+    for (int x = 0; x < w; ++x)
+      img(x, y) = std::uint8_t(40 + 75 * (side(a, x, y) > 0) + 75 * (side(b, x, y) > 0));
   dlsd::gt::RasterOptions ro;
   ro.max_dist = 5;
   const auto field = dlsd::gt::rasterize({a, b}, w, h, ro);
