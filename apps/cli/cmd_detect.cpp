@@ -9,6 +9,7 @@
 #include <optional>
 #include <system_error>
 
+#include "memory_option.hpp"
 #include "batch.hpp"
 #include "command.hpp"
 #include "dlsd/detector/detector.hpp"
@@ -193,6 +194,7 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   app.add_option("--min-length", a->opt.min_length, "drop shorter segments (input pixels)")->capture_default_str();
   app.add_option("--max-lines", a->opt.max_lines, "keep the N best-scoring segments (0 = all)")->capture_default_str();
   app.add_option("--threads", a->opt.threads, "CPU threads (0 = all)")->capture_default_str();
+  add_memory_limit(app, a->opt.memory_limit);
   app.add_flag("--refine", a->opt.refine, "refine segments against DF/AF and vanishing points (docs/refine.md)");
   app.add_flag("--no-vp", [a](int64_t) { a->opt.refine_vps = false; }, "refine without vanishing points");
   app.add_flag("--no-df-fit", [a](int64_t) { a->opt.df_fit = false; },

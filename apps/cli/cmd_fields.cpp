@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "memory_option.hpp"
 #include "command.hpp"
 #include "dlsd/detector/detector.hpp"
 #include "dlsd/detector/viz.hpp"
@@ -32,6 +33,7 @@ Register reg{"fields", "Network DF/AF of an image as PFM files and a picture", [
   app.add_option("--viz", a->viz, "write a picture: DF heat map | AF hue");
   app.add_option("--max-side", a->opt.max_side, "downscale when the longer side exceeds this (0 = native)")->capture_default_str();
   app.add_flag("--multiscale", a->opt.multiscale, "fuse scales 1 and 1.5");
+  add_memory_limit(app, a->opt.memory_limit);
   app.add_flag("--timings", a->timings, "print the network time");
   app.add_flag("--overwrite", a->overwrite, "replace existing files");
   return [a]() {
@@ -49,7 +51,7 @@ Register reg{"fields", "Network DF/AF of an image as PFM files and a picture", [
     if (a->timings)
       for (const auto& t : r.timings) std::cerr << t.stage << ": " << t.ms << " ms\n";
     std::cerr << "deeplsd: fields " << r.fields.df.width() << "x" << r.fields.df.height() << " ("
-              << det.backend_name() << ")\n";
+              << det.backend_name() << (r.tiles > 1 ? ", " + std::to_string(r.tiles) + " tiles" : std::string()) << ")\n";
     return 0;
   };
 }};

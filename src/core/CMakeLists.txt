@@ -15,3 +15,8 @@ add_library(dlsd_fields STATIC orientation.cpp)
 target_include_directories(dlsd_fields PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dlsd_fields PUBLIC dlsd_core PRIVATE opencv_core opencv_imgproc)
 dlsd_enable_warnings(dlsd_fields)
+
+# dlsd_memory: lifetime-based activation memory planning, shared by the Vulkan and CPU engines.
+add_library(dlsd_memory STATIC memory_plan.cpp)
+target_link_libraries(dlsd_memory PUBLIC dlsd_core)
+dlsd_enable_warnings(dlsd_memory)

@@ -10,6 +10,8 @@ add_library(dlsd_cpu STATIC
   conv_winograd63.cpp
   elementwise.cpp
   network.cpp
+  inference.cpp
+  host_arena.cpp
   backend.cpp
   loss.cpp
   trainer.cpp)
@@ -22,5 +24,5 @@ else()
   target_include_directories(dlsd_cpu PUBLIC ${PROJECT_SOURCE_DIR}/src/net/include)
   target_link_libraries(dlsd_cpu PUBLIC dlsd_core)
 endif()
-target_link_libraries(dlsd_cpu PRIVATE PkgConfig::DLSD_OPENBLAS Threads::Threads)
+target_link_libraries(dlsd_cpu PRIVATE dlsd_memory PkgConfig::DLSD_OPENBLAS Threads::Threads)
 dlsd_enable_warnings(dlsd_cpu)

@@ -88,37 +88,93 @@ Bands bands(Shape xs) {
   return {rows, per, std::size_t(xs.n) * std::size_t(per)};
 }
 
+// OpenBLAS's sgemm does not give a column the same rounding at every position of the product
+// (its column blocks and edge kernels sum in different orders; measured with shifted inputs), so
+// a band of rows would round a pixel differently in a tile than in the whole image. The forward
+// therefore multiplies fixed blocks of kBlockW x block_rows(k) pixels on a grid anchored at the
+// whole image's origin (Workspace::origin_x/y), padded with zeros to full size where the tensor
+// ends: every call has the same shape and each pixel the same place in it, whatever the tiling.
+// Wide blocks for the shallow layers (long copies), narrow ones for the deep layers, whose
+// tensors are narrow (less zero padding); both depend on the layer only (measured, docs/cpu.md).
+struct BlockShape {
+  int w, rows;
+};
+BlockShape block_shape(int k) {
+  const int w = k <= 600 ? 128 : 32;
+  return {w, int(std::clamp<std::size_t>(kBandFloats / (std::size_t(k) * std::size_t(w)), 1, 64))};
+}
+
+// col[k][r * bw + c] = x[ci, r0 + r + ky - 1, c0 + c + kx - 1] for the block at local (r0, c0)
+// (r0, c0 may be negative), zero outside the tensor; k = ci * 9 + ky * 3 + kx.
+void im2col_block(const float* x, int cin, int h, int w, int r0, int c0, BlockShape bs, float* col) {
+  const int kBlockW = bs.w, rows = bs.rows;
+  const std::size_t hw = std::size_t(h) * w, p = std::size_t(rows) * kBlockW;
+  for (std::size_t k = 0; k < std::size_t(cin) * 9; ++k) {
+    const int ci = int(k / 9), ky = int(k % 9) / 3, kx = int(k % 3);
+    float* dst = col + k * p;
+    for (int r = 0; r < rows; ++r, dst += kBlockW) {
+      const int sy = r0 + r + ky - 1;
+      const int lo = std::clamp(1 - kx - c0, 0, kBlockW), hi = std::clamp(w + 1 - kx - c0, lo, kBlockW);
+      if (sy < 0 || sy >= h || lo >= hi) {
+        std::fill(dst, dst + kBlockW, 0.f);
+        continue;
+      }
+      std::fill(dst, dst + lo, 0.f);
+      std::memcpy(dst + lo, x + ci * hw + std::size_t(sy) * w + std::size_t(c0 + lo + kx - 1),
+                  sizeof(float) * std::size_t(hi - lo));
+      std::fill(dst + hi, dst + kBlockW, 0.f);
+    }
+  }
+}
+
 void conv3x3_gemm(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
                   Workspace& ws, const Epilogue& ep) {
   single_threaded_blas();
   const int k = xs.c * 9;
+  const BlockShape bs = block_shape(k);
+  const int kBlockW = bs.w, rows = bs.rows, p = rows * kBlockW;
   const std::size_t hw = xs.plane();
-  const Bands B = bands(xs);
-  for (int t = 0; t < ws.threads; ++t) thread_col(ws, t, std::size_t(k) * B.rows * xs.w);
-  parallel_for_t(
-      ws.threads, B.count, std::size_t(k) * B.rows * xs.w * cout, [&](std::size_t b, std::size_t e, int t) {
-        float* col = ws.col[std::size_t(t)].data();
-        for (std::size_t it = b; it < e; ++it) {
-          const int n = int(it / std::size_t(B.per_image));
-          const int r0 = int(it % std::size_t(B.per_image)) * B.rows, r1 = std::min(xs.h, r0 + B.rows);
-          const int p = (r1 - r0) * xs.w;
-          const float* xn = x + std::size_t(n) * xs.c * hw;
-          float* yb = y + std::size_t(n) * cout * hw + std::size_t(r0) * xs.w;
-          im2col_band(xn, xs.c, xs.h, xs.w, r0, r1, col);
-          cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, cout, p, k, 1.f, w, k, col, p, 0.f, yb,
-                      int(hw));
-          for (int c = 0; c < cout; ++c) {
-            float* q = yb + std::size_t(c) * hw;
-            const float bb = bias ? bias[c] : 0.f;
-            const float sc = ep.scale ? ep.scale[c] : 1.f, sh = ep.shift ? ep.shift[c] : 0.f;
-            for (int i = 0; i < p; ++i) {
-              float v = q[i] + bb;
-              if (ep.relu) v = std::max(v, 0.f);
-              q[i] = ep.scale ? v * sc + sh : v;
-            }
-          }
-        }
-      });
+  // Blocks on the global grid that cover the tensor (local = global - origin).
+  auto first = [](int o, int b) { return (o >= 0 ? o / b : -((-o + b - 1) / b)); };
+  const int bx0 = first(ws.origin_x, kBlockW), by0 = first(ws.origin_y, rows);
+  const int nbx = first(ws.origin_x + xs.w - 1, kBlockW) - bx0 + 1;
+  const int nby = first(ws.origin_y + xs.h - 1, rows) - by0 + 1;
+  const std::size_t per_image = std::size_t(nbx) * std::size_t(nby);
+  if (ws.acc.size() < std::size_t(ws.threads)) ws.acc.resize(std::size_t(ws.threads));
+  for (int t = 0; t < ws.threads; ++t) {
+    thread_col(ws, t, std::size_t(k) * p);
+    if (ws.acc[std::size_t(t)].size() < std::size_t(cout) * p)
+      ws.acc[std::size_t(t)].resize(std::size_t(cout) * p);
+  }
+  parallel_for_t(ws.threads, std::size_t(xs.n) * per_image, std::size_t(k) * p * cout,
+                 [&](std::size_t b, std::size_t e, int t) {
+                   float* col = ws.col[std::size_t(t)].data();
+                   float* acc = ws.acc[std::size_t(t)].data();
+                   for (std::size_t it = b; it < e; ++it) {
+                     const int n = int(it / per_image), blk = int(it % per_image);
+                     const int r0 = (by0 + blk / nbx) * rows - ws.origin_y,
+                               c0 = (bx0 + blk % nbx) * kBlockW - ws.origin_x;
+                     im2col_block(x + std::size_t(n) * xs.c * hw, xs.c, xs.h, xs.w, r0, c0, bs, col);
+                     cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, cout, p, k, 1.f, w, k, col, p,
+                                 0.f, acc, p);
+                     const int ry0 = std::max(r0, 0), ry1 = std::min(r0 + rows, xs.h);
+                     const int cx0 = std::max(c0, 0), cx1 = std::min(c0 + kBlockW, xs.w);
+                     float* yn = y + std::size_t(n) * cout * hw;
+                     for (int c = 0; c < cout; ++c) {
+                       const float bb = bias ? bias[c] : 0.f;
+                       const float sc = ep.scale ? ep.scale[c] : 1.f, sh = ep.shift ? ep.shift[c] : 0.f;
+                       for (int r = ry0; r < ry1; ++r) {
+                         const float* a = acc + std::size_t(c) * p + std::size_t(r - r0) * kBlockW;
+                         float* q = yn + std::size_t(c) * hw + std::size_t(r) * xs.w;
+                         for (int i = cx0; i < cx1; ++i) {
+                           float v = a[i - c0] + bb;
+                           if (ep.relu) v = std::max(v, 0.f);
+                           q[i] = ep.scale ? v * sc + sh : v;
+                         }
+                       }
+                     }
+                   }
+                 });
 }
 
 }  // namespace

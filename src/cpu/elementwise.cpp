@@ -173,30 +173,22 @@ void avgpool2_backward(Shape xs, const float* dy, float* dx, int threads) {
 
 namespace {
 
-// Source taps of one output coordinate (PyTorch upsample_bilinear2d, align_corners=False).
-struct Tap {
-  int i0, i1;
-  float l0, l1;
-};
-
-std::vector<Tap> taps(int in, int out) {
-  std::vector<Tap> t(static_cast<std::size_t>(out));
-  const float scale = float(in) / float(out);
-  for (int d = 0; d < out; ++d) {
-    const float src = std::max(scale * (float(d) + 0.5f) - 0.5f, 0.f);
-    const int i0 = std::min(int(src), in - 1);
-    const int i1 = std::min(i0 + 1, in - 1);
-    const float l1 = src - float(i0);
-    t[std::size_t(d)] = {i0, i1, 1.f - l1, l1};
-  }
-  return t;
+// Source taps of the untiled resize in -> out (PyTorch upsample_bilinear2d, align_corners=False).
+std::vector<net::LinearTap> taps(int in, int out) {
+  return net::linear_taps(in, out, in, out, 0, 0);
 }
 
 }  // namespace
 
 void upsample_bilinear_forward(const float* x, Shape xs, int ho, int wo, float* y, std::size_t y_batch_stride,
                                int threads) {
-  const auto ty = taps(xs.h, ho), tx = taps(xs.w, wo);
+  upsample_bilinear_forward(x, xs, taps(xs.h, ho), taps(xs.w, wo), y, y_batch_stride, threads);
+}
+
+void upsample_bilinear_forward(const float* x, Shape xs, const std::vector<net::LinearTap>& ty,
+                               const std::vector<net::LinearTap>& tx, float* y, std::size_t y_batch_stride,
+                               int threads) {
+  const int ho = int(ty.size()), wo = int(tx.size());
   const std::size_t ohw = std::size_t(ho) * wo;
   parallel_for(threads, std::size_t(xs.n) * xs.c, ohw, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
@@ -204,11 +196,11 @@ void upsample_bilinear_forward(const float* x, Shape xs, int ho, int wo, float* 
       const float* p = x + i * xs.plane();
       float* q = y + n * y_batch_stride + c * ohw;
       for (int r = 0; r < ho; ++r) {
-        const Tap& a = ty[std::size_t(r)];
+        const net::LinearTap& a = ty[std::size_t(r)];
         const float* ra = p + std::size_t(a.i0) * xs.w;
         const float* rb = p + std::size_t(a.i1) * xs.w;
         for (int cc = 0; cc < wo; ++cc) {
-          const Tap& t = tx[std::size_t(cc)];
+          const net::LinearTap& t = tx[std::size_t(cc)];
           q[std::size_t(r) * wo + cc] =
               a.l0 * (t.l0 * ra[t.i0] + t.l1 * ra[t.i1]) + a.l1 * (t.l0 * rb[t.i0] + t.l1 * rb[t.i1]);
         }
@@ -227,11 +219,11 @@ void upsample_bilinear_backward(Shape xs, int ho, int wo, const float* dy, std::
       float* p = dx + i * xs.plane();
       const float* q = dy + n * dy_batch_stride + c * ohw;
       for (int r = 0; r < ho; ++r) {
-        const Tap& a = ty[std::size_t(r)];
+        const net::LinearTap& a = ty[std::size_t(r)];
         float* ra = p + std::size_t(a.i0) * xs.w;
         float* rb = p + std::size_t(a.i1) * xs.w;
         for (int cc = 0; cc < wo; ++cc) {
-          const Tap& t = tx[std::size_t(cc)];
+          const net::LinearTap& t = tx[std::size_t(cc)];
           const float g = q[std::size_t(r) * wo + cc];
           ra[t.i0] += a.l0 * t.l0 * g;
           ra[t.i1] += a.l0 * t.l1 * g;

@@ -306,6 +306,7 @@ void UNet::release() {
   fresh.winograd_min_pixels = ws_.winograd_min_pixels;
   fresh.force_gemm = ws_.force_gemm;
   ws_ = std::move(fresh);
+  arena_.release();
 }
 
 }  // namespace dlsd::cpu

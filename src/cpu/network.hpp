@@ -10,6 +10,7 @@
 
 #include "dlsd/cpu/backend.hpp"
 #include "dlsd/cpu/kernels.hpp"
+#include "host_arena.hpp"
 #include "dlsd/net/model.hpp"
 
 namespace dlsd::cpu {
@@ -50,6 +51,14 @@ class UNet {
   void backward(const std::vector<float>& g_df_norm, const std::vector<float>& g_line_level,
                 std::vector<std::vector<float>>& grads);
 
+  // Eval-mode forward of one image, or of the tile `where` of a larger one, with every activation
+  // in one arena planned by tensor lifetime (dlsd/memory_plan.hpp) and kept across calls, so a
+  // batch touches fresh memory only when a larger input arrives. x is [h, w]; writes
+  // df_norm and line_level [h * w].
+  void infer(const float* x, int h, int w, const net::TileGeometry& where, float* df_norm, float* line_level);
+  // Bytes infer() holds for an h x w input: the arena plus the convolution workspaces.
+  uint64_t infer_bytes(int h, int w) const;
+
   const net::Weights& weights() const { return w_; }
   // Wall time of each block in the last forward (block1 .. angle_head; pooling and upsampling
   // are counted in the block that reads them).
@@ -72,8 +81,12 @@ class UNet {
   const float* p(int idx) const { return w_.tensors[std::size_t(idx)].data.data(); }
   float* pm(int idx) { return w_.tensors[std::size_t(idx)].data.data(); }
 
+  struct InferProgram;
+  InferProgram infer_program(int h, int w) const;
+
   net::Weights& w_;
   bool last_train_ = false;
+  HostArena arena_;  // infer()'s activations
   std::vector<net::LayerTime> timings_;
   int threads_ = 1;
   float momentum_ = 0.1f, eps_ = 1e-5f;

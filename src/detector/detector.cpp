@@ -6,7 +6,6 @@
 #include <iostream>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
-#include <optional>
 
 #include "dlsd/error.hpp"
 #include "dlsd/net/weights_io.hpp"
@@ -81,25 +80,16 @@ struct Detector::Impl {
   DetectorOptions opt;
   std::unique_ptr<net::Backend> backend;
   std::string name;
-  // --device auto on a Vulkan device: an image the device cannot hold (the backend refuses it
-  // with Error(Device) before allocating) runs on the CPU engine instead, made on first need.
-  std::optional<net::Weights> fallback_weights;
-  std::unique_ptr<net::Backend> cpu_fallback;
-  net::Backend* last = nullptr;  // the backend of the latest forward (for its stage times)
+  int tiles = 0;  // of the latest forward
 
+  // One forward, in tiles when the image needs more memory than the budget (dlsd/net/tiling.hpp).
   net::Fields run(ImageView<const float> x) {
-    last = backend.get();
-    if (!fallback_weights) return backend->forward(x);
-    try {
-      return backend->forward(x);
-    } catch (const Error& e) {
-      if (e.kind() != ErrorKind::Device) throw;
-      if (!cpu_fallback) cpu_fallback = make_backend(*fallback_weights, "cpu", opt.threads, false);
-      std::cerr << "deeplsd: " << e.what()
-                << "\ndeeplsd: --device auto: running this image on the CPU engine\n";
-      last = cpu_fallback.get();
-      return cpu_fallback->forward(x);
-    }
+    uint64_t budget = opt.memory_limit ? opt.memory_limit : backend->default_memory_budget();
+    if (budget == 0) budget = UINT64_MAX;
+    const net::TilePlan plan =
+        net::plan_tiles(x.width, x.height, budget, [&](int w, int h) { return backend->memory_need(w, h); });
+    tiles = int(plan.tiles.size());
+    return net::forward_tiled(*backend, x, plan);
   }
 
   // One forward at scale s of the processing image, resized back to its size (facts 1.6).
@@ -146,7 +136,6 @@ Detector::Detector(const DetectorOptions& options) : impl_(std::make_unique<Impl
   impl_->opt.lines.r = w.config.r;
   impl_->backend = make_backend(w, options.device, options.threads, options.verbose);
   impl_->name = impl_->backend->name();
-  if (options.device == "auto" && impl_->name.rfind("vulkan", 0) == 0) impl_->fallback_weights = w;
 }
 
 Detector::~Detector() = default;
@@ -176,8 +165,9 @@ DetectResult Detector::fields(ImageView<const std::uint8_t> gray) {
   r.timings.push_back({"network", ms_since(t0)});
   // The backend's own split of the network stage (upload / unet / download, GPU timestamps),
   // reported as "network.<stage>"; one forward only, so not with multiscale.
-  if (!impl_->opt.multiscale)
-    for (const auto& s : impl_->last->last_stages()) r.timings.push_back({"network." + s.name, s.ms});
+  if (!impl_->opt.multiscale && impl_->tiles == 1)
+    for (const auto& s : impl_->backend->last_stages()) r.timings.push_back({"network." + s.name, s.ms});
+  r.tiles = impl_->tiles;
   return r;
 }
 

@@ -6,6 +6,7 @@ add_library(dlsd_net STATIC
   torch_checkpoint.cpp
   zip_reader.cpp
   reference.cpp
+  tiling.cpp
   weights_io.cpp)
 target_include_directories(dlsd_net PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dlsd_net PUBLIC dlsd_core)

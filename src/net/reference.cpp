@@ -131,42 +131,27 @@ NCHW avgpool2(const NCHW& x) {
 
 namespace {
 
-// One axis of PyTorch's align_corners=False linear interpolation with an explicit output size.
-struct Tap {
-  int i0, i1;
-  float l0, l1;
-};
-
-std::vector<Tap> linear_taps(int in, int out) {
-  std::vector<Tap> taps(static_cast<size_t>(out));
-  const float scale = float(in) / float(out);
-  for (int d = 0; d < out; ++d) {
-    const float src = std::max((float(d) + 0.5f) * scale - 0.5f, 0.0f);
-    const int i0 = std::min(int(src), in - 1);
-    const int i1 = i0 + (i0 < in - 1 ? 1 : 0);
-    const float l1 = src - float(i0);
-    taps[size_t(d)] = {i0, i1, 1.0f - l1, l1};
-  }
-  return taps;
+NCHW resample(const NCHW& x, const std::vector<LinearTap>& ty, const std::vector<LinearTap>& tx) {
+  const int oh = int(ty.size()), ow = int(tx.size());
+  NCHW y(x.n, x.c, oh, ow);
+  for (int n = 0; n < x.n; ++n)
+    for (int c = 0; c < x.c; ++c)
+      for (int yy = 0; yy < oh; ++yy) {
+        const LinearTap& a = ty[size_t(yy)];
+        for (int xx = 0; xx < ow; ++xx) {
+          const LinearTap& b = tx[size_t(xx)];
+          y.at(n, c, yy, xx) = a.l0 * (b.l0 * x.at(n, c, a.i0, b.i0) + b.l1 * x.at(n, c, a.i0, b.i1)) +
+                               a.l1 * (b.l0 * x.at(n, c, a.i1, b.i0) + b.l1 * x.at(n, c, a.i1, b.i1));
+        }
+      }
+  return y;
 }
 
 }  // namespace
 
 NCHW upsample_bilinear(const NCHW& x, int oh, int ow) {
   check(oh >= 1 && ow >= 1 && x.h >= 1 && x.w >= 1, "upsample: empty input " + dims(x));
-  const auto ty = linear_taps(x.h, oh), tx = linear_taps(x.w, ow);
-  NCHW y(x.n, x.c, oh, ow);
-  for (int n = 0; n < x.n; ++n)
-    for (int c = 0; c < x.c; ++c)
-      for (int yy = 0; yy < oh; ++yy) {
-        const Tap& a = ty[size_t(yy)];
-        for (int xx = 0; xx < ow; ++xx) {
-          const Tap& b = tx[size_t(xx)];
-          y.at(n, c, yy, xx) = a.l0 * (b.l0 * x.at(n, c, a.i0, b.i0) + b.l1 * x.at(n, c, a.i0, b.i1)) +
-                               a.l1 * (b.l0 * x.at(n, c, a.i1, b.i0) + b.l1 * x.at(n, c, a.i1, b.i1));
-        }
-      }
-  return y;
+  return resample(x, linear_taps(x.h, oh, x.h, oh, 0, 0), linear_taps(x.w, ow, x.w, ow, 0, 0));
 }
 
 NCHW concat_channels(const NCHW& a, const NCHW& b) {
@@ -231,7 +216,14 @@ void record(Trace* t, const std::string& name, const NCHW& x) {
 
 }  // namespace
 
-NCHW backbone_forward(const Weights& w, const NCHW& x, Trace* trace) {
+NCHW backbone_forward(const Weights& w, const NCHW& x, Trace* trace, const TileGeometry* where) {
+  const TileGeometry g = where ? *where : TileGeometry::whole(x.w, x.h);
+  // cat([up(decoder -> skip at `level`), skip]) with the whole image's sampling (tiling.hpp).
+  auto up_cat = [&](const NCHW& d, const NCHW& skip, int level) {
+    return concat_channels(resample(d, upsample_taps(x.h, g.full_h, g.y0, level),
+                                    upsample_taps(x.w, g.full_w, g.x0, level)),
+                           skip);
+  };
   check(x.c == 1 && x.h >= 1 && x.w >= 1, "backbone: input " + dims(x) + " must be n x 1 x H x W");
   // Encoder (facts 1.2): pooling sits between blocks.
   NCHW e1 = block(w, "backbone.block1", x);
@@ -245,11 +237,11 @@ NCHW backbone_forward(const Weights& w, const NCHW& x, Trace* trace) {
   // Decoder: cat([up(decoder), skip]).
   NCHW d = block(w, "backbone.deblock4", e4);
   record(trace, "deblock4", d);
-  d = block(w, "backbone.deblock3", upsample_concat(d, e3));
+  d = block(w, "backbone.deblock3", up_cat(d, e3, 2));
   record(trace, "deblock3", d);
-  d = block(w, "backbone.deblock2", upsample_concat(d, e2));
+  d = block(w, "backbone.deblock2", up_cat(d, e2, 1));
   record(trace, "deblock2", d);
-  d = block(w, "backbone.deblock1", upsample_concat(d, e1));
+  d = block(w, "backbone.deblock1", up_cat(d, e1, 0));
   record(trace, "deblock1", d);
   return d;
 }
@@ -258,12 +250,12 @@ NCHW head_forward(const Weights& w, const std::string& prefix, const NCHW& feat)
   return conv2d(block(w, prefix, feat), w.at(prefix + ".6.weight"), w.at(prefix + ".6.bias"));
 }
 
-std::pair<NCHW, NCHW> forward_nchw(const Weights& w, const NCHW& x, Trace* trace) {
+std::pair<NCHW, NCHW> forward_nchw(const Weights& w, const NCHW& x, Trace* trace, const TileGeometry* where) {
   // Any H, W >= 1 works only if each pooled size stays >= 1, i.e. floor(H / 8) >= 1.
   if (x.h < 8 || x.w < 8)
     fail(ErrorKind::Input, "network input " + std::to_string(x.w) + "x" + std::to_string(x.h) +
                                " is too small: the UNet needs at least 8x8 pixels (3 pooling steps)");
-  const NCHW feat = backbone_forward(w, x, trace);
+  const NCHW feat = backbone_forward(w, x, trace, where);
   NCHW df = head_forward(w, "df_head", feat);
   relu_inplace(df);  // df_norm (facts 1.3: final ReLU)
   record(trace, "df_head", df);
@@ -304,15 +296,18 @@ class ReferenceBackend final : public Backend {
   explicit ReferenceBackend(Weights w) : w_(std::move(w)) { validate_weights(w_, "reference backend"); }
   std::string name() const override { return "reference"; }
   const NetConfig& config() const override { return w_.config; }
-  Fields forward(ImageView<const float> image01) override {
+  Fields forward_tile(ImageView<const float> image01, const TileGeometry& where) override {
     check_image(image01);
     ref::Trace trace;
     trace.keep_tensors = false;
-    auto [df, af] = ref::forward_nchw(w_, ref::from_image(image01), &trace);
+    auto [df, af] = ref::forward_nchw(w_, ref::from_image(image01), &trace, &where);
     times_ = std::move(trace.times);
     return {to_image(df), to_image(af)};
   }
   std::vector<LayerTime> last_timings() const override { return times_; }
+  // The naive reference keeps every tensor alive: a rough bound, its budget is unlimited.
+  uint64_t memory_need(int w, int h) const override { return uint64_t(w) * uint64_t(h) * 4 * 2048; }
+  uint64_t default_memory_budget() const override { return 0; }
 
  private:
   Weights w_;

@@ -122,7 +122,7 @@ net::ref::NCHW LayerRunner::upsample_concat(const net::ref::NCHW& dec, const net
   const DevTensor s = make_tensor(I.ctx, *a.buf, a.offsets[1], c4s, skip.w, skip.h);
   const DevTensor out = make_tensor(I.ctx, *a.buf, a.offsets[2], c4d + c4s, skip.w, skip.h);
   rt::CommandList cl(I.ctx);
-  record_upcat(cl, I.kernels, d, s, out, "upcat");
+  record_upcat(cl, I.kernels, d, s, out, UpcatGeometry::untiled(d, s), "upcat");
   I.timed(cl);
   // Unpack through the concat map: packed channel of each PyTorch channel.
   const auto texels = I.download(*a.buf, a.offsets[2], tensor_bytes(c4d + c4s, skip.w, skip.h));

@@ -59,31 +59,21 @@ class WeightStore {
   std::vector<rt::TexelView> views_;  // declared after the buffer: destroyed first
 };
 
-// DLSD_TEST_SMALL_GPU_MB=N (tests only, docs/reliability.md): pretend the device is a GPU with
-// N MiB in its largest heap, so the --device auto fallback can be tested on lavapipe.
-uint64_t test_small_gpu_mb() {
-  const char* e = std::getenv("DLSD_TEST_SMALL_GPU_MB");
-  if (e == nullptr || *e == 0) return 0;
-  const long long v = std::atoll(e);
-  return v > 0 ? static_cast<uint64_t>(v) : 0;
-}
-
 uint64_t arena_alignment(const rt::DeviceInfo& d) {
   return std::max<uint64_t>(
       {256, d.limits.min_texel_offset_alignment, d.limits.min_storage_offset_alignment});
 }
 
 // The largest device-local heap (any heap when none is flagged device-local): the arena is one
-// allocation, so it must fit in one heap.
-uint64_t largest_heap(const rt::DeviceInfo& d) {
+// allocation, so it must fit in one heap. `limit` (VulkanOptions::heap_limit) caps it.
+uint64_t largest_heap(const rt::DeviceInfo& d, uint64_t limit) {
   uint64_t any = 0, local = 0;
   for (const auto& h : d.heaps) {
     any = std::max(any, h.size);
     if (h.device_local) local = std::max(local, h.size);
   }
   const uint64_t heap = local ? local : any;
-  const uint64_t cap = test_small_gpu_mb() << 20;
-  return cap > 0 ? std::min(heap, cap) : heap;
+  return limit > 0 ? std::min(heap, limit) : heap;
 }
 
 // Device bytes of one forward at w x h besides the weights (arena + input + output buffers), and
@@ -104,58 +94,24 @@ PassNeed pass_need(const net::NetConfig& config, const rt::DeviceInfo& d, int w,
 
 std::string gib(uint64_t bytes) {
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.1f GiB", static_cast<double>(bytes) / 1073741824.0);
+  std::snprintf(buf, sizeof buf, "%.2f GiB", static_cast<double>(bytes) / 1073741824.0);
   return buf;
 }
 
-// Fails with a message that says what a w x h input needs, what the device has and which size
-// would fit, instead of a bare VK_ERROR_OUT_OF_DEVICE_MEMORY from the allocation (issue 11).
-void check_fits(const net::NetConfig& config, const rt::DeviceInfo& d, uint64_t weight_bytes, int w, int h) {
-  const uint64_t heap = largest_heap(d);
-  // No heap reported: only the texel limit is checked.
-  const uint64_t budget = heap == 0 ? UINT64_MAX : heap > weight_bytes ? heap - weight_bytes : 0;
-  const PassNeed need = pass_need(config, d, w, h);
-  if (need.texels_ok && need.bytes <= budget) return;
-  // Memory grows with the pixel count: start from the area ratio, then shrink until it fits.
-  const int side = std::max(w, h);
-  double s = need.bytes > budget && budget > 0
-                 ? std::sqrt(static_cast<double>(budget) / static_cast<double>(need.bytes))
-                 : 1.0;
-  int fit = 0;
-  for (int iter = 0; iter < 200 && s * side >= 16; ++iter, s *= 0.95) {
-    const int fw = std::max(8, static_cast<int>(w * s)), fh = std::max(8, static_cast<int>(h * s));
-    const PassNeed n = pass_need(config, d, fw, fh);
-    if (n.texels_ok && n.bytes <= budget) {
-      fit = std::max(fw, fh);
-      break;
-    }
-  }
-  std::string msg = "vulkan: a " + std::to_string(w) + "x" + std::to_string(h) + " input needs " +
-                    gib(need.bytes) + " of device memory (" + gib(need.activations) + " of activations)";
-  if (need.bytes > budget) msg += ", more than the " + gib(budget) + " left in the largest heap of " + d.name;
-  if (!need.texels_ok)
-    msg += std::string(need.bytes > budget ? " and" : ",") +
-           " a tensor larger than the device's maxTexelBufferElements = " +
-           std::to_string(d.limits.max_texel_buffer_elements);
-  msg += fit ? "; downscale it to a longer side of at most " + std::to_string(fit) +
-                   " px (deeplsd detect --max-side " + std::to_string(fit) +
-                   ") or use the CPU engine (--device cpu)"
-             : "; use the CPU engine (--device cpu)";
-  fail(ErrorKind::Device, msg);
-}
-
-// Per input size: arena, tensors, io buffers and the recorded forward pass.
+// Per input size: tensors in the arena and the forward pass recorded for one tile geometry.
 struct SizedPass {
   int w = 0, h = 0;
-  std::optional<rt::Buffer> arena, image, output;
   std::vector<DevTensor> tensors;
+  net::TileGeometry where;
   std::optional<rt::CommandList> cl;
 };
 
 class VulkanBackend final : public net::Backend {
  public:
   VulkanBackend(const net::Weights& w, const VulkanOptions& o)
-      : config_(w.config), conv_variant_(static_cast<ConvVariant>(o.conv_variant)) {
+      : config_(w.config),
+        conv_variant_(static_cast<ConvVariant>(o.conv_variant)),
+        heap_limit_(o.heap_limit) {
     net::validate_weights(w, "vulkan backend");
     if (o.conv_variant < -1 || o.conv_variant >= kConvVariants)
       fail(ErrorKind::Usage, "VulkanOptions::conv_variant: no variant " + std::to_string(o.conv_variant));
@@ -197,10 +153,11 @@ class VulkanBackend final : public net::Backend {
   std::string name() const override { return name_; }
   const net::NetConfig& config() const override { return config_; }
 
-  net::Fields forward(ImageView<const float> img) override {
+  net::Fields forward_tile(ImageView<const float> img, const net::TileGeometry& where) override {
     if (img.empty()) fail(ErrorKind::Usage, "network input image is empty");
     // Sized first: an input too large for the device fails before its pixels are read.
     if (!pass_ || pass_->w != img.width || pass_->h != img.height) prepare(img.width, img.height);
+    if (!pass_->cl || pass_->where != where) record(where);
     for (int y = 0; y < img.height; ++y)
       for (int x = 0; x < img.width; ++x)
         if (!std::isfinite(img(x, y)))
@@ -212,7 +169,7 @@ class VulkanBackend final : public net::Backend {
     std::vector<float> staged(n);
     for (int y = 0; y < p.h; ++y)
       std::copy(img.row(y), img.row(y) + p.w, staged.begin() + static_cast<std::ptrdiff_t>(y) * p.w);
-    p.image->upload(std::span<const float>(staged));
+    image_->upload(std::span<const float>(staged));
     stages_.assign({{"upload", ms_since(t0)}});
     t0 = Clock::now();
     p.cl->run();
@@ -222,10 +179,19 @@ class VulkanBackend final : public net::Backend {
     if (!p.cl->timings().empty()) stages_.push_back({"unet-gpu", gpu_ms});
     t0 = Clock::now();
     net::Fields f{Image<float>(p.w, p.h), Image<float>(p.w, p.h)};
-    p.output->download(std::span<float>(f.df.data(), n), 0);
-    p.output->download(std::span<float>(f.af.data(), n), n * 4);
+    output_->download(std::span<float>(f.df.data(), n), 0);
+    output_->download(std::span<float>(f.af.data(), n), n * 4);
     stages_.push_back({"download", ms_since(t0)});
     return f;
+  }
+
+  uint64_t memory_need(int w, int h) const override {
+    const PassNeed need = pass_need(config_, ctx_->info(), w, h);
+    return need.texels_ok ? need.bytes : UINT64_MAX;
+  }
+  uint64_t default_memory_budget() const override {
+    const uint64_t heap = largest_heap(ctx_->info(), heap_limit_), weights = weights_.uploaded_bytes();
+    return heap == 0 ? 0 : heap > weights ? heap - weights : 1;  // no heap reported: unlimited
   }
 
   std::vector<net::LayerTime> last_stages() const override { return stages_; }
@@ -238,29 +204,59 @@ class VulkanBackend final : public net::Backend {
   }
 
  private:
+  // Tensors for a w x h input in the arena, which only grows (memory is obtained once for a
+  // batch of one size, and for every tile of a tiled image).
   void prepare(int w, int h) {
-    pass_.reset();  // frees the previous size's memory first
-    check_fits(config_, ctx_->info(), weights_.uploaded_bytes(), w, h);
+    pass_.reset();
+    const uint64_t budget = default_memory_budget();
+    const PassNeed need = pass_need(config_, ctx_->info(), w, h);
+    if (!need.texels_ok || (budget > 0 && need.bytes > budget)) {
+      std::string msg = "vulkan: a " + std::to_string(w) + "x" + std::to_string(h) + " input needs " +
+                        gib(need.bytes) + " of device memory (" + gib(need.activations) + " of activations)";
+      if (budget > 0 && need.bytes > budget)
+        msg += ", more than the " + gib(budget) + " left in the largest heap of " + ctx_->info().name;
+      if (!need.texels_ok)
+        msg += std::string(need.bytes > budget ? " and" : ",") +
+               " a tensor larger than the device's maxTexelBufferElements = " +
+               std::to_string(ctx_->info().limits.max_texel_buffer_elements);
+      fail(ErrorKind::Device, msg + "; run it in tiles (net::plan_tiles)");
+    }
     const Program prog = build_program(config_, w, h);
-    const rt::MemoryPlan plan = plan_arena(prog, arena_alignment(ctx_->info()));
+    const MemoryPlan plan = plan_arena(prog, arena_alignment(ctx_->info()));
+    const uint64_t io = static_cast<uint64_t>(w) * static_cast<uint64_t>(h) * 4;
+    if (!arena_ || arena_->size() < plan.peak()) {
+      arena_.reset();
+      arena_.emplace(*ctx_, plan.peak(), rt::BufferKind::Device, "unet-activations");
+    }
+    if (!image_ || image_->size() < io) {
+      image_.reset();
+      output_.reset();
+      image_.emplace(*ctx_, io, rt::BufferKind::Device, "unet-input");
+      output_.emplace(*ctx_, io * 2, rt::BufferKind::Device, "unet-output");
+    }
     auto p = std::make_unique<SizedPass>();
     p->w = w;
     p->h = h;
-    p->arena.emplace(*ctx_, plan.peak(), rt::BufferKind::Device, "unet-activations");
-    p->image.emplace(*ctx_, static_cast<uint64_t>(w) * h * 4, rt::BufferKind::Device, "unet-input");
-    p->output.emplace(*ctx_, static_cast<uint64_t>(w) * h * 8, rt::BufferKind::Device, "unet-output");
     for (size_t t = 0; t < prog.tensors.size(); ++t) {
       const auto& ts = prog.tensors[t];
-      p->tensors.push_back(
-          make_tensor(*ctx_, *p->arena, plan.offset(static_cast<int>(t)), ts.c4, ts.w, ts.h));
+      p->tensors.push_back(make_tensor(*ctx_, *arena_, plan.offset(static_cast<int>(t)), ts.c4, ts.w, ts.h));
     }
-    p->cl.emplace(*ctx_);
+    pass_ = std::move(p);
+  }
+
+  // The command list of the current size for the tile `where` (only the upcats depend on it).
+  void record(const net::TileGeometry& where) {
+    SizedPass& p = *pass_;
+    p.cl.reset();
+    p.cl.emplace(*ctx_);
+    p.where = where;
+    const Program prog = build_program(config_, p.w, p.h);
     const Kernels& k = *kernels_;
-    auto T = [&](int id) -> const DevTensor& { return p->tensors[static_cast<size_t>(id)]; };
+    auto T = [&](int id) -> const DevTensor& { return p.tensors[static_cast<size_t>(id)]; };
     for (const Step& s : prog.steps) {
       switch (s.kind) {
         case StepKind::Input:
-          record_input(*p->cl, k, *p->image, T(s.out));
+          record_input(*p.cl, k, *image_, T(s.out));
           break;
         case StepKind::Conv: {
           const auto ci = static_cast<size_t>(s.conv);
@@ -271,21 +267,21 @@ class VulkanBackend final : public net::Backend {
                               true,
                               conv_variant_,
                               convs_[ci].cin};
-          record_conv(*p->cl, k, T(s.in[0]), T(s.out), cp, s.label);
+          record_conv(*p.cl, k, T(s.in[0]), T(s.out), cp, s.label);
           break;
         }
         case StepKind::Pool:
-          record_pool(*p->cl, k, T(s.in[0]), T(s.out), s.label);
+          record_pool(*p.cl, k, T(s.in[0]), T(s.out), s.label);
           break;
         case StepKind::Upcat:
-          record_upcat(*p->cl, k, T(s.in[0]), T(s.in[1]), T(s.out), s.label);
+          record_upcat(*p.cl, k, T(s.in[0]), T(s.in[1]), T(s.out), UpcatGeometry::at_level(s.level, where),
+                       s.label);
           break;
         case StepKind::Heads:
-          record_heads(*p->cl, k, T(s.in[0]), T(s.in[1]), weights_.view(heads_seg_), *p->output, config_.r);
+          record_heads(*p.cl, k, T(s.in[0]), T(s.in[1]), weights_.view(heads_seg_), *output_, config_.r);
           break;
       }
     }
-    pass_ = std::move(p);
   }
 
   net::NetConfig config_;
@@ -298,8 +294,10 @@ class VulkanBackend final : public net::Backend {
   WeightStore weights_;
   std::vector<size_t> wseg_, eseg_;
   size_t heads_seg_ = 0;
-  std::unique_ptr<SizedPass> pass_;
-  std::vector<net::LayerTime> stages_;  // of the last forward (last_stages)
+  uint64_t heap_limit_ = 0;
+  std::optional<rt::Buffer> arena_, image_, output_;  // after ctx_: released before it
+  std::unique_ptr<SizedPass> pass_;                   // views into arena_: released first
+  std::vector<net::LayerTime> stages_;                // of the last forward (last_stages)
 };
 
 }  // namespace
@@ -319,7 +317,7 @@ std::unique_ptr<net::Backend> make_vulkan_backend(const net::Weights& w, const s
 bool has_gpu_device() {
   try {
     for (const auto& d : rt::list_devices())
-      if (d.has_compute_queue && (!d.is_cpu() || test_small_gpu_mb() > 0)) return true;
+      if (d.has_compute_queue && !d.is_cpu()) return true;
   } catch (const Error&) {
   }
   return false;
@@ -327,7 +325,7 @@ bool has_gpu_device() {
 
 MemoryReport plan_memory(const net::NetConfig& config, int width, int height) {
   const Program prog = build_program(config, width, height);
-  const rt::MemoryPlan plan = plan_arena(prog, 256);
+  const MemoryPlan plan = plan_arena(prog, 256);
   MemoryReport r;
   r.activations = plan.peak();
   r.activations_no_reuse = plan.total();

@@ -230,10 +230,12 @@ void record_pool(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
 }
 
 void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, const DevTensor& skip,
-                  const DevTensor& out, const std::string& label) {
+                  const DevTensor& out, const UpcatGeometry& g, const std::string& label) {
   if (out.w != skip.w || out.h != skip.h || out.c4 != dec.c4 + skip.c4)
     fail(ErrorKind::Internal, "record_upcat " + label + ": bad shapes");
-  UpcatPush push{dec.w, dec.h, skip.w, skip.h, dec.c4, skip.c4, kSlackTexels, kSlackTexels, kSlackTexels, 0};
+  UpcatPush push{dec.w,        dec.h,        skip.w,       skip.h, dec.c4,    skip.c4,
+                 kSlackTexels, kSlackTexels, kSlackTexels, 0,      g.wi_full, g.hi_full,
+                 g.wo_full,    g.ho_full,    g.xi0,        g.yi0,  g.xo0,     g.yo0};
   // Storage-buffer output in chunks of whole planes (image stores when not even one fits).
   const int fit = planes_per_binding(k, out);
   const int chunk = fit > 0 ? std::min(fit, out.c4) : out.c4;

@@ -21,8 +21,9 @@ struct PoolPush {
 static_assert(sizeof(PoolPush) == 28, "mirrors avgpool2.comp");
 struct UpcatPush {
   int32_t wi, hi, wo, ho, c4_dec, c4_skip, dec_base, skip_base, out_base, c_first;
+  int32_t wi_full, hi_full, wo_full, ho_full, xi0, yi0, xo0, yo0;
 };
-static_assert(sizeof(UpcatPush) == 40, "mirrors upcat_body.glsl");
+static_assert(sizeof(UpcatPush) == 72, "mirrors upcat_body.glsl");
 struct InputPush {
   int32_t w, h, out_base;
 };
@@ -107,8 +108,22 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
                  const ConvParams& p, const std::string& label);
 void record_pool(rt::CommandList& cl, const Kernels& k, const DevTensor& in, const DevTensor& out,
                  const std::string& label);
+// The resize an upcat samples with: the whole image's sizes at the decoder's and the output's
+// level and the tile's origins there (dlsd/net/tiling.hpp); untiled, the tensors' own sizes.
+struct UpcatGeometry {
+  int wi_full, hi_full, wo_full, ho_full, xi0, yi0, xo0, yo0;
+  static UpcatGeometry untiled(const DevTensor& dec, const DevTensor& skip) {
+    return {dec.w, dec.h, skip.w, skip.h, 0, 0, 0, 0};
+  }
+  // Output at pyramid `level` (0 = input resolution) of the tile `where`.
+  static UpcatGeometry at_level(int level, const net::TileGeometry& where) {
+    const int i = level + 1;
+    return {where.full_w >> i, where.full_h >> i, where.full_w >> level, where.full_h >> level,
+            where.x0 >> i,     where.y0 >> i,     where.x0 >> level,     where.y0 >> level};
+  }
+};
 void record_upcat(rt::CommandList& cl, const Kernels& k, const DevTensor& dec, const DevTensor& skip,
-                  const DevTensor& out, const std::string& label);
+                  const DevTensor& out, const UpcatGeometry& g, const std::string& label);
 void record_input(rt::CommandList& cl, const Kernels& k, const rt::Buffer& image, const DevTensor& out);
 // `out` holds df (w*h floats) then af.
 void record_heads(rt::CommandList& cl, const Kernels& k, const DevTensor& df, const DevTensor& af,

@@ -68,6 +68,7 @@ Program build_program(const net::NetConfig& config, int width, int height) {
     const auto& st = p.tensors[static_cast<size_t>(enc[b])];
     const int cat = tensor(dt.c4 + st.c4, st.w, st.h);
     step(StepKind::Upcat, {d, enc[b]}, cat, -1, "backbone.upcat" + std::to_string(b + 1));
+    p.steps.back().level = b;
     d = conv_step(conv_step(cat));
   }
   const int df = conv_step(conv_step(d));
@@ -76,14 +77,14 @@ Program build_program(const net::NetConfig& config, int width, int height) {
   return p;
 }
 
-rt::MemoryPlan plan_arena(const Program& p, uint64_t alignment) {
+MemoryPlan plan_arena(const Program& p, uint64_t alignment) {
   std::vector<int> first(p.tensors.size(), -1), last(p.tensors.size(), -1);
   for (int s = 0; s < static_cast<int>(p.steps.size()); ++s) {
     const Step& st = p.steps[static_cast<size_t>(s)];
     if (st.out >= 0) first[static_cast<size_t>(st.out)] = s;
     for (int i : st.in) last[static_cast<size_t>(i)] = std::max(last[static_cast<size_t>(i)], s);
   }
-  rt::MemoryPlan plan(alignment);
+  MemoryPlan plan(alignment);
   for (size_t t = 0; t < p.tensors.size(); ++t) {
     const auto& ts = p.tensors[t];
     std::string name = std::to_string(t);  // (operator+ on a literal trips GCC 12 -Wrestrict)

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "dlsd/net/architecture.hpp"
-#include "dlsd/runtime/allocator.hpp"
+#include "dlsd/memory_plan.hpp"
 
 namespace dlsd::vknet {
 
@@ -26,6 +26,7 @@ struct Step {
   int out = -1;         // tensor id (-1 for Heads: it writes the output buffer)
   int conv = -1;        // index into conv_specs for Conv
   std::string label;
+  int level = 0;  // Upcat: the output's pyramid level (0 = input resolution)
 };
 struct TensorSpec {
   int c4, w, h;
@@ -37,6 +38,6 @@ struct Program {
 Program build_program(const net::NetConfig& config, int width, int height);
 
 // Lifetimes of the program's tensors packed into one arena (offsets aligned to `alignment`).
-rt::MemoryPlan plan_arena(const Program& p, uint64_t alignment);
+MemoryPlan plan_arena(const Program& p, uint64_t alignment);
 
 }  // namespace dlsd::vknet

@@ -87,31 +87,16 @@ grep -q '"lines"' "$T/auto.json" 2>/dev/null || bad "--device auto without Vulka
 if "$BIN" devices >/dev/null 2>&1; then
   expect 3 "does not exist" -- "$BIN" detect "$IMG" -o "$T/v9.json" --device vulkan:99 --max-side 160
 
-  echo "== an input too large for the device"
-  # A flat 3000 x 3000 PGM (needs about 7 GiB of device memory at --max-side 0).
-  { printf 'P5\n3000 3000\n255\n'; head -c 9000000 /dev/zero; } >"$T/huge.pgm"
-  out=$("$BIN" detect "$T/huge.pgm" -o "$T/huge.json" --device vulkan --max-side 0 2>&1)
-  rc=$?
-  if [ $rc = 3 ] && grep -qF "GiB of device memory" <<<"$out" && grep -qF -- "--max-side" <<<"$out"; then
-    echo "ok: exit 3: $(grep -o 'vulkan: .*' <<<"$out")"
-  elif [ $rc = 0 ] && [ -s "$T/huge.json" ]; then
-    echo "ok: the device holds a 3000x3000 forward"
-  else
-    bad "huge input: exit $rc, output: $out"
-  fi
-
-  echo "== --device auto on a GPU too small for the image: the CPU engine takes over"
-  # DLSD_TEST_SMALL_GPU_MB: auto accepts lavapipe as a GPU with a 16 MiB heap (tests only).
-  SMALL=(env DLSD_TEST_SMALL_GPU_MB=16)
-  expect 3 "device memory" -- "${SMALL[@]}" "$BIN" detect "$IMG" -o "$T/small_vk.json" --device vulkan --max-side 320
-  expect 0 "running this image on the CPU engine" -- "${SMALL[@]}" "$BIN" detect "$IMG" -o "$T/small_auto.json" \
-    --device auto --max-side 320
-  expect 0 "" -- "$BIN" detect "$IMG" -o "$T/small_cpu.json" --device cpu --max-side 320
-  cmp -s "$T/small_auto.json" "$T/small_cpu.json" || bad "auto fallback output differs from --device cpu"
-  # An image that fits stays on the device (no fallback message).
-  out=$("${SMALL[@]}" "$BIN" detect "$IMG" -o "$T/tiny_auto.json" --device auto --max-side 16 2>&1)
-  grep -qF "CPU engine" <<<"$out" && bad "a 16 px image fell back to the CPU engine: $out"
-  [ -s "$T/tiny_auto.json" ] || bad "auto on a 16 px image wrote nothing"
+  echo "== an image larger than the memory limit runs in tiles"
+  # 40 MiB holds a 288x288 tile of the bundled model on lavapipe, not the 320x240 image (issue 19).
+  out=$("$BIN" fields "$IMG" --df "$T/tiled_df.pfm" --device vulkan --max-side 320 --memory-limit 40M 2>&1)
+  grep -qE "[0-9]+ tiles" <<<"$out" || bad "--memory-limit 40M on vulkan did not tile: $out"
+  expect 0 "" -- "$BIN" fields "$IMG" --df "$T/whole_df.pfm" --device vulkan --max-side 320
+  # Tiles sample with the whole image's geometry: the stitched DF equals the untiled one.
+  cmp -s "$T/tiled_df.pfm" "$T/whole_df.pfm" || bad "tiled vulkan DF differs from the untiled one"
+  expect 1 "smallest limit that works" -- "$BIN" detect "$IMG" -o "$T/tiny_limit.json" --device vulkan \
+    --max-side 320 --memory-limit 4M
+  [ ! -e "$T/tiny_limit.json" ] || bad "a too small --memory-limit left an output"
 else
   echo "skip: no Vulkan device for the device-memory case"
 fi

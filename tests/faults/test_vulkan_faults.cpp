@@ -1,6 +1,7 @@
 // Issue 11, device faults of the Vulkan backend: an input too large for the device fails with a
-// dlsd::Error(Device) that says what it needs and which size would fit (not a bare
-// VK_ERROR_OUT_OF_DEVICE_MEMORY, not a crash), and the backend stays usable afterwards.
+// dlsd::Error(Device) that says what it needs (not a bare VK_ERROR_OUT_OF_DEVICE_MEMORY, not a
+// crash), and the backend stays usable afterwards; the tile planner (issue 19) keeps every tile
+// within the device's budget.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,6 +11,7 @@
 #include "../runtime/vk_test.hpp"
 #include "dlsd/error.hpp"
 #include "dlsd/net/architecture.hpp"
+#include "dlsd/net/tiling.hpp"
 #include "dlsd/runtime/device.hpp"
 #include "dlsd/vknet/backend.hpp"
 
@@ -76,7 +78,7 @@ TEST(VulkanFaults, HugeInputGivesAClearDeviceErrorAndTheBackendStaysUsable) {
   EXPECT_EQ(kind, ErrorKind::Device) << msg;
   EXPECT_NE(msg.find("20000x20000"), std::string::npos) << msg;
   EXPECT_NE(msg.find("GiB of device memory"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("--max-side"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("tiles"), std::string::npos) << msg;
   // Still usable at a small size: the right shape, finite, DF within [0, r].
   Image<float> small(40, 32);
   for (int y = 0; y < 32; ++y)
@@ -91,31 +93,26 @@ TEST(VulkanFaults, HugeInputGivesAClearDeviceErrorAndTheBackendStaysUsable) {
   }
 }
 
-TEST(VulkanFaults, SuggestedMaxSideFitsTheDevice) {
+TEST(VulkanFaults, TilePlanFitsTheDeviceHeap) {
   if (!have_device()) GTEST_SKIP() << "no Vulkan device";
   const rt::DeviceInfo dev = rt::select_device(rt::list_devices(), "");
   const uint64_t heap = largest_heap(dev);
   if (heap == 0) GTEST_SKIP() << "the device reports no heap";
   const net::NetConfig cfg = net::NetConfig::tiny();
-  // The smallest power of two whose plan exceeds the heap (at most 32768: 1.5 TB).
+  // The smallest power of two whose untiled plan exceeds the heap (at most 32768: 1.5 TB).
   int side = 512;
   while (side < 32768 && vknet::plan_memory(cfg, side, side).total() <= heap) side *= 2;
-  ASSERT_GT(vknet::plan_memory(cfg, side, side).total(), heap);
   auto be = tiny_backend();
-  const std::vector<float> row(std::size_t(side), 0.5f);
-  ErrorKind kind = ErrorKind::Internal;
-  const std::string msg = forward_error(*be, aliased(row, side), &kind);
-  ASSERT_EQ(kind, ErrorKind::Device) << side << ": " << msg;
-  const auto at = msg.find("--max-side ");
-  ASSERT_NE(at, std::string::npos) << msg;
-  const int fit = std::stoi(msg.substr(at + 11));
-  // Oracle: the device-free plan of the suggested size fits the heap, and the suggestion is
-  // not needlessly small (25 % more would not fit).
-  EXPECT_LT(fit, side);
-  EXPECT_LE(vknet::plan_memory(cfg, fit, fit).total(), heap) << msg;
-  EXPECT_GT(vknet::plan_memory(cfg, fit * 5 / 4, fit * 5 / 4).total(), heap) << msg;
-  std::printf("device %s, heap %.2f GiB: %dx%d refused, suggested --max-side %d\n", dev.name.c_str(),
-              double(heap) / 1073741824.0, side, side, fit);
+  ASSERT_GT(be->memory_need(side, side), be->default_memory_budget());
+  // Oracle: every tile's device-free plan fits what the heap leaves after the weights, and the
+  // plan is not needlessly fine (tiles use at least a quarter of it).
+  const net::TilePlan plan = net::plan_tiles(side, side, be->default_memory_budget(),
+                                             [&](int w, int h) { return be->memory_need(w, h); });
+  ASSERT_GT(plan.tiles.size(), 1u);
+  for (const auto& t : plan.tiles) EXPECT_LE(be->memory_need(t.w, t.h), be->default_memory_budget());
+  EXPECT_GT(plan.need, be->default_memory_budget() / 4);
+  std::printf("device %s, heap %.2f GiB: %dx%d in %zu tiles of at most %dx%d\n", dev.name.c_str(),
+              double(heap) / 1073741824.0, side, side, plan.tiles.size(), plan.max_w, plan.max_h);
 }
 
 }  // namespace

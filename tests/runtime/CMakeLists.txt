@@ -1,5 +1,5 @@
 dlsd_add_test(test_runtime
-  SOURCES devices_test.cpp kernel_test.cpp command_test.cpp allocator_test.cpp
+  SOURCES devices_test.cpp kernel_test.cpp command_test.cpp
   LIBS dlsd_runtime dlsd_shaders_runtime_tests
   LABELS runtime)
 

@@ -14,6 +14,7 @@
 #include "dlsd/net/architecture.hpp"
 #include "dlsd/net/reference.hpp"
 #include "dlsd/net/weights_io.hpp"
+#include "dlsd/net/tiling.hpp"
 #include "dlsd/vknet/backend.hpp"
 #include "support/test_paths.hpp"
 
@@ -126,6 +127,39 @@ TEST(VkNet, PhotoSizedInputsMatchReference) {
     EXPECT_LT(max_abs(got.df.vec(), want.df.vec()), 1e-4) << wd << "x" << h;
     EXPECT_LT(max_abs(got.af.vec(), want.af.vec()), 1e-5) << wd << "x" << h;
   }
+  EXPECT_TRUE(log->empty()) << joined(*log);
+}
+
+// Issue 19: a device whose heap cannot hold an image runs it as tiles (dlsd/net/tiling.hpp)
+// whose stitched fields equal the untiled ones, on an odd size (upsampling drift at levels 1 and
+// 2) with tiles at every border, and match the reference; the upcat shader samples with the
+// whole image's geometry.
+TEST(VkNet, TiledForwardOnASmallHeapEqualsUntiled) {
+  const net::NetConfig cfg{{8, 8, 8, 8}, 5.0f};
+  const net::Weights w = net::random_weights(cfg, 13, net::InitKind::Fixture);
+  auto log = std::make_shared<rt::ValidationLog>();
+  auto whole_be = backend(w, log);
+  vknet::VulkanOptions o;
+  o.validation = validation_wanted();
+  o.validation_log = log;
+  o.heap_limit = whole_be->memory_need(256, 256) + (uint64_t(4) << 20);  // + the packed weights
+  auto small_be = vknet::make_vulkan_backend(w, o);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0, 1);
+  Image<float> img(518, 301);
+  for (auto& v : img.vec()) v = u(rng);
+  const net::TilePlan plan = net::plan_tiles(img.width(), img.height(), small_be->default_memory_budget(),
+                                             [&](int tw, int th) { return small_be->memory_need(tw, th); });
+  ASSERT_GT(plan.tiles.size(), 2u);
+  const net::Fields tiled = net::forward_tiled(*small_be, img.view(), plan);
+  const net::Fields whole = whole_be->forward(img.view());
+  EXPECT_LE(max_abs(tiled.df.vec(), whole.df.vec()), 1e-6);
+  EXPECT_LE(max_abs(tiled.af.vec(), whole.af.vec()), 1e-6);
+  const net::Fields want = net::reference_forward(w, img.view());
+  EXPECT_LT(max_abs(tiled.df.vec(), want.df.vec()), 1e-4);
+  EXPECT_LT(max_abs(tiled.af.vec(), want.af.vec()), 1e-5);
+  // The untiled image does not fit the small heap: the backend refuses it before allocating.
+  EXPECT_THROW(small_be->forward(img.view()), Error);
   EXPECT_TRUE(log->empty()) << joined(*log);
 }
 

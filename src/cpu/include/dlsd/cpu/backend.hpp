@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 
 #include "dlsd/net/model.hpp"
@@ -20,6 +21,13 @@ struct CpuOptions {
 
 // Backend named "cpu". The weights are copied; shapes are checked (throws dlsd::Error(Input)
 // naming the tensor). forward() returns DF = r * exp(-df_norm) and AF = pi * sigmoid (facts 1.4).
+// The memory the CPU engine plans a forward for when the user sets no limit: a 1/kBudgetShare
+// share of physical memory, clamped to [kBudgetMin, kBudgetMax]. Larger inputs run as tiles
+// (dlsd/net/tiling.hpp); tiles this size cost ~10 % extra compute at 12 MP (docs/cpu.md).
+inline constexpr uint64_t kBudgetShare = 32;
+inline constexpr uint64_t kBudgetMin = uint64_t(128) << 20, kBudgetMax = uint64_t(512) << 20;
+uint64_t default_cpu_budget();
+
 std::unique_ptr<net::Backend> make_cpu_backend(const net::Weights& weights, const CpuOptions& options = {});
 
 }  // namespace dlsd::cpu

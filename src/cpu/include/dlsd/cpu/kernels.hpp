@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "dlsd/net/tiling.hpp"
+
 namespace dlsd::cpu {
 
 struct Shape {
@@ -28,6 +30,10 @@ struct Workspace {
   std::size_t winograd_min_pixels = 64 * 64;
   std::vector<float> wt, wpk, bpk, xpad;
   std::vector<std::vector<float>> col, dw_part;  // per thread
+  std::vector<std::vector<float>> acc;           // per thread: the sgemm forward's block
+  // Position of the tensor's (0, 0) in the whole image at its level (a tile's origin, else 0):
+  // the sgemm forward anchors its pixel blocks there so that tiles round as the whole image.
+  int origin_x = 0, origin_y = 0;
 };
 
 // What a convolution applies to each output before storing it: optional ReLU, then an optional
@@ -81,6 +87,10 @@ void avgpool2_backward(Shape xs, const float* dy, float* dx, int threads = 1);
 // src = max((dst + 0.5) * in / out - 0.5, 0), upper neighbour clamped). Writes y[n] at
 // y + n * y_batch_stride (so the result can land in a channel slice of a concat buffer).
 void upsample_bilinear_forward(const float* x, Shape xs, int ho, int wo, float* y, std::size_t y_batch_stride,
+                               int threads = 1);
+// The same with explicit taps per output row and column (a tile of a larger image, net::upsample_taps).
+void upsample_bilinear_forward(const float* x, Shape xs, const std::vector<net::LinearTap>& ty,
+                               const std::vector<net::LinearTap>& tx, float* y, std::size_t y_batch_stride,
                                int threads = 1);
 // Backward: dx (+=) from dy (read at dy + n * dy_batch_stride).
 void upsample_bilinear_backward(Shape xs, int ho, int wo, const float* dy, std::size_t dy_batch_stride,

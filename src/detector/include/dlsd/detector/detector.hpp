@@ -30,6 +30,10 @@ struct DetectorOptions {
   double min_length = 0;   // drop segments shorter than this (input pixels)
   int max_lines = 0;       // keep the best-scoring lines; 0 = all
   int threads = 0;         // CPU backend threads; 0 = all
+  // Memory the network stage may plan for, in bytes; larger images run as tiles whose stitched
+  // fields equal the untiled ones (dlsd/net/tiling.hpp). 0 = the backend's default: the device's
+  // largest heap for Vulkan, a share of physical memory for the CPU engine (cpu::default_cpu_budget).
+  uint64_t memory_limit = 0;
   bool refine = false;     // refine the segments against DF/AF (facts 7; docs/refine.md)
   bool refine_vps = true;  // ... with vanishing points (alternating VP refits)
   // Sub-pixel fit of every segment to the DF (dlsd/refine/df_fit.hpp; our addition, not in the
@@ -56,6 +60,7 @@ struct DetectResult {
   std::vector<std::array<double, 3>> vps;  // homogeneous VPs in input pixels ([x, y, w], w = 0 at infinity)
   net::Fields fields;                      // DF/AF at the processing resolution (see `scale`)
   double scale = 1.0;                      // processing size / input size
+  int tiles = 1;                           // network tiles of the (last) forward
   std::vector<StageTime> timings;
 };
 

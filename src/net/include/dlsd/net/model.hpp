@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "dlsd/image.hpp"
+#include "dlsd/net/tiling.hpp"
 
 namespace dlsd::net {
 
@@ -77,7 +78,19 @@ class Backend {
   virtual ~Backend() = default;
   virtual std::string name() const = 0;  // e.g. "vulkan:llvmpipe", "cpu"
   virtual const NetConfig& config() const = 0;
-  virtual Fields forward(ImageView<const float> image01) = 0;
+  // The fields of one input, which is the tile `where` of a larger image (dlsd/net/tiling.hpp:
+  // its upsampling then follows the whole image's geometry).
+  virtual Fields forward_tile(ImageView<const float> input01, const TileGeometry& where) = 0;
+  // The whole image in one forward.
+  Fields forward(ImageView<const float> image01) {
+    return forward_tile(image01, TileGeometry::whole(image01.width, image01.height));
+  }
+  // Bytes that a forward of a w x h input holds besides the weights (activations, workspaces,
+  // staging); UINT64_MAX when the device cannot run that size at all. Tiling keeps it in budget.
+  virtual uint64_t memory_need(int w, int h) const = 0;
+  // The budget when the user sets none: the device's largest heap left after the weights for
+  // Vulkan, a share of physical memory for the CPU engine (0 = unlimited).
+  virtual uint64_t default_memory_budget() const = 0;
   // Timings of the last forward (may be empty).
   virtual std::vector<LayerTime> last_timings() const { return {}; }
   // Stage split of the last forward for throughput reports, e.g. "upload", "unet", "download"

@@ -79,13 +79,15 @@ struct Trace {
 
 // The backbone: block outputs of the encoder and decoder (trace entries block1 .. deblock1).
 // x: n x 1 x H x W. Returns the 's1'-channel backbone output.
-NCHW backbone_forward(const Weights& w, const NCHW& x, Trace* trace = nullptr);
+// `where` places x in a larger image for tiled runs (dlsd/net/tiling.hpp); null = x is the image.
+NCHW backbone_forward(const Weights& w, const NCHW& x, Trace* trace = nullptr, const TileGeometry* where = nullptr);
 // A head (prefix "df_head" / "angle_head") on the backbone output: the 1-channel output of its
 // 1x1 conv, before the final activation.
 NCHW head_forward(const Weights& w, const std::string& prefix, const NCHW& feat);
 
 // Full forward of a batch (x: n x 1 x H x W, H, W >= 1): returns DF and AF as n x 1 x H x W.
-std::pair<NCHW, NCHW> forward_nchw(const Weights& w, const NCHW& x, Trace* trace = nullptr);
+std::pair<NCHW, NCHW> forward_nchw(const Weights& w, const NCHW& x, Trace* trace = nullptr,
+                                   const TileGeometry* where = nullptr);
 
 }  // namespace dlsd::net::ref
 

@@ -1,7 +1,7 @@
 // Everything of the Vulkan compute runtime (docs/runtime.md).
 #pragma once
 
-#include "dlsd/runtime/allocator.hpp"
+#include "dlsd/memory_plan.hpp"
 #include "dlsd/runtime/buffer.hpp"
 #include "dlsd/runtime/command.hpp"
 #include "dlsd/runtime/context.hpp"

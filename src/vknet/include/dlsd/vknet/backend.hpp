@@ -24,6 +24,9 @@ struct VulkanOptions {
   // 3x3 conv shader for every layer: -1 = chosen per layer by shape (the default), else a
   // variant index as in LayerRunner::set_conv_variant (benchmarks compare them).
   int conv_variant = -1;
+  // Caps the device heap the memory plan may use, in bytes (0 = the device's own): a small GPU
+  // on any device, for tests of tiling.
+  uint64_t heap_limit = 0;
 };
 
 // Copies what it needs from `w` (validated: dlsd::Error(Input) on a malformed set) and creates

@@ -1,4 +1,4 @@
-#include "dlsd/runtime/allocator.hpp"
+#include "dlsd/memory_plan.hpp"
 
 #include <gtest/gtest.h>
 
@@ -11,7 +11,7 @@ namespace {
 
 // Oracle: no two tensors that are alive at the same step share a byte, every offset is
 // aligned, and the arena holds them all.
-void expect_valid(const rt::MemoryPlan& p, uint64_t align, const std::vector<std::pair<int, int>>& life) {
+void expect_valid(const MemoryPlan& p, uint64_t align, const std::vector<std::pair<int, int>>& life) {
   for (int i = 0; i < p.size(); ++i) {
     EXPECT_EQ(p.offset(i) % align, 0u);
     EXPECT_LE(p.offset(i) + p.bytes(i), p.peak());
@@ -27,7 +27,7 @@ void expect_valid(const rt::MemoryPlan& p, uint64_t align, const std::vector<std
 
 TEST(MemoryPlan, ChainReusesMemory) {
   // A layer chain: tensor t lives from step t to t+1 (produced, then consumed).
-  rt::MemoryPlan p(256);
+  MemoryPlan p(256);
   std::vector<std::pair<int, int>> life;
   for (int t = 0; t < 10; ++t) {
     p.add(1000, t, t + 1);
@@ -42,7 +42,7 @@ TEST(MemoryPlan, RandomLifetimes) {
   std::mt19937 rng(7);
   for (int trial = 0; trial < 50; ++trial) {
     const uint64_t align = 16u << (trial % 4);
-    rt::MemoryPlan p(align);
+    MemoryPlan p(align);
     std::vector<std::pair<int, int>> life;
     const int n = 1 + static_cast<int>(rng() % 30);
     for (int i = 0; i < n; ++i) {
@@ -58,7 +58,7 @@ TEST(MemoryPlan, RandomLifetimes) {
 }
 
 TEST(MemoryPlan, RejectsBadInput) {
-  rt::MemoryPlan p;
+  MemoryPlan p;
   EXPECT_THROW(p.add(0, 0, 1), Error);
   EXPECT_THROW(p.add(10, 3, 1), Error);
   EXPECT_THROW(p.offset(0), Error);

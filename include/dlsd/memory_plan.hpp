@@ -1,4 +1,4 @@
-// Activation memory planning: tensors with known sizes and lifetimes (first and last step
+// Activation memory planning (used by the Vulkan and CPU engines): tensors with known sizes and lifetimes (first and last step
 // that uses them) are packed into one arena so that tensors whose lifetimes do not overlap
 // share memory. Greedy "largest first, lowest fitting offset" placement, the usual heuristic
 // for static DNN memory plans; the result is checked in tests against a brute-force
@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-namespace dlsd::rt {
+namespace dlsd {
 
 class MemoryPlan {
  public:

@@ -1,4 +1,4 @@
-#include "dlsd/runtime/allocator.hpp"
+#include "dlsd/memory_plan.hpp"
 
 #include <algorithm>
 #include <map>
@@ -6,7 +6,7 @@
 
 #include "dlsd/error.hpp"
 
-namespace dlsd::rt {
+namespace dlsd {
 
 MemoryPlan::MemoryPlan(uint64_t alignment) : alignment_(alignment) {
   if (alignment == 0) fail(ErrorKind::Internal, "MemoryPlan: alignment 0");

@@ -1,0 +1,28 @@
+// One block of host memory for planned activations, obtained from the kernel once and reused:
+// anonymous mmap (pages arrive zeroed, so nothing is zero-filled by hand) advised for
+// transparent huge pages, which cuts the page faults of first touch by 512x where the kernel
+// allows it. It only grows; a larger request replaces it.
+#pragma once
+
+#include <cstddef>
+
+namespace dlsd::cpu {
+
+class HostArena {
+ public:
+  HostArena() = default;
+  ~HostArena();
+  HostArena(const HostArena&) = delete;
+  HostArena& operator=(const HostArena&) = delete;
+
+  // At least `bytes`, 2 MiB aligned; the contents are unspecified after a growth.
+  float* reserve(std::size_t bytes);
+  std::size_t capacity() const { return bytes_; }
+  void release();
+
+ private:
+  void* base_ = nullptr;
+  std::size_t bytes_ = 0;
+};
+
+}  // namespace dlsd::cpu

@@ -1,0 +1,163 @@
+// Eval-mode forward of the CPU engine with planned activation memory: the network as a list of
+// steps over numbered tensors, each tensor alive from the step that writes it to the last one
+// that reads it, packed into one arena (dlsd/memory_plan.hpp) as the Vulkan backend does.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+
+#include "dlsd/error.hpp"
+#include "dlsd/memory_plan.hpp"
+#include "network.hpp"
+
+namespace dlsd::cpu {
+
+namespace {
+// Scratch of one convolution call per thread (im2col band of conv.cpp, Winograd chunks), a
+// generous bound: the bands are sized to ~2 MB, the chunks to a few hundred KB.
+constexpr uint64_t kWorkspacePerThread = uint64_t(8) << 20;
+constexpr uint64_t kAlign = 64;
+}  // namespace
+
+struct UNet::InferProgram {
+  enum class Op { Conv, Pool, UpCat, Head };
+  struct Step {
+    Op op;
+    const ConvBn* conv = nullptr;  // Conv
+    const Head* head = nullptr;    // Head (its 1x1 conv; out = -1 (df) or -2 (af))
+    int in = -1, in2 = -1, out = -1;
+    int level = 0;              // UpCat: the output's pyramid level
+    const char* lap = nullptr;  // the block this step completes (Backend::last_timings)
+  };
+  std::vector<Shape> tensors;  // id 0 = the input x (not in the arena)
+  std::vector<Step> steps;
+  MemoryPlan plan{kAlign};
+};
+
+UNet::InferProgram UNet::infer_program(int h, int w) const {
+  InferProgram prog;
+  auto tensor = [&](int c, int level) {
+    prog.tensors.push_back({1, c, h >> level, w >> level});
+    return int(prog.tensors.size()) - 1;
+  };
+  auto conv = [&](const ConvBn& L, int in, int level) {
+    const int out = tensor(L.cout, level);
+    prog.steps.push_back({InferProgram::Op::Conv, &L, nullptr, in, -1, out, level});
+    return out;
+  };
+  auto block = [&](const Block& B, int in, int level, const char* name) {
+    const int out = conv(B.b, conv(B.a, in, level), level);
+    prog.steps.back().lap = name;
+    return out;
+  };
+  static constexpr const char* kEnc[4] = {"block1", "block2", "block3", "block4"};
+  static constexpr const char* kDec[4] = {"deblock4", "deblock3", "deblock2", "deblock1"};
+  std::array<int, 4> enc{};
+  int t = tensor(1, 0);
+  for (int k = 0; k < 4; ++k) {
+    if (k > 0) {
+      const int pooled = tensor(enc_[std::size_t(k - 1)].b.cout, k);
+      prog.steps.push_back({InferProgram::Op::Pool, nullptr, nullptr, t, -1, pooled, k});
+      t = pooled;
+    }
+    t = enc[std::size_t(k)] = block(enc_[std::size_t(k)], t, k, kEnc[k]);
+  }
+  t = block(dec_[0], t, 3, kDec[0]);
+  for (int j = 1; j < 4; ++j) {
+    const int level = 3 - j, skip = enc[std::size_t(level)];
+    // Concatenation order [upsampled decoder tensor, encoder skip] (facts 1.2).
+    const int cat = tensor(prog.tensors[std::size_t(t)].c + prog.tensors[std::size_t(skip)].c, level);
+    prog.steps.push_back({InferProgram::Op::UpCat, nullptr, nullptr, t, skip, cat, level});
+    t = block(dec_[std::size_t(j)], cat, level, kDec[j]);
+  }
+  for (const Head* hd : {&df_, &af_}) {
+    const char* name = hd == &df_ ? "df_head" : "angle_head";
+    prog.steps.push_back({InferProgram::Op::Head, nullptr, hd, block(hd->blk, t, 0, nullptr), -1,
+                          hd == &df_ ? -1 : -2, 0, name});
+  }
+  // Lifetimes: from the writing step to the last reading step.
+  std::vector<int> first(prog.tensors.size(), -1), last(prog.tensors.size(), -1);
+  for (int s = 0; s < int(prog.steps.size()); ++s) {
+    const auto& st = prog.steps[std::size_t(s)];
+    if (st.out >= 0) first[std::size_t(st.out)] = s;
+    for (int in : {st.in, st.in2})
+      if (in >= 0) last[std::size_t(in)] = s;
+  }
+  for (std::size_t i = 1; i < prog.tensors.size(); ++i)
+    prog.plan.add(prog.tensors[i].numel() * sizeof(float), first[i], last[i]);
+  prog.plan.solve();
+  return prog;
+}
+
+uint64_t UNet::infer_bytes(int h, int w) const {
+  return infer_program(h, w).plan.peak() + kWorkspacePerThread * uint64_t(threads_);
+}
+
+void UNet::infer(const float* x, int h, int w, const net::TileGeometry& where, float* df_norm,
+                 float* line_level) {
+  if (h < 8 || w < 8)
+    fail(ErrorKind::Usage, "cpu engine: input " + std::to_string(w) + "x" + std::to_string(h) +
+                               " is too small (the 3 poolings need at least 8x8)");
+  const InferProgram prog = infer_program(h, w);
+  char* base = reinterpret_cast<char*>(arena_.reserve(prog.plan.peak()));
+  auto ptr = [&](int id) -> float* {
+    return id == 0 ? const_cast<float*>(x) : reinterpret_cast<float*>(base + prog.plan.offset(id - 1));
+  };
+  std::vector<float> scale, shift;
+  timings_.clear();
+  auto t0 = std::chrono::steady_clock::now();
+  for (const auto& st : prog.steps) {
+    const Shape& is = prog.tensors[std::size_t(st.in)];
+    switch (st.op) {
+      case InferProgram::Op::Conv: {
+        // Eval BN as a per-channel affine after the ReLU (facts 1.5), folded into the epilogue.
+        const ConvBn& L = *st.conv;
+        const std::size_t c = std::size_t(L.cout);
+        scale.resize(c);
+        shift.resize(c);
+        const float *g = p(L.gamma), *be = p(L.beta), *rm = p(L.rmean), *rv = p(L.rvar);
+        for (std::size_t i = 0; i < c; ++i) {
+          scale[i] = g[i] / std::sqrt(rv[i] + eps_);
+          shift[i] = be[i] - rm[i] * scale[i];
+        }
+        ws_.origin_x = where.x0 >> st.level;
+        ws_.origin_y = where.y0 >> st.level;
+        conv3x3_forward(ptr(st.in), is, p(L.w), p(L.b), L.cout, ptr(st.out), ws_,
+                        {true, scale.data(), shift.data()});
+        break;
+      }
+      case InferProgram::Op::Pool:
+        avgpool2_forward(ptr(st.in), is, ptr(st.out), threads_);
+        break;
+      case InferProgram::Op::UpCat: {
+        const Shape& os = prog.tensors[std::size_t(st.out)];
+        const Shape& ss = prog.tensors[std::size_t(st.in2)];
+        upsample_bilinear_forward(ptr(st.in), is, net::upsample_taps(h, where.full_h, where.y0, st.level),
+                                  net::upsample_taps(w, where.full_w, where.x0, st.level), ptr(st.out),
+                                  std::size_t(os.c) * os.plane(), threads_);
+        copy_channels(ptr(st.in2), ss, ptr(st.out), os.c, is.c);
+        break;
+      }
+      case InferProgram::Op::Head: {
+        float* out = st.out == -1 ? df_norm : line_level;
+        conv1x1_forward(ptr(st.in), is, p(st.head->w1), p(st.head->b1), 1, out);
+        const std::size_t n = std::size_t(h) * std::size_t(w);
+        constexpr float kPi = std::numbers::pi_v<float>;
+        if (st.out == -1)
+          for (std::size_t i = 0; i < n; ++i) out[i] = std::max(out[i], 0.f);  // df_norm (facts 1.3)
+        else
+          for (std::size_t i = 0; i < n; ++i)
+            out[i] = kPi * (1.f / (1.f + std::exp(-out[i])));  // pi * sigmoid
+        break;
+      }
+    }
+    if (st.lap) {  // per-block wall time; pooling and upsampling count in the block reading them
+      const auto t1 = std::chrono::steady_clock::now();
+      timings_.push_back({st.lap, std::chrono::duration<double, std::milli>(t1 - t0).count()});
+      t0 = t1;
+    }
+  }
+  ws_.origin_x = ws_.origin_y = 0;
+}
+
+}  // namespace dlsd::cpu
