@@ -18,17 +18,25 @@ expect 2 "--draw $T/file/d" -- "$BIN" detect "$T/batch" -o "$T/o1" --draw "$T/fi
 mkdir -p "$T/ro"
 chmod 0555 "$T/ro"
 AS=()  # root ignores chmod: run this case as nobody when that is possible
+RO_BIN=$BIN RO_IMG=$IMG
 if touch "$T/ro/probe" 2>/dev/null; then
   rm -f "$T/ro/probe"
+  # Nobody may not reach the checkout (a clone inside a mode-700 folder): it runs copies of the
+  # binary, the bundled model (found at BIN/../models) and the image from the test's own folder.
+  mkdir -p "$T/nobody/bin" "$T/nobody/models"
+  cp "$BIN" "$T/nobody/bin/deeplsd"
+  cp "$SRC/models/deeplsd.dlsd" "$T/nobody/models/"
+  cp "$IMG" "$T/nobody/building.jpg"
+  RO_BIN=$T/nobody/bin/deeplsd RO_IMG=$T/nobody/building.jpg
   chmod 0755 "$T"
-  chmod -R a+rX "$T/batch"
-  if command -v setpriv >/dev/null && setpriv --reuid=65534 --regid=65534 --clear-groups "$BIN" --version >/dev/null 2>&1; then
+  chmod -R a+rX "$T/batch" "$T/nobody"
+  if command -v setpriv >/dev/null && setpriv --reuid=65534 --regid=65534 --clear-groups "$RO_BIN" --version >/dev/null 2>&1; then
     AS=(setpriv --reuid=65534 --regid=65534 --clear-groups)
   fi
 fi
 if [ ${#AS[@]} -gt 0 ] || ! touch "$T/ro/probe" 2>/dev/null; then
-  expect 2 "the output folder '$T/ro' is not writable: Permission denied" -- "${AS[@]}" "$BIN" detect "$T/batch" -o "$T/ro" "${FAST[@]}"
-  expect 2 "the output folder '$T/ro' is not writable: Permission denied" -- "${AS[@]}" "$BIN" detect "$IMG" -o "$T/ro/a.json" "${FAST[@]}"
+  expect 2 "the output folder '$T/ro' is not writable: Permission denied" -- "${AS[@]}" "$RO_BIN" detect "$T/batch" -o "$T/ro" "${FAST[@]}"
+  expect 2 "the output folder '$T/ro' is not writable: Permission denied" -- "${AS[@]}" "$RO_BIN" detect "$RO_IMG" -o "$T/ro/a.json" "${FAST[@]}"
 else
   rm -f "$T/ro/probe"
   echo "skip: chmod 0555 does not block writes here (root without setpriv); covered by the paths under a file"
