@@ -3,10 +3,13 @@ add_library(dlsd_core INTERFACE)
 target_include_directories(dlsd_core INTERFACE ${PROJECT_SOURCE_DIR}/include)
 target_compile_features(dlsd_core INTERFACE cxx_std_20)
 
-# dlsd_io: reading and writing images, PFM fields and segment files (OpenCV, JSON).
+# dlsd_io: reading and writing images, PFM fields and segment files (OpenCV, JSON; libjpeg to
+# tell a damaged JPEG, which OpenCV decodes without a word, from a whole one).
+find_package(JPEG REQUIRED)
 add_library(dlsd_io STATIC image_io.cpp pfm.cpp lines_io.cpp)
 target_include_directories(dlsd_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dlsd_io PUBLIC dlsd_core PRIVATE opencv_core opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json)
+target_link_libraries(dlsd_io PUBLIC dlsd_core PRIVATE opencv_core opencv_imgcodecs opencv_imgproc
+  nlohmann_json::nlohmann_json JPEG::JPEG)
 dlsd_enable_warnings(dlsd_io)
 
 # dlsd_fields: DF/AF helpers shared by detection and refinement (orientation by the image
