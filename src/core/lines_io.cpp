@@ -33,32 +33,32 @@ void check_finite(const std::string& path, const Segments& s) {
       bad(path, "line " + std::to_string(i) + " has a non-finite coordinate");
 }
 
-std::ofstream open_out(const std::string& path, std::ios::openmode mode = std::ios::out) {
+std::ofstream open_out(const std::string& path, std::ios::openmode mode) {
   std::ofstream f(path, mode);
   if (!f) fail(ErrorKind::Input, "cannot open '" + path + "' for writing");
-  f.precision(9);
   return f;
 }
 
-// ---- .npy (NumPy format 1.0, little-endian float32 '<f4', shape (N, 2, 2)) ----
-void write_npy(const std::string& path, const Segments& lines) {
-  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" +
-                       std::to_string(lines.size()) + ", 2, 2), }";
+// ---- .npy (NumPy format 1.0, little-endian float32 '<f4', shape (N, 5) or (N, 2, 2)) ----
+void write_npy(std::ostream& f, const LinesFile& lf, bool plain) {
+  const bool sc = !plain && !lf.scores.empty();
+  const Segments& lines = lf.lines;
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(lines.size()) +
+                       (sc ? ", 5), }" : ", 2, 2), }");
   // Magic (6) + version (2) + header length (2) + header, padded with spaces to 64 bytes + '\n'.
   const std::size_t total = 10 + header.size() + 1;
   header.append((64 - total % 64) % 64, ' ');
   header.push_back('\n');
-  auto f = open_out(path, std::ios::binary);
   f.write("\x93NUMPY\x01\x00", 8);
   const auto hlen = static_cast<uint16_t>(header.size());
   const char hl[2] = {char(hlen & 0xff), char(hlen >> 8)};
   f.write(hl, 2);
   f.write(header.data(), std::streamsize(header.size()));
-  for (const auto& s : lines) {
-    const float v[4] = {float(s.x1), float(s.y1), float(s.x2), float(s.y2)};
-    f.write(reinterpret_cast<const char*>(v), sizeof v);
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const auto& s = lines[i];
+    const float v[5] = {float(s.x1), float(s.y1), float(s.x2), float(s.y2), sc ? float(lf.scores[i]) : 0.f};
+    f.write(reinterpret_cast<const char*>(v), std::streamsize(sc ? 5 : 4) * std::streamsize(sizeof(float)));
   }
-  if (!f) fail(ErrorKind::Input, "write failed: '" + path + "'");
 }
 
 LinesFile read_npy(const std::string& path) {
@@ -84,7 +84,8 @@ LinesFile read_npy(const std::string& path) {
   const bool f4 = header.find("'<f4'") != std::string::npos;
   const bool f8 = header.find("'<f8'") != std::string::npos;
   if (!f4 && !f8) bad(path, "dtype must be little-endian float32 or float64");
-  if (header.find("'fortran_order': True") != std::string::npos) bad(path, "fortran_order arrays unsupported");
+  if (header.find("'fortran_order': True") != std::string::npos)
+    bad(path, "fortran_order arrays unsupported");
   const auto sp = header.find("'shape': (");
   if (sp == std::string::npos) bad(path, "no shape in header");
   std::vector<long long> shape;
@@ -97,22 +98,25 @@ LinesFile read_npy(const std::string& path) {
     ss >> c;
     if (c == ')') break;
   }
+  const bool with_score = shape.size() == 2 && shape[1] == 5;
   const bool ok = (shape.size() == 3 && shape[1] == 2 && shape[2] == 2) ||
-                  (shape.size() == 2 && shape[1] == 4);
-  if (!ok || shape[0] < 0) bad(path, "shape must be (N, 2, 2) or (N, 4)");
+                  (shape.size() == 2 && (shape[1] == 4 || shape[1] == 5));
+  if (!ok || shape[0] < 0) bad(path, "shape must be (N, 2, 2), (N, 4) or (N, 5)");
   LinesFile out;
   const std::size_t n = std::size_t(shape[0]);
+  const int cols = with_score ? 5 : 4;
   out.lines.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
-    double v[4];
+    double v[5] = {};
     if (f4) {
-      float t[4];
-      if (!f.read(reinterpret_cast<char*>(t), sizeof t)) bad(path, "truncated data");
-      for (int k = 0; k < 4; ++k) v[k] = t[k];
-    } else if (!f.read(reinterpret_cast<char*>(v), sizeof v)) {
+      float t[5];
+      if (!f.read(reinterpret_cast<char*>(t), std::streamsize(cols) * 4)) bad(path, "truncated data");
+      for (int k = 0; k < cols; ++k) v[k] = t[k];
+    } else if (!f.read(reinterpret_cast<char*>(v), std::streamsize(cols) * 8)) {
       bad(path, "truncated data");
     }
     out.lines[i] = {v[0], v[1], v[2], v[3]};
+    if (with_score) out.scores.push_back(v[4]);
   }
   return out;
 }
@@ -131,7 +135,7 @@ bool numeric_array(const nlohmann::json& j, std::vector<double>& v) {
   return true;
 }
 
-void write_json(const std::string& path, const LinesFile& lf) {
+void write_json(std::ostream& f, const LinesFile& lf) {
   nlohmann::ordered_json j;
   j["width"] = lf.width;
   j["height"] = lf.height;
@@ -140,9 +144,7 @@ void write_json(const std::string& path, const LinesFile& lf) {
   j["lines"] = std::move(arr);
   if (!lf.scores.empty()) j["scores"] = lf.scores;
   for (const auto& [k, v] : lf.extra) j[k] = v;
-  auto f = open_out(path);
   f << j.dump(1) << "\n";
-  if (!f) fail(ErrorKind::Input, "write failed: '" + path + "'");
 }
 
 LinesFile read_json(const std::string& path) {
@@ -170,8 +172,10 @@ LinesFile read_json(const std::string& path) {
       if (v.size() != out.lines.size())
         bad(path, "\"" + it.key() + "\" has " + std::to_string(v.size()) + " values for " +
                       std::to_string(out.lines.size()) + " lines");
-      if (it.key() == "scores") out.scores = std::move(v);
-      else out.extra[it.key()] = std::move(v);
+      if (it.key() == "scores")
+        out.scores = std::move(v);
+      else
+        out.extra[it.key()] = std::move(v);
     }
   } catch (const nlohmann::json::exception& e) {
     bad(path, std::string("unexpected JSON content: ") + e.what());
@@ -194,8 +198,7 @@ int parse_numbers(const std::string& line, double* v, int max) {
   return n;
 }
 
-void write_csv(const std::string& path, const LinesFile& lf) {
-  auto f = open_out(path);
+void write_csv(std::ostream& f, const LinesFile& lf) {
   const bool sc = !lf.scores.empty();
   f << (sc ? "x1,y1,x2,y2,score\n" : "x1,y1,x2,y2\n");
   for (std::size_t i = 0; i < lf.lines.size(); ++i) {
@@ -204,7 +207,6 @@ void write_csv(const std::string& path, const LinesFile& lf) {
     if (sc) f << ',' << lf.scores[i];
     f << '\n';
   }
-  if (!f) fail(ErrorKind::Input, "write failed: '" + path + "'");
 }
 
 LinesFile read_csv(const std::string& path) {
@@ -228,55 +230,105 @@ LinesFile read_csv(const std::string& path) {
   return out;
 }
 
-void write_txt(const std::string& path, const LinesFile& lf) {
-  auto f = open_out(path);
+void write_txt(std::ostream& f, const LinesFile& lf) {
+  const bool sc = !lf.scores.empty();
   f << lf.lines.size() << '\n';
-  for (const auto& s : lf.lines) f << s.x1 << ' ' << s.y1 << ' ' << s.x2 << ' ' << s.y2 << '\n';
-  if (!f) fail(ErrorKind::Input, "write failed: '" + path + "'");
+  for (std::size_t i = 0; i < lf.lines.size(); ++i) {
+    const auto& s = lf.lines[i];
+    f << s.x1 << ' ' << s.y1 << ' ' << s.x2 << ' ' << s.y2;
+    if (sc) f << ' ' << lf.scores[i];
+    f << '\n';
+  }
 }
 
 LinesFile read_txt(const std::string& path) {
   std::ifstream f(path);
   if (!f) bad(path, "no such file or not readable");
   long long n = -1;
-  if (!(f >> n) || n < 0) bad(path, "first value must be the line count");
-  LinesFile out;
-  for (long long i = 0; i < n; ++i) {
-    Segment s;
-    if (!(f >> s.x1 >> s.y1 >> s.x2 >> s.y2))
-      bad(path, "expected " + std::to_string(n) + " lines, found " + std::to_string(i));
-    out.lines.push_back(s);
+  std::string line;
+  while (n < 0 && std::getline(f, line)) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    char* end = nullptr;
+    n = std::strtoll(line.c_str(), &end, 10);
+    if (end == line.c_str() || n < 0 ||
+        line.find_first_not_of(" \t\r", std::size_t(end - line.c_str())) != std::string::npos)
+      bad(path, "first value must be the line count");
   }
+  if (n < 0) bad(path, "first value must be the line count");
+  LinesFile out;
+  // Rows "x1 y1 x2 y2" or, with a score column, "x1 y1 x2 y2 score" (all rows alike).
+  while (std::int64_t(out.lines.size()) < n && std::getline(f, line)) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    double v[6];
+    const int k = parse_numbers(line, v, 6);
+    if (k != 4 && k != 5) bad(path, "row " + std::to_string(out.lines.size() + 1) + " needs 4 or 5 numbers");
+    if ((k == 5) != (out.lines.empty() ? k == 5 : !out.scores.empty())) bad(path, "score column incomplete");
+    out.lines.push_back({v[0], v[1], v[2], v[3]});
+    if (k == 5) out.scores.push_back(v[4]);
+  }
+  if (std::int64_t(out.lines.size()) != n)
+    bad(path, "expected " + std::to_string(n) + " lines, found " + std::to_string(out.lines.size()));
   return out;
 }
 
 }  // namespace
 
 bool is_lines_extension(const std::string& path) {
-  const auto e = lower_ext(path);
-  return e == ".json" || e == ".csv" || e == ".txt" || e == ".npy";
+  return !lines_format(path).empty();
 }
 
-void write_lines(const std::string& path, const LinesFile& f) {
+std::string lines_format(const std::string& path) {
+  const auto e = lower_ext(path);
+  if (e == ".json" || e == ".csv" || e == ".txt" || e == ".npy") return e.substr(1);
+  return "";
+}
+
+void write_lines(std::ostream& os, const LinesFile& f, const std::string& format, const WriteOptions& opt) {
   if (!f.scores.empty() && f.scores.size() != f.lines.size())
     fail(ErrorKind::Internal, "write_lines: scores.size() != lines.size()");
-  const auto e = lower_ext(path);
-  if (e == ".json") return write_json(path, f);
-  if (e == ".csv") return write_csv(path, f);
-  if (e == ".txt") return write_txt(path, f);
-  if (e == ".npy") return write_npy(path, f.lines);
-  fail(ErrorKind::Usage, "unknown lines format '" + e + "' for '" + path + "' (use .json, .csv, .txt or .npy)");
+  os.precision(9);
+  if (format == "json") return write_json(os, f);
+  if (format == "csv") return write_csv(os, f);
+  if (format == "txt") return write_txt(os, f);
+  if (format == "npy") return write_npy(os, f, opt.plain_npy);
+  fail(ErrorKind::Usage, "unknown lines format '" + format + "' (use json, csv, txt or npy)");
+}
+
+void write_lines(const std::string& path, const LinesFile& f, const WriteOptions& opt) {
+  const std::string format = lines_format(path);
+  if (format.empty())
+    fail(ErrorKind::Usage,
+         "unknown lines format '" + lower_ext(path) + "' for '" + path + "' (use .json, .csv, .txt or .npy)");
+  auto os = open_out(path, format == "npy" ? std::ios::out | std::ios::binary : std::ios::out);
+  write_lines(os, f, format, opt);
+  os.flush();
+  if (!os) fail(ErrorKind::Input, "write failed: '" + path + "'");
+}
+
+void check_image_size(const LinesFile& f, const std::string& path, int width, int height,
+                      const std::string& what) {
+  if (f.width <= 0 && f.height <= 0) return;
+  if (f.width != width || f.height != height)
+    fail(ErrorKind::Input, "segments in '" + path + "' are of a " + std::to_string(f.width) + "x" +
+                               std::to_string(f.height) + " image, but " + what + " is " +
+                               std::to_string(width) + "x" + std::to_string(height));
 }
 
 LinesFile read_lines(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) bad(path, "no such file");
   const auto e = lower_ext(path);
   LinesFile out;
-  if (e == ".json") out = read_json(path);
-  else if (e == ".csv") out = read_csv(path);
-  else if (e == ".txt") out = read_txt(path);
-  else if (e == ".npy") out = read_npy(path);
-  else fail(ErrorKind::Usage, "unknown lines format '" + e + "' for '" + path + "' (use .json, .csv, .txt or .npy)");
+  if (e == ".json")
+    out = read_json(path);
+  else if (e == ".csv")
+    out = read_csv(path);
+  else if (e == ".txt")
+    out = read_txt(path);
+  else if (e == ".npy")
+    out = read_npy(path);
+  else
+    fail(ErrorKind::Usage,
+         "unknown lines format '" + e + "' for '" + path + "' (use .json, .csv, .txt or .npy)");
   check_finite(path, out.lines);
   return out;
 }

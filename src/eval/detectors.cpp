@@ -26,11 +26,13 @@ NamedDetector opencv_lsd() {
 
 NamedDetector lines_from_files(const std::string& name, const std::string& dir, double pixel_offset) {
   if (!std::filesystem::is_directory(dir)) fail(ErrorKind::Input, "lines from files: no folder " + dir);
-  return {name, [dir, pixel_offset](ImageView<const std::uint8_t>, const std::string& key) {
+  return {name, [dir, pixel_offset](ImageView<const std::uint8_t> gray, const std::string& key) {
             for (const char* ext : {".json", ".csv", ".txt", ".npy"}) {
               const std::string p = dir + "/" + key + ext;
               if (!std::filesystem::exists(p)) continue;
-              Segments s = io::read_lines(p).lines;
+              const io::LinesFile f = io::read_lines(p);
+              io::check_image_size(f, p, gray.width, gray.height, "the image");
+              Segments s = f.lines;
               for (Segment& l : s)
                 l.x1 += pixel_offset, l.y1 += pixel_offset, l.x2 += pixel_offset, l.y2 += pixel_offset;
               return s;

@@ -28,7 +28,9 @@ LinesFile sample() {
   return f;
 }
 
-void write_text(const fs::path& p, const std::string& s) { std::ofstream(p) << s; }
+void write_text(const fs::path& p, const std::string& s) {
+  std::ofstream(p) << s;
+}
 
 }  // namespace
 
@@ -47,8 +49,8 @@ TEST_P(LinesRoundTrip, PreservesCoordinates) {
     EXPECT_DOUBLE_EQ(out.lines[i].x2, in.lines[i].x2);
     EXPECT_DOUBLE_EQ(out.lines[i].y2, in.lines[i].y2);
   }
-  if (GetParam() == ".json" || GetParam() == ".csv") {
-    ASSERT_EQ(out.scores.size(), in.scores.size());
+  {  // every format carries the scores (exact in float32 for these values)
+    ASSERT_EQ(out.scores.size(), in.scores.size()) << GetParam();
     for (std::size_t i = 0; i < in.scores.size(); ++i) EXPECT_DOUBLE_EQ(out.scores[i], in.scores[i]);
   }
   if (GetParam() == ".json") {
@@ -61,14 +63,18 @@ INSTANTIATE_TEST_SUITE_P(Formats, LinesRoundTrip, ::testing::Values(".json", ".c
 
 TEST(LinesIo, NpyMatchesNumpyLayout) {
   // Header layout per the NumPy format spec: 10-byte preamble + header padded to 64 bytes.
-  const auto path = (tmpdir() / "layout.npy").string();
-  dlsd::io::write_lines(path, sample());
-  EXPECT_EQ(fs::file_size(path), 128u + 3 * 16);
-  std::ifstream f(path, std::ios::binary);
-  std::string head(128, '\0');
-  f.read(head.data(), 128);
-  EXPECT_NE(head.find("'shape': (3, 2, 2)"), std::string::npos);
-  EXPECT_EQ(head[127], '\n');
+  // With scores N x 5 (x1, y1, x2, y2, score: LIMAP's detectors), plain N x 2 x 2.
+  for (const bool plain : {false, true}) {
+    const auto path = (tmpdir() / "layout.npy").string();
+    dlsd::io::write_lines(path, sample(), dlsd::io::WriteOptions{plain});
+    EXPECT_EQ(fs::file_size(path), 128u + 3 * (plain ? 16 : 20));
+    std::ifstream f(path, std::ios::binary);
+    std::string head(128, '\0');
+    f.read(head.data(), 128);
+    EXPECT_NE(head.find(plain ? "'shape': (3, 2, 2)" : "'shape': (3, 5)"), std::string::npos) << head;
+    EXPECT_EQ(head[127], '\n');
+    EXPECT_EQ(dlsd::io::read_lines(path).scores.size(), plain ? 0u : 3u);
+  }
 }
 
 TEST(LinesIo, JsonExtraArraysSurvive) {
