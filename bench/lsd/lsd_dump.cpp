@@ -60,7 +60,10 @@ int main(int argc, char** argv) {
     const dlsd::Image<float> f = gray(m);
     const std::string name = fs::path(p).stem().string();
     dump(out, name + " ipol", dlsd::lsd::detect(f.view()));
-    dump(out, name + " pytlsd", dlsd::lsd::detect(f.view(), dlsd::lsd::pytlsd_options()));
+    dlsd::lsd::Options py = dlsd::lsd::pytlsd_options();
+    py.coords = dlsd::lsd::Coords::Pytlsd;  // pytlsd's own numbers, as dumps made before the default became
+                                            // PixelCenter
+    dump(out, name + " pytlsd", dlsd::lsd::detect(f.view(), py));
     const std::string g = data + "/lsd-reference/pytlsd-gradient/" + name;
     if (fs::exists(g + ".gradnorm.pfm.gz")) {
       const dlsd::Image<float> mag = dlsd::io::read_pfm(g + ".gradnorm.pfm.gz");

@@ -11,15 +11,21 @@
 namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {
 
-// Endpoints and width in the requested convention (docs/lsd.md "Pixel conventions").
+// Endpoints and width in the requested frame (docs/lsd.md "Pixel conventions").
 // `external`: the field is given per pixel, so raw coordinates are the field's own pixel-centre
 // coordinates; otherwise raw x is the position of a 2x2 window, whose centre sits at x + 0.5
-// (forward window, LSD 1.6) or x - 0.5 (backward window, pytlsd) in pixel-centre coordinates.
+// (forward window, LSD 1.6) or x - 0.5 (backward window, pytlsd) in pixel-centre coordinates
+// of the sub-sampled image, whose sample x lies at x / scale in the input (the Gaussian
+// sampler, IPOL 2012 section 3.1): so (raw + to_center) / scale is exact at every scale.
 Detection make_detection(const Rect& r, double log_nfa, const Options& opt, double scale, bool external) {
   const double to_center = external ? 0.0 : opt.variant == Variant::Ipol16 ? 0.5 : -0.5;
+  Coords c = opt.coords;
+  if (c == Coords::Native) c = opt.variant == Variant::Ipol16 ? Coords::Lsd16 : Coords::Pytlsd;
   double pre = to_center, post = 0.0;
-  if (opt.coords == Coords::PixelCorner) post = 0.5;
-  if (opt.coords == Coords::Native && opt.variant == Variant::Pytlsd) pre = 0.0;
+  if (c == Coords::PixelCorner) post = 0.5;
+  // pytlsd prints raw / scale (no window offset): PixelCenter + 0.5 / scale on an image, the
+  // field's own coordinates (PixelCenter) on an external field.
+  if (c == Coords::Pytlsd && !external) pre = to_center + 0.5;
   Detection d;
   d.seg = {(r.x1 + pre) / scale + post, (r.y1 + pre) / scale + post, (r.x2 + pre) / scale + post,
            (r.y2 + pre) / scale + post};
@@ -60,11 +66,24 @@ void prefetch_seed(const Field& f, const std::uint16_t* used, std::uint32_t idx)
 // its pixels used; (2) rectangle improvement and NFA of every candidate, which reads only the
 // fields (no `used`), so the candidates are independent and run on `threads` threads. The
 // result is the sequential program's, in its order.
+// log10 of the number of tests, (W H)^(5/2) * 11 (IPOL 2012 section 2.6).
+double log_tests(int w, int h) {
+  return 5.0 * (std::log10(double(w)) + std::log10(double(h))) / 2.0 + std::log10(11.0);
+}
+
+// The table of log Gamma(i + 1), made once per workspace (this build's arithmetic: a process
+// runs one build, lsd.cpp).
+LogFactorials log_factorials(Workspace& ws) {
+  std::vector<double>& lf_table = ws.log_fact[kArchIndex];
+  if (lf_table.empty()) fill_log_factorials(lf_table, kLogFactorials);
+  return {lf_table.data(), int(lf_table.size())};
+}
+
 Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, double scale, bool external,
            int threads, double max_grad, bool have_codes) {
   const double prec = kPi * opt.ang_th / 180.0;
   const double p = opt.ang_th / 180.0;
-  const double logNT = 5.0 * (std::log10(double(f.w)) + std::log10(double(f.h))) / 2.0 + std::log10(11.0);
+  const double logNT = log_tests(f.w, f.h);
   const int min_reg_size = int(-logNT / std::log10(p));
   const bool do_refine = opt.variant == Variant::Ipol16 && opt.density_th > 0;
   const std::size_t n = std::size_t(f.w) * f.h;
@@ -95,11 +114,7 @@ Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, d
   if (&nf == &f && f.u) nfc.code = ws.used.data();
   std::vector<Rect>& cands = ws.cands;
   ws.cand_nfa.resize(cands.size());
-  // log-factorials for the NFA, once per workspace (this build's arithmetic: a process runs one
-  // build, lsd.cpp).
-  std::vector<double>& lf_table = ws.log_fact[kArchIndex];
-  if (lf_table.empty()) fill_log_factorials(lf_table, kLogFactorials);
-  const LogFactorials lf{lf_table.data(), int(lf_table.size())};
+  const LogFactorials lf = log_factorials(ws);
   parallel_dynamic(int(cands.size()), threads, 16, [&](int i) {
     ws.cand_nfa[std::size_t(i)] = rect_improve(cands[std::size_t(i)], nfc, logNT, opt.log_eps, lf);
   });
@@ -141,16 +156,50 @@ Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const flo
   return run(ws, f, f, opt, opt.scale, false, thr, max_grad, true);
 }
 
+namespace {
+// The field the NFA of detect_field counts alignment in: the external field, or with grad_nfa
+// the real image's gradient at scale 1 (facts 4.3), computed into ws.nang / ws.nmag.
+Field nfa_field(Workspace& ws, int w, int h, const Options& opt) {
+  if (!opt.grad_nfa) return Field{w, h, ws.ang.data(), ws.mag.data()};
+  gradient(ws.img.data(), w, h, opt.variant, grad_threshold(opt), &ws.nang, ws.nmag, nullptr, nullptr,
+           thread_count(opt));
+  return Field{w, h, ws.nang.data(), ws.nmag.data()};
+}
+}  // namespace
+
 Result detect_field(Workspace& ws, int w, int h, const Options& opt) {
   if (w < 2 || h < 2) return {};
   const Field f{w, h, ws.ang.data(), ws.mag.data(), ws.unit.empty() ? nullptr : ws.unit.data()};
   const double max_grad = max_magnitude(ws.mag.data(), std::size_t(w) * h);
   if (!opt.grad_nfa) return run(ws, f, f, opt, 1.0, true, thread_count(opt), max_grad, false);
-  // grad_nfa: the NFA counts alignment in the real image's gradient at scale 1 (facts 4.3).
-  gradient(ws.img.data(), w, h, opt.variant, grad_threshold(opt), &ws.nang, ws.nmag, nullptr, nullptr,
-           thread_count(opt));
-  const Field nf{w, h, ws.nang.data(), ws.nmag.data()};
+  const Field nf = nfa_field(ws, w, h, opt);
   return run(ws, f, nf, opt, 1.0, true, thread_count(opt), max_grad, false);
+}
+
+std::vector<double> rescore_field(Workspace& ws, int w, int h, const Options& opt,
+                                  const std::vector<Detection>& dets) {
+  std::vector<double> out(dets.size(), 0.0);
+  if (w < 2 || h < 2) return out;
+  const Field nf = nfa_field(ws, w, h, opt);
+  const double logNT = log_tests(w, h);
+  const LogFactorials lf = log_factorials(ws);
+  for (std::size_t i = 0; i < dets.size(); ++i) {
+    const Segment& s = dets[i].seg;
+    const double len = std::hypot(s.x2 - s.x1, s.y2 - s.y1);
+    if (!(len > 0) || !(dets[i].width > 0) || !(dets[i].p > 0)) continue;
+    // region2rect's rectangle: endpoints along theta, the region's level-line direction, so
+    // theta is the direction from (x1, y1) to (x2, y2).
+    Rect r{};
+    r.x1 = s.x1, r.y1 = s.y1, r.x2 = s.x2, r.y2 = s.y2;
+    r.width = dets[i].width;
+    r.x = (s.x1 + s.x2) / 2, r.y = (s.y1 + s.y2) / 2;
+    r.theta = std::atan2(s.y2 - s.y1, s.x2 - s.x1);
+    r.dx = std::cos(r.theta), r.dy = std::sin(r.theta);  // as region2rect makes them
+    r.p = dets[i].p;
+    r.prec = r.p * kPi;
+    out[i] = rect_nfa(r, nf, logNT, lf);
+  }
+  return out;
 }
 
 }  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

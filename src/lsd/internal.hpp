@@ -189,5 +189,9 @@ Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const flo
 // External field in ws.mag / ws.ang (w x h); with opt.grad_nfa the NFA uses the gradient of
 // ws.img (same size).
 Result detect_field(Workspace& ws, int w, int h, const Options& opt);
+// -log10(NFA) of each detection's rectangle, counted as detect_field validates (Field ws.ang /
+// ws.mag, or with opt.grad_nfa the gradient of ws.img); seg in the field's coordinates.
+std::vector<double> rescore_field(Workspace& ws, int w, int h, const Options& opt,
+                                  const std::vector<Detection>& dets);
 
 }  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

@@ -18,12 +18,16 @@ namespace generic {
 Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const float* fin,
                       std::ptrdiff_t fstride);
 Result detect_field(Workspace& ws, int w, int h, const Options& opt);
+std::vector<double> rescore_field(Workspace& ws, int w, int h, const Options& opt,
+                                  const std::vector<Detection>& d);
 }  // namespace generic
 #if DLSD_LSD_HAVE_FMA
 namespace fma {
 Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const float* fin,
                       std::ptrdiff_t fstride);
 Result detect_field(Workspace& ws, int w, int h, const Options& opt);
+std::vector<double> rescore_field(Workspace& ws, int w, int h, const Options& opt,
+                                  const std::vector<Detection>& d);
 }  // namespace fma
 #endif
 }  // namespace detail
@@ -124,8 +128,8 @@ std::string size_str(int w, int h) {
   return std::to_string(w) + "x" + std::to_string(h);
 }
 
-Result detect_on_field(Workspace& ws, ImageView<const float> image, const GradientField& gf,
-                       const Options& opt) {
+// Checks the field (and the image with grad_nfa) and copies them into the workspace.
+void load_field(Workspace& ws, ImageView<const float> image, const GradientField& gf, const Options& opt) {
   const int w = gf.magnitude.width, h = gf.magnitude.height;
   if (gf.magnitude.empty() || gf.angle.empty())
     fail(ErrorKind::Input, "lsd: detect(image, field): empty gradient field");
@@ -139,9 +143,14 @@ Result detect_on_field(Workspace& ws, ImageView<const float> image, const Gradie
   to_double(gf.angle, ws.ang, "gradient angle");
   for (const double m : ws.mag)
     if (m < 0) fail(ErrorKind::Input, "lsd: gradient magnitude has a negative value");
-  unit_vectors(ws);
   if (opt.grad_nfa) to_double(image, ws.img, "image");
-  return field(ws, w, h, opt);
+}
+
+Result detect_on_field(Workspace& ws, ImageView<const float> image, const GradientField& gf,
+                       const Options& opt) {
+  load_field(ws, image, gf, opt);
+  unit_vectors(ws);
+  return field(ws, gf.magnitude.width, gf.magnitude.height, opt);
 }
 
 Workspace& local_workspace() {
@@ -208,6 +217,18 @@ Result detect(ImageView<const std::uint8_t> image, const Options& opt) {
 Result detect(ImageView<const float> image, const GradientField& gf, const Options& opt) {
   validate(opt);
   return detect_on_field(local_workspace(), image, gf, opt);
+}
+
+std::vector<double> rescore(ImageView<const float> image, const GradientField& gf,
+                            const std::vector<Detection>& segments, const Options& opt) {
+  validate(opt);
+  Workspace& ws = local_workspace();
+  load_field(ws, image, gf, opt);
+  const int w = gf.magnitude.width, h = gf.magnitude.height;
+#if DLSD_LSD_HAVE_FMA
+  if (use_fma()) return detail::fma::rescore_field(ws, w, h, opt, segments);
+#endif
+  return detail::generic::rescore_field(ws, w, h, opt, segments);
 }
 
 }  // namespace dlsd::lsd

@@ -134,7 +134,9 @@ TEST(LsdOracle, Ipol16) {
 
 TEST(LsdOracle, PytlsdClassic) {
   DLSD_REQUIRE_SHARED_DATA();
-  run_classic("pytlsd-classic", pytlsd_options());
+  Options o = pytlsd_options();
+  o.coords = Coords::Pytlsd;  // pytlsd's own numbers (the default frame is PixelCenter)
+  run_classic("pytlsd-classic", o);
 }
 
 TEST(LsdOracle, PytlsdGradient) {

@@ -231,6 +231,19 @@ TEST(LsdSynthetic, DeepLsdModeRecoversFieldSegments) {
     if (!with_image) {
       EXPECT_EQ(r.lines.size(), segs.size());
     }
+    // rescore measures a detection as detect did (oracle: its own log_nfa) and a moved one
+    // where it lies now: 8 px off its line, on no aligned gradient, it is no longer significant.
+    const std::vector<double> again = rescore(img.view(), GradientField{mag.view(), ang.view()}, r.lines, o);
+    ASSERT_EQ(again.size(), r.lines.size());
+    std::vector<Detection> off = r.lines;
+    for (std::size_t i = 0; i < r.lines.size(); ++i) {
+      EXPECT_NEAR(again[i], r.lines[i].log_nfa, 1e-9 * std::max(1.0, r.lines[i].log_nfa)) << i;
+      const Segment& q = r.lines[i].seg;
+      const double nx = -(q.y2 - q.y1) / q.length(), ny = (q.x2 - q.x1) / q.length();
+      off[i].seg = {q.x1 + 8 * nx, q.y1 + 8 * ny, q.x2 + 8 * nx, q.y2 + 8 * ny};
+    }
+    const std::vector<double> moved = rescore(img.view(), GradientField{mag.view(), ang.view()}, off, o);
+    for (std::size_t i = 0; i < moved.size(); ++i) EXPECT_LT(moved[i], 0.0) << i;
   }
 }
 

@@ -26,12 +26,15 @@ enum class Variant {
   Pytlsd,  // pytlsd's variant used by DeepLSD: backward gradient, no refine, no +0.5 (facts 4.4)
 };
 
-// Pixel convention of the returned endpoints (docs/lsd.md).
+// Frame of the returned endpoints (docs/lsd.md "Pixel conventions"). PixelCenter, the default
+// of every variant, is exact at every scale: a step between columns 99 and 100 lies at 99.5.
 enum class Coords {
-  Native,       // exactly what the reference program of the variant prints:
-                //   Ipol16 -> PixelCenter; Pytlsd -> raw / scale (= PixelCorner at scale 1)
-  PixelCenter,  // integer coordinates are pixel centres (LSD 1.6 and OpenCV's LSD print this)
+  PixelCenter,  // integer coordinates are pixel centres; the top-left pixel's centre is (0, 0)
   PixelCorner,  // integer coordinates are pixel top-left corners (PixelCenter + 0.5)
+  Pytlsd,       // what pytlsd prints: raw / scale, i.e. PixelCenter + 0.5 / scale on an image
+                //   (+0.625 px at scale 0.8); on an external field the field's own coordinates
+  Lsd16,        // what LSD 1.6 prints: its origin is the centre of pixel (0, 0), so PixelCenter
+  Native,       // the variant's reference program: Ipol16 -> Lsd16, Pytlsd -> Pytlsd
 };
 
 struct Options {
@@ -44,12 +47,13 @@ struct Options {
   double density_th = 0.7;   // minimal density of aligned points in the rectangle (Ipol16 only)
   int n_bins = 1024;         // bins of the gradient pseudo-ordering
   bool grad_nfa = false;     // external-gradient mode: validate NFA with the real image gradient
-  Coords coords = Coords::Native;
+  Coords coords = Coords::PixelCenter;
   int threads = 1;  // >1: the per-pixel stages (sub-sampling, gradient) run in bands
 };
 
 // pytlsd's settings as DeepLSD uses them (facts 3.2 step 4, 4.1): Variant::Pytlsd, density 0.
-// For detect(image, field, opt) the scale is irrelevant (fields are used at scale 1).
+// For detect(image, field, opt) the scale is irrelevant (fields are used at scale 1). The frame
+// stays PixelCenter: set coords = Coords::Pytlsd for pytlsd's own numbers.
 Options pytlsd_options(bool grad_nfa = false);
 
 struct Detection {
@@ -108,6 +112,14 @@ class Detector {
   Options opt_;
   std::unique_ptr<Workspace> ws_;
 };
+
+// The score of given segments as detect(image, field, opt) scores its detections: -log10(NFA) of
+// the rectangle (seg, width, precision p of each Detection; seg in the field's pixel
+// coordinates, i.e. PixelCenter), alignment counted in the field, or with opt.grad_nfa in the
+// image's gradient. On detect's own output it returns each log_nfa; on segments moved after
+// detection (sub-pixel fits, refinement) it says how well the gradient supports them there.
+std::vector<double> rescore(ImageView<const float> image, const GradientField& field,
+                            const std::vector<Detection>& segments, const Options& opt);
 
 // Throws dlsd::Error(Usage) naming the bad parameter (NaN, out of range).
 void validate(const Options& opt);
