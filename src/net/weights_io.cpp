@@ -125,8 +125,9 @@ std::vector<uint8_t> serialize_weights(const Weights& w, WeightDtype dtype) {
   for (int s : w.config.widths) wr.put<int32_t>(s);
   wr.put<float>(w.config.r);
   wr.put<uint32_t>(uint32_t(w.tensors.size()));
-  wr.put<uint64_t>(0);  // file size, patched below
-  wr.put<uint64_t>(0);  // data offset, patched below
+  wr.put<uint64_t>(0);                  // file size, patched below
+  wr.put<uint64_t>(0);                  // data offset, patched below
+  wr.put<uint32_t>(uint32_t(w.frame));  // offset 56: the training frame (0 in files made before it)
   wr.pad_to(kHeaderSize);
   const size_t esize = dtype == WeightDtype::F32 ? 4 : 2;
   uint64_t off = 0;
@@ -200,6 +201,11 @@ Weights parse_weights(std::span<const uint8_t> bytes, const std::string& src, We
   } catch (const Error& e) {
     fail(ErrorKind::Input, src + ": " + e.what());
   }
+  const uint32_t frame = rd(56, uint32_t{});
+  if (frame > uint32_t(LineFrame::Pytlsd))
+    fail(ErrorKind::Input,
+         src + ": unknown training frame code " + std::to_string(frame) + " (0 = pixel centre, 1 = pytlsd)");
+  w.frame = LineFrame(frame);
   const uint32_t count = rd(36, uint32_t{});
   const uint64_t data_offset = rd(48, uint64_t{});
   if (data_offset < kHeaderSize || data_offset > file_size - 4)
@@ -272,8 +278,7 @@ Weights load_weights(const std::string& path, WeightDtype* dtype_out) {
 
 void save_weights(const std::string& path, const Weights& w, WeightDtype dtype, bool overwrite) {
   namespace fs = std::filesystem;
-  if (!overwrite && fs::exists(path))
-    fail(ErrorKind::Usage, path + ": exists (pass --overwrite to replace it)");
+  if (!overwrite && fs::exists(path)) fail(ErrorKind::Usage, path + ": exists and overwrite is off");
   const auto bytes = serialize_weights(w, dtype);
   const std::string tmp = path + ".tmp";
   {

@@ -214,7 +214,24 @@ TEST(NetWeightsIo, RejectsBadFiles) {
     std::memcpy(b.data() + b.size() - 4, &crc, 4);
     EXPECT_TRUE(contains(error_of([&] { parse_weights(b, "f.dlsd"); }), "expected [8,1,3,3]"));
   }
+  {  // an unknown training frame code (re-checksummed)
+    auto b = good;
+    const uint32_t frame = 7;
+    std::memcpy(b.data() + 56, &frame, 4);
+    const uint32_t crc = crc32({b.data(), b.size() - 4});
+    std::memcpy(b.data() + b.size() - 4, &crc, 4);
+    EXPECT_TRUE(contains(error_of([&] { parse_weights(b, "f.dlsd"); }), "training frame"));
+  }
   EXPECT_TRUE(contains(error_of([&] { load_weights("/nonexistent/x.dlsd"); }), "/nonexistent/x.dlsd"));
+}
+
+TEST(NetWeightsIo, TrainingFrameRoundTrips) {
+  auto w = random_weights(kMicro, 5);
+  EXPECT_EQ(parse_weights(serialize_weights(w), "a").frame, LineFrame::PixelCenter);
+  w.frame = LineFrame::Pytlsd;
+  const auto b = serialize_weights(w);
+  EXPECT_EQ(b[56], 1) << "offset 56 of the header (docs/net.md)";
+  EXPECT_EQ(parse_weights(b, "b").frame, LineFrame::Pytlsd);
 }
 
 TEST(NetWeightsIo, MakeWeightsReorders) {

@@ -43,9 +43,16 @@ struct Tensor {
 
 // All parameters and BatchNorm running statistics of one network, in state_dict order:
 // every state_dict entry except the 20 num_batches_tracked scalars (124 tensors).
+// The frame of the lines a network was trained on, i.e. where its DF puts a line: PixelCenter
+// (this project's pseudo ground truth, `deeplsd gt`) or Pytlsd (DeepLSD's official checkpoints,
+// trained on pytlsd's lines: +0.5 px, the top-left pixel corner at (0, 0); facts 3.3). Stored in
+// the .dlsd header; the detector corrects for it so that its output is in pixel centres.
+enum class LineFrame : uint32_t { PixelCenter = 0, Pytlsd = 1 };
+
 struct Weights {
   NetConfig config;
   std::vector<Tensor> tensors;
+  LineFrame frame = LineFrame::PixelCenter;
 
   const Tensor* find(const std::string& name) const {
     for (const auto& t : tensors)
