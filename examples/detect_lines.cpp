@@ -12,12 +12,14 @@ int main(int argc, char** argv) {
     return 1;
   }
   try {
-    dlsd::DetectorOptions opt;            // reference defaults: grad_nfa on, normal filtering
+    dlsd::DetectorOptions opt;            // the project's defaults (docs/detect.md), not the reference's
     if (argc > 2) opt.weights = argv[2];  // empty = the bundled model
     dlsd::Detector detector(opt);         // one per thread
     const auto gray = dlsd::io::load_gray(argv[1]);
     const dlsd::DetectResult r = detector.detect(gray.view());
-    std::printf("%zu segments (%s); x1 y1 x2 y2 score, pixel-corner origin\n", r.lines.size(),
+    // Pixel-centre frame: the centre of the top-left pixel is (0, 0), whatever frame the model
+    // was trained in; score = -log10(NFA) of the final segment.
+    std::printf("%zu segments (%s); x1 y1 x2 y2 score, pixel-centre origin\n", r.lines.size(),
                 detector.backend_name().c_str());
     for (std::size_t i = 0; i < r.lines.size(); ++i) {
       const auto& s = r.lines[i];

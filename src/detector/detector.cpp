@@ -86,6 +86,9 @@ struct Detector::Impl {
   std::optional<net::Weights> fallback_weights;
   std::unique_ptr<net::Backend> cpu_fallback;
   net::Backend* last = nullptr;  // the backend of the latest forward (for its stage times)
+  // Where the model puts a line minus where it is, in pixels of the fields: 0.5 for weights
+  // trained on pytlsd's lines (the official checkpoints, net::LineFrame), else 0.
+  double frame_offset = 0;
 
   net::Fields run(ImageView<const float> x) {
     last = backend.get();
@@ -144,6 +147,7 @@ Detector::Detector(const DetectorOptions& options) : impl_(std::make_unique<Impl
   const std::string path = options.weights.empty() ? default_model_path() : options.weights;
   const net::Weights w = net::load_weights(path);
   impl_->opt.lines.r = w.config.r;
+  impl_->frame_offset = w.frame == net::LineFrame::Pytlsd ? 0.5 : 0.0;
   impl_->backend = make_backend(w, options.device, options.threads, options.verbose);
   impl_->name = impl_->backend->name();
   if (options.device == "auto" && impl_->name.rfind("vulkan", 0) == 0) impl_->fallback_weights = w;
@@ -193,10 +197,25 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   r.timings.push_back({"lsd", fl.ms_lsd});
   r.timings.push_back({"filter", fl.ms_filter});
   r.timings.push_back({"lines", ms_since(t0)});  // the whole CPU stage
-  Segments segs = fl.lines;
+  Segments segs = fl.lines;                      // in the fields' frame until the shift below
   if (opt.refine) refine_lines(fl.oriented, r, segs);
   if (opt.df_fit) fit_lines(r, segs);
+  // A model trained in pytlsd's frame puts lines 0.5 px right of and below where they are: into
+  // pixel centres before the fit to the image's own gradient, which lives there.
+  const double off = impl_->frame_offset;
+  auto shift = [](Segments& v, double d) {
+    for (Segment& s : v) s = {s.x1 + d, s.y1 + d, s.x2 + d, s.y2 + d};
+  };
+  shift(segs, -off);
+  for (auto& v : r.vps) v = {v[0] - off * v[2], v[1] - off * v[2], v[2]};
   if (opt.grad_fit) grad_fit_lines(img, r, segs);
+  // The score of the final segment on the gradient that validated LSD's (docs/detect.md "Scores").
+  std::vector<double> score = fl.nfa;
+  if (opt.refine || opt.df_fit || opt.grad_fit) {
+    Segments in_fields = segs;
+    shift(in_fields, off);
+    score = detector::rescore(fl, in_fields, opt.lines);
+  }
   // Pixel-centre coordinates: x_in + 0.5 = (x + 0.5) * (W_in / W_processed).
   const double sx = double(gray.width) / img.width(), sy = double(gray.height) / img.height();
   auto to_input = [&](const Segment& s) {
@@ -207,7 +226,10 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   for (std::size_t i = 0; i < segs.size(); ++i)
     if (to_input(segs[i]).length() >= opt.min_length) keep.push_back(i);
   if (opt.max_lines > 0 && int(keep.size()) > opt.max_lines) {
-    std::stable_sort(keep.begin(), keep.end(), [&](auto a, auto b) { return fl.nfa[a] > fl.nfa[b]; });
+    const bool by_length = opt.rank == detector::Rank::Length;
+    std::stable_sort(keep.begin(), keep.end(), [&](auto a, auto b) {
+      return by_length ? segs[a].length() > segs[b].length() : score[a] > score[b];
+    });
     keep.resize(std::size_t(opt.max_lines));
     std::sort(keep.begin(), keep.end());
   }
@@ -217,7 +239,7 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   r.vp_index.clear();
   for (auto i : keep) {
     r.lines.push_back(to_input(segs[i]));
-    r.scores.push_back(fl.nfa[i]);
+    r.scores.push_back(score[i]);
     if (!vp_all.empty()) r.vp_index.push_back(vp_all[i]);
   }
   // A homogeneous VP (x, y, w) maps with the same centre-convention affine map.

@@ -42,6 +42,15 @@ double angle_distance(double a, double b) {
   return std::min(d, 2 * kPi - d);
 }
 
+// LSD in DeepLSD mode (facts 3.2 step 4): pytlsd's variant on the fields at scale 1.
+lsd::Options field_lsd_options(const LineOptions& opt) {
+  lsd::Options lo;
+  lo.variant = lsd::Variant::Pytlsd;
+  lo.scale = 1.0;
+  lo.grad_nfa = opt.grad_nfa;
+  return lo;
+}
+
 }  // namespace
 
 Filtering parse_filtering(const std::string& s) {
@@ -61,6 +70,12 @@ const char* to_string(Filtering f) {
       return "strict";
   }
   return "?";
+}
+
+Rank parse_rank(const std::string& s) {
+  if (s == "score") return Rank::Score;
+  if (s == "length") return Rank::Length;
+  fail(ErrorKind::Usage, "unknown rank '" + s + "' (use score or length)");
 }
 
 void LineOptions::validate() const {
@@ -127,19 +142,16 @@ FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const
   check_same_size(gray, df, af);
   FieldLines out;
   out.oriented = fields::oriented_level_angle(af, gray, /*mask=*/false);
-  const SurrogateGradient g = surrogate_gradient(df, out.oriented.view(), opt);
+  SurrogateGradient g = surrogate_gradient(df, out.oriented.view(), opt);
   // The image whose gradient the NFA counts (grad_nfa). The reference uses the raw image at scale
   // 1, where pixel noise scatters the 2x2 gradient angles and rejects faint true lines; a blur of
   // nfa_sigma restores the smoothing LSD applies before its own gradient (facts 4.2 step 1).
   // Only the validation sees it: region growing and rectangles come from the fields.
-  const Image<float> img = gaussian_blur(gray, opt.grad_nfa ? opt.nfa_sigma : 0.0);
-  lsd::Options lo;
-  lo.variant = lsd::Variant::Pytlsd;
-  lo.scale = 1.0;
-  lo.grad_nfa = opt.grad_nfa;
+  out.nfa_image = gaussian_blur(gray, opt.grad_nfa ? opt.nfa_sigma : 0.0);
   const double ms_gradient = ms(t0);
   t0 = Clock::now();
-  const lsd::Result res = lsd::detect(img.view(), lsd::GradientField{g.magnitude.view(), g.angle.view()}, lo);
+  const lsd::Result res = lsd::detect(
+      out.nfa_image.view(), lsd::GradientField{g.magnitude.view(), g.angle.view()}, field_lsd_options(opt));
   out.ms_gradient = ms_gradient;
   out.ms_lsd = ms(t0);
   t0 = Clock::now();
@@ -149,9 +161,34 @@ FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const
     if (opt.filtering != Filtering::Off && !(f > 0.5)) continue;  // strictly more than half
     out.lines.push_back(d.seg);
     out.nfa.push_back(d.log_nfa);
+    out.widths.push_back(d.width);
+    out.precisions.push_back(d.p);
     out.inlier_fraction.push_back(f);
   }
+  out.magnitude = std::move(g.magnitude);
+  out.angle = std::move(g.angle);
   out.ms_filter = ms(t0);
+  return out;
+}
+
+std::vector<double> rescore(const FieldLines& fl, const Segments& segs, const LineOptions& opt) {
+  if (segs.size() != fl.lines.size()) fail(ErrorKind::Internal, "rescore: one segment per detected line");
+  // A segment that did not move keeps LSD's value (the rectangle rebuilt from its endpoints can
+  // differ from LSD's by an ulp, which moves a pixel lying exactly on its border).
+  std::vector<lsd::Detection> moved;
+  std::vector<std::size_t> at;
+  for (std::size_t i = 0; i < segs.size(); ++i) {
+    const Segment &a = segs[i], &b = fl.lines[i];
+    if (a.x1 == b.x1 && a.y1 == b.y1 && a.x2 == b.x2 && a.y2 == b.y2) continue;
+    moved.push_back({segs[i], fl.widths[i], fl.precisions[i], 0.0});
+    at.push_back(i);
+  }
+  std::vector<double> out = fl.nfa;
+  if (moved.empty()) return out;
+  const std::vector<double> s =
+      lsd::rescore(fl.nfa_image.view(), lsd::GradientField{fl.magnitude.view(), fl.angle.view()}, moved,
+                   field_lsd_options(opt));
+  for (std::size_t k = 0; k < at.size(); ++k) out[at[k]] = s[k];
   return out;
 }
 

@@ -26,9 +26,10 @@ struct DetectorOptions {
   detector::LineOptions lines;  // grad_thresh, grad_nfa, filtering
   bool multiscale = false;      // fuse the fields of several scales (facts 1.6)
   std::vector<double> scales{1.0, 1.5};
-  int max_side = 0;        // downscale (INTER_AREA) so that max(W, H) <= max_side; 0 = native
-  double min_length = 0;   // drop segments shorter than this (input pixels)
-  int max_lines = 0;       // keep the best-scoring lines; 0 = all
+  int max_side = 0;       // downscale (INTER_AREA) so that max(W, H) <= max_side; 0 = native
+  double min_length = 0;  // drop segments shorter than this (input pixels)
+  int max_lines = 0;      // keep the best lines by `rank`; 0 = all
+  detector::Rank rank = detector::Rank::Score;
   int threads = 0;         // CPU backend threads; 0 = all
   bool refine = false;     // refine the segments against DF/AF (facts 7; docs/refine.md)
   bool refine_vps = true;  // ... with vanishing points (alternating VP refits)
@@ -49,9 +50,12 @@ struct StageTime {
 };
 
 struct DetectResult {
-  int width = 0, height = 0;               // input image size
-  Segments lines;                          // input-image pixels, integer = pixel centre (docs/detect.md)
-  std::vector<double> scores;              // -log10(NFA) of each segment (higher = more significant)
+  int width = 0, height = 0;  // input image size
+  Segments lines;             // input-image pixels, integer = pixel centre (docs/detect.md),
+                              // whatever frame the model was trained in (net::LineFrame)
+  // -log10(NFA) of each final segment (after the fits and refine) as LSD's rectangle of its
+  // detection, on the gradient that validated it (higher = more significant; docs/detect.md)
+  std::vector<double> scores;
   std::vector<int> vp_index;               // with refine_vps: the VP of each segment (-1 none)
   std::vector<std::array<double, 3>> vps;  // homogeneous VPs in input pixels ([x, y, w], w = 0 at infinity)
   net::Fields fields;                      // DF/AF at the processing resolution (see `scale`)

@@ -20,13 +20,20 @@ enum class Filtering {
 Filtering parse_filtering(const std::string& s);  // "off" | "normal" | "strict"
 const char* to_string(Filtering f);
 
+// Which segments a cap on their number (DetectorOptions::max_lines) keeps.
+enum class Rank {
+  Score,   // the highest scores (-log10 NFA of the final segment)
+  Length,  // the longest (as LIMAP's take_longest_k)
+};
+Rank parse_rank(const std::string& s);  // "score" | "length"
+
 struct LineOptions {
   // Surrogate magnitude r - DF below this is undefined: pixels farther than r - grad_thresh from
   // a line (1.25 px) do not take part in region growing. The reference uses 3 (DF > 2 px, facts
   // 3.2 step 3); the narrower band localizes our model's segments better (docs/detect.md,
   // "Gradient threshold", measured on training images).
   double grad_thresh = 3.75;
-  bool grad_nfa = true;      // validate segments against the real image gradient (off: night/fog/blur)
+  bool grad_nfa = true;  // validate segments against the real image gradient (off: night/fog/blur)
   // Gaussian sigma (px) of the blur applied to the image before its gradient validates segments
   // (grad_nfa). 0 is the reference (the raw image, facts 4.3). The default follows LSD's own
   // anti-aliasing (sigma_scale / scale = 0.6 / 0.8 = 0.75), rounded up to 0.8; docs/detect.md
@@ -39,11 +46,15 @@ struct LineOptions {
 };
 
 struct FieldLines {
-  Segments lines;                       // pixel centres at integer coordinates (docs/detect.md)
-  std::vector<double> nfa;              // -log10(NFA) from LSD (the score)
-  std::vector<double> inlier_fraction;  // of the DF/AF filter (1 when the filter is off)
-  int lsd_count = 0;                    // segments before filtering
+  Segments lines;                          // pixel centres at integer coordinates (docs/detect.md)
+  std::vector<double> nfa;                 // -log10(NFA) from LSD (the score)
+  std::vector<double> widths, precisions;  // LSD's rectangle of each line (width px, p), for rescore
+  std::vector<double> inlier_fraction;     // of the DF/AF filter (1 when the filter is off)
+  int lsd_count = 0;                       // segments before filtering
   Image<float> oriented;  // AF oriented by the image gradient, unmasked, [0, 2 pi): for refinement
+  // What LSD validated the lines on (for rescore): the surrogate gradient and the (blurred)
+  // image whose gradient the NFA counts with grad_nfa.
+  Image<float> magnitude, angle, nfa_image;
   double ms_gradient = 0, ms_lsd = 0, ms_filter = 0;  // stage times
 };
 
@@ -65,6 +76,13 @@ SurrogateGradient surrogate_gradient(ImageView<const float> df, ImageView<const 
 // oriented field O (no mask) in [0, 2 pi).
 double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<const float> oriented,
                        Filtering mode);
+
+// The score of segments moved after detection (fits, refinement): -log10(NFA) of each one's
+// rectangle (the width and precision LSD gave line i of `fl`; segs[i] replaces fl.lines[i], in
+// the fields' pixel coordinates), counted on the gradient that validated the detection (the
+// blurred image's with grad_nfa, else the surrogate's): lsd::rescore. On fl.lines it returns
+// fl.nfa.
+std::vector<double> rescore(const FieldLines& fl, const Segments& segs, const LineOptions& opt);
 
 // Steps 1-5: surrogate gradient, LSD in DeepLSD mode, inlier filter.
 FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const float> df,
