@@ -25,7 +25,7 @@ foreach(f ${DLSD_CLI_COMMANDS})
   endif()
 endforeach()
 
-add_executable(deeplsd main.cpp batch.cpp ${_dlsd_cmds})
+add_executable(deeplsd main.cpp batch.cpp output.cpp ${_dlsd_cmds})
 target_compile_definitions(deeplsd PRIVATE DLSD_VERSION="${PROJECT_VERSION}"
   DLSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(deeplsd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -4,7 +4,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -18,8 +20,8 @@ namespace dlsd::cli {
 namespace {
 
 bool is_image_ext(const fs::path& p) {
-  static const std::set<std::string> exts = {".jpg", ".jpeg", ".png", ".ppm",  ".pgm",
-                                             ".pbm", ".bmp",  ".tif", ".tiff", ".webp"};
+  static const std::set<std::string> exts = {".jpg", ".jpeg", ".png",  ".ppm",  ".pgm", ".pbm",
+                                             ".bmp", ".tif",  ".tiff", ".webp", ".pfm"};
   std::string e = p.extension().string();
   std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   return exts.count(e) > 0;
@@ -40,9 +42,38 @@ void add_dir(const fs::path& dir, bool recursive, std::vector<std::string>& out)
 
 }  // namespace
 
+bool is_image_path(const std::string& path) {
+  return is_image_ext(path);
+}
+
+namespace {
+// True when the file starts like an image OpenCV reads (JPEG, PNG, PNM/PFM, BMP, TIFF, WebP):
+// a list file is text. /dev/stdin redirected from a file is such a regular file.
+bool looks_like_image(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  char b[12] = {};
+  f.read(b, sizeof b);
+  const auto n = f.gcount();
+  const std::string h(b, std::size_t(std::max<std::streamsize>(n, 0)));
+  auto starts = [&](const char* m, std::size_t len) {
+    return h.size() >= len && h.compare(0, len, m, len) == 0;
+  };
+  return starts("\xFF\xD8\xFF", 3) || starts("\x89PNG", 4) || starts("BM", 2) || starts("II*\0", 4) ||
+         starts("MM\0*", 4) || (starts("RIFF", 4) && h.size() >= 12 && h.compare(8, 4, "WEBP") == 0) ||
+         (h.size() >= 3 && h[0] == 'P' && std::strchr("123456Ff", h[1]) &&
+          std::isspace(static_cast<unsigned char>(h[2])));
+}
+}  // namespace
+
 std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs, bool recursive) {
   std::vector<std::string> out;
   for (const std::string& in : inputs) {
+    if (in == "-") {
+      if (inputs.size() != 1)
+        fail(ErrorKind::Usage, "'-' (an image on standard input) must be the only input");
+      out.push_back(in);
+      continue;
+    }
     if (in.find_first_of("*?[") != std::string::npos && !fs::exists(in)) {
       glob_t g{};
       if (glob(in.c_str(), 0, nullptr, &g) == 0)
@@ -55,8 +86,8 @@ std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs, b
     if (!fs::exists(in, ec)) fail(ErrorKind::Input, "input not found: " + in);
     if (fs::is_directory(in, ec)) {
       add_dir(in, recursive, out);
-    } else if (is_image_ext(in)) {
-      out.push_back(in);
+    } else if (is_image_ext(in) || !fs::is_regular_file(in, ec) || looks_like_image(in)) {
+      out.push_back(in);  // an image, or a stream (pipe, /dev/stdin) that holds one
     } else {
       std::ifstream f(in);
       if (!f) fail(ErrorKind::Input, "cannot read list file " + in);
@@ -129,10 +160,11 @@ std::vector<std::string> output_paths(const std::vector<std::string>& inputs, co
   return out;
 }
 
-Progress::Progress(std::string label, std::size_t total)
+Progress::Progress(std::string label, std::size_t total, bool quiet)
     : label_(std::move(label)),
       total_(total),
       tty_(isatty(2) != 0),
+      quiet_(quiet),
       start_(std::chrono::steady_clock::now()),
       last_draw_(start_) {}
 
@@ -147,6 +179,7 @@ void Progress::finish() {
 }
 
 void Progress::draw(bool final) {
+  if (quiet_) return;
   const auto now = std::chrono::steady_clock::now();
   const double el = std::chrono::duration<double>(now - start_).count();
   if (!final && tty_ && now - last_draw_ < std::chrono::milliseconds(200)) return;

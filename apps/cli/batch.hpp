@@ -9,11 +9,17 @@
 
 namespace dlsd::cli {
 
+// True for a path with an image extension (jpg jpeg png ppm pgm pbm bmp tif tiff webp pfm).
+bool is_image_path(const std::string& path);
+
 // Expands each input into image paths, sorted and de-duplicated:
-//  - a file with an image extension (jpg jpeg png ppm pgm pbm bmp tif tiff webp) -> itself;
+//  - "-" (standard input) -> itself; it must then be the only input;
+//  - a file with an image extension (jpg jpeg png ppm pgm pbm bmp tif tiff webp pfm) -> itself;
+//  - a file that is not a regular file (a pipe) or that starts like an image (e.g. /dev/stdin
+//    redirected from an image file) -> itself;
 //  - a directory -> its image files (recursively when `recursive`);
 //  - a pattern with * ? [ ] -> glob(3) matches;
-//  - any other existing file -> a list file: one path per line (relative paths are taken
+//  - any other existing regular file -> a list file: one path per line (relative paths are taken
 //    relative to the list file's folder; empty lines and lines starting with '#' skipped).
 // Throws dlsd::Error(Input) for a missing input or when nothing is found.
 std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs, bool recursive = false);
@@ -33,10 +39,11 @@ std::vector<std::string> output_paths(const std::vector<std::string>& inputs, co
                                       const std::string& suffix);
 
 // Progress on stderr: a redrawn bar with rate and ETA on a terminal, one plain line per ~5 %
-// otherwise (logs, CI). Thread-compatible: call from one thread.
+// otherwise (logs, CI); nothing at all when `quiet` (-q), terminal or not. Thread-compatible:
+// call from one thread.
 class Progress {
  public:
-  Progress(std::string label, std::size_t total);
+  Progress(std::string label, std::size_t total, bool quiet = false);
   void tick(std::size_t n = 1, bool failed = false);
   void finish();
 
@@ -45,7 +52,7 @@ class Progress {
   std::string label_;
   std::size_t total_, done_ = 0, failed_ = 0, last_plain_ = 0;
   std::size_t printed_ = std::size_t(-1);  // done_ of the last plain line (no duplicate final line)
-  bool tty_;
+  bool tty_, quiet_;
   std::chrono::steady_clock::time_point start_, last_draw_;
 };
 

@@ -2,6 +2,7 @@
 // (deeplsd_md.tar / deeplsd_wireframe.tar, a torch.save ZIP archive; no Python needed) or a .dlsd
 // file, and writes the project's .dlsd weight file (docs/net.md). Exit 2 on a bad input file.
 #include <cstring>
+#include <filesystem>
 #include <iostream>
 
 #include "command.hpp"
@@ -26,6 +27,8 @@ std::string widths_str(const net::NetConfig& c) {
 }
 
 int run(const Options& o) {
+  if (!o.overwrite && std::filesystem::exists(o.out))
+    fail(ErrorKind::Usage, "'" + o.out + "' exists; pass --overwrite to replace it");
   const auto bytes = net::read_file_bytes(o.in);
   net::Weights w;
   net::CheckpointInfo info;
@@ -34,6 +37,9 @@ int run(const Options& o) {
     w = net::parse_weights(bytes, o.in);
   } else {
     w = net::parse_torch_checkpoint(bytes, o.in, &info);
+    // The official checkpoints learnt pytlsd's lines (facts 3.3): the detector then shifts
+    // their lines by -0.5 px into pixel centres.
+    w.frame = net::LineFrame::Pytlsd;
   }
   net::save_weights(o.out, w, o.fp16 ? net::WeightDtype::F16 : net::WeightDtype::F32, o.overwrite);
   const char* kind = w.config == net::NetConfig::full()                 ? "full"
@@ -42,7 +48,9 @@ int run(const Options& o) {
   std::cout << o.in << ": " << (is_dlsd ? "DeepLSD-VK weight file" : "torch.save checkpoint") << ", "
             << w.tensors.size() << " tensors, " << kind << " widths " << widths_str(w.config)
             << ", r = " << w.config.r << (info.r_from_conf ? " (from conf)" : "") << ", "
-            << net::parameter_count(w.config) << " parameters";
+            << net::parameter_count(w.config) << " parameters, training frame "
+            << (w.frame == net::LineFrame::Pytlsd ? "pytlsd (+0.5 px, corrected at detection)"
+                                                  : "pixel centre");
   if (!is_dlsd) {
     std::cout << "; skipped " << info.skipped_num_batches_tracked << " num_batches_tracked"
               << (info.stripped_module_prefix ? ", stripped 'module.' prefix" : "");

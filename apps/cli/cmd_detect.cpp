@@ -16,6 +16,7 @@
 #include "dlsd/error.hpp"
 #include "dlsd/io/image_io.hpp"
 #include "dlsd/io/lines_io.hpp"
+#include "output.hpp"
 
 namespace fs = std::filesystem;
 
@@ -24,9 +25,12 @@ namespace {
 
 struct DetectArgs {
   std::vector<std::string> inputs;
-  std::string out, draw, fields, format = "json", shard = "0/1", filtering = "normal";
+  std::string out, draw, fields, format, shard = "0/1", filtering = "normal", frame = "center",
+                                         rank = "score";
   bool overwrite = false, recursive = false, timings = false, no_grad_nfa = false, quiet = false;
   DetectorOptions opt;
+  ImageArgs image;
+  OutputPlan plan;
 };
 
 void check_writable(const std::string& path, bool overwrite) {
@@ -60,27 +64,15 @@ fs::path parent_or_dot(const std::string& file) {
   return p.empty() ? fs::path(".") : p;
 }
 
-// The segment file is written under a temporary name in the same folder and renamed (atomic
-// within a folder), so an interrupted run never leaves a truncated file that a resumed batch
-// would take for a finished image.
-void write_result(const DetectResult& r, const std::string& out_path) {
-  const fs::path out(out_path);
-  const fs::path tmp =
-      out.parent_path() / ("." + out.stem().string() + ".partial" + out.extension().string());
+// The segment file in the output frame (--frame); write_segments writes it atomically.
+io::LinesFile segment_file(const DetectResult& r, double frame_offset) {
   io::LinesFile f;
   f.width = r.width;
   f.height = r.height;
-  f.lines = r.lines;
+  for (const Segment& s : r.lines) f.lines.push_back(shifted(s, frame_offset));
   f.scores = r.scores;
   if (!r.vp_index.empty()) f.extra["vp"] = std::vector<double>(r.vp_index.begin(), r.vp_index.end());
-  io::write_lines(tmp.string(), f);
-  std::error_code ec;
-  fs::rename(tmp, out, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(tmp, ignored);
-    fail(ErrorKind::Input, "cannot write '" + out_path + "': " + ec.message());
-  }
+  return f;
 }
 
 void print_timings(const std::string& name, const DetectResult& r) {
@@ -91,21 +83,22 @@ void print_timings(const std::string& name, const DetectResult& r) {
 
 // The CPU half (lines, files, pictures) of one image; runs beside the next image's network stage.
 void finish_one(const Detector& det, const Image<std::uint8_t>& img, DetectResult r, const std::string& out,
-                const std::string& draw, const std::string& fields, bool timings, const std::string& name) {
+                const OutputPlan& plan, double frame, const std::string& draw, const std::string& fields,
+                bool timings, const std::string& name) {
   det.lines(img.view(), r);
   // The pictures first: the segment file marks the image as finished for a resumed batch.
   if (!draw.empty()) viz::save_overlay(draw, img.view(), r.lines, /*corner_origin=*/false);
   if (!fields.empty())
     viz::save_fields(fields, r.fields.df.view(), r.fields.af.view(), float(det.options().lines.r));
-  write_result(r, out);
+  write_segments(segment_file(r, frame), out, plan);
   if (timings) print_timings(name, r);
 }
 
 int run_single(DetectArgs& a, const std::string& input) {
-  if (!io::is_lines_extension(a.out))
-    fail(ErrorKind::Usage, "-o " + a.out + ": use a .json, .csv, .txt or .npy file (or a folder for several inputs)");
-  check_writable(a.out, a.overwrite);
-  ensure_writable_dir("-o " + a.out, parent_or_dot(a.out), false);
+  if (!a.plan.to_stdout) {
+    check_writable(a.out, a.overwrite);
+    ensure_writable_dir("-o " + a.out, parent_or_dot(a.out), false);
+  }
   if (!a.draw.empty()) {
     check_writable(a.draw, a.overwrite);
     ensure_writable_dir("--draw " + a.draw, parent_or_dot(a.draw), false);
@@ -114,10 +107,11 @@ int run_single(DetectArgs& a, const std::string& input) {
     check_writable(a.fields, a.overwrite);
     ensure_writable_dir("--fields " + a.fields, parent_or_dot(a.fields), false);
   }
-  const Image<std::uint8_t> img = io::load_gray(input);
+  const Image<std::uint8_t> img = io::load_gray(input, a.image.load());
   Detector det(a.opt);
   DetectResult r = det.fields(img.view());
-  finish_one(det, img, std::move(r), a.out, a.draw, a.fields, a.timings, input);
+  finish_one(det, img, std::move(r), a.out, a.plan, frame_offset(a.frame), a.draw, a.fields, a.timings,
+             input);
   if (!a.quiet) std::cerr << "deeplsd: " << input << " -> " << a.out << " (" << det.backend_name() << ")\n";
   return 0;
 }
@@ -125,14 +119,16 @@ int run_single(DetectArgs& a, const std::string& input) {
 int run_batch(DetectArgs& a, std::vector<std::string> files) {
   files = apply_shard(files, parse_shard(a.shard));
   ensure_writable_dir("-o " + a.out, a.out, true);
-  const auto outs = output_paths(files, a.out, "." + a.format);
+  const auto outs = output_paths(files, a.out, "." + a.plan.format);
   const auto draws = a.draw.empty() ? std::vector<std::string>() : output_paths(files, a.draw, ".png");
   const auto fviz = a.fields.empty() ? std::vector<std::string>() : output_paths(files, a.fields, "_fields.png");
   if (!a.draw.empty()) ensure_writable_dir("--draw " + a.draw, a.draw, true);
   if (!a.fields.empty()) ensure_writable_dir("--fields " + a.fields, a.fields, true);
   Detector det(a.opt);
-  std::cerr << "deeplsd: " << files.size() << " images, backend " << det.backend_name() << "\n";
-  Progress progress("detect", files.size());
+  if (!a.quiet)
+    std::cerr << "deeplsd: " << files.size() << " images -> folder " << a.out << ", backend "
+              << det.backend_name() << "\n";
+  Progress progress("detect", files.size(), a.quiet);
   std::future<void> pending;
   std::size_t failed = 0;
   auto wait_pending = [&] {
@@ -152,12 +148,15 @@ int run_batch(DetectArgs& a, std::vector<std::string> files) {
       continue;
     }
     try {
-      auto img = std::make_shared<Image<std::uint8_t>>(io::load_gray(files[i]));
+      auto img = std::make_shared<Image<std::uint8_t>>(io::load_gray(files[i], a.image.load()));
       DetectResult r = det.fields(img->view());  // network stage of image i ...
       wait_pending();                            // ... overlapped with the CPU stage of i - 1
       const std::string d = draws.empty() ? "" : draws[i], f = fviz.empty() ? "" : fviz[i];
-      pending = std::async(std::launch::async, [&det, img, r = std::move(r), o = outs[i], d, f, t = a.timings,
-                                                n = files[i]]() mutable { finish_one(det, *img, std::move(r), o, d, f, t, n); });
+      pending = std::async(std::launch::async,
+                           [&det, &plan = a.plan, fr = frame_offset(a.frame), img, r = std::move(r),
+                            o = outs[i], d, f, t = a.timings, n = files[i]]() mutable {
+                             finish_one(det, *img, std::move(r), o, plan, fr, d, f, t, n);
+                           });
     } catch (const Error& e) {
       if (e.kind() == ErrorKind::Device || e.kind() == ErrorKind::Usage) throw;
       wait_pending();
@@ -179,7 +178,9 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   auto a = std::make_shared<DetectArgs>();
   a->opt.max_side = 4096;  // a 50-megapixel photo would need tens of GB of activations
   app.add_option("inputs", a->inputs, "images, folders, glob patterns or list files")->required();
-  app.add_option("-o,--output", a->out, "output file (.json .csv .txt .npy) for one image, or a folder")->required();
+  app.add_option("-o,--output", a->out,
+                 "one image: a segment file (.json .csv .txt .npy) or - (standard output); several: a folder")
+      ->required();
   app.add_option("--weights", a->opt.weights, "model weights (.dlsd); default: the bundled model");
   app.add_option("--device", a->opt.device, "auto | cpu | reference | vulkan | vulkan:<index|name>")->capture_default_str();
   app.add_option("--filtering", a->filtering, "DF/AF inlier filter: normal | strict | off")->capture_default_str();
@@ -191,7 +192,11 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   app.add_flag("--multiscale", a->opt.multiscale, "fuse the fields of scales 1 and 1.5");
   app.add_option("--max-side", a->opt.max_side, "downscale images whose longer side exceeds this (0 = native, any size)")->capture_default_str();
   app.add_option("--min-length", a->opt.min_length, "drop shorter segments (input pixels)")->capture_default_str();
-  app.add_option("--max-lines", a->opt.max_lines, "keep the N best-scoring segments (0 = all)")->capture_default_str();
+  app.add_option("--max-lines", a->opt.max_lines, "keep N segments (0 = all): the best by --rank")
+      ->capture_default_str();
+  app.add_option("--rank", a->rank,
+                 "--max-lines keeps the highest scores (score) or the longest (length, as LIMAP)")
+      ->capture_default_str();
   app.add_option("--threads", a->opt.threads, "CPU threads (0 = all)")->capture_default_str();
   app.add_flag("--refine", a->opt.refine, "refine segments against DF/AF and vanishing points (docs/refine.md)");
   app.add_flag("--no-vp", [a](int64_t) { a->opt.refine_vps = false; }, "refine without vanishing points");
@@ -199,29 +204,39 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
                "skip the sub-pixel fit of each segment to the DF (with --no-grad-fit --nfa-sigma 0 --grad-thresh 3: the reference)");
   app.add_flag("--no-grad-fit", [a](int64_t) { a->opt.grad_fit = false; },
                "skip the sub-pixel fit of each segment to the image gradient (docs/refine.md)");
-  app.add_option("--format", a->format, "file format in batch mode: json | csv | txt | npy")->capture_default_str();
+  app.add_option(
+      "--format", a->format,
+      "json | csv | txt | npy (default json) of a batch's files or of -o -; must match a file's extension");
   app.add_option("--draw", a->draw, "overlay PNG (a folder in batch mode)");
   app.add_option("--fields", a->fields, "DF/AF picture PNG (a folder in batch mode)");
+  add_image_options(app, a->image);
+  add_output_options(app, a->plan);
+  app.add_option("--frame", a->frame, kFrameHelp)->capture_default_str();
   app.add_flag("--timings", a->timings, "print per-stage times");
   app.add_flag("--overwrite", a->overwrite, "replace existing outputs (batch: otherwise finished images are skipped)");
   app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8 (Slurm arrays)")->capture_default_str();
   app.add_flag("-r,--recursive", a->recursive, "descend into sub-folders");
-  app.add_flag("-q,--quiet", a->quiet, "less output");
+  app.add_flag("-q,--quiet", a->quiet, "no progress or information lines on stderr (errors stay)");
+  app.footer(
+      "Scores: each segment's -log10(NFA) (higher = more significant): LSD's rectangle of its detection, "
+      "measured again at the final segment (after the fits and --refine) on the gradient that validated it "
+      "(the image blurred by --nfa-sigma; the fields with --no-grad-nfa). Written as \"scores\" (json), "
+      "the score column (csv, txt) and the 5th column of an N x 5 .npy (--plain-npy: N x 2 x 2).");
   return [a]() {
     a->opt.lines.filtering = detector::parse_filtering(a->filtering);
     a->opt.lines.grad_nfa = !a->no_grad_nfa;
     a->opt.verbose = !a->quiet;
-    if (a->format != "json" && a->format != "csv" && a->format != "txt" && a->format != "npy")
-      fail(ErrorKind::Usage, "--format must be json, csv, txt or npy");
+    a->opt.rank = detector::parse_rank(a->rank);
+    (void)a->image.load();  // a bad --pixel-range or --frame is a usage error before any work
+    (void)frame_offset(a->frame);
     auto files = expand_inputs(a->inputs, a->recursive);
-    // One image named directly with a segment-file output: single mode; anything else: a batch
-    // into the folder -o.
-    const bool single = a->inputs.size() == 1 && files.size() == 1 && files[0] == a->inputs[0] &&
-                        io::is_lines_extension(a->out);
-    if (single) return run_single(*a, files[0]);
-    if (io::is_lines_extension(a->out))
-      fail(ErrorKind::Usage, "-o " + a->out + " names a file, but the inputs are " + std::to_string(files.size()) +
-                                 " images: give a folder");
+    // One image named directly: a segment file, standard output, or an existing folder; anything
+    // else: a batch into the folder -o (output.hpp).
+    const bool single_input = a->inputs.size() == 1 && files.size() == 1 && files[0] == a->inputs[0];
+    a->plan = plan_output(a->plan, a->out, a->format, single_input, files.size());
+    check_picture_path("--draw", a->draw, !a->plan.single);
+    check_picture_path("--fields", a->fields, !a->plan.single);
+    if (a->plan.single) return run_single(*a, files[0]);
     return run_batch(*a, std::move(files));
   };
 }};

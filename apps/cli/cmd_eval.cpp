@@ -164,9 +164,10 @@ void check_writable(const std::string& path, bool overwrite) {
     fail(ErrorKind::Usage, "'" + path + "' exists; pass --overwrite to replace it");
 }
 
-void export_pairs(const std::vector<eval::PairSpec>& pairs, const std::string& dir, bool overwrite) {
+void export_pairs(const std::vector<eval::PairSpec>& pairs, const std::string& dir, bool overwrite,
+                  bool quiet) {
   fs::create_directories(dir);
-  Progress progress("export pairs", pairs.size());
+  Progress progress("export pairs", pairs.size(), quiet);
   for (const eval::PairSpec& s : pairs) {
     const eval::EvalPair p = eval::load_pair(s);
     const std::string base = dir + "/" + p.name;
@@ -239,11 +240,11 @@ int run(const EvalArgs& a) {
     }
     for (const auto& pairs : groups) {
       if (!a.export_pairs.empty()) {
-        export_pairs(pairs, a.export_pairs + "/" + safe(dataset), a.overwrite);
+        export_pairs(pairs, a.export_pairs + "/" + safe(dataset), a.overwrite, a.quiet);
         continue;
       }
       const std::string variant = hp ? "hpatches" : eval::to_string(pairs.front().variant);
-      Progress progress("eval " + dataset + "/" + variant, pairs.size());
+      Progress progress("eval " + dataset + "/" + variant, pairs.size(), a.quiet);
       eval::ProtocolRun r = eval::run_pairs(dataset, pairs, dets, opt, [&] { progress.tick(); });
       progress.finish();
       if (hp) r.variant = "real pairs";
@@ -265,7 +266,7 @@ int run(const EvalArgs& a) {
       eval::YorkUrbanSet set = eval::load_york_urban(input);
       if (a.max_images > 0 && set.images.size() > std::size_t(a.max_images))
         set.images.resize(std::size_t(a.max_images));
-      Progress progress("eval " + dataset + "/vp", set.images.size());
+      Progress progress("eval " + dataset + "/vp", set.images.size(), a.quiet);
       const auto vp = eval::run_vp(set, dets, est, [&] { progress.tick(); });
       progress.finish();
       md += eval::markdown_vp_table(vp) + "\n";
@@ -298,7 +299,8 @@ const Register reg{
       auto a = std::make_shared<EvalArgs>();
       app.add_option("inputs", a->inputs, "image folders (York Urban / HPatches layouts detected)")
           ->required();
-      app.add_option("-o,--out", a->out, "output folder: eval.md, eval.json, PNG plots");
+      app.add_option("-o,--output,--out", a->out,
+                     "output folder: eval.md, eval.json, PNG plots (--out: the old name)");
       app.add_option(
              "--detectors", a->detectors,
              "comma-separated: " +
@@ -331,7 +333,7 @@ const Register reg{
       app.add_flag("--no-vp", a->no_vp, "skip the VP metrics on York Urban folders");
       app.add_flag("!--no-per-pair", a->per_pair, "leave per-pair results out of eval.json");
       app.add_flag("--overwrite", a->overwrite, "replace existing output files");
-      app.add_flag("-q,--quiet", a->quiet, "no summary line on stderr");
+      app.add_flag("-q,--quiet", a->quiet, "no progress or summary lines on stderr");
       return [a] { return run(*a); };
     }};
 

@@ -9,6 +9,7 @@
 #include "dlsd/error.hpp"
 #include "dlsd/io/image_io.hpp"
 #include "dlsd/io/pfm.hpp"
+#include "output.hpp"
 
 namespace fs = std::filesystem;
 
@@ -17,8 +18,9 @@ namespace {
 
 struct FieldsArgs {
   std::string image, df, af, viz;
-  bool overwrite = false, timings = false;
+  bool overwrite = false, timings = false, quiet = false;
   DetectorOptions opt;
+  ImageArgs image_args;
 };
 
 Register reg{"fields", "Network DF/AF of an image as PFM files and a picture", [](CLI::App& app) -> Runner {
@@ -34,13 +36,15 @@ Register reg{"fields", "Network DF/AF of an image as PFM files and a picture", [
   app.add_flag("--multiscale", a->opt.multiscale, "fuse scales 1 and 1.5");
   app.add_flag("--timings", a->timings, "print the network time");
   app.add_flag("--overwrite", a->overwrite, "replace existing files");
+  app.add_flag("-q,--quiet", a->quiet, "no device or size line on stderr");
+  add_image_options(app, a->image_args);
   return [a]() {
     if (a->df.empty() && a->af.empty() && a->viz.empty()) fail(ErrorKind::Usage, "nothing to write: give --df, --af or --viz");
     for (const auto* p : {&a->df, &a->af, &a->viz})
       if (!p->empty() && !a->overwrite && fs::exists(*p))
         fail(ErrorKind::Usage, "'" + *p + "' exists; pass --overwrite to replace it");
-    const auto img = io::load_gray(a->image);
-    a->opt.verbose = true;
+    const auto img = io::load_gray(a->image, a->image_args.load());
+    a->opt.verbose = !a->quiet;
     Detector det(a->opt);
     const DetectResult r = det.fields(img.view());
     if (!a->df.empty()) io::write_pfm(a->df, r.fields.df.view());
@@ -48,8 +52,9 @@ Register reg{"fields", "Network DF/AF of an image as PFM files and a picture", [
     if (!a->viz.empty()) viz::save_fields(a->viz, r.fields.df.view(), r.fields.af.view(), float(det.options().lines.r));
     if (a->timings)
       for (const auto& t : r.timings) std::cerr << t.stage << ": " << t.ms << " ms\n";
-    std::cerr << "deeplsd: fields " << r.fields.df.width() << "x" << r.fields.df.height() << " ("
-              << det.backend_name() << ")\n";
+    if (!a->quiet)
+      std::cerr << "deeplsd: fields " << r.fields.df.width() << "x" << r.fields.df.height() << " ("
+                << det.backend_name() << ")\n";
     return 0;
   };
 }};

@@ -77,7 +77,7 @@ int run(const GtArgs& a) {
               << (a.detector == "lsd" ? gt::default_detector_name() : "opencv") << ", " << images
               << " images at a time on " << threads << " threads\n";
 
-  Progress progress("gt", todo.size());
+  Progress progress("gt", todo.size(), a.quiet);
   std::mutex mu;
   std::atomic<std::size_t> next{0}, failed{0};
   std::exception_ptr fatal;
@@ -152,7 +152,7 @@ const Register reg{
           ->capture_default_str();
       app.add_option("--detector", a->detector, "lsd (pytlsd variant, default) | opencv")
           ->capture_default_str();
-      app.add_option("-j,--threads", a->threads, "threads in total (0 = all cores)")->capture_default_str();
+      app.add_option("--threads", a->threads, "threads in total (0 = all cores)")->capture_default_str();
       app.add_option("--parallel-images", a->parallel_images, "images processed at once (0 = one per thread)")
           ->capture_default_str();
       app.add_flag("--viz", a->viz, "also write <name>.viz.jpg: image | DF | AF | count");

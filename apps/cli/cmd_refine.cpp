@@ -14,6 +14,7 @@
 #include "dlsd/refine/df_fit.hpp"
 #include "dlsd/refine/grad_fit.hpp"
 #include "dlsd/refine/refine.hpp"
+#include "output.hpp"
 
 namespace fs = std::filesystem;
 
@@ -27,12 +28,14 @@ void write_vp_json_file(const std::string& path, const std::string& text, bool o
 namespace {
 
 struct RefineArgs {
-  std::string image, lines, out, df, af, vps_out, preset = "refiner";
+  std::string image, lines, out, df, af, vps_out, preset = "refiner", frame = "center";
   bool no_vp = false, df_fit = false, grad_fit = false, overwrite = false, quiet = false;
   std::optional<double> lambda_df, lambda_angle, lambda_vp;
   double vp_threshold = 1.0;
-  int threads = 2;
+  int threads = 0;
   std::uint64_t seed = 0;
+  ImageArgs image_args;
+  OutputPlan plan;
 };
 
 void check_size(const Image<float>& f, int w, int h, const std::string& what, const std::string& path) {
@@ -63,6 +66,9 @@ int run(const RefineArgs& a) {
   opt.vp_threshold = a.vp_threshold;
   opt.num_threads = a.threads;
   opt.vp.seed = a.seed;
+  const double frame = frame_offset(a.frame);
+  if (!io::is_lines_extension(a.out))
+    fail(ErrorKind::Usage, "-o " + a.out + ": not a segment file (.json .csv .txt .npy)");
   if (!a.overwrite && fs::exists(a.out))
     fail(ErrorKind::Usage, "'" + a.out + "' exists; pass --overwrite to replace it");
   if (!a.vps_out.empty() && !a.overwrite && fs::exists(a.vps_out))
@@ -73,7 +79,7 @@ int run(const RefineArgs& a) {
   check_size(af, df.width(), df.height(), "--af", a.af);
   Image<std::uint8_t> gray;
   if (!a.image.empty()) {
-    gray = io::load_gray(a.image);
+    gray = io::load_gray(a.image, a.image_args.load());
     if (gray.width() != df.width() || gray.height() != df.height())
       fail(ErrorKind::Input, "--image " + a.image + " is " + std::to_string(gray.width()) + "x" +
                                  std::to_string(gray.height()) + " but the fields are " +
@@ -81,6 +87,8 @@ int run(const RefineArgs& a) {
     af = fields::oriented_level_angle(af.view(), gray.view(), false);  // as DeepLSD's wrappers (facts 7.1)
   }
   io::LinesFile in = io::read_lines(a.lines);
+  io::check_image_size(in, a.lines, df.width(), df.height(), "the fields (--df " + a.df + ")");
+  for (Segment& s : in.lines) s = shifted(s, -frame);  // the library works in pixel centres
   refine::Result r = refine::refine(df.view(), af.view(), in.lines, opt);
   if (a.df_fit) r.lines = refine::fit_to_distance_field(df.view(), r.lines).lines;  // after, as detect does
   if (a.grad_fit) r.lines = refine::fit_to_image_gradient(gray.view(), r.lines).lines;  // last, as detect
@@ -88,13 +96,13 @@ int run(const RefineArgs& a) {
   io::LinesFile out;
   out.width = df.width();
   out.height = df.height();
-  out.lines = r.lines;
-  out.scores = in.scores;
+  for (const Segment& s : r.lines) out.lines.push_back(shifted(s, frame));
+  // No scores: the input's describe the segments before they moved (README "Reliability").
   if (opt.use_vps) {
     std::vector<double> vp(r.assignment.begin(), r.assignment.end());
     out.extra["vp"] = std::move(vp);
   }
-  io::write_lines(a.out, out);
+  io::write_lines(a.out, out, a.plan.write);
   if (!a.vps_out.empty())
     write_vp_json_file(a.vps_out, vps_json(r.vps, r.assignment, df.width(), df.height(), opt.vp_threshold),
                        true);
@@ -119,8 +127,9 @@ Register reg{
       app.add_flag(
           "--df-fit", a->df_fit,
           "then fit each segment to the DF at pixel centres (sub-pixel; our addition, docs/refine.md)");
-      app.add_flag("--grad-fit", a->grad_fit,
-                   "then fit each segment to the image gradient (needs --image; our addition, docs/refine.md)");
+      app.add_flag(
+          "--grad-fit", a->grad_fit,
+          "then fit each segment to the image gradient (needs --image; our addition, docs/refine.md)");
       app.add_option("--preset", a->preset,
                      "refiner: raw DF, lambda_vp 0.2 (LineRefiner); deeplsd: DF^(1/4), lambda_vp 0.5")
           ->capture_default_str();
@@ -131,6 +140,10 @@ Register reg{
           ->capture_default_str();
       app.add_option("--vps", a->vps_out, "also write the VPs and assignment (JSON as `deeplsd vp`)");
       app.add_option("--threads", a->threads, "threads (0 = all cores)")->capture_default_str();
+      add_image_options(app, a->image_args);
+      add_output_options(app, a->plan);
+      app.add_option("--frame", a->frame, std::string(kFrameHelp) + ", of the input and the output")
+          ->capture_default_str();
       app.add_option("--seed", a->seed, "VP detection seed")->capture_default_str();
       app.add_flag("--overwrite", a->overwrite, "replace existing output files");
       app.add_flag("-q,--quiet", a->quiet, "less output");

@@ -53,7 +53,7 @@ namespace {
 
 struct VpArgs {
   std::string input, out;
-  bool overwrite = false;
+  bool overwrite = false, quiet = false;
   double min_length = 15;
   refine::VpOptions opt;
 };
@@ -83,8 +83,9 @@ int run(const VpArgs& a) {
     std::cout << text;
   } else {
     write_vp_json_file(a.out, text, a.overwrite);
-    std::cerr << "deeplsd: " << r.vps.size() << " VPs from " << f.lines.size() << " segments -> " << a.out
-              << "\n";
+    if (!a.quiet)
+      std::cerr << "deeplsd: " << r.vps.size() << " VPs from " << f.lines.size() << " segments -> " << a.out
+                << "\n";
   }
   return 0;
 }
@@ -105,6 +106,7 @@ Register reg{
       app.add_option("--min-length", a->min_length, "image input: keep LSD segments longer than this")
           ->capture_default_str();
       app.add_flag("--overwrite", a->overwrite, "replace an existing output file");
+      app.add_flag("-q,--quiet", a->quiet, "no summary line on stderr");
       return [a]() { return run(*a); };
     }};
 

@@ -1,5 +1,6 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <iostream>
 
@@ -11,6 +12,42 @@ std::vector<CommandInfo>& registry() {
   static std::vector<CommandInfo> r;
   return r;
 }
+
+namespace {
+
+bool ident_char(char c) {
+  return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
+}
+
+// The libraries name their options as C++ fields ("max_lines must be >= 0"); a user of the
+// CLI knows them as flags. Each long flag --a-b of the command that failed maps to the field
+// a_b; a whole-word occurrence is rewritten when the word has an underscore or is followed by
+// " must" or " =" (so that plain words of a message, like "weights", stay as they are).
+std::string with_flag_names(std::string msg, const CLI::App& sub) {
+  for (const CLI::Option* o : sub.get_options()) {
+    for (const std::string& ln : o->get_lnames()) {
+      std::string field = ln;
+      std::replace(field.begin(), field.end(), '-', '_');
+      const std::string flag = "--" + ln;
+      for (std::size_t at = msg.find(field); at != std::string::npos; at = msg.find(field, at)) {
+        const std::size_t end = at + field.size();
+        const bool word = (at == 0 || (!ident_char(msg[at - 1]) && msg[at - 1] != '-')) &&
+                          (end == msg.size() || !ident_char(msg[end]));
+        const bool named = field.find('_') != std::string::npos || msg.compare(end, 5, " must") == 0 ||
+                           msg.compare(end, 2, " =") == 0;
+        if (word && named) {
+          msg.replace(at, field.size(), flag);
+          at += flag.size();
+        } else {
+          at = end;
+        }
+      }
+    }
+  }
+  return msg;
+}
+
+}  // namespace
 }  // namespace dlsd::cli
 
 int main(int argc, char** argv) {
@@ -31,11 +68,17 @@ int main(int argc, char** argv) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 1;
   }
+  const CLI::App* current = nullptr;
   try {
     for (auto& [sub, run] : runners)
-      if (sub->parsed()) return run();
+      if (sub->parsed()) {
+        current = sub;
+        return run();
+      }
   } catch (const Error& e) {
-    std::cerr << "deeplsd: error: " << e.what() << "\n";
+    const std::string msg = e.kind() == ErrorKind::Usage && current ? cli::with_flag_names(e.what(), *current)
+                                                                    : std::string(e.what());
+    std::cerr << "deeplsd: error: " << msg << "\n";
     return e.exit_code();
   } catch (const std::exception& e) {
     std::cerr << "deeplsd: internal error: " << e.what() << "\n";

@@ -53,7 +53,7 @@ TEST(GtCli, MirroredResumableDeterministic) {
   write_scene(dir / "in/b/x.png", 9);  // same file name in another folder: no collision
   const std::string out = (dir / "out").string();
   const std::string base = "gt " + (dir / "in").string() + " -o " + out + " --num-warps 8";
-  ASSERT_EQ(run(base + " -j 2"), 0);
+  ASSERT_EQ(run(base + " --threads 2"), 0);
   for (const char* rel : {"a/x.gt.png", "a/y.gt.png", "b/x.gt.png"}) {
     ASSERT_TRUE(fs::exists(dir / "out" / rel)) << rel;
     const auto g = dlsd::gt::load_gt((dir / "out" / rel).string());
@@ -71,7 +71,7 @@ TEST(GtCli, MirroredResumableDeterministic) {
   const auto t_ax = fs::last_write_time(dir / "out/a/x.gt.png");
   fs::remove(dir / "out/a/y.gt.png");
   { std::ofstream(dir / "out/a/y.gt.png.part.png") << "junk"; }
-  ASSERT_EQ(run(base + " -j 1"), 0);
+  ASSERT_EQ(run(base + " --threads 1"), 0);
   EXPECT_EQ(fs::last_write_time(dir / "out/a/x.gt.png"), t_ax);
   EXPECT_EQ(bytes(dir / "out/a/y.gt.png"), ay);
   // Single-file input, other folder: the same GT (seed from the file name).

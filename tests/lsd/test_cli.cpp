@@ -56,8 +56,8 @@ TEST(LsdCli, ClassicReproducesIpol16) {
     EXPECT_NEAR(double(f.lines.size()), double(rs.size()), 0.03 * double(rs.size())) << name;
     EXPECT_GE(dlsd::lsd::test::identical_fraction(rs, f.lines, 1e-3), 0.9) << name;
     ASSERT_EQ(f.extra.count("widths"), 1u);
-    ASSERT_EQ(f.extra.count("nfa"), 1u);
-    EXPECT_EQ(f.extra.at("nfa").size(), f.lines.size());
+    EXPECT_EQ(f.extra.count("nfa"), 0u) << "the score is \"scores\", one key in every command";
+    EXPECT_EQ(f.scores.size(), f.lines.size());
   }
   fs::remove_all(d);
 }
@@ -72,7 +72,7 @@ TEST(LsdCli, ExitCodes) {
   EXPECT_EQ(run("lsd -q " + img + " -o " + out), 0);
   EXPECT_EQ(run("lsd -q " + img + " -o " + out), 1) << "existing output without --overwrite";
   EXPECT_EQ(run("lsd -q --overwrite --scale -1 " + img + " -o " + out), 1) << "bad scale";
-  EXPECT_EQ(run("lsd -q --overwrite --coords middle " + img + " -o " + out), 1) << "bad --coords";
+  EXPECT_EQ(run("lsd -q --overwrite --frame middle " + img + " -o " + out), 1) << "bad --frame";
   EXPECT_EQ(run("lsd -q --overwrite " + (d / "missing.png").string() + " -o " + out), 2) << "missing image";
   fs::remove_all(d);
 }

@@ -40,10 +40,12 @@ TEST(NetCliConvert, RoundTripAndExitCodes) {
   const Weights got = load_weights(out);
   ASSERT_EQ(got.tensors.size(), want.tensors.size());
   for (size_t i = 0; i < got.tensors.size(); ++i) EXPECT_EQ(got.tensors[i].data, want.tensors[i].data) << i;
+  EXPECT_EQ(got.frame, LineFrame::Pytlsd)
+      << "a torch checkpoint is an official one: trained on pytlsd's lines";
   EXPECT_EQ(run("convert-weights " + in + " " + out), 1);                 // exists, no --overwrite
   EXPECT_EQ(run("convert-weights " + out + " " + out16 + " --fp16"), 0);  // .dlsd input, fp16 output
   WeightDtype dt{};
-  (void)load_weights(out16, &dt);
+  EXPECT_EQ(load_weights(out16, &dt).frame, LineFrame::Pytlsd) << ".dlsd -> .dlsd keeps the frame";
   EXPECT_EQ(dt, WeightDtype::F16);
   EXPECT_EQ(
       run("convert-weights " + dlsd::test::fixture("net/manifest.json") + " " + (dir / "x.dlsd").string()),
