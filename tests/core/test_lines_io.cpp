@@ -49,9 +49,10 @@ TEST_P(LinesRoundTrip, PreservesCoordinates) {
     EXPECT_DOUBLE_EQ(out.lines[i].x2, in.lines[i].x2);
     EXPECT_DOUBLE_EQ(out.lines[i].y2, in.lines[i].y2);
   }
-  {  // every format carries the scores (exact in float32 for these values)
+  {  // every format carries the scores
     ASSERT_EQ(out.scores.size(), in.scores.size()) << GetParam();
-    for (std::size_t i = 0; i < in.scores.size(); ++i) EXPECT_DOUBLE_EQ(out.scores[i], in.scores[i]);
+    // .npy stores float32
+    for (std::size_t i = 0; i < in.scores.size(); ++i) EXPECT_FLOAT_EQ(float(out.scores[i]), float(in.scores[i]));
   }
   if (GetParam() == ".json") {
     EXPECT_EQ(out.width, 640);

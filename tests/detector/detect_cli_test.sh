@@ -14,8 +14,8 @@ expect 2 "cannot decode image" -- "$BIN" detect "$T/corrupt.jpg" -o "$T/a.json"
 expect 2 "smaller than the network's 8x8 minimum" -- "$BIN" detect "$T/tiny.pgm" -o "$T/a.json"
 expect 2 "no images found" -- "$BIN" detect "$T/empty" -o "$T/out"
 expect 2 "wrong magic" -- "$BIN" detect "$IMG" -o "$T/a.json" --weights "$T/bad.dlsd"
-expect 1 "grad_thresh must be in" -- "$BIN" detect "$IMG" -o "$T/a.json" --grad-thresh nan
-expect 1 "nfa_sigma must be in" -- "$BIN" detect "$IMG" -o "$T/a.json" --nfa-sigma -1
+expect 1 "--grad-thresh must be in" -- "$BIN" detect "$IMG" -o "$T/a.json" --grad-thresh nan
+expect 1 "--nfa-sigma must be in" -- "$BIN" detect "$IMG" -o "$T/a.json" --nfa-sigma -1
 expect 1 "unknown filtering" -- "$BIN" detect "$IMG" -o "$T/a.json" --filtering lenient
 expect 0 "->" -- "$BIN" detect "$IMG" -o "$T/a.json" --max-side 256 --draw "$T/a.png"
 grep -q '"lines"' "$T/a.json" || bad "no lines array in a.json"
@@ -25,14 +25,16 @@ expect 2 "1 of 2 images failed" -- "$BIN" detect "$T/batch" -o "$T/bout" --max-s
 [ -s "$T/bout/good.csv" ] || bad "the good image of the batch has no output"
 # The sub-pixel fits move segments but never add, drop or reorder them: the same rows, the
 # coordinates differ, and by little on average: under 1 input px (building.jpg is 868 px wide,
-# so 0.3 px at --max-side 256; the fits reject moves over 1 px at the centre).
+# so 0.3 px at --max-side 256; the fits reject moves over 1 px at the centre). The score is
+# measured at the final segment, so a row that did not move keeps its score.
 "$BIN" detect "$IMG" -o "$T/fit.csv" --max-side 256 -q 2>/dev/null
 "$BIN" detect "$IMG" -o "$T/dfonly.csv" --max-side 256 --no-grad-fit -q 2>/dev/null
 "$BIN" detect "$IMG" -o "$T/nofit.csv" --max-side 256 --no-grad-fit --no-df-fit -q 2>/dev/null
-compare() {  # compare A B: same rows and scores, coordinates differ, mean |d| < 1 px
+compare() {  # compare A B: same rows, coordinates differ, mean |d| < 1 px, unmoved rows keep their score
   paste -d, "$1" "$2" | awk -F, -v what="$1 vs $2" 'NR > 1 {
-      n++; if ($5 != $10) bad = 1
-      for (i = 1; i <= 4; i++) { d = $i - $(i + 5); s += d < 0 ? -d : d; if (d != 0) moved++ } }
+      n++; m = 0
+      for (i = 1; i <= 4; i++) { d = $i - $(i + 5); s += d < 0 ? -d : d; if (d != 0) { moved++; m = 1 } }
+      if (!m && $5 != $10) bad++ }
     END { if (n < 10 || bad || moved == 0 || s / (4 * n) >= 1.0) {
             printf "FAIL: %s: %d rows, scores differ %d, moved %d, mean |d| %.3f\n", what, n, bad, moved, s / (4 * n); exit 1 }
           printf "ok: %s: %d rows, %d coordinates moved, mean |d| %.3f px\n", what, n, moved, s / (4 * n) }' || fail=1

@@ -206,20 +206,20 @@ TEST(NetWeightsIo, RejectsBadFiles) {
       if (t.name == "df_head.5.running_var") t.data[0] = -1;
     EXPECT_TRUE(contains(error_of([&] { serialize_weights(bad); }), "negative"));
   }
-  {  // header widths that disagree with the table (re-checksummed so only the shapes are wrong)
+  // A header field set to `v` and the file re-checksummed, so only that field is wrong.
+  auto with_header = [&good](std::size_t offset, auto v) {
     auto b = good;
-    const int32_t s1 = 8;
-    std::memcpy(b.data() + 16, &s1, 4);
+    std::memcpy(b.data() + offset, &v, sizeof v);
     const uint32_t crc = crc32({b.data(), b.size() - 4});
     std::memcpy(b.data() + b.size() - 4, &crc, 4);
+    return b;
+  };
+  {  // header widths that disagree with the table
+    const auto b = with_header(16, int32_t{8});
     EXPECT_TRUE(contains(error_of([&] { parse_weights(b, "f.dlsd"); }), "expected [8,1,3,3]"));
   }
-  {  // an unknown training frame code (re-checksummed)
-    auto b = good;
-    const uint32_t frame = 7;
-    std::memcpy(b.data() + 56, &frame, 4);
-    const uint32_t crc = crc32({b.data(), b.size() - 4});
-    std::memcpy(b.data() + b.size() - 4, &crc, 4);
+  {  // an unknown training frame code
+    const auto b = with_header(56, uint32_t{7});
     EXPECT_TRUE(contains(error_of([&] { parse_weights(b, "f.dlsd"); }), "training frame"));
   }
   EXPECT_TRUE(contains(error_of([&] { load_weights("/nonexistent/x.dlsd"); }), "/nonexistent/x.dlsd"));
