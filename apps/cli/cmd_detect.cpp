@@ -137,7 +137,7 @@ int run_batch(DetectArgs& a, std::vector<std::string> files) {
       pending.get();
       progress.tick();
     } catch (const std::exception& e) {
-      std::cerr << "\ndeeplsd: error: " << e.what() << "\n";
+      std::cerr << (a.quiet ? "" : "\n") << "deeplsd: error: " << e.what() << "\n";
       ++failed;
       progress.tick(1, true);
     }
@@ -160,7 +160,7 @@ int run_batch(DetectArgs& a, std::vector<std::string> files) {
     } catch (const Error& e) {
       if (e.kind() == ErrorKind::Device || e.kind() == ErrorKind::Usage) throw;
       wait_pending();
-      std::cerr << "\ndeeplsd: skipping " << files[i] << ": " << e.what() << "\n";
+      std::cerr << (a.quiet ? "" : "\n") << "deeplsd: skipping " << files[i] << ": " << e.what() << "\n";
       ++failed;
       progress.tick(1, true);
     }

@@ -160,7 +160,7 @@ const Register reg{
       app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8")
           ->capture_default_str();
       app.add_flag("--flat", a->flat, "do not descend into sub-folders");
-      app.add_flag("-q,--quiet", a->quiet, "less output");
+      app.add_flag("-q,--quiet", a->quiet, "no progress or information lines on stderr (errors stay)");
       return [a]() { return run(*a); };
     }};
 

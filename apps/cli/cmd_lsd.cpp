@@ -126,7 +126,7 @@ int run(LsdArgs& a) {
       progress.tick();
     } catch (const Error& e) {
       if (e.kind() == ErrorKind::Usage) throw;
-      std::cerr << "\ndeeplsd: skipping " << files[i] << ": " << e.what() << "\n";
+      std::cerr << (a.quiet ? "" : "\n") << "deeplsd: skipping " << files[i] << ": " << e.what() << "\n";
       ++failed;
       progress.tick(1, true);
     }
@@ -178,7 +178,7 @@ Register reg{
       app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8")
           ->capture_default_str();
       app.add_flag("-r,--recursive", a->recursive, "descend into sub-folders");
-      app.add_flag("-q,--quiet", a->quiet, "less output");
+      app.add_flag("-q,--quiet", a->quiet, "no progress or information lines on stderr (errors stay)");
       return [a]() { return run(*a); };
     }};
 

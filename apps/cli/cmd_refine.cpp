@@ -146,7 +146,7 @@ Register reg{
           ->capture_default_str();
       app.add_option("--seed", a->seed, "VP detection seed")->capture_default_str();
       app.add_flag("--overwrite", a->overwrite, "replace existing output files");
-      app.add_flag("-q,--quiet", a->quiet, "less output");
+      app.add_flag("-q,--quiet", a->quiet, "no progress or information lines on stderr (errors stay)");
       return [a]() { return run(*a); };
     }};
 

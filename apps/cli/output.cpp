@@ -23,7 +23,7 @@ void add_image_options(CLI::App& app, ImageArgs& a) {
   app.add_option("--pixel-range", a.range,
                  "16-bit and float images to 0-255: auto (16-bit by the bits the data uses, e.g. 12-bit "
                  "0-4095; float by [0,1] or [0,255] when the values fit, else min-max) | full (the type's "
-                 "range) | minmax (the image's own min-max, any depth)")
+                 "range) | minmax (the image's own min-max, any depth); alpha is composited over white")
       ->capture_default_str();
   app.add_flag("--allow-damaged", a.allow_damaged,
                "decode truncated or corrupt JPEGs with a warning naming the file (default: exit 2)");
