@@ -77,7 +77,7 @@ int run(const GtArgs& a) {
               << (a.detector == "lsd" ? gt::default_detector_name() : "opencv") << ", " << images
               << " images at a time on " << threads << " threads\n";
 
-  Progress progress("gt", todo.size());
+  Progress progress("gt", todo.size(), a.quiet);
   std::mutex mu;
   std::atomic<std::size_t> next{0}, failed{0};
   std::exception_ptr fatal;
@@ -152,7 +152,7 @@ const Register reg{
           ->capture_default_str();
       app.add_option("--detector", a->detector, "lsd (pytlsd variant, default) | opencv")
           ->capture_default_str();
-      app.add_option("-j,--threads", a->threads, "threads in total (0 = all cores)")->capture_default_str();
+      app.add_option("--threads", a->threads, "threads in total (0 = all cores)")->capture_default_str();
       app.add_option("--parallel-images", a->parallel_images, "images processed at once (0 = one per thread)")
           ->capture_default_str();
       app.add_flag("--viz", a->viz, "also write <name>.viz.jpg: image | DF | AF | count");
@@ -160,7 +160,7 @@ const Register reg{
       app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8")
           ->capture_default_str();
       app.add_flag("--flat", a->flat, "do not descend into sub-folders");
-      app.add_flag("-q,--quiet", a->quiet, "less output");
+      app.add_flag("-q,--quiet", a->quiet, "no progress or information lines on stderr (errors stay)");
       return [a]() { return run(*a); };
     }};
 
