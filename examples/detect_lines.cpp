@@ -1,10 +1,10 @@
 // The smallest use of the library: detect DeepLSD segments in an image and print them.
-//   build/example_detect_lines photo.jpg [weights.dlsd]
+//   build/example_detect_lines photo.jpg [weights.dlsd]   (or built against an install, docs/install.md)
 #include <cstdio>
 #include <exception>
 
 #include "dlsd/detector/detector.hpp"
-#include "dlsd/io/image_io.hpp"
+#include "dlsd/io/image_io.hpp"  // installed with the facade (OpenCV stays inside the library)
 
 int main(int argc, char** argv) {
   if (argc < 2) {
@@ -17,7 +17,7 @@ int main(int argc, char** argv) {
     dlsd::Detector detector(opt);         // one per thread
     const auto gray = dlsd::io::load_gray(argv[1]);
     const dlsd::DetectResult r = detector.detect(gray.view());
-    std::printf("%zu segments (%s); x1 y1 x2 y2 score, pixel-corner origin\n", r.lines.size(),
+    std::printf("%zu segments (%s); x1 y1 x2 y2 score, integer = pixel centre\n", r.lines.size(),
                 detector.backend_name().c_str());
     for (std::size_t i = 0; i < r.lines.size(); ++i) {
       const auto& s = r.lines[i];

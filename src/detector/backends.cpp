@@ -1,9 +1,12 @@
 // Backend selection and the default model location.
+#include "backends.hpp"
+
+#include <dlfcn.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
 
-#include "dlsd/detector/detector.hpp"
 #include "dlsd/error.hpp"
 #include "dlsd/net/reference.hpp"
 #ifdef DLSD_HAVE_CPU
@@ -18,12 +21,17 @@ namespace fs = std::filesystem;
 namespace dlsd {
 namespace {
 
-constexpr const char* kModelFile = "models/deeplsd.dlsd";
+constexpr const char* kModelFile = "share/deeplsd-vk/deeplsd.dlsd";
 
-fs::path executable_dir() {
+// The folder of the binary this code was linked into: the executable, libdeeplsd-vk.so or the
+// Python extension (dladdr of a function of this file), so that the lookup follows the library
+// wherever it is installed.
+fs::path library_dir() {
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<const void*>(&library_dir), &info) == 0 || !info.dli_fname) return {};
   std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  return ec ? fs::path() : exe.parent_path();
+  const fs::path self = fs::canonical(info.dli_fname, ec);
+  return ec ? fs::path() : self.parent_path();
 }
 
 std::unique_ptr<net::Backend> cpu_backend(const net::Weights& w, int threads) {
@@ -41,23 +49,20 @@ std::unique_ptr<net::Backend> cpu_backend(const net::Weights& w, int threads) {
 
 std::string default_model_path() {
   if (const char* env = std::getenv("DLSD_MODEL"); env && *env) {
-    if (!fs::is_regular_file(env)) fail(ErrorKind::Input, std::string("DLSD_MODEL=") + env + ": no such file");
+    if (!fs::is_regular_file(env))
+      fail(ErrorKind::Input, std::string("DLSD_MODEL=") + env + ": no such file");
     return env;
   }
   std::vector<fs::path> candidates;
-  const fs::path exe = executable_dir();
-  if (!exe.empty()) {
-    candidates.push_back(exe.parent_path() / kModelFile);               // build/deeplsd -> models/
-    candidates.push_back(exe.parent_path() / "share/deeplsd-vk" / kModelFile);  // installed
+  if (const fs::path dir = library_dir(); !dir.empty()) {
+    candidates.push_back(dir.parent_path() / kModelFile);  // installed: bin/ or lib/ -> share/
+    candidates.push_back(dir / kModelFile);                // build tree: build/deeplsd -> build/share/
   }
-#ifdef DLSD_SOURCE_DIR
-  candidates.push_back(fs::path(DLSD_SOURCE_DIR) / kModelFile);
-#endif
   for (const auto& c : candidates)
     if (fs::is_regular_file(c)) return c.string();
   std::string msg = "no default model found (tried";
   for (const auto& c : candidates) msg.append(" ").append(c.string());
-  msg.append("); pass --weights FILE or set DLSD_MODEL");
+  msg.append("); pass a weights file or set DLSD_MODEL");
   fail(ErrorKind::Input, msg);
 }
 
@@ -67,7 +72,8 @@ std::unique_ptr<net::Backend> make_backend(const net::Weights& w, const std::str
   if (device == "cpu") return cpu_backend(w, threads);
   const bool vulkan = device == "vulkan" || device.rfind("vulkan:", 0) == 0;
   if (!vulkan && device != "auto")
-    fail(ErrorKind::Usage, "unknown device '" + device + "' (use auto, cpu, reference, vulkan or vulkan:<index|name>)");
+    fail(ErrorKind::Usage,
+         "unknown device '" + device + "' (use auto, cpu, reference, vulkan or vulkan:<index|name>)");
 #ifdef DLSD_HAVE_VKNET
   const std::string selector = device.rfind("vulkan:", 0) == 0 ? device.substr(7) : "";
   if (vulkan) return vknet::make_vulkan_backend(w, selector, verbose);

@@ -6,8 +6,9 @@
 #include <iostream>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
-#include <optional>
 
+#include "backends.hpp"
+#include "dlsd/detector/lines_from_fields.hpp"
 #include "dlsd/error.hpp"
 #include "dlsd/net/weights_io.hpp"
 #ifdef DLSD_HAVE_REFINE
@@ -79,22 +80,23 @@ void DetectorOptions::validate() const {
 
 struct Detector::Impl {
   DetectorOptions opt;
+  std::shared_ptr<const Model> model;
   std::unique_ptr<net::Backend> backend;
   std::string name;
   // --device auto on a Vulkan device: an image the device cannot hold (the backend refuses it
   // with Error(Device) before allocating) runs on the CPU engine instead, made on first need.
-  std::optional<net::Weights> fallback_weights;
+  bool cpu_fallback_allowed = false;
   std::unique_ptr<net::Backend> cpu_fallback;
   net::Backend* last = nullptr;  // the backend of the latest forward (for its stage times)
 
   net::Fields run(ImageView<const float> x) {
     last = backend.get();
-    if (!fallback_weights) return backend->forward(x);
+    if (!cpu_fallback_allowed) return backend->forward(x);
     try {
       return backend->forward(x);
     } catch (const Error& e) {
       if (e.kind() != ErrorKind::Device) throw;
-      if (!cpu_fallback) cpu_fallback = make_backend(*fallback_weights, "cpu", opt.threads, false);
+      if (!cpu_fallback) cpu_fallback = make_backend(model->impl().weights, "cpu", opt.threads, false);
       std::cerr << "deeplsd: " << e.what()
                 << "\ndeeplsd: --device auto: running this image on the CPU engine\n";
       last = cpu_fallback.get();
@@ -138,15 +140,34 @@ struct Detector::Impl {
   }
 };
 
-Detector::Detector(const DetectorOptions& options) : impl_(std::make_unique<Impl>()) {
+Model::Model(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Model::~Model() = default;
+
+std::shared_ptr<const Model> Model::load(const std::string& path) {
+  auto impl = std::make_unique<Impl>();
+  impl->path = path.empty() ? default_model_path() : path;
+  impl->weights = net::load_weights(impl->path);
+  return std::shared_ptr<const Model>(new Model(std::move(impl)));
+}
+const std::string& Model::path() const {
+  return impl_->path;
+}
+bool Model::is_tiny() const {
+  return impl_->weights.config.is_tiny();
+}
+
+Detector::Detector(const DetectorOptions& options) : Detector(options, nullptr) {}
+
+Detector::Detector(const DetectorOptions& options, std::shared_ptr<const Model> model)
+    : impl_(std::make_unique<Impl>()) {
   options.validate();
   impl_->opt = options;
-  const std::string path = options.weights.empty() ? default_model_path() : options.weights;
-  const net::Weights w = net::load_weights(path);
+  impl_->model = model ? std::move(model) : Model::load(options.weights);
+  const net::Weights& w = impl_->model->impl().weights;
   impl_->opt.lines.r = w.config.r;
   impl_->backend = make_backend(w, options.device, options.threads, options.verbose);
   impl_->name = impl_->backend->name();
-  if (options.device == "auto" && impl_->name.rfind("vulkan", 0) == 0) impl_->fallback_weights = w;
+  impl_->cpu_fallback_allowed = options.device == "auto" && impl_->name.rfind("vulkan", 0) == 0;
 }
 
 Detector::~Detector() = default;
@@ -156,6 +177,9 @@ const std::string& Detector::backend_name() const {
 }
 const DetectorOptions& Detector::options() const {
   return impl_->opt;
+}
+std::shared_ptr<const Model> Detector::model() const {
+  return impl_->model;
 }
 
 DetectResult Detector::fields(ImageView<const std::uint8_t> gray) {

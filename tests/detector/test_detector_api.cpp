@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <thread>
+#include <vector>
 
 #include "dlsd/detector/detector.hpp"
 #include "dlsd/error.hpp"
@@ -79,6 +81,41 @@ TEST(Detector, MissingOrCorruptWeightsAreInputErrors) {
   std::ofstream(bad) << "not a weight file";
   o.weights = bad.string();
   EXPECT_EQ(error_kind([&] { dlsd::Detector d(o); }), dlsd::ErrorKind::Input);
+}
+
+// One Model, read once, shared by Detectors on two threads: each gives the serial result.
+TEST(Detector, OneModelSharedByDetectorsOnSeveralThreads) {
+  const auto model = dlsd::Model::load(tiny_weights());
+  EXPECT_TRUE(model->is_tiny());
+  EXPECT_EQ(model->path(), tiny_weights());
+  dlsd::Image<std::uint8_t> img(48, 40);
+  for (int y = 0; y < img.height(); ++y)
+    for (int x = 0; x < img.width(); ++x) img(x, y) = std::uint8_t(x < 20 || y > 30 ? 40 : 200);
+  dlsd::DetectorOptions o;
+  o.device = "cpu";
+  o.threads = 1;
+  o.weights = tiny_weights();
+  const dlsd::DetectResult serial = dlsd::Detector(o).detect(img.view());
+  o.weights = "/nonexistent.dlsd";  // ignored: the model is given
+  std::vector<dlsd::DetectResult> got(2);
+  std::vector<std::thread> pool;
+  for (int t = 0; t < 2; ++t)
+    pool.emplace_back([&, t] {
+      dlsd::Detector d(o, model);
+      EXPECT_EQ(d.model(), model);
+      for (int k = 0; k < 3; ++k) got[std::size_t(t)] = d.detect(img.view());
+    });
+  for (auto& t : pool) t.join();
+  EXPECT_EQ(model.use_count(), 1);  // the Detectors are gone, nothing else holds it
+  for (const auto& r : got) {
+    ASSERT_EQ(r.lines.size(), serial.lines.size());
+    for (std::size_t i = 0; i < r.lines.size(); ++i) {
+      EXPECT_EQ(r.lines[i].x1, serial.lines[i].x1);
+      EXPECT_EQ(r.lines[i].y2, serial.lines[i].y2);
+    }
+    EXPECT_EQ(r.fields.df.data()[100], serial.fields.df.data()[100]);
+  }
+  EXPECT_EQ(error_kind([] { dlsd::Model::load("/nonexistent/none.dlsd"); }), dlsd::ErrorKind::Input);
 }
 
 TEST(Detector, BadOptionsAreUsageErrors) {

@@ -1,10 +1,14 @@
 // The DeepLSD detector: image -> UNet (Vulkan or CPU) -> DF/AF -> surrogate gradient -> LSD ->
 // DF/AF inlier filter -> segments (deeplsd-facts.md section 3).
 //
+// This is the public header for embedding (installed; docs/install.md): it exposes no network
+// engine, Vulkan, OpenCV or Ceres type, so a program that only detects includes it and links
+// DeepLSDVK::dlsd (or `pkg-config deeplsd-vk`).
+//
 // Threading contract: a Detector owns one network backend and is NOT safe to call from several
-// threads at once; make one per thread (they share nothing mutable). lines() is const and
-// thread-safe, so a pipeline may run fields() of image k+1 on one thread while another runs
-// lines() of image k.
+// threads at once; make one per thread. They may share one loaded Model (immutable, so the
+// weights file is read once). lines() is const and thread-safe, so a pipeline may run fields()
+// of image k+1 on one thread while another runs lines() of image k.
 #pragma once
 
 #include <array>
@@ -13,9 +17,9 @@
 #include <string>
 #include <vector>
 
-#include "dlsd/detector/lines_from_fields.hpp"
+#include "dlsd/detector/line_options.hpp"
+#include "dlsd/fields.hpp"
 #include "dlsd/image.hpp"
-#include "dlsd/net/model.hpp"
 #include "dlsd/segment.hpp"
 
 namespace dlsd {
@@ -54,22 +58,43 @@ struct DetectResult {
   std::vector<double> scores;              // -log10(NFA) of each segment (higher = more significant)
   std::vector<int> vp_index;               // with refine_vps: the VP of each segment (-1 none)
   std::vector<std::array<double, 3>> vps;  // homogeneous VPs in input pixels ([x, y, w], w = 0 at infinity)
-  net::Fields fields;                      // DF/AF at the processing resolution (see `scale`)
+  Fields fields;                           // DF/AF at the processing resolution (see `scale`)
   double scale = 1.0;                      // processing size / input size
   std::vector<StageTime> timings;
 };
 
-// Where the bundled default model lives: $DLSD_MODEL, else models/deeplsd.dlsd next to the
-// executable's parent (build/../models) or in the source tree. Throws Error(Input) when absent.
+// Where the bundled default model lives: $DLSD_MODEL, else share/deeplsd-vk/deeplsd.dlsd
+// relative to the binary that holds this library (the executable or libdeeplsd-vk.so):
+// <dir>/../share/... once installed (bin/ or lib/), <dir>/share/... in a build tree (the build
+// copies it there). Throws Error(Input) naming the places tried when absent.
 std::string default_model_path();
 
-// The network backend for a device string (see DetectorOptions::device).
-std::unique_ptr<net::Backend> make_backend(const net::Weights& weights, const std::string& device,
-                                           int threads = 0, bool verbose = false);
+// Network weights loaded once from a .dlsd file, immutable, shared by any number of Detectors
+// on any threads (each still builds its own backend from them).
+class Model {
+ public:
+  // Empty path = the bundled model (default_model_path()). Throws Error(Input) for a bad file.
+  static std::shared_ptr<const Model> load(const std::string& path = "");
+  ~Model();
+  Model(const Model&) = delete;
+  Model& operator=(const Model&) = delete;
+  const std::string& path() const;
+  bool is_tiny() const;  // widths [32, 64, 128, 256] (else the full [64, 128, 256, 512])
+
+  struct Impl;  // the engine's weights (not part of the public interface)
+  const Impl& impl() const { return *impl_; }
+
+ private:
+  explicit Model(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
 
 class Detector {
  public:
+  // Loads options.weights (empty = the bundled model).
   explicit Detector(const DetectorOptions& options);
+  // Uses an already loaded model; options.weights is then ignored.
+  Detector(const DetectorOptions& options, std::shared_ptr<const Model> model);
   ~Detector();
   Detector(const Detector&) = delete;
   Detector& operator=(const Detector&) = delete;
@@ -84,6 +109,7 @@ class Detector {
 
   const std::string& backend_name() const;
   const DetectorOptions& options() const;
+  std::shared_ptr<const Model> model() const;  // to make more Detectors on the same weights
 
  private:
   void refine_lines(const Image<float>& oriented, DetectResult& r, Segments& segs) const;

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "dlsd/fields.hpp"
 #include "dlsd/image.hpp"
 
 namespace dlsd::net {
@@ -56,12 +57,8 @@ struct Weights {
   const Tensor& at(const std::string& name) const;
 };
 
-// The two output fields at the input's resolution: DF in pixels (0, r], AF in radians (0, pi)
-// (direction of the nearest line, atan2(dy, dx) with y down, modulo pi).
-struct Fields {
-  Image<float> df;
-  Image<float> af;
-};
+// The two output fields at the input's resolution (dlsd/fields.hpp).
+using Fields = dlsd::Fields;
 
 // Per-layer timing of one forward pass, for --timings / profiling output.
 struct LayerTime {

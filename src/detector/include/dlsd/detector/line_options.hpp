@@ -1,0 +1,35 @@
+// The options of the CPU half of detection (DF/AF -> segments), on their own so that the
+// public facade (dlsd/detector/detector.hpp) carries them without the detection internals.
+#pragma once
+
+#include <string>
+
+namespace dlsd::detector {
+
+enum class Filtering {
+  Off,
+  Normal,  // DF < 1.5 px and angle within pi/9 (20 deg) at > 50 % of 50 samples
+  Strict,  // DF < 1.0 px and angle within pi/12 (15 deg)
+};
+Filtering parse_filtering(const std::string& s);  // "off" | "normal" | "strict"
+const char* to_string(Filtering f);
+
+struct LineOptions {
+  // Surrogate magnitude r - DF below this is undefined: pixels farther than r - grad_thresh from
+  // a line (1.25 px) do not take part in region growing. The reference uses 3 (DF > 2 px, facts
+  // 3.2 step 3); the narrower band localizes our model's segments better (docs/detect.md,
+  // "Gradient threshold", measured on training images).
+  double grad_thresh = 3.75;
+  bool grad_nfa = true;  // validate segments against the real image gradient (off: night/fog/blur)
+  // Gaussian sigma (px) of the blur applied to the image before its gradient validates segments
+  // (grad_nfa). 0 is the reference (the raw image, facts 4.3). The default follows LSD's own
+  // anti-aliasing (sigma_scale / scale = 0.6 / 0.8 = 0.75), rounded up to 0.8; docs/detect.md
+  // has the measurements that chose it.
+  double nfa_sigma = 0.8;
+  Filtering filtering = Filtering::Normal;
+  double r = 5.0;  // line neighbourhood: the DF saturation of the model (5 px)
+  // Throws dlsd::Error(Usage) for NaN or out-of-range values.
+  void validate() const;
+};
+
+}  // namespace dlsd::detector
