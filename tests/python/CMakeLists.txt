@@ -1,0 +1,7 @@
+# The pytest suite on the built package (python/); the README's ctest command runs it.
+if(NOT TARGET dlsd_python)
+  return()
+endif()
+add_test(NAME python_test COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(python_test PROPERTIES LABELS python TIMEOUT 900 ENVIRONMENT
+  "PYTHONPATH=${PROJECT_BINARY_DIR}/python;DLSD_TEST_BINARY_DIR=${PROJECT_BINARY_DIR};DLSD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,30 @@
+# Shared fixtures of the Python suite: paths from ctest's environment (python/CMakeLists.txt).
+import os
+import pathlib
+
+import pytest
+
+SOURCE = pathlib.Path(os.environ.get("DLSD_SOURCE_DIR", pathlib.Path(__file__).resolve().parents[2]))
+BINARY = pathlib.Path(os.environ.get("DLSD_TEST_BINARY_DIR", SOURCE / "build"))
+SHARED = SOURCE.parent / "shared" / "data"
+
+
+@pytest.fixture(scope="session")
+def deeplsd_bin():
+    exe = BINARY / "deeplsd"
+    if not exe.exists():
+        pytest.skip("no deeplsd executable in the build tree")
+    return exe
+
+
+@pytest.fixture(scope="session")
+def building():
+    import deeplsd_vk
+    return deeplsd_vk.imread(SOURCE / "assets" / "building.jpg")
+
+
+def write_pgm(path, gray):
+    h, w = gray.shape
+    with open(path, "wb") as f:
+        f.write(b"P5\n%d %d\n255\n" % (w, h))
+        f.write(gray.tobytes())

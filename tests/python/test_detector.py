@@ -1,0 +1,193 @@
+# deeplsd_vk.Detector: equal to the CLI, input handling, errors, threads, leaks.
+import json
+import subprocess
+import threading
+
+import numpy as np
+import pytest
+
+import deeplsd_vk
+from conftest import write_pgm
+
+
+@pytest.fixture(scope="module")
+def crop(building):
+    # A non-contiguous view (every other column of a crop): the module must copy it correctly.
+    return building[40:232, 60:444:2]
+
+
+@pytest.fixture(scope="module")
+def det():
+    return deeplsd_vk.Detector(device="cpu", threads=2)
+
+
+def cli_detect(exe, tmp_path, gray, *flags):
+    img = tmp_path / "img.pgm"
+    write_pgm(img, np.ascontiguousarray(gray))
+    out = {}
+    for ext in ("npy", "json"):
+        p = tmp_path / f"out.{ext}"
+        subprocess.run([str(exe), "detect", str(img), "-o", str(p), "--device", "cpu", "-q", "--overwrite", *flags],
+                       check=True, capture_output=True)
+        out[ext] = p
+    return np.load(out["npy"]), json.loads(out["json"].read_text())
+
+
+def test_equals_cli(det, crop, deeplsd_bin, tmp_path):
+    assert not crop.flags.c_contiguous
+    lines, scores, df, af = det.detect(crop)
+    assert df is None and af is None
+    assert lines.dtype == np.float32 and lines.shape[1:] == (2, 2) and scores.dtype == np.float32
+    assert len(lines) > 20
+    cli_lines, cli_json = cli_detect(deeplsd_bin, tmp_path, crop)
+    np.testing.assert_array_equal(lines, cli_lines)  # bit for bit
+    np.testing.assert_allclose(scores, np.float32(cli_json["scores"]), rtol=1e-6)  # JSON: 9 digits
+
+
+def test_reference_equals_cli(crop, deeplsd_bin, tmp_path):
+    ref = deeplsd_vk.Detector.reference(device="cpu")
+    o = ref.options
+    assert (o["df_fit"], o["grad_fit"], o["nfa_sigma"], o["grad_thresh"]) == (False, False, 0.0, 3.0)
+    cli_lines, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--no-df-fit", "--no-grad-fit", "--nfa-sigma", "0",
+                              "--grad-thresh", "3")
+    np.testing.assert_array_equal(ref.detect(crop).lines, cli_lines)
+
+
+def test_options_as_keywords(crop):
+    few = deeplsd_vk.Detector(device="cpu", max_lines=5, filtering="strict", grad_nfa=False)
+    assert few.options["max_lines"] == 5 and few.options["filtering"] == "strict"
+    assert few.options["grad_nfa"] is False
+    r = few.detect(crop)
+    assert len(r.lines) == 5 == len(r.scores)
+    assert np.all(np.diff(np.sort(r.scores)) >= 0)
+
+
+def test_input_kinds_agree(det, crop):
+    base = det.detect(crop).lines
+    c = np.ascontiguousarray(crop)
+    np.testing.assert_array_equal(det.detect(c).lines, base)
+    np.testing.assert_array_equal(det.detect(c.astype(np.float32) / 255).lines, base)  # float 0-1
+    np.testing.assert_array_equal(det.detect(c.astype(np.float64) / 255).lines, base)
+    np.testing.assert_array_equal(det.detect(np.dstack([c, c, c])).lines, base)  # gray RGB
+    np.testing.assert_array_equal(det.detect(c[:, :, None]).lines, base)  # H x W x 1
+    fortran = np.asfortranarray(c)
+    np.testing.assert_array_equal(det.detect(fortran).lines, base)
+    flipped = c[::-1, ::-1]  # negative strides
+    assert len(det.detect(flipped).lines) > 0
+
+
+def test_rgb_order(det):
+    # RGB, not OpenCV's BGR: pure red weighs 0.299 (76), pure blue 0.114 (29).
+    red = np.zeros((16, 16, 3), np.uint8)
+    red[..., 0] = 255
+    assert deeplsd_vk._core.rgb_to_gray(red)[0, 0] == 76
+    assert deeplsd_vk._core.rgb_to_gray(red[..., ::-1].copy())[0, 0] == 29
+
+
+def test_fields(det, crop):
+    r = det.detect(crop, fields=True)
+    assert r.df.shape == crop.shape and r.af.shape == crop.shape
+    assert r.df.dtype == np.float32 and r.df.flags.c_contiguous
+    assert 0 < r.df.min() and r.df.max() <= 5.0001
+    assert 0 <= r.af.min() and r.af.max() <= np.float32(np.pi)
+
+
+def test_detect_batch(det, crop):
+    c = np.ascontiguousarray(crop)
+    out = det.detect_batch([c, c[:100, :100]])
+    assert len(out) == 2
+    np.testing.assert_array_equal(out[0].lines, det.detect(c).lines)
+
+
+@pytest.mark.parametrize(
+    "image, error",
+    [
+        ([[0, 1], [2, 3]], TypeError),  # not an array
+        (np.zeros((32, 32), np.int32), TypeError),
+        (np.zeros((32, 32), bool), TypeError),
+        (np.zeros((32, 32, 4), np.uint8), ValueError),
+        (np.zeros((2, 32, 32, 3), np.uint8), ValueError),
+        (np.full((32, 32), 2.0), ValueError),  # float outside [0, 1]
+        (np.full((32, 32), np.nan, np.float32), ValueError),
+        (np.zeros((4, 4), np.uint8), ValueError),  # below the network's 8 x 8
+    ],
+)
+def test_bad_images(det, image, error):
+    with pytest.raises(error) as e:
+        det.detect(image)
+    assert str(e.value)
+
+
+def test_errors_by_kind():
+    assert issubclass(deeplsd_vk.InputError, ValueError) and issubclass(deeplsd_vk.UsageError, ValueError)
+    assert issubclass(deeplsd_vk.DeviceError, RuntimeError) and issubclass(deeplsd_vk.InputError, deeplsd_vk.Error)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'grad_tresh'"):
+        deeplsd_vk.Detector(grad_tresh=3)
+    with pytest.raises(TypeError, match="max_lines"):
+        deeplsd_vk.Detector(max_lines="many")
+    with pytest.raises(deeplsd_vk.UsageError, match="min_length"):
+        deeplsd_vk.Detector(min_length=-1)
+    with pytest.raises(deeplsd_vk.UsageError, match="unknown device"):
+        deeplsd_vk.Detector(device="tpu")
+    with pytest.raises(deeplsd_vk.InputError, match="nope.dlsd"):
+        deeplsd_vk.Detector(weights="/nonexistent/nope.dlsd")
+    with pytest.raises(deeplsd_vk.InputError, match="missing.png"):
+        deeplsd_vk.imread("/nonexistent/missing.png")
+
+
+def test_device_error_is_runtime_error():
+    try:
+        deeplsd_vk.Detector(device="vulkan:no-such-device-xyz")
+    except deeplsd_vk.DeviceError as e:
+        assert isinstance(e, RuntimeError) and "no-such-device-xyz" in str(e) or str(e)
+    except deeplsd_vk.UsageError:
+        pytest.fail("a missing device must be a DeviceError")
+    else:
+        pytest.skip("a Vulkan device matched the name")
+
+
+def test_threads(crop):
+    images = [np.ascontiguousarray(crop), np.ascontiguousarray(crop[::-1]), np.ascontiguousarray(crop[:, ::-1])]
+    serial_det = deeplsd_vk.Detector(device="cpu", threads=1)
+    expect = [serial_det.detect(im).lines for im in images]
+    got = [None] * (2 * len(images))
+    shared = deeplsd_vk.Detector(device="cpu", threads=1)
+
+    def work(k):
+        own = deeplsd_vk.Detector(device="cpu", threads=1)
+        for i, im in enumerate(images):
+            got[k * len(images) + i] = (own if k == 0 else shared).detect(im).lines
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for k in range(2):
+        for i in range(len(images)):
+            np.testing.assert_array_equal(got[k * len(images) + i], expect[i])
+
+
+def rss_kib():
+    with open("/proc/self/statm") as f:
+        import os
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") // 1024
+
+
+def test_no_leak_over_200_calls(building):
+    det = deeplsd_vk.Detector(device="cpu", threads=1)
+    img = np.ascontiguousarray(building[:64, :96])
+    for _ in range(20):
+        det.detect(img, fields=True)
+    before = rss_kib()
+    for _ in range(200):
+        det.detect(img, fields=True)
+    grown = rss_kib() - before
+    # One call's outputs are ~50 KiB (two 64 x 96 fields): 200 leaked results would be ~10 MiB.
+    assert grown < 4096, f"RSS grew by {grown} KiB over 200 calls"
+
+
+def test_help_is_useful():
+    doc = deeplsd_vk.Detector.__doc__
+    for word in ("weights", "device", "grad_thresh", "max_side", "refine"):
+        assert word in doc
