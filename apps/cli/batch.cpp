@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -76,7 +77,64 @@ std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs, b
   return out;
 }
 
-Shard parse_shard(const std::string& spec) {
+namespace {
+
+// An integer environment variable; `fallback` when unset; Error(Usage) naming it when malformed.
+long env_int(const EnvLookup& env, const char* name, long fallback) {
+  const char* v = env(name);
+  if (!v || !*v) return fallback;
+  try {
+    std::size_t n = 0;
+    const long x = std::stol(v, &n);
+    if (n == std::strlen(v)) return x;
+  } catch (const std::exception&) {
+  }
+  fail(ErrorKind::Usage, std::string("--shard auto: ") + name + "='" + v + "' is not an integer");
+}
+
+Shard shard_from_environment(const EnvLookup& env) {
+  Shard s;
+  std::string from;
+  if (env("SLURM_ARRAY_TASK_ID")) {
+    const long id = env_int(env, "SLURM_ARRAY_TASK_ID", 0), min = env_int(env, "SLURM_ARRAY_TASK_MIN", 0);
+    const long step = env_int(env, "SLURM_ARRAY_TASK_STEP", 1);
+    long count = env_int(env, "SLURM_ARRAY_TASK_COUNT", -1);
+    if (count < 0) {
+      const long max = env_int(env, "SLURM_ARRAY_TASK_MAX", -1);
+      if (max < 0)
+        fail(ErrorKind::Usage,
+             "--shard auto: SLURM_ARRAY_TASK_ID is set but neither SLURM_ARRAY_TASK_COUNT nor "
+             "SLURM_ARRAY_TASK_MAX");
+      count = step > 0 ? (max - min) / step + 1 : -1;
+    }
+    if (step < 1 || (id - min) % step != 0)
+      fail(ErrorKind::Usage, "--shard auto: the Slurm array is not a regular range (give --shard I/N)");
+    s.index = int((id - min) / step);
+    s.count = int(count);
+    from = "Slurm array";
+  } else if (env("JOB_COMPLETION_INDEX")) {
+    s.index = int(env_int(env, "JOB_COMPLETION_INDEX", 0));
+    s.count = int(env_int(env, "JOB_COMPLETIONS", -1));
+    if (s.count < 0)
+      fail(ErrorKind::Usage,
+           "--shard auto: JOB_COMPLETION_INDEX is set but JOB_COMPLETIONS is not; set it in "
+           "the Job manifest to spec.completions (docs/scale-out.md)");
+    from = "Kubernetes Indexed Job";
+  } else {
+    fail(ErrorKind::Usage,
+         "--shard auto: neither a Slurm array (SLURM_ARRAY_TASK_ID) nor a Kubernetes Indexed "
+         "Job (JOB_COMPLETION_INDEX) is in the environment; give --shard I/N");
+  }
+  if (s.count < 1 || s.index < 0 || s.index >= s.count)
+    fail(ErrorKind::Usage, "--shard auto: the " + from + " gives shard " + std::to_string(s.index) + " of " +
+                               std::to_string(s.count) + ", outside 0 <= I < N");
+  return s;
+}
+
+}  // namespace
+
+Shard parse_shard(const std::string& spec, const EnvLookup& env) {
+  if (spec == "auto") return shard_from_environment(env);
   Shard s;
   const auto slash = spec.find('/');
   try {
@@ -86,7 +144,7 @@ Shard parse_shard(const std::string& spec) {
     s.count = std::stoi(spec.substr(slash + 1), &b);
     if (a != slash || b != spec.size() - slash - 1) throw std::invalid_argument("trailing");
   } catch (const std::exception&) {
-    fail(ErrorKind::Usage, "--shard expects I/N (e.g. 0/4), got '" + spec + "'");
+    fail(ErrorKind::Usage, "--shard expects I/N (e.g. 0/4) or auto, got '" + spec + "'");
   }
   if (s.count < 1 || s.index < 0 || s.index >= s.count)
     fail(ErrorKind::Usage, "--shard I/N needs 0 <= I < N, got '" + spec + "'");

@@ -4,6 +4,8 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -18,12 +20,20 @@ namespace dlsd::cli {
 // Throws dlsd::Error(Input) for a missing input or when nothing is found.
 std::vector<std::string> expand_inputs(const std::vector<std::string>& inputs, bool recursive = false);
 
-// Parses "I/N" (0 <= I < N). Throws dlsd::Error(Usage) if malformed.
 struct Shard {
   int index = 0;
   int count = 1;
 };
-Shard parse_shard(const std::string& spec);
+// Environment lookup (std::getenv in production; tests pass their own). nullptr = unset.
+using EnvLookup = std::function<const char*(const char*)>;
+// Parses "I/N" (0 <= I < N), or "auto": this task's shard from the scheduler (docs/scale-out.md):
+//  - a Slurm job array: index (SLURM_ARRAY_TASK_ID - MIN) / STEP, count SLURM_ARRAY_TASK_COUNT
+//    or (MAX - MIN) / STEP + 1 (SLURM_ARRAY_TASK_MIN / _MAX / _STEP; MIN 0 and STEP 1 if unset);
+//  - a Kubernetes Indexed Job: index JOB_COMPLETION_INDEX, count JOB_COMPLETIONS (which the Job
+//    manifest sets to its spec.completions; Kubernetes does not export it itself).
+// Throws dlsd::Error(Usage) if malformed, or for "auto" when neither scheduler's variables are set.
+Shard parse_shard(
+    const std::string& spec, const EnvLookup& env = [](const char* k) { return std::getenv(k); });
 // Deterministic subset: the items whose position in the sorted list is = index mod count.
 std::vector<std::string> apply_shard(const std::vector<std::string>& items, Shard s);
 

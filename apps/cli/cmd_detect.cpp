@@ -204,7 +204,7 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   app.add_option("--fields", a->fields, "DF/AF picture PNG (a folder in batch mode)");
   app.add_flag("--timings", a->timings, "print per-stage times");
   app.add_flag("--overwrite", a->overwrite, "replace existing outputs (batch: otherwise finished images are skipped)");
-  app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8 (Slurm arrays)")->capture_default_str();
+  app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8; auto = from a Slurm array or Kubernetes Indexed Job (docs/scale-out.md)")->capture_default_str();
   app.add_flag("-r,--recursive", a->recursive, "descend into sub-folders");
   app.add_flag("-q,--quiet", a->quiet, "less output");
   return [a]() {

@@ -157,7 +157,7 @@ const Register reg{
           ->capture_default_str();
       app.add_flag("--viz", a->viz, "also write <name>.viz.jpg: image | DF | AF | count");
       app.add_flag("--overwrite", a->overwrite, "recompute images whose GT file exists (default: skip them)");
-      app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8")
+      app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8; auto = from a Slurm array or Kubernetes Indexed Job")
           ->capture_default_str();
       app.add_flag("--flat", a->flat, "do not descend into sub-folders");
       app.add_flag("-q,--quiet", a->quiet, "less output");

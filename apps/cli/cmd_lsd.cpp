@@ -157,7 +157,7 @@ Register reg{
       app.add_option("--format", a->format, "file format in batch mode: json | csv | txt | npy")
           ->capture_default_str();
       app.add_flag("--overwrite", a->overwrite, "replace existing outputs");
-      app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8")
+      app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8; auto = from a Slurm array or Kubernetes Indexed Job")
           ->capture_default_str();
       app.add_flag("-r,--recursive", a->recursive, "descend into sub-folders");
       app.add_flag("-q,--quiet", a->quiet, "less output");
