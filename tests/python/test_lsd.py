@@ -33,6 +33,31 @@ def test_lsd_classic_is_lsd16(building):
     np.testing.assert_allclose(out[:, 4:], ref[:, 4:], rtol=1e-5, atol=1e-4)
 
 
+def read_pfm_gz(path):
+    import gzip
+    with gzip.open(path, "rb") as f:
+        assert f.readline().strip() == b"Pf"
+        w, h = map(int, f.readline().split())
+        little = float(f.readline()) < 0
+        data = np.frombuffer(f.read(), dtype="<f4" if little else ">f4", count=w * h)
+    return data.reshape(h, w)[::-1].astype(np.float32)  # PFM rows run bottom-up
+
+
+@pytest.mark.parametrize("grad_nfa", [False, True])
+def test_lsd_external_gradient_is_pytlsd(building, grad_nfa):
+    ref = reference("pytlsd-gradient", "building.gradnfa" if grad_nfa else "building")
+    d = REF / "pytlsd-gradient"
+    norm, angle = read_pfm_gz(d / "building.gradnorm.pfm.gz"), read_pfm_gz(d / "building.gradangle.pfm.gz")
+    out = deeplsd_vk.lsd(building.astype(np.float64), scale=1.0, gradnorm=norm, gradangle=angle, grad_nfa=grad_nfa)
+    # Gradient mode matches pytlsd closely but not bit for bit (tests/lsd/test_oracle.cpp, docs/lsd.md):
+    # nearly every reference segment has an identical one (1e-3 px, same p) in ours.
+    assert out.shape[1] == 5 and abs(len(out) - len(ref)) <= 0.01 * len(ref)
+    d = np.abs(out[None, :, :4] - ref[:, None, :4]).max(axis=2)
+    best = d.argmin(axis=1)
+    same = (d[np.arange(len(ref)), best] < 1e-3) & (np.abs(out[best, 4] - ref[:, 5]) < 1e-6)
+    assert same.mean() > 0.97, same.mean()
+
+
 def test_lsd_signature_and_gradient_mode(building):
     img = np.ascontiguousarray(building[:128, :128])
     a = deeplsd_vk.lsd(img, 0.8, 0.6, 0.0, None, None, False)  # positional, as pytlsd
