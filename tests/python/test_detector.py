@@ -191,3 +191,30 @@ def test_help_is_useful():
     doc = deeplsd_vk.Detector.__doc__
     for word in ("weights", "device", "grad_thresh", "max_side", "refine"):
         assert word in doc
+
+
+def test_gil_released_while_detecting(building):
+    # A Python thread keeps looping while another one detects; with the GIL held through the
+    # C++ call it would stand still for a whole detection.
+    import time
+
+    det = deeplsd_vk.Detector(device="cpu", threads=1)
+    img = np.ascontiguousarray(building[:384, :384])
+    t0 = time.perf_counter()
+    det.detect(img)
+    one = time.perf_counter() - t0
+    done = threading.Event()
+
+    def work():
+        for _ in range(3):
+            det.detect(img)
+        done.set()
+
+    t = threading.Thread(target=work)
+    t.start()
+    last, gap = time.perf_counter(), 0.0
+    while not done.is_set():
+        now = time.perf_counter()
+        gap, last = max(gap, now - last), now
+    t.join()
+    assert gap < 0.5 * one, f"the main thread stood still {gap:.3f} s; one detection takes {one:.3f} s"
