@@ -1,10 +1,10 @@
 // The smallest use of the library: detect DeepLSD segments in an image and print them.
-//   build/example_detect_lines photo.jpg [weights.dlsd]
+//   build/example_detect_lines photo.jpg [weights.dlsd]   (or built against an install, docs/install.md)
 #include <cstdio>
 #include <exception>
 
 #include "dlsd/detector/detector.hpp"
-#include "dlsd/io/image_io.hpp"
+#include "dlsd/io/image_io.hpp"  // installed with the facade (OpenCV stays inside the library)
 
 int main(int argc, char** argv) {
   if (argc < 2) {

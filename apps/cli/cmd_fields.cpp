@@ -57,8 +57,7 @@ Register reg{"fields", "Network DF/AF of an image as PFM files and a picture", [
     if (!a->quiet)
       std::cerr << "deeplsd: fields " << r.fields.df.width() << "x" << r.fields.df.height() << " ("
                 << det.backend_name() << (r.tiles > 1 ? ", " + std::to_string(r.tiles) + " tiles" : std::string())
-                << ")
-";
+                << ")\n";
     return 0;
   };
 }};

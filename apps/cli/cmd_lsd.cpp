@@ -175,7 +175,7 @@ Register reg{
           "is kept when it exceeds --log-eps), in \"scores\" (json), the score column (csv, txt) and "
           "the 5th column of an N x 5 .npy.");
       app.add_flag("--overwrite", a->overwrite, "replace existing outputs");
-      app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8")
+      app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8; auto = from a Slurm array or Kubernetes Indexed Job")
           ->capture_default_str();
       app.add_flag("-r,--recursive", a->recursive, "descend into sub-folders");
       app.add_flag("-q,--quiet", a->quiet, "no progress or information lines on stderr (errors stay)");

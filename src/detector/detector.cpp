@@ -7,6 +7,8 @@
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 
+#include "backends.hpp"
+#include "dlsd/detector/lines_from_fields.hpp"
 #include "dlsd/error.hpp"
 #include "dlsd/net/weights_io.hpp"
 #ifdef DLSD_HAVE_REFINE
@@ -78,6 +80,7 @@ void DetectorOptions::validate() const {
 
 struct Detector::Impl {
   DetectorOptions opt;
+  std::shared_ptr<const Model> model;
   std::unique_ptr<net::Backend> backend;
   std::string name;
   int tiles = 0;  // of the latest forward
@@ -131,11 +134,30 @@ struct Detector::Impl {
   }
 };
 
-Detector::Detector(const DetectorOptions& options) : impl_(std::make_unique<Impl>()) {
+Model::Model(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Model::~Model() = default;
+
+std::shared_ptr<const Model> Model::load(const std::string& path) {
+  auto impl = std::make_unique<Impl>();
+  impl->path = path.empty() ? default_model_path() : path;
+  impl->weights = net::load_weights(impl->path);
+  return std::shared_ptr<const Model>(new Model(std::move(impl)));
+}
+const std::string& Model::path() const {
+  return impl_->path;
+}
+bool Model::is_tiny() const {
+  return impl_->weights.config.is_tiny();
+}
+
+Detector::Detector(const DetectorOptions& options) : Detector(options, nullptr) {}
+
+Detector::Detector(const DetectorOptions& options, std::shared_ptr<const Model> model)
+    : impl_(std::make_unique<Impl>()) {
   options.validate();
   impl_->opt = options;
-  const std::string path = options.weights.empty() ? default_model_path() : options.weights;
-  const net::Weights w = net::load_weights(path);
+  impl_->model = model ? std::move(model) : Model::load(options.weights);
+  const net::Weights& w = impl_->model->impl().weights;
   impl_->opt.lines.r = w.config.r;
   impl_->frame_offset = w.frame == net::LineFrame::Pytlsd ? 0.5 : 0.0;
   impl_->backend = make_backend(w, options.device, options.threads, options.verbose);
@@ -149,6 +171,9 @@ const std::string& Detector::backend_name() const {
 }
 const DetectorOptions& Detector::options() const {
   return impl_->opt;
+}
+std::shared_ptr<const Model> Detector::model() const {
+  return impl_->model;
 }
 
 DetectResult Detector::fields(ImageView<const std::uint8_t> gray) {

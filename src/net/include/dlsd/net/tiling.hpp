@@ -19,11 +19,12 @@
 #include <functional>
 #include <vector>
 
+#include "dlsd/fields.hpp"
 #include "dlsd/image.hpp"
 
 namespace dlsd::net {
 
-struct Fields;
+
 class Backend;
 
 // Where a network input lies in the whole image.
