@@ -1,6 +1,7 @@
 """Batch detection on a Dask cluster (docs/scale-out.md): each worker process builds one
 Detector on first use and keeps it, images are read by the workers, and each result is written
-as ``deeplsd detect --format npy`` writes it (float32 N x 2 x 2, byte for byte the same file).
+as ``deeplsd detect --format npy`` writes it (float32 N x 5: x1, y1, x2, y2, score; byte for byte
+the same file).
 
     from distributed import Client, LocalCluster
     from deeplsd_vk.dask import detect_files
@@ -30,10 +31,11 @@ def detect_to_file(image_path: str, out_path: str, options: Tuple = (), overwrit
     """Detect one image file and write its segments to out_path (.npy); runs on a worker."""
     if os.path.exists(out_path) and not overwrite:
         return out_path  # resumable, as the command: finished images are skipped
-    lines = _detector(options).detect(imread(image_path)).lines
+    r = _detector(options).detect(imread(image_path))
+    rows = np.concatenate([r.lines.reshape(-1, 4), r.scores.reshape(-1, 1)], axis=1)
     tmp = out_path + ".part"
     with open(tmp, "wb") as f:
-        np.save(f, np.ascontiguousarray(lines, dtype="<f4"))
+        np.save(f, np.ascontiguousarray(rows, dtype="<f4"))
     os.replace(tmp, out_path)
     return out_path
 

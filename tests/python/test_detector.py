@@ -30,7 +30,8 @@ def cli_detect(exe, tmp_path, gray, *flags):
         subprocess.run([str(exe), "detect", str(img), "-o", str(p), "--device", "cpu", "-q", "--overwrite", *flags],
                        check=True, capture_output=True)
         out[ext] = p
-    return np.load(out["npy"]), json.loads(out["json"].read_text())
+    rows = np.load(out["npy"])  # N x 5: x1, y1, x2, y2, score
+    return rows[:, :4].reshape(-1, 2, 2), json.loads(out["json"].read_text())
 
 
 def test_equals_cli(det, crop, deeplsd_bin, tmp_path):
