@@ -17,6 +17,11 @@ namespace {
 // generous bound: the bands are sized to ~2 MB, the chunks to a few hundred KB.
 constexpr uint64_t kWorkspacePerThread = uint64_t(8) << 20;
 constexpr uint64_t kAlign = 64;
+// The heads (conv a -> conv b -> 1x1) run over bands of kHeadBand output rows, anchored on the
+// whole image's rows, so their two 64-channel full-size tensors never exist: each band reads
+// kHeadBand + 4 rows of the backbone output (two 3x3 convs need 2 rows of context a side).
+constexpr int kHeadBand = 64;
+constexpr int kHeadHalo = 2;
 }  // namespace
 
 struct UNet::InferProgram {
@@ -24,7 +29,7 @@ struct UNet::InferProgram {
   struct Step {
     Op op;
     const ConvBn* conv = nullptr;  // Conv
-    const Head* head = nullptr;    // Head (its 1x1 conv; out = -1 (df) or -2 (af))
+    const Head* head = nullptr;    // Head: in = backbone output, out = -1 (df) or -2 (af), in2 = band scratch
     int in = -1, in2 = -1, out = -1;
     int level = 0;              // UpCat: the output's pyramid level
     const char* lap = nullptr;  // the block this step completes (Backend::last_timings)
@@ -70,23 +75,74 @@ UNet::InferProgram UNet::infer_program(int h, int w) const {
     prog.steps.push_back({InferProgram::Op::UpCat, nullptr, nullptr, t, skip, cat, level});
     t = block(dec_[std::size_t(j)], cat, level, kDec[j]);
   }
-  for (const Head* hd : {&df_, &af_}) {
-    const char* name = hd == &df_ ? "df_head" : "angle_head";
-    prog.steps.push_back({InferProgram::Op::Head, nullptr, hd, block(hd->blk, t, 0, nullptr), -1,
-                          hd == &df_ ? -1 : -2, 0, name});
-  }
+  // Band scratch of the heads: the input rows, conv a's and conv b's outputs, the 1x1's output.
+  const int band_rows = std::min(h, kHeadBand + 2 * kHeadHalo), cb = prog.tensors[std::size_t(t)].c;
+  const int ch = std::max(df_.blk.a.cout + df_.blk.b.cout, af_.blk.a.cout + af_.blk.b.cout);
+  const int scratch = int(prog.tensors.size());
+  prog.tensors.push_back({1, cb + ch + 1, band_rows, w});
+  for (const Head* hd : {&df_, &af_})
+    prog.steps.push_back({InferProgram::Op::Head, nullptr, hd, t, scratch, hd == &df_ ? -1 : -2, 0,
+                          hd == &df_ ? "df_head" : "angle_head"});
   // Lifetimes: from the writing step to the last reading step.
   std::vector<int> first(prog.tensors.size(), -1), last(prog.tensors.size(), -1);
   for (int s = 0; s < int(prog.steps.size()); ++s) {
     const auto& st = prog.steps[std::size_t(s)];
     if (st.out >= 0) first[std::size_t(st.out)] = s;
     for (int in : {st.in, st.in2})
-      if (in >= 0) last[std::size_t(in)] = s;
+      if (in >= 0) {
+        if (first[std::size_t(in)] < 0) first[std::size_t(in)] = s;  // scratch: written and read here
+        last[std::size_t(in)] = s;
+      }
   }
   for (std::size_t i = 1; i < prog.tensors.size(); ++i)
     prog.plan.add(prog.tensors[i].numel() * sizeof(float), first[i], last[i]);
   prog.plan.solve();
   return prog;
+}
+
+void UNet::infer_conv(const ConvBn& L, const float* x, Shape xs, float* y, int origin_x, int origin_y) {
+  // Eval BN as a per-channel affine after the ReLU (facts 1.5), folded into the epilogue.
+  const std::size_t c = std::size_t(L.cout);
+  std::vector<float> scale(c), shift(c);
+  const float *g = p(L.gamma), *be = p(L.beta), *rm = p(L.rmean), *rv = p(L.rvar);
+  for (std::size_t i = 0; i < c; ++i) {
+    scale[i] = g[i] / std::sqrt(rv[i] + eps_);
+    shift[i] = be[i] - rm[i] * scale[i];
+  }
+  ws_.origin_x = origin_x;
+  ws_.origin_y = origin_y;
+  conv3x3_forward(x, xs, p(L.w), p(L.b), L.cout, y, ws_, {true, scale.data(), shift.data()});
+}
+
+void UNet::head_bands(const Head& hd, const float* feat, Shape fs, float* scratch,
+                      const net::TileGeometry& where, float* out, bool df) {
+  const int H = fs.h, W = fs.w, cb = fs.c, ca = hd.blk.a.cout, cbo = hd.blk.b.cout;
+  const std::size_t plane = std::size_t(H) * W;
+  constexpr float kPi = std::numbers::pi_v<float>;
+  // Bands start on global multiples of kHeadBand, so a tile and the whole image cut alike.
+  const int g0 = where.y0, first = g0 / kHeadBand * kHeadBand;
+  for (int b0 = first; b0 < g0 + H; b0 += kHeadBand) {
+    const int r0 = std::max(0, b0 - g0), r1 = std::min(H, b0 + kHeadBand - g0);
+    const int a0 = std::max(0, r0 - kHeadHalo), a1 = std::min(H, r1 + kHeadHalo), n = a1 - a0;
+    const std::size_t bp = std::size_t(n) * W;
+    float* in = scratch;
+    float* mid = in + std::size_t(cb) * bp;
+    float* hb = mid + std::size_t(ca) * bp;
+    float* z = hb + std::size_t(cbo) * bp;
+    for (int c = 0; c < cb; ++c) std::copy_n(feat + c * plane + std::size_t(a0) * W, bp, in + c * bp);
+    // Rows of the band next to a band edge (not an image edge) see zero padding: they are the
+    // halo, and only rows [r0, r1) are kept.
+    infer_conv(hd.blk.a, in, {1, cb, n, W}, mid, where.x0, g0 + a0);
+    infer_conv(hd.blk.b, mid, {1, ca, n, W}, hb, where.x0, g0 + a0);
+    conv1x1_forward(hb, {1, cbo, n, W}, p(hd.w1), p(hd.b1), 1, z);
+    float* dst = out + std::size_t(r0) * W;
+    const float* src = z + std::size_t(r0 - a0) * W;
+    const std::size_t m = std::size_t(r1 - r0) * W;
+    if (df)
+      for (std::size_t i = 0; i < m; ++i) dst[i] = std::max(src[i], 0.f);  // df_norm (facts 1.3)
+    else
+      for (std::size_t i = 0; i < m; ++i) dst[i] = kPi * (1.f / (1.f + std::exp(-src[i])));  // pi * sigmoid
+  }
 }
 
 uint64_t UNet::infer_bytes(int h, int w) const {
@@ -103,29 +159,14 @@ void UNet::infer(const float* x, int h, int w, const net::TileGeometry& where, f
   auto ptr = [&](int id) -> float* {
     return id == 0 ? const_cast<float*>(x) : reinterpret_cast<float*>(base + prog.plan.offset(id - 1));
   };
-  std::vector<float> scale, shift;
   timings_.clear();
   auto t0 = std::chrono::steady_clock::now();
   for (const auto& st : prog.steps) {
     const Shape& is = prog.tensors[std::size_t(st.in)];
     switch (st.op) {
-      case InferProgram::Op::Conv: {
-        // Eval BN as a per-channel affine after the ReLU (facts 1.5), folded into the epilogue.
-        const ConvBn& L = *st.conv;
-        const std::size_t c = std::size_t(L.cout);
-        scale.resize(c);
-        shift.resize(c);
-        const float *g = p(L.gamma), *be = p(L.beta), *rm = p(L.rmean), *rv = p(L.rvar);
-        for (std::size_t i = 0; i < c; ++i) {
-          scale[i] = g[i] / std::sqrt(rv[i] + eps_);
-          shift[i] = be[i] - rm[i] * scale[i];
-        }
-        ws_.origin_x = where.x0 >> st.level;
-        ws_.origin_y = where.y0 >> st.level;
-        conv3x3_forward(ptr(st.in), is, p(L.w), p(L.b), L.cout, ptr(st.out), ws_,
-                        {true, scale.data(), shift.data()});
+      case InferProgram::Op::Conv:
+        infer_conv(*st.conv, ptr(st.in), is, ptr(st.out), where.x0 >> st.level, where.y0 >> st.level);
         break;
-      }
       case InferProgram::Op::Pool:
         avgpool2_forward(ptr(st.in), is, ptr(st.out), threads_);
         break;
@@ -138,18 +179,10 @@ void UNet::infer(const float* x, int h, int w, const net::TileGeometry& where, f
         copy_channels(ptr(st.in2), ss, ptr(st.out), os.c, is.c);
         break;
       }
-      case InferProgram::Op::Head: {
-        float* out = st.out == -1 ? df_norm : line_level;
-        conv1x1_forward(ptr(st.in), is, p(st.head->w1), p(st.head->b1), 1, out);
-        const std::size_t n = std::size_t(h) * std::size_t(w);
-        constexpr float kPi = std::numbers::pi_v<float>;
-        if (st.out == -1)
-          for (std::size_t i = 0; i < n; ++i) out[i] = std::max(out[i], 0.f);  // df_norm (facts 1.3)
-        else
-          for (std::size_t i = 0; i < n; ++i)
-            out[i] = kPi * (1.f / (1.f + std::exp(-out[i])));  // pi * sigmoid
+      case InferProgram::Op::Head:
+        head_bands(*st.head, ptr(st.in), is, ptr(st.in2), where, st.out == -1 ? df_norm : line_level,
+                   st.out == -1);
         break;
-      }
     }
     if (st.lap) {  // per-block wall time; pooling and upsampling count in the block reading them
       const auto t1 = std::chrono::steady_clock::now();

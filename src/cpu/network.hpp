@@ -10,8 +10,8 @@
 
 #include "dlsd/cpu/backend.hpp"
 #include "dlsd/cpu/kernels.hpp"
-#include "host_arena.hpp"
 #include "dlsd/net/model.hpp"
+#include "host_arena.hpp"
 
 namespace dlsd::cpu {
 
@@ -83,6 +83,11 @@ class UNet {
 
   struct InferProgram;
   InferProgram infer_program(int h, int w) const;
+  // One eval-mode conv + ReLU + BN of infer(); origin: the tensor's (0, 0) in the whole image.
+  void infer_conv(const ConvBn& L, const float* x, Shape xs, float* y, int origin_x, int origin_y);
+  // A head over bands of rows of the backbone output `feat` (scratch: the band buffers).
+  void head_bands(const Head& hd, const float* feat, Shape fs, float* scratch, const net::TileGeometry& where,
+                  float* out, bool df);
 
   net::Weights& w_;
   bool last_train_ = false;
