@@ -87,24 +87,10 @@ UNet::UNet(net::Weights& w, const CpuOptions& o) : w_(w) {
   }
 }
 
-void UNet::convbn_forward(ConvBn& L, const float* x, Shape xs, bool train, std::vector<float>* out_buf) {
+void UNet::convbn_forward(ConvBn& L, const float* x, Shape xs) {
   L.out_shape = {xs.n, L.cout, xs.h, xs.w};
-  const std::size_t n = L.out_shape.numel();
-  std::vector<float>& out = out_buf ? *out_buf : L.out;
-  if (!out_buf || out.size() < n) out.resize(n);
-  const std::size_t c = std::size_t(L.cout);
-  if (!train) {
-    // Eval BN as a per-channel affine after the ReLU (facts 1.5).
-    L.mean.resize(c);
-    L.invstd.resize(c);
-    const float *g = p(L.gamma), *be = p(L.beta), *rm = p(L.rmean), *rv = p(L.rvar);
-    for (std::size_t i = 0; i < c; ++i) {
-      L.invstd[i] = g[i] / std::sqrt(rv[i] + eps_);  // scale
-      L.mean[i] = be[i] - rm[i] * L.invstd[i];       // shift
-    }
-    conv3x3_forward(x, xs, p(L.w), p(L.b), L.cout, out.data(), ws_, {true, L.invstd.data(), L.mean.data()});
-    return;
-  }
+  const std::size_t n = L.out_shape.numel(), c = std::size_t(L.cout);
+  L.out.resize(n);
   L.act.resize(n);
   L.mean.resize(c);
   L.var.resize(c);
@@ -122,30 +108,28 @@ void UNet::convbn_forward(ConvBn& L, const float* x, Shape xs, bool train, std::
   }
 }
 
-const float* UNet::block_forward(Block& B, const float* x, Shape xs, bool train, std::vector<float>* b_out) {
-  // Eval mode keeps no intermediate: conv a writes into a shared scratch buffer.
-  std::vector<float>* mid = train ? nullptr : &eval_mid_;
-  convbn_forward(B.a, x, xs, train, mid);
-  convbn_forward(B.b, mid ? mid->data() : B.a.out.data(), B.a.out_shape, train, train ? nullptr : b_out);
-  return !train && b_out ? b_out->data() : B.b.out.data();
+const float* UNet::block_forward(Block& B, const float* x, Shape xs) {
+  convbn_forward(B.a, x, xs);
+  convbn_forward(B.b, B.a.out.data(), B.a.out_shape);
+  return B.b.out.data();
 }
 
-void UNet::head_forward(Head& H, bool train) {
+void UNet::head_forward(Head& H) {
   const ConvBn& last = dec_[3].b;
-  const float* hb = block_forward(H.blk, last.out.data(), last.out_shape, train, &eval_head_);
+  const float* hb = block_forward(H.blk, last.out.data(), last.out_shape);
   const Shape s = H.blk.b.out_shape;
   H.z.resize(std::size_t(s.n) * s.plane());
   conv1x1_forward(hb, s, p(H.w1), p(H.b1), 1, H.z.data());
 }
 
-void UNet::forward(const float* x, int n, int h, int w, bool train, std::vector<float>& df_norm,
-                   std::vector<float>& line_level) {
+void UNet::forward_train(const float* x, int n, int h, int w, std::vector<float>& df_norm,
+                         std::vector<float>& line_level) {
   if (n < 1 || h < 8 || w < 8)
     fail(ErrorKind::Usage, "cpu engine: input batch " + std::to_string(n) + " x " + std::to_string(h) +
                                " x " + std::to_string(w) +
                                " is too small (need N >= 1, H, W >= 8 for 3 poolings)");
   const Shape s{n, 1, h, w};
-  last_train_ = train;
+  last_train_ = true;
   timings_.clear();
   auto t0 = std::chrono::steady_clock::now();
   auto lap = [&](const char* name) {  // per-block timing (Backend::last_timings)
@@ -156,18 +140,18 @@ void UNet::forward(const float* x, int n, int h, int w, bool train, std::vector<
   static constexpr const char* kEnc[4] = {"block1", "block2", "block3", "block4"};
   static constexpr const char* kDec[4] = {"deblock4", "deblock3", "deblock2", "deblock1"};
   x_.assign(x, x + s.numel());
-  block_forward(enc_[0], x_.data(), s, train);
+  block_forward(enc_[0], x_.data(), s);
   enc_shape_[0] = enc_[0].b.out_shape;
   lap(kEnc[0]);
   for (std::size_t k = 1; k < 4; ++k) {
     const Shape ps{n, enc_shape_[k - 1].c, enc_shape_[k - 1].h / 2, enc_shape_[k - 1].w / 2};
     pool_[k - 1].resize(ps.numel());
     avgpool2_forward(enc_[k - 1].b.out.data(), enc_shape_[k - 1], pool_[k - 1].data(), threads_);
-    block_forward(enc_[k], pool_[k - 1].data(), ps, train);
+    block_forward(enc_[k], pool_[k - 1].data(), ps);
     enc_shape_[k] = enc_[k].b.out_shape;
     lap(kEnc[k]);
   }
-  block_forward(dec_[0], enc_[3].b.out.data(), enc_shape_[3], train);
+  block_forward(dec_[0], enc_[3].b.out.data(), enc_shape_[3]);
   lap(kDec[0]);
   for (std::size_t j = 1; j < 4; ++j) {
     const ConvBn& up = dec_[j - 1].b;
@@ -180,12 +164,12 @@ void UNet::forward(const float* x, int n, int h, int w, bool train, std::vector<
     upsample_bilinear_forward(up.out.data(), up.out_shape, sk.h, sk.w, cat.data(),
                               std::size_t(cs.c) * cs.plane(), threads_);
     copy_channels(enc_[3 - j].b.out.data(), sk, cat.data(), cs.c, up.cout);
-    block_forward(dec_[j], cat.data(), cs, train);
+    block_forward(dec_[j], cat.data(), cs);
     lap(kDec[j]);
   }
-  head_forward(df_, train);
+  head_forward(df_);
   lap("df_head");
-  head_forward(af_, train);
+  head_forward(af_);
   lap("angle_head");
   const std::size_t total = std::size_t(n) * s.plane();
   df_norm.resize(total);
@@ -299,8 +283,6 @@ void UNet::release() {
   drop(scratch_dz_);
   drop(scratch_mid_);
   drop(x_);
-  drop(eval_mid_);
-  drop(eval_head_);
   Workspace fresh;
   fresh.threads = ws_.threads;
   fresh.winograd_min_pixels = ws_.winograd_min_pixels;

@@ -1,7 +1,8 @@
 // The UNet graph of the CPU engine (facts 1.2-1.4): parameters are read from a net::Weights by
 // their state_dict names, shapes (widths, head width) are taken from the tensors, so any width
-// works. Forward in eval mode (running statistics) or train mode (batch statistics, keeps every
-// activation the backward needs), and backward to parameter gradients.
+// works. Eval-mode forward with planned memory (infer, src/cpu/inference.cpp), train-mode forward
+// (batch statistics, keeps every activation the backward needs) and backward to parameter
+// gradients.
 #pragma once
 
 #include <array>
@@ -20,7 +21,7 @@ struct ConvBn {
   int w = -1, b = -1, gamma = -1, beta = -1, rmean = -1, rvar = -1;  // tensor indices
   int cin = 0, cout = 0;
   Shape out_shape;
-  std::vector<float> act;  // train: relu(conv(x)) (pre-BN); eval: unused
+  std::vector<float> act;  // relu(conv(x)) (pre-BN)
   std::vector<float> out;  // BN output
   std::vector<float> mean, var, invstd;
 };
@@ -41,11 +42,11 @@ class UNet {
   // Binds to `w` (kept by reference: the owner keeps it alive and may update values in place).
   UNet(net::Weights& w, const CpuOptions& options);
 
-  // Runs the network on x [N, 1, H, W]. Fills df_norm (= relu(z_df)) and line_level
-  // (= pi * sigmoid(z_af)), each [N, H, W]. Train mode updates the running statistics
+  // Train-mode forward of x [N, 1, H, W] (batch statistics). Fills df_norm (= relu(z_df)) and
+  // line_level (= pi * sigmoid(z_af)), each [N, H, W], and updates the running statistics
   // (momentum 0.1, unbiased variance, facts 1.5).
-  void forward(const float* x, int n, int h, int w, bool train, std::vector<float>& df_norm,
-               std::vector<float>& line_level);
+  void forward_train(const float* x, int n, int h, int w, std::vector<float>& df_norm,
+                     std::vector<float>& line_level);
   // After a train-mode forward: gradients of a scalar loss given d loss / d df_norm and
   // d loss / d line_level [N, H, W]. grads is parallel to weights.tensors (overwritten).
   void backward(const std::vector<float>& g_df_norm, const std::vector<float>& g_line_level,
@@ -67,16 +68,14 @@ class UNet {
   void release();
 
  private:
-  // out_buf: where the BN output goes instead of L.out (eval-mode scratch).
-  void convbn_forward(ConvBn& L, const float* x, Shape xs, bool train, std::vector<float>* out_buf = nullptr);
-  // Returns the block output (B.b.out, or *b_out in eval mode when given).
-  const float* block_forward(Block& B, const float* x, Shape xs, bool train,
-                             std::vector<float>* b_out = nullptr);
+  void convbn_forward(ConvBn& L, const float* x, Shape xs);
+  // Returns the block output (B.b.out).
+  const float* block_forward(Block& B, const float* x, Shape xs);
   void convbn_backward(ConvBn& L, const float* x, Shape xs, const float* dout, float* dx,
                        std::vector<std::vector<float>>& g);
   void block_backward(Block& B, const float* x, Shape xs, const float* dout, float* dx,
                       std::vector<std::vector<float>>& g);
-  void head_forward(Head& H, bool train);
+  void head_forward(Head& H);
   void head_backward(Head& H, const std::vector<float>& dz, float* dx, std::vector<std::vector<float>>& g);
   const float* p(int idx) const { return w_.tensors[std::size_t(idx)].data.data(); }
   float* pm(int idx) { return w_.tensors[std::size_t(idx)].data.data(); }
@@ -106,7 +105,6 @@ class UNet {
   std::array<Shape, 3> cat_shape_;
   Workspace ws_;
   std::vector<float> scratch_dz_, scratch_mid_;
-  std::vector<float> eval_mid_, eval_head_;  // eval-mode scratch (conv a outputs, head outputs)
   // Backward buffers: gradients of block outputs, concat inputs, pooled tensors.
   std::array<std::vector<float>, 4> d_enc_, d_dec_;
   std::vector<float> d_cat_, d_pool_, d_tmp_, head_grad_;

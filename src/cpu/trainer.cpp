@@ -78,7 +78,7 @@ Trainer::~Trainer() = default;
 LossValues Trainer::forward_backward(const TrainBatch& b) {
   check_batch(b);
   auto& D = *d_;
-  D.net.forward(b.images, b.n, b.h, b.w, true, D.df_norm, D.line_level);
+  D.net.forward_train(b.images, b.n, b.h, b.w, D.df_norm, D.line_level);
   const std::size_t hw = std::size_t(b.h) * b.w;
   D.g_df.resize(D.df_norm.size());
   D.g_ll.resize(D.df_norm.size());
@@ -108,7 +108,13 @@ LossValues Trainer::train_step(const TrainBatch& b) {
 LossValues Trainer::evaluate(const TrainBatch& b) {
   check_batch(b);
   auto& D = *d_;
-  D.net.forward(b.images, b.n, b.h, b.w, false, D.df_norm, D.line_level);
+  // Eval mode is the backend's forward (planned arena), image by image.
+  const std::size_t hw = std::size_t(b.h) * std::size_t(b.w);
+  D.df_norm.resize(std::size_t(b.n) * hw);
+  D.line_level.resize(std::size_t(b.n) * hw);
+  for (int i = 0; i < b.n; ++i)
+    D.net.infer(b.images + std::size_t(i) * hw, b.h, b.w, net::TileGeometry::whole(b.w, b.h),
+                D.df_norm.data() + std::size_t(i) * hw, D.line_level.data() + std::size_t(i) * hw);
   return deeplsd_loss(b.n, std::size_t(b.h) * b.w, D.df_norm.data(), D.line_level.data(), b.gt_df, b.gt_af,
                       b.valid, D.weights.config.r, nullptr, nullptr);
 }
