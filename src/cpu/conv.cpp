@@ -100,7 +100,7 @@ struct BlockShape {
   int w, rows;
 };
 BlockShape block_shape(int k) {
-  const int w = k <= 600 ? 128 : 32;
+  const int w = k <= 600 ? 64 : 32;
   return {w, int(std::clamp<std::size_t>(kBandFloats / (std::size_t(k) * std::size_t(w)), 1, 64))};
 }
 
