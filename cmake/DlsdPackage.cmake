@@ -22,6 +22,8 @@ if(DLSD_BUILD_SHARED AND TARGET dlsd)
   file(WRITE ${PROJECT_BINARY_DIR}/dlsd_shared.cpp "// libdeeplsd-vk: the objects come from the static module libraries.\n")
   add_library(dlsd_shared SHARED ${PROJECT_BINARY_DIR}/dlsd_shared.cpp)
   target_link_libraries(dlsd_shared PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,dlsd,dlsd_io>")
+  # dlsd itself links dlsd_io (image writing for the pictures); the whole archive wins there too.
+  set_target_properties(dlsd_shared PROPERTIES LINK_LIBRARY_OVERRIDE_dlsd_io WHOLE_ARCHIVE)
   target_include_directories(dlsd_shared INTERFACE
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src/detector/include>

@@ -30,7 +30,7 @@ target_compile_definitions(deeplsd PRIVATE DLSD_VERSION="${PROJECT_VERSION}"
   DLSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(deeplsd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(deeplsd PRIVATE dlsd_core dlsd_io dlsd_runtime
-  opencv_core opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json Threads::Threads)
+  opencv_core opencv_imgproc nlohmann_json::nlohmann_json Threads::Threads)
 # Every module library that exists is linked.
 foreach(lib dlsd_lsd dlsd_refine dlsd_gt dlsd_net dlsd_vknet dlsd_cpu dlsd_eval dlsd_train dlsd)
   if(TARGET ${lib})

@@ -5,11 +5,11 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <thread>
 
+#include "dlsd/io/codec.hpp"
 #include "batch.hpp"
 #include "command.hpp"
 #include "dlsd/detector/detector.hpp"
@@ -97,7 +97,7 @@ void bar_chart(const std::string& png, const std::vector<DeviceRun>& runs) {
     cv::putText(img, kStages[k], {L + int(k) * 100 + 18, H - 18}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0});
   }
   cv::putText(img, "ms per image by stage (sequential)", {5, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0});
-  if (!cv::imwrite(png, img)) fail(ErrorKind::Input, "cannot write " + png);
+  io::codec::write(png, img);
 }
 
 Register reg{

@@ -178,7 +178,7 @@ int run_batch(DetectArgs& a, std::vector<std::string> files) {
 Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with overlays", [](CLI::App& app) -> Runner {
   auto a = std::make_shared<DetectArgs>();
   a->opt.max_side = 4096;  // a 50-megapixel photo would need tens of GB of activations
-  app.add_option("inputs", a->inputs, "images, folders, glob patterns or list files")->required();
+  app.add_option("inputs", a->inputs, "images (PNG, JPEG, PGM/PPM, PFM), folders, glob patterns or list files")->required();
   app.add_option("-o,--output", a->out,
                  "one image: a segment file (.json .csv .txt .npy) or - (standard output); several: a folder")
       ->required();

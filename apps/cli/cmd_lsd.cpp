@@ -139,7 +139,7 @@ Register reg{
     "lsd", "LSD line segments (LSD 1.6 with --classic, else pytlsd's variant; external gradients)",
     [](CLI::App& app) -> Runner {
       auto a = std::make_shared<LsdArgs>();
-      app.add_option("inputs", a->inputs, "images, folders, glob patterns or list files")->required();
+      app.add_option("inputs", a->inputs, "images (PNG, JPEG, PGM/PPM, PFM), folders, glob patterns or list files")->required();
       app.add_option(
              "-o,--output", a->out,
              "one image: a segment file (.json .csv .txt .npy) or - (standard output); several: a folder")

@@ -1,8 +1,8 @@
+#include "dlsd/io/codec.hpp"
 #include "output.hpp"
 
 #include <filesystem>
 #include <iostream>
-#include <opencv2/imgcodecs.hpp>
 
 #include "batch.hpp"
 #include "dlsd/error.hpp"
@@ -89,7 +89,7 @@ void check_picture_path(const std::string& flag, const std::string& path, bool b
   if (batch && (is_image_path(path) || io::is_lines_extension(path)))
     fail(ErrorKind::Usage,
          flag + " " + path + ": a batch writes one picture per image into a folder; give a folder name");
-  if (!batch && !cv::haveImageWriter(path))
+  if (!batch && !io::codec::can_write(path))
     fail(ErrorKind::Usage, flag + " " + path + ": not an image file name (use .png or .jpg)");
 }
 

@@ -13,11 +13,12 @@
 #include <ctime>
 #include <filesystem>
 #include <opencv2/core/utility.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
+#include "dlsd/error.hpp"
+#include "dlsd/io/codec.hpp"
 #include "dlsd/lsd/lsd.hpp"
 
 namespace fs = std::filesystem;
@@ -93,9 +94,10 @@ int main(int argc, char** argv) {
   std::vector<Input> in;
   for (const std::string& path : images) {
     Input x;
-    x.gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
-    if (x.gray.empty()) {
-      std::fprintf(stderr, "bench_lsd: cannot read %s\n", path.c_str());
+    try {
+      x.gray = dlsd::io::codec::read(path, dlsd::io::codec::Read::Gray);
+    } catch (const dlsd::Error& e) {
+      std::fprintf(stderr, "bench_lsd: %s\n", e.what());
       return 2;
     }
     x.gray.convertTo(x.f32, CV_32F);

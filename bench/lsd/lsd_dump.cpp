@@ -5,10 +5,11 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
-#include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
 
+#include "dlsd/error.hpp"
+#include "dlsd/io/codec.hpp"
 #include "dlsd/io/pfm.hpp"
 #include "dlsd/lsd/lsd.hpp"
 
@@ -55,8 +56,12 @@ int main(int argc, char** argv) {
   std::FILE* out = std::fopen(argv[1], "w");
   if (!out) return 2;
   for (const std::string& p : images) {
-    const cv::Mat m = cv::imread(p, cv::IMREAD_GRAYSCALE);
-    if (m.empty()) continue;
+    cv::Mat m;
+    try {
+      m = dlsd::io::codec::read(p, dlsd::io::codec::Read::Gray);
+    } catch (const dlsd::Error&) {
+      continue;
+    }
     const dlsd::Image<float> f = gray(m);
     const std::string name = fs::path(p).stem().string();
     dump(out, name + " ipol", dlsd::lsd::detect(f.view()));

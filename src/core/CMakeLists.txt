@@ -3,13 +3,15 @@ add_library(dlsd_core INTERFACE)
 target_include_directories(dlsd_core INTERFACE ${PROJECT_SOURCE_DIR}/include)
 target_compile_features(dlsd_core INTERFACE cxx_std_20)
 
-# dlsd_io: reading and writing images, PFM fields and segment files (OpenCV, JSON; libjpeg to
-# tell a damaged JPEG, which OpenCV decodes without a word, from a whole one).
+# dlsd_io: reading and writing images (the project's codecs on libpng and libjpeg: OpenCV's
+# imgcodecs links GDAL, poppler, HDF5... and cost ~0.4 s of start-up, issue 19), PFM fields and
+# segment files (JSON). codec.hpp hands pixels over as cv::Mat, hence opencv_core is public.
 find_package(JPEG REQUIRED)
-add_library(dlsd_io STATIC image_io.cpp pfm.cpp lines_io.cpp)
+find_package(PNG REQUIRED)
+add_library(dlsd_io STATIC image_io.cpp codec.cpp codec_png.cpp codec_jpeg.cpp pfm.cpp lines_io.cpp)
 target_include_directories(dlsd_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dlsd_io PUBLIC dlsd_core PRIVATE opencv_core opencv_imgcodecs opencv_imgproc
-  nlohmann_json::nlohmann_json JPEG::JPEG)
+target_link_libraries(dlsd_io PUBLIC dlsd_core opencv_core PRIVATE opencv_imgproc
+  nlohmann_json::nlohmann_json JPEG::JPEG PNG::PNG)
 dlsd_enable_warnings(dlsd_io)
 
 # dlsd_fields: DF/AF helpers shared by detection and refinement (orientation by the image

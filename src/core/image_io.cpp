@@ -1,23 +1,19 @@
-// Image reading: the encoded bytes are checked (JPEG damage), decoded by OpenCV and reduced to
-// 8-bit gray by the rules of dlsd/io/image_io.hpp.
+// Image reading: the encoded bytes are decoded by the project's codecs (dlsd/io/codec.hpp, which
+// also tells a damaged JPEG) and reduced to 8-bit gray by the rules of dlsd/io/image_io.hpp.
 #include "dlsd/io/image_io.hpp"
-
-#include <jpeglib.h>
 
 #include <algorithm>
 #include <cmath>
-#include <csetjmp>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <iterator>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <vector>
 
 #include "dlsd/error.hpp"
+#include "dlsd/io/codec.hpp"
 
 namespace dlsd::io {
 namespace {
@@ -40,75 +36,20 @@ std::string read_bytes(const std::string& path) {
   return b;
 }
 
-bool is_jpeg(const std::string& b) {
-  return b.size() >= 3 && static_cast<unsigned char>(b[0]) == 0xFF &&
-         static_cast<unsigned char>(b[1]) == 0xD8 && static_cast<unsigned char>(b[2]) == 0xFF;
-}
-
-// libjpeg reports damaged data (a truncated file: "Premature end of JPEG file"; "Corrupt JPEG
-// data: ...") as warnings on stderr, without a file name, and fills the missing part; OpenCV
-// passes the image on as if it were whole. So the bytes are decoded once more here, at 1/8
-// scale (the entropy decoding still reads every block), and the first warning is kept.
-struct JpegErrors {
-  jpeg_error_mgr mgr;
-  std::jmp_buf jump;
-  char message[JMSG_LENGTH_MAX];
-  bool warned;
-};
-
-void jpeg_error_exit(j_common_ptr c) {
-  auto* e = reinterpret_cast<JpegErrors*>(c->err);
-  c->err->format_message(c, e->message);
-  std::longjmp(e->jump, 1);
-}
-
-void jpeg_emit(j_common_ptr c, int level) {
-  auto* e = reinterpret_cast<JpegErrors*>(c->err);
-  if (level >= 0 || e->warned) return;  // trace messages; only the first warning is kept
-  c->err->format_message(c, e->message);
-  e->warned = true;
-}
-
-// Empty when libjpeg decodes the bytes without a warning or an error, else its message.
-std::string jpeg_damage(const std::string& bytes) {
-  jpeg_decompress_struct cinfo{};
-  JpegErrors err{};
-  cinfo.err = jpeg_std_error(&err.mgr);
-  err.mgr.error_exit = jpeg_error_exit;
-  err.mgr.emit_message = jpeg_emit;
-  std::vector<JSAMPLE> row;
-  if (setjmp(err.jump)) {
-    jpeg_destroy_decompress(&cinfo);
-    return err.message;
+// A hard libjpeg error, or the first warning (damaged data that libjpeg fills in: a truncated
+// file, "Corrupt JPEG data: ..."), is an Error(Input) naming the file unless opt.on_damaged
+// takes it; then the decoded image is used (or, after a hard error, the file is undecodable).
+cv::Mat decode_jpeg_checked(const std::string& bytes, const std::string& name, const LoadOptions& opt) {
+  std::string why;
+  // Read::Gray, as the reference (cv2.imread(path, 0)) and the LSD references read images: for
+  // JPEG the decoder's own luma differs from cvtColor(BGR2GRAY) by up to 15 levels.
+  cv::Mat m = codec::decode(bytes, codec::Read::Gray, name, &why);
+  if (!why.empty()) {
+    const std::string msg = "damaged JPEG " + name + ": " + why;
+    if (!opt.on_damaged) fail(ErrorKind::Input, msg);
+    opt.on_damaged(msg + " (decoded anyway)");
   }
-  jpeg_create_decompress(&cinfo);
-  jpeg_mem_src(&cinfo, reinterpret_cast<const unsigned char*>(bytes.data()),
-               static_cast<unsigned long>(bytes.size()));
-  jpeg_read_header(&cinfo, TRUE);
-  cinfo.scale_num = 1;
-  cinfo.scale_denom = 8;
-  cinfo.dct_method = JDCT_IFAST;
-  cinfo.do_fancy_upsampling = FALSE;
-  if (cinfo.jpeg_color_space == JCS_YCbCr || cinfo.jpeg_color_space == JCS_GRAYSCALE)
-    cinfo.out_color_space = JCS_GRAYSCALE;
-  jpeg_start_decompress(&cinfo);
-  row.resize(std::size_t(cinfo.output_width) * std::size_t(cinfo.output_components));
-  while (cinfo.output_scanline < cinfo.output_height) {
-    JSAMPROW p = row.data();
-    jpeg_read_scanlines(&cinfo, &p, 1);
-  }
-  jpeg_finish_decompress(&cinfo);
-  jpeg_destroy_decompress(&cinfo);
-  return err.warned ? err.message : "";
-}
-
-cv::Mat decode(const std::string& bytes, int flags, const std::string& name) {
-  const cv::Mat buf(1, int(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
-  try {
-    return cv::imdecode(buf, flags);
-  } catch (const cv::Exception& e) {
-    fail(ErrorKind::Input, "cannot decode image " + name + ": " + e.what());
-  }
+  return m;
 }
 
 Image<std::uint8_t> to_image(const cv::Mat& m) {
@@ -187,20 +128,13 @@ Image<std::uint8_t> decode_gray(const std::string& bytes, const std::string& nam
   if (!std::isfinite(opt.background) || opt.background < 0 || opt.background > 255)
     fail(ErrorKind::Usage, "background must be in [0, 255]");
   cv::Mat m;
-  if (is_jpeg(bytes)) {
-    if (const std::string why = jpeg_damage(bytes); !why.empty()) {
-      const std::string msg = "damaged JPEG " + name + ": " + why;
-      if (!opt.on_damaged) fail(ErrorKind::Input, msg);
-      opt.on_damaged(msg + " (decoded anyway)");
-    }
-    // IMREAD_GRAYSCALE, as the reference (cv2.imread(path, 0)) and the LSD references read
-    // images: for JPEG the decoder's own luma differs from cvtColor(BGR2GRAY) by up to 15 levels.
-    m = decode(bytes, cv::IMREAD_GRAYSCALE, name);
+  if (codec::is_jpeg(bytes)) {
+    m = decode_jpeg_checked(bytes, name, opt);
   } else {
-    m = decode(bytes, cv::IMREAD_UNCHANGED, name);
+    m = codec::decode(bytes, codec::Read::Unchanged, name);
     const bool plain8 = !m.empty() && m.depth() == CV_8U && (m.channels() == 1 || m.channels() == 3) &&
                         opt.range != PixelRange::MinMax;
-    if (plain8 && m.channels() == 3) m = decode(bytes, cv::IMREAD_GRAYSCALE, name);  // as cv2.imread(path, 0)
+    if (plain8 && m.channels() == 3) m = codec::decode(bytes, codec::Read::Gray, name);  // as cv2.imread(path, 0)
     if (!m.empty() && !plain8) {
       if (m.cols <= 0 || m.rows <= 0) fail(ErrorKind::Input, "image has no pixels: " + name);
       return reduce(m, opt, name);
@@ -219,14 +153,7 @@ Image<std::uint8_t> load_gray(const std::string& path, const LoadOptions& opt) {
 void save_image(const std::string& path, const std::uint8_t* data, int width, int height, int channels) {
   if (width <= 0 || height <= 0 || (channels != 1 && channels != 3))
     fail(ErrorKind::Internal, "save_image: bad image shape");
-  cv::Mat m(height, width, CV_8UC(channels), const_cast<std::uint8_t*>(data));
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path, m);
-  } catch (const cv::Exception& e) {
-    fail(ErrorKind::Input, "cannot write image " + path + ": " + e.what());
-  }
-  if (!ok) fail(ErrorKind::Input, "cannot write image " + path + " (unknown extension or unwritable folder)");
+  codec::write(path, cv::Mat(height, width, CV_8UC(channels), const_cast<std::uint8_t*>(data)));
 }
 
 }  // namespace dlsd::io

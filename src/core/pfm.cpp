@@ -5,6 +5,7 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 #include <vector>
 
 #include "dlsd/error.hpp"
@@ -44,6 +45,11 @@ void write_pfm(const std::string& path, ImageView<const float> img) {
 
 Image<float> read_pfm(const std::string& path) {
   const std::vector<char> buf = read_all(path);
+  return decode_pfm(buf.data(), buf.size(), path);
+}
+
+Image<float> decode_pfm(const char* data, std::size_t size, const std::string& path) {
+  const std::string_view buf(data, size);
   std::size_t pos = 0;
   auto token = [&]() {
     while (pos < buf.size() && std::isspace(static_cast<unsigned char>(buf[pos]))) ++pos;

@@ -13,7 +13,7 @@ dlsd_enable_warnings(dlsd_lines_from_fields)
 # The facade library `dlsd`.
 add_library(dlsd STATIC detector.cpp backends.cpp viz.cpp)
 target_include_directories(dlsd PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dlsd PUBLIC dlsd_core dlsd_net dlsd_lines_from_fields PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
+target_link_libraries(dlsd PUBLIC dlsd_core dlsd_net dlsd_lines_from_fields PRIVATE dlsd_io opencv_core opencv_imgproc)
 target_compile_definitions(dlsd PRIVATE DLSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(TARGET dlsd_cpu)
   target_link_libraries(dlsd PRIVATE dlsd_cpu)

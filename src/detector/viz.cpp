@@ -1,9 +1,9 @@
+#include "dlsd/io/codec.hpp"
 #include "dlsd/detector/viz.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "dlsd/error.hpp"
@@ -11,15 +11,7 @@
 namespace dlsd::viz {
 namespace {
 
-void write(const std::string& path, const cv::Mat& img) {
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path, img);
-  } catch (const cv::Exception& e) {
-    fail(ErrorKind::Input, "cannot write '" + path + "': " + e.what());
-  }
-  if (!ok) fail(ErrorKind::Input, "cannot write '" + path + "' (unwritable folder or unknown extension)");
-}
+void write(const std::string& path, const cv::Mat& img) { io::codec::write(path, img); }
 
 cv::Scalar hue_colour(double angle) {
   const double h = std::fmod(angle + std::numbers::pi, std::numbers::pi) / std::numbers::pi * 180.0;

@@ -4,7 +4,7 @@ add_library(dlsd_eval STATIC
   york_urban.cpp detectors.cpp protocols.cpp runner.cpp report.cpp)
 target_include_directories(dlsd_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dlsd_eval PUBLIC dlsd_core Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE dlsd_io dlsd_gt opencv_core opencv_imgproc opencv_imgcodecs opencv_line_descriptor)
+  PRIVATE dlsd_io dlsd_gt opencv_core opencv_imgproc opencv_line_descriptor)
 # Optional modules (added before src/eval): our LSD as a detector, the refine VP detector.
 if(TARGET dlsd_lsd)
   target_link_libraries(dlsd_eval PRIVATE dlsd_lsd)

@@ -1,10 +1,10 @@
+#include "dlsd/io/codec.hpp"
 #include "dlsd/eval/protocols.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
@@ -98,9 +98,7 @@ Image<std::uint8_t> apply_photometric(const Image<std::uint8_t>& img, Photometri
       const double q = double(sat(noisy));  // the sensor's 8-bit value
       out(x, y) = sat(q * (0.5 / dark));
     }
-  std::vector<std::uint8_t> buf;
-  cv::imencode(".jpg", as_mat(out), buf, {cv::IMWRITE_JPEG_QUALITY, 60});
-  return from_mat(cv::imdecode(buf, cv::IMREAD_GRAYSCALE));
+  return from_mat(io::codec::jpeg_roundtrip(as_mat(out), 60));
 }
 
 std::vector<std::string> list_images(const std::string& dir) {

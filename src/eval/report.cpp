@@ -1,9 +1,9 @@
+#include "dlsd/io/codec.hpp"
 #include "dlsd/eval/report.hpp"
 
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
@@ -81,15 +81,7 @@ void panel(cv::Mat& img, cv::Rect roi, const std::string& title, const std::stri
   }
 }
 
-void save_png(const std::string& path, const cv::Mat& img) {
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path, img);
-  } catch (const cv::Exception&) {
-    ok = false;
-  }
-  if (!ok) fail(ErrorKind::Input, "cannot write plot " + path);
-}
+void save_png(const std::string& path, const cv::Mat& img) { io::codec::write(path, img); }
 
 }  // namespace
 

@@ -1,3 +1,4 @@
+#include "dlsd/io/codec.hpp"
 #include "dlsd/gt/gt_io.hpp"
 
 #include <algorithm>
@@ -5,7 +6,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <numbers>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <system_error>
 #include <vector>
@@ -37,13 +37,11 @@ void save_gt(const std::string& path, const GtFields& f) {
     }
   }
   const std::string tmp = path + ".part.png";
-  bool ok = false;
   try {
-    ok = cv::imwrite(tmp, m);
-  } catch (const cv::Exception& e) {
-    fail(ErrorKind::Input, "gt::save_gt: cannot write " + tmp + ": " + e.what());
+    io::codec::write(tmp, m);
+  } catch (const Error& e) {
+    fail(ErrorKind::Input, std::string("gt::save_gt: ") + e.what());
   }
-  if (!ok) fail(ErrorKind::Input, "gt::save_gt: cannot write " + tmp);
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
   if (ec) fail(ErrorKind::Input, "gt::save_gt: cannot rename " + tmp + " to " + path + ": " + ec.message());
@@ -53,11 +51,10 @@ GtFields load_gt(const std::string& path) {
   if (!std::filesystem::exists(path)) fail(ErrorKind::Input, "gt::load_gt: no such file: " + path);
   cv::Mat m;
   try {
-    m = cv::imread(path, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    fail(ErrorKind::Input, "gt::load_gt: cannot read " + path + ": " + e.what());
+    m = io::codec::read(path, io::codec::Read::Unchanged);
+  } catch (const Error& e) {
+    fail(ErrorKind::Input, std::string("gt::load_gt: ") + e.what());
   }
-  if (m.empty()) fail(ErrorKind::Input, "gt::load_gt: cannot decode " + path);
   if (m.type() != CV_16UC4)
     fail(ErrorKind::Input, "gt::load_gt: " + path + " is not a 16-bit 4-channel GT file (see docs/gt.md)");
   const int w = m.cols, h = m.rows;
@@ -111,13 +108,11 @@ void save_visualization(const std::string& path, ImageView<const std::uint8_t> i
   tile.copyTo(out(cv::Rect(2 * w, 0, w, h)));
   cv::cvtColor(cnt, tile, cv::COLOR_GRAY2BGR);
   tile.copyTo(out(cv::Rect(3 * w, 0, w, h)));
-  bool ok = false;
   try {
-    ok = cv::imwrite(path, out);
-  } catch (const cv::Exception& e) {
-    fail(ErrorKind::Input, "gt::save_visualization: cannot write " + path + ": " + e.what());
+    io::codec::write(path, out);
+  } catch (const Error& e) {
+    fail(ErrorKind::Input, std::string("gt::save_visualization: ") + e.what());
   }
-  if (!ok) fail(ErrorKind::Input, "gt::save_visualization: cannot write " + path);
 }
 
 }  // namespace dlsd::gt

@@ -6,5 +6,5 @@ endif()
 add_library(dlsd_train STATIC augment.cpp data.cpp checkpoint.cpp plot.cpp train.cpp)
 target_include_directories(dlsd_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dlsd_train PUBLIC dlsd_core dlsd_net dlsd_cpu
-  PRIVATE dlsd_gt dlsd_io opencv_core opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json Threads::Threads)
+  PRIVATE dlsd_gt dlsd_io opencv_core opencv_imgproc nlohmann_json::nlohmann_json Threads::Threads)
 dlsd_enable_warnings(dlsd_train)

@@ -1,9 +1,9 @@
+#include "dlsd/io/codec.hpp"
 #include "dlsd/train/augment.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <numeric>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "dlsd/error.hpp"
@@ -101,9 +101,7 @@ void poisson_noise(cv::Mat& f, std::mt19937_64& rng) {
 void jpeg(cv::Mat& f, std::mt19937_64& rng) {
   cv::Mat u8, dec;
   f.convertTo(u8, CV_8U);
-  std::vector<uchar> buf;
-  cv::imencode(".jpg", u8, buf, {cv::IMWRITE_JPEG_QUALITY, int(uniform(rng, 20, 90))});
-  dec = cv::imdecode(buf, cv::IMREAD_GRAYSCALE);
+  dec = io::codec::jpeg_roundtrip(u8, int(uniform(rng, 20, 90)));
   dec.convertTo(f, CV_32F);
 }
 

@@ -1,9 +1,9 @@
+#include "dlsd/io/codec.hpp"
 #include "plot.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "dlsd/error.hpp"
@@ -45,7 +45,7 @@ void plot_curves(const std::string& png, const std::vector<CurvePoint>& pts) {
     cv::putText(img, buf, {W - R - 110, H - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0});
   }
   cv::putText(img, "loss (train orange, validation blue)", {L, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0});
-  if (!cv::imwrite(png, img)) fail(ErrorKind::Input, "cannot write " + png);
+  io::codec::write(png, img);
 }
 
 }  // namespace dlsd::train

@@ -10,10 +10,11 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <string>
 
+#include "dlsd/io/codec.hpp"
+#include "dlsd/io/pfm.hpp"
 #include "dlsd/io/lines_io.hpp"
 #include "dlsd/io/pfm.hpp"
 #include "dlsd/net/weights_io.hpp"
@@ -70,7 +71,7 @@ class CliRules : public ::testing::Test {
   }
   std::string step_png() {
     const std::string f = p("step.png");
-    cv::imwrite(f, step(CV_8U, 200));
+    dlsd::io::codec::write(f, step(CV_8U, 200));
     return f;
   }
 
@@ -85,8 +86,7 @@ const char* kFast = " --device cpu --max-side 256 ";
 TEST_F(CliRules, TruncatedJpegIsAnErrorNamingTheFile) {
   cv::Mat m = step(CV_8U, 200);
   cv::randu(m.colRange(0, 50), 0, 255);  // texture, so that the cut lands inside the entropy data
-  std::vector<uchar> buf;
-  cv::imencode(".jpg", m, buf);
+  const std::vector<uchar> buf = dlsd::io::codec::encode(".jpg", m);
   const std::string whole = p("whole.jpg"), cut = p("cut.jpg");
   std::ofstream(whole, std::ios::binary)
       .write(reinterpret_cast<const char*>(buf.data()), std::streamsize(buf.size()));
@@ -216,7 +216,7 @@ double mean_x(const std::string& path, std::size_t* count = nullptr) {
 
 TEST_F(CliRules, SixteenBitAndFloatImagesByTheirRange) {
   // 12-bit data in a 16-bit PNG: a step 0 -> 1000 (of 4095) is 3 gray levels when shifted to 8 bits.
-  ASSERT_TRUE(cv::imwrite(p("s16.png"), step(CV_16U, 1000)));
+  dlsd::io::codec::write(p("s16.png"), step(CV_16U, 1000));
   std::size_t n = 0;
   EXPECT_EQ(run("lsd -q " + p("s16.png") + " -o " + p("a.json")), 0) << err_;
   EXPECT_NEAR(mean_x(p("a.json"), &n), 99.5, 1.0);
@@ -225,13 +225,22 @@ TEST_F(CliRules, SixteenBitAndFloatImagesByTheirRange) {
   mean_x(p("b.json"), &n);
   EXPECT_EQ(n, 0u) << "--pixel-range full keeps 65535 = white";
   EXPECT_EQ(run("lsd -q --pixel-range bogus " + p("s16.png") + " -o " + p("c.json")), 1);
-  // A float TIFF in [0, 1].
-  cv::Mat f = step(CV_32F, 0.5);
-  f += 0.1;
-  ASSERT_TRUE(cv::imwrite(p("f.tif"), f));
-  EXPECT_EQ(run("lsd -q " + p("f.tif") + " -o " + p("f.json")), 0) << err_;
+  // A float image (PFM) in [0, 1].
+  dlsd::Image<float> f(200, 200);
+  for (int y = 0; y < 200; ++y)
+    for (int x = 0; x < 200; ++x) f(x, y) = x < 100 ? 0.1f : 0.6f;
+  dlsd::io::write_pfm(p("f.pfm"), f.view());
+  EXPECT_EQ(run("lsd -q " + p("f.pfm") + " -o " + p("f.json")), 0) << err_;
   EXPECT_NEAR(mean_x(p("f.json"), &n), 99.5, 1.0);
   EXPECT_GE(n, 1u);
+}
+
+TEST_F(CliRules, UnsupportedFormatsAreNamedWithTheSupportedOnes) {
+  // Formats OpenCV's imgcodecs read but the project's own codecs do not (issue 19).
+  std::ofstream(p("a.tif"), std::ios::binary) << std::string("II*\0\x08\0\0\0", 8) << std::string(64, '\0');
+  EXPECT_EQ(run("lsd -q " + p("a.tif") + " -o " + p("t.json")), 2);
+  EXPECT_NE(err_.find("TIFF images are not supported: " + p("a.tif")), std::string::npos) << err_;
+  EXPECT_NE(err_.find("PNG, JPEG"), std::string::npos) << err_;
 }
 
 TEST_F(CliRules, TransparentPixelsAreCompositedOnWhite) {
@@ -239,7 +248,7 @@ TEST_F(CliRules, TransparentPixelsAreCompositedOnWhite) {
   cv::Mat m(200, 200, CV_8UC4, cv::Scalar(0, 0, 0, 0));
   m(cv::Rect(50, 0, 50, 200)).setTo(cv::Scalar(255, 255, 255, 0));
   m(cv::Rect(100, 0, 100, 200)).setTo(cv::Scalar(100, 100, 100, 255));
-  ASSERT_TRUE(cv::imwrite(p("rgba.png"), m));
+  dlsd::io::codec::write(p("rgba.png"), m);
   EXPECT_EQ(run("lsd -q " + p("rgba.png") + " -o " + p("a.json")), 0) << err_;
   const auto lf = dlsd::io::read_lines(p("a.json"));
   ASSERT_FALSE(lf.lines.empty()) << "the opaque edge at column 99.5";
@@ -284,8 +293,8 @@ TEST_F(CliRules, ModelsTrainedInPytlsdsFrameAreCorrected) {
   w.frame = dlsd::net::LineFrame::Pytlsd;
   dlsd::net::save_weights(p("pytlsd.dlsd"), w, dlsd::net::WeightDtype::F16);
   const std::string img = p("crop.png");  // 256 x 256, processed at its own size: the fields' pixels
-  cv::imwrite(img, cv::imread(dlsd::test::source_dir() + "/assets/building.jpg",
-                              cv::IMREAD_GRAYSCALE)(cv::Rect(300, 200, 256, 256)));
+  dlsd::io::codec::write(img, dlsd::io::codec::read(dlsd::test::source_dir() + "/assets/building.jpg",
+                                                     dlsd::io::codec::Read::Gray)(cv::Rect(300, 200, 256, 256)));
   const std::string opts = " -q --device cpu --max-side 0 --no-grad-fit ";
   ASSERT_EQ(run("detect" + opts + img + " -o " + p("a.json")), 0) << err_;
   ASSERT_EQ(run("detect" + opts + img + " -o " + p("b.json") + " --weights " + p("pytlsd.dlsd")), 0) << err_;

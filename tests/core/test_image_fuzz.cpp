@@ -59,7 +59,7 @@ TEST(ImageFuzz, MutatedImagesDecodeOrFailCleanly) {
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) px[std::size_t(y) * w + x] = std::uint8_t((x * 7 + y * 13) % 256);
   std::mt19937_64 rng(11);
-  for (const std::string ext : {".png", ".jpg", ".bmp", ".pgm", ".tif"}) {
+  for (const std::string ext : {".png", ".jpg", ".pgm"}) {
     const auto good = (d / ("good" + ext)).string();
     dlsd::io::save_image(good, px.data(), w, h, 1);
     const std::string bytes = read_bytes(good);

@@ -63,16 +63,28 @@ TEST(TilePlan, CoversTheImageOnceOnTheGridWithinBudget) {
       EXPECT_EQ(t.x0 % net::kTileAlign, 0);
       EXPECT_EQ(t.y0 % net::kTileAlign, 0);
       // An interior tile edge is on the grid and at least the margin away from the kept core.
-      if (t.x0 + t.w < W) EXPECT_EQ((t.x0 + t.w) % net::kTileAlign, 0);
-      if (t.x0 > 0) EXPECT_GE(t.core_x0 - t.x0, net::kTileMargin);
-      if (t.y0 > 0) EXPECT_GE(t.core_y0 - t.y0, net::kTileMargin);
-      if (t.x0 + t.w < W) EXPECT_GE(t.x0 + t.w - (t.core_x0 + t.core_w), net::kTileMargin);
-      if (t.y0 + t.h < H) EXPECT_GE(t.y0 + t.h - (t.core_y0 + t.core_h), net::kTileMargin);
+      if (t.x0 + t.w < W) {
+        EXPECT_EQ((t.x0 + t.w) % net::kTileAlign, 0);
+      }
+      if (t.x0 > 0) {
+        EXPECT_GE(t.core_x0 - t.x0, net::kTileMargin);
+      }
+      if (t.y0 > 0) {
+        EXPECT_GE(t.core_y0 - t.y0, net::kTileMargin);
+      }
+      if (t.x0 + t.w < W) {
+        EXPECT_GE(t.x0 + t.w - (t.core_x0 + t.core_w), net::kTileMargin);
+      }
+      if (t.y0 + t.h < H) {
+        EXPECT_GE(t.y0 + t.h - (t.core_y0 + t.core_h), net::kTileMargin);
+      }
       for (int y = t.core_y0; y < t.core_y0 + t.core_h; ++y)
         for (int x = t.core_x0; x < t.core_x0 + t.core_w; ++x) ++hits[std::size_t(y) * W + x];
     }
     EXPECT_TRUE(std::all_of(hits.begin(), hits.end(), [](int n) { return n == 1; })) << W << "x" << H;
-    if (need(W, H) <= uint64_t(budget)) EXPECT_EQ(p.tiles.size(), 1u);
+    if (need(W, H) <= uint64_t(budget)) {
+      EXPECT_EQ(p.tiles.size(), 1u);
+    }
   }
 }
 

@@ -1,5 +1,5 @@
 dlsd_add_test(lsd_oracle SOURCES test_oracle.cpp LIBS dlsd_lsd dlsd_io opencv_imgcodecs LABELS lsd)
-dlsd_add_test(lsd_cli SOURCES test_cli.cpp LIBS dlsd_io opencv_imgcodecs LABELS lsd)
+dlsd_add_test(lsd_cli SOURCES test_cli.cpp LIBS dlsd_io LABELS lsd)
 add_dependencies(lsd_cli deeplsd)
 # The same oracle on the strict-IEEE build (what CPUs without FMA run).
 add_test(NAME lsd_oracle_generic COMMAND lsd_oracle --gtest_color=no)

@@ -5,9 +5,10 @@
 
 #include <cstdlib>
 #include <filesystem>
-#include <opencv2/imgcodecs.hpp>
+#include <opencv2/core.hpp>
 #include <string>
 
+#include "dlsd/io/codec.hpp"
 #include "dlsd/io/lines_io.hpp"
 #include "lsd_match.hpp"
 #include "support/test_paths.hpp"
@@ -44,7 +45,7 @@ TEST(LsdCli, ClassicReproducesIpol16) {
                                 ? sd + "/samples/" + name + ".jpg"
                                 : sd + "/yorkurban-val/images/" + name + ".jpg";
     const std::string pgm = (d / (name + ".pgm")).string(), out = (d / (name + ".json")).string();
-    ASSERT_TRUE(cv::imwrite(pgm, cv::imread(src, cv::IMREAD_GRAYSCALE)));
+    dlsd::io::codec::write(pgm, dlsd::io::codec::read(src, dlsd::io::codec::Read::Gray));
     ASSERT_EQ(run("lsd --classic -q --overwrite " + pgm + " -o " + out), 0);
     const dlsd::io::LinesFile f = dlsd::io::read_lines(out);
     const auto ref = dlsd::lsd::test::read_ref(sd + "/lsd-reference/ipol-1.6/" + name + ".txt");
@@ -68,7 +69,7 @@ TEST(LsdCli, ExitCodes) {
   const std::string img = (d / "a.pgm").string(), out = (d / "a.json").string();
   cv::Mat m(40, 40, CV_8U, cv::Scalar(0));
   m.colRange(20, 40).setTo(200);
-  ASSERT_TRUE(cv::imwrite(img, m));
+  dlsd::io::codec::write(img, m);
   EXPECT_EQ(run("lsd -q " + img + " -o " + out), 0);
   EXPECT_EQ(run("lsd -q " + img + " -o " + out), 1) << "existing output without --overwrite";
   EXPECT_EQ(run("lsd -q --overwrite --scale -1 " + img + " -o " + out), 1) << "bad scale";

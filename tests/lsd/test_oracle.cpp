@@ -44,7 +44,8 @@ std::vector<std::string> ref_names(const std::string& folder) {
   return out;
 }
 
-// The references read their inputs with OpenCV's IMREAD_GRAYSCALE (libjpeg / libpng do the
+// The references read their inputs with OpenCV's IMREAD_GRAYSCALE (kept here as the oracle: the
+// project's own codecs must match it, tests/core/test_codec_oracle.cpp) (libjpeg / libpng do the
 // colour conversion, which differs from cvtColor by up to 15 levels on some pixels).
 Image<float> load_ref_gray(const std::string& path) {
   const cv::Mat m = cv::imread(path, cv::IMREAD_GRAYSCALE);

@@ -32,7 +32,8 @@ struct LoadOptions {
   std::function<void(const std::string&)> on_damaged;
 };
 
-// Reads any format OpenCV decodes as 8-bit grayscale. 8-bit files without alpha are read with
+// Reads PNG, JPEG, binary PGM/PPM or PFM (dlsd/io/codec.hpp) as 8-bit grayscale; other formats
+// are an Error(Input) naming the supported ones. 8-bit files without alpha are read as
 // cv::IMREAD_GRAYSCALE (what the reference's cv2.imread(path, 0) and the LSD reference outputs
 // use); 16-bit and float files are scaled by `opt.range`; alpha is composited over
 // `opt.background`. "-" reads the encoded file from standard input. Throws Error(Input) for a

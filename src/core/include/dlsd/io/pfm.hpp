@@ -3,6 +3,7 @@
 // the file as the standard requires, so any PFM reader shows the image upright.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 #include "dlsd/image.hpp"
@@ -12,5 +13,7 @@ namespace dlsd::io {
 void write_pfm(const std::string& path, ImageView<const float> img);
 // Reads a "Pf" (1-channel) file, plain or gzip-compressed (".gz"). Throws Error(Input).
 Image<float> read_pfm(const std::string& path);
+// The same from a file's bytes; `name` is used in messages.
+Image<float> decode_pfm(const char* data, std::size_t size, const std::string& name);
 
 }  // namespace dlsd::io
