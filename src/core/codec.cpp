@@ -166,13 +166,13 @@ bool can_write(const std::string& path) {
   return e == ".png" || e == ".jpg" || e == ".jpeg" || e == ".pgm" || e == ".ppm" || e == ".pnm";
 }
 
-void write(const std::string& path, const cv::Mat& m) {
+void write(const std::string& path, const cv::Mat& m, int jpeg_quality) {
   if (!can_write(path))
     fail(ErrorKind::Input,
          "cannot write image " + path + " (unknown extension; use .png, .jpg, .pgm or .ppm)");
   std::vector<unsigned char> bytes;
   try {
-    bytes = encode(lower_ext(path), m);
+    bytes = encode(lower_ext(path), m, jpeg_quality);
   } catch (const Error& e) {
     fail(ErrorKind::Input, "cannot write image " + path + ": " + e.what());
   }

@@ -37,7 +37,7 @@ std::vector<unsigned char> encode(const std::string& ext, const cv::Mat& m, int 
 bool can_write(const std::string& path);
 
 // Writes `m` to `path`, format by extension; throws Error(Input) naming the file.
-void write(const std::string& path, const cv::Mat& m);
+void write(const std::string& path, const cv::Mat& m, int jpeg_quality = 95);
 
 // An 8-bit gray image after JPEG compression at `quality` (degradation for training and eval).
 cv::Mat jpeg_roundtrip(const cv::Mat& gray8, int quality);
