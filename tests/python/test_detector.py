@@ -219,3 +219,18 @@ def test_gil_released_while_detecting(building):
         gap, last = max(gap, now - last), now
     t.join()
     assert gap < 0.5 * one, f"the main thread stood still {gap:.3f} s; one detection takes {one:.3f} s"
+
+
+def test_memory_limit_tiles_give_the_same_lines(building, det):
+    # 64 MiB cannot hold the 868x600 forward on the CPU engine (about 400 B/px): it runs in tiles,
+    # whose fields equal the untiled ones, so the lines are the same; rank="length" keeps the longest.
+    img = np.ascontiguousarray(building[:, :600])
+    whole = det.detect(img)
+    tiled = deeplsd_vk.Detector(device="cpu", threads=2, memory_limit=64 << 20).detect(img)
+    np.testing.assert_array_equal(tiled.lines, whole.lines)
+    longest = deeplsd_vk.Detector(device="cpu", threads=2, max_lines=10, rank="length").detect(img)
+    lengths = np.linalg.norm(whole.lines[:, 1] - whole.lines[:, 0], axis=1)
+    got = np.linalg.norm(longest.lines[:, 1] - longest.lines[:, 0], axis=1)
+    np.testing.assert_allclose(np.sort(got), np.sort(lengths)[-10:], rtol=0, atol=1e-4)
+    with pytest.raises(ValueError, match="smallest limit that works"):
+        deeplsd_vk.Detector(device="cpu", memory_limit=1 << 20).detect(img)
