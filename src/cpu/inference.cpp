@@ -29,7 +29,7 @@ struct UNet::InferProgram {
   struct Step {
     Op op;
     const ConvBn* conv = nullptr;  // Conv
-    const Head* head = nullptr;    // Head: in = backbone output, out = -1 (df) or -2 (af), in2 = band scratch
+    const Block* head = nullptr;   // Head: in = backbone output, out = -1 (df) or -2 (af), in2 = band scratch
     int in = -1, in2 = -1, out = -1;
     int level = 0;              // UpCat: the output's pyramid level
     const char* lap = nullptr;  // the block this step completes (Backend::last_timings)
@@ -50,39 +50,41 @@ UNet::InferProgram UNet::infer_program(int h, int w) const {
     prog.steps.push_back({InferProgram::Op::Conv, &L, nullptr, in, -1, out, level});
     return out;
   };
-  auto block = [&](const Block& B, int in, int level, const char* name) {
-    const int out = conv(B.b, conv(B.a, in, level), level);
-    prog.steps.back().lap = name;
-    return out;
-  };
-  static constexpr const char* kEnc[4] = {"block1", "block2", "block3", "block4"};
-  static constexpr const char* kDec[4] = {"deblock4", "deblock3", "deblock2", "deblock1"};
-  std::array<int, 4> enc{};
-  int t = tensor(1, 0);
-  for (int k = 0; k < 4; ++k) {
-    if (k > 0) {
-      const int pooled = tensor(enc_[std::size_t(k - 1)].b.cout, k);
-      prog.steps.push_back({InferProgram::Op::Pool, nullptr, nullptr, t, -1, pooled, k});
-      t = pooled;
+  // The blocks of net::architecture(), heads apart: they run over bands after the backbone.
+  std::vector<int> out(arch_.size(), -1);
+  int band_c = 0;  // channels of a head's band scratch: the input rows, conv a's and b's outputs
+  const int x = tensor(1, 0);
+  for (std::size_t i = 0; i < arch_.size(); ++i) {
+    const net::BlockSpec& spec = arch_[i];
+    const Block& B = blocks_[i];
+    int in = spec.from >= 0 ? out[std::size_t(spec.from)] : x;
+    if (spec.output != net::HeadOutput::None) {
+      band_c = std::max(band_c, prog.tensors[std::size_t(in)].c + B.a.cout + B.b.cout);
+      continue;
     }
-    t = enc[std::size_t(k)] = block(enc_[std::size_t(k)], t, k, kEnc[k]);
+    if (spec.input == net::BlockInput::Pool) {
+      const int pooled = tensor(prog.tensors[std::size_t(in)].c, spec.level);
+      prog.steps.push_back({InferProgram::Op::Pool, nullptr, nullptr, in, -1, pooled, spec.level});
+      in = pooled;
+    } else if (spec.input == net::BlockInput::UpCat) {
+      const int skip = out[std::size_t(spec.skip)];
+      // Concatenation order [upsampled decoder tensor, encoder skip] (facts 1.2).
+      const int cat = tensor(prog.tensors[std::size_t(in)].c + prog.tensors[std::size_t(skip)].c, spec.level);
+      prog.steps.push_back({InferProgram::Op::UpCat, nullptr, nullptr, in, skip, cat, spec.level});
+      in = cat;
+    }
+    out[i] = conv(B.b, conv(B.a, in, spec.level), spec.level);
+    prog.steps.back().lap = spec.name.c_str();
   }
-  t = block(dec_[0], t, 3, kDec[0]);
-  for (int j = 1; j < 4; ++j) {
-    const int level = 3 - j, skip = enc[std::size_t(level)];
-    // Concatenation order [upsampled decoder tensor, encoder skip] (facts 1.2).
-    const int cat = tensor(prog.tensors[std::size_t(t)].c + prog.tensors[std::size_t(skip)].c, level);
-    prog.steps.push_back({InferProgram::Op::UpCat, nullptr, nullptr, t, skip, cat, level});
-    t = block(dec_[std::size_t(j)], cat, level, kDec[j]);
-  }
-  // Band scratch of the heads: the input rows, conv a's and conv b's outputs, the 1x1's output.
-  const int band_rows = std::min(h, kHeadBand + 2 * kHeadHalo), cb = prog.tensors[std::size_t(t)].c;
-  const int ch = std::max(df_.blk.a.cout + df_.blk.b.cout, af_.blk.a.cout + af_.blk.b.cout);
-  const int scratch = int(prog.tensors.size());
-  prog.tensors.push_back({1, cb + ch + 1, band_rows, w});
-  for (const Head* hd : {&df_, &af_})
-    prog.steps.push_back({InferProgram::Op::Head, nullptr, hd, t, scratch, hd == &df_ ? -1 : -2, 0,
-                          hd == &df_ ? "df_head" : "angle_head"});
+  // Band scratch of the heads, plus the 1x1's output.
+  const int band_rows = std::min(h, kHeadBand + 2 * kHeadHalo), scratch = int(prog.tensors.size());
+  prog.tensors.push_back({1, band_c + 1, band_rows, w});
+  for (std::size_t i = 0; i < arch_.size(); ++i)
+    if (arch_[i].output != net::HeadOutput::None) {
+      const bool df = arch_[i].output == net::HeadOutput::DistanceField;
+      prog.steps.push_back({InferProgram::Op::Head, nullptr, &blocks_[i], out[std::size_t(arch_[i].from)],
+                            scratch, df ? -1 : -2, 0, arch_[i].name.c_str()});
+    }
   // Lifetimes: from the writing step to the last reading step.
   std::vector<int> first(prog.tensors.size(), -1), last(prog.tensors.size(), -1);
   for (int s = 0; s < int(prog.steps.size()); ++s) {
@@ -114,9 +116,9 @@ void UNet::infer_conv(const ConvBn& L, const float* x, Shape xs, float* y, int o
   conv3x3_forward(x, xs, p(L.w), p(L.b), L.cout, y, ws_, {true, scale.data(), shift.data()});
 }
 
-void UNet::head_bands(const Head& hd, const float* feat, Shape fs, float* scratch,
+void UNet::head_bands(const Block& hd, const float* feat, Shape fs, float* scratch,
                       const net::TileGeometry& where, float* out, bool df) {
-  const int H = fs.h, W = fs.w, cb = fs.c, ca = hd.blk.a.cout, cbo = hd.blk.b.cout;
+  const int H = fs.h, W = fs.w, cb = fs.c, ca = hd.a.cout, cbo = hd.b.cout;
   const std::size_t plane = std::size_t(H) * W;
   constexpr float kPi = std::numbers::pi_v<float>;
   // Bands start on global multiples of kHeadBand, so a tile and the whole image cut alike.
@@ -132,8 +134,8 @@ void UNet::head_bands(const Head& hd, const float* feat, Shape fs, float* scratc
     for (int c = 0; c < cb; ++c) std::copy_n(feat + c * plane + std::size_t(a0) * W, bp, in + c * bp);
     // Rows of the band next to a band edge (not an image edge) see zero padding: they are the
     // halo, and only rows [r0, r1) are kept.
-    infer_conv(hd.blk.a, in, {1, cb, n, W}, mid, where.x0, g0 + a0);
-    infer_conv(hd.blk.b, mid, {1, ca, n, W}, hb, where.x0, g0 + a0);
+    infer_conv(hd.a, in, {1, cb, n, W}, mid, where.x0, g0 + a0);
+    infer_conv(hd.b, mid, {1, ca, n, W}, hb, where.x0, g0 + a0);
     conv1x1_forward(hb, {1, cbo, n, W}, p(hd.w1), p(hd.b1), 1, z);
     float* dst = out + std::size_t(r0) * W;
     const float* src = z + std::size_t(r0 - a0) * W;
@@ -151,9 +153,7 @@ uint64_t UNet::infer_bytes(int h, int w) const {
 
 void UNet::infer(const float* x, int h, int w, const net::TileGeometry& where, float* df_norm,
                  float* line_level) {
-  if (h < 8 || w < 8)
-    fail(ErrorKind::Usage, "cpu engine: input " + std::to_string(w) + "x" + std::to_string(h) +
-                               " is too small (the 3 poolings need at least 8x8)");
+  net::check_input_size(w_.config, w, h);
   const InferProgram prog = infer_program(h, w);
   char* base = reinterpret_cast<char*>(arena_.reserve(prog.plan.peak()));
   auto ptr = [&](int id) -> float* {

@@ -27,17 +27,10 @@ int find_index(const net::Weights& w, const std::string& name, const std::vector
   fail(ErrorKind::Input, "cpu engine: weight '" + name + "' is missing");
 }
 
-// Output channels of the conv `prefix.weight` (any shape; validated by find_index afterwards).
-int out_channels(const net::Weights& w, const std::string& name) {
-  const auto* t = w.find(name);
-  if (!t || t->shape.size() != 4 || t->shape[0] <= 0)
-    fail(ErrorKind::Input, "cpu engine: weight '" + name + "' is missing or not 4-D");
-  return int(t->shape[0]);
-}
-
-void bind_convbn(const net::Weights& w, ConvBn& L, const std::string& conv, const std::string& bn, int cin) {
+void bind_convbn(const net::Weights& w, ConvBn& L, const std::string& conv, const std::string& bn, int cin,
+                 int cout) {
   L.cin = cin;
-  L.cout = out_channels(w, conv + ".weight");
+  L.cout = cout;
   const int64_t co = L.cout;
   L.w = find_index(w, conv + ".weight", {co, cin, 3, 3});
   L.b = find_index(w, conv + ".bias", {co});
@@ -47,9 +40,9 @@ void bind_convbn(const net::Weights& w, ConvBn& L, const std::string& conv, cons
   L.rvar = find_index(w, bn + ".running_var", {co});
 }
 
-void bind_block(const net::Weights& w, Block& B, const std::string& prefix, int cin) {
-  bind_convbn(w, B.a, prefix + ".0", prefix + ".2", cin);
-  bind_convbn(w, B.b, prefix + ".3", prefix + ".5", B.a.cout);
+void bind_block(const net::Weights& w, Block& B, const net::BlockSpec& s) {
+  bind_convbn(w, B.a, s.prefix + ".0", s.prefix + ".2", s.cin, s.cmid);
+  bind_convbn(w, B.b, s.prefix + ".3", s.prefix + ".5", s.cmid, s.cout);
 }
 
 float* grow(std::vector<float>& v, std::size_t n) {
@@ -68,22 +61,17 @@ UNet::UNet(net::Weights& w, const CpuOptions& o) : w_(w) {
   ws_.threads = threads_;
   ws_.winograd_min_pixels = o.winograd_min_pixels;
   ws_.force_gemm = o.force_gemm;
-  int c = 1;
-  for (int k = 0; k < 4; ++k) {
-    bind_block(w, enc_[std::size_t(k)], "backbone.block" + std::to_string(k + 1), c);
-    c = enc_[std::size_t(k)].b.cout;
-  }
-  bind_block(w, dec_[0], "backbone.deblock4", c);
-  for (int j = 1; j < 4; ++j) {
-    const int cin = dec_[std::size_t(j - 1)].b.cout + enc_[std::size_t(3 - j)].b.cout;
-    bind_block(w, dec_[std::size_t(j)], "backbone.deblock" + std::to_string(4 - j), cin);
-  }
-  const int cb = dec_[3].b.cout;
-  for (auto* h : {&df_, &af_}) {
-    const std::string name = h == &df_ ? "df_head" : "angle_head";
-    bind_block(w, h->blk, name, cb);
-    h->w1 = find_index(w, name + ".6.weight", {1, h->blk.b.cout, 1, 1});
-    h->b1 = find_index(w, name + ".6.bias", {1});
+  net::validate_config(w.config);
+  arch_ = net::architecture(w.config);
+  blocks_.resize(arch_.size());
+  for (std::size_t i = 0; i < arch_.size(); ++i) {
+    const net::BlockSpec& spec = arch_[i];
+    Block& B = blocks_[i];
+    bind_block(w, B, spec);
+    if (spec.output != net::HeadOutput::None) {
+      B.w1 = find_index(w, spec.prefix + ".6.weight", {1, B.b.cout, 1, 1});
+      B.b1 = find_index(w, spec.prefix + ".6.bias", {1});
+    }
   }
 }
 
@@ -114,70 +102,60 @@ const float* UNet::block_forward(Block& B, const float* x, Shape xs) {
   return B.b.out.data();
 }
 
-void UNet::head_forward(Head& H) {
-  const ConvBn& last = dec_[3].b;
-  const float* hb = block_forward(H.blk, last.out.data(), last.out_shape);
-  const Shape s = H.blk.b.out_shape;
-  H.z.resize(std::size_t(s.n) * s.plane());
-  conv1x1_forward(hb, s, p(H.w1), p(H.b1), 1, H.z.data());
+const float* UNet::block_input(std::size_t i) const {
+  const net::BlockSpec& spec = arch_[i];
+  if (spec.input == net::BlockInput::Image) return x_.data();
+  if (spec.input == net::BlockInput::Direct) return blocks_[std::size_t(spec.from)].b.out.data();
+  return blocks_[i].in.data();
 }
 
 void UNet::forward_train(const float* x, int n, int h, int w, std::vector<float>& df_norm,
                          std::vector<float>& line_level) {
-  if (n < 1 || h < 8 || w < 8)
-    fail(ErrorKind::Usage, "cpu engine: input batch " + std::to_string(n) + " x " + std::to_string(h) +
-                               " x " + std::to_string(w) +
-                               " is too small (need N >= 1, H, W >= 8 for 3 poolings)");
-  const Shape s{n, 1, h, w};
+  if (n < 1) fail(ErrorKind::Usage, "cpu engine: empty input batch");
+  net::check_input_size(w_.config, w, h);
+  x_shape_ = {n, 1, h, w};
   last_train_ = true;
   timings_.clear();
   auto t0 = std::chrono::steady_clock::now();
-  auto lap = [&](const char* name) {  // per-block timing (Backend::last_timings)
-    const auto t1 = std::chrono::steady_clock::now();
-    timings_.push_back({name, std::chrono::duration<double, std::milli>(t1 - t0).count()});
+  x_.assign(x, x + x_shape_.numel());
+  const Block *df = nullptr, *af = nullptr;
+  for (std::size_t i = 0; i < arch_.size(); ++i) {
+    const net::BlockSpec& spec = arch_[i];
+    Block& B = blocks_[i];
+    const Block* from = spec.from >= 0 ? &blocks_[std::size_t(spec.from)] : nullptr;
+    const Shape fs = from ? from->b.out_shape : x_shape_;
+    B.in_shape = fs;
+    if (spec.input == net::BlockInput::Pool) {
+      B.in_shape = {n, fs.c, fs.h / 2, fs.w / 2};
+      B.in.resize(B.in_shape.numel());
+      avgpool2_forward(from->b.out.data(), fs, B.in.data(), threads_);
+    } else if (spec.input == net::BlockInput::UpCat) {
+      const Shape sk = blocks_[std::size_t(spec.skip)].b.out_shape;
+      B.in_shape = {n, fs.c + sk.c, sk.h, sk.w};
+      B.in.resize(B.in_shape.numel());
+      // Concatenation order [upsampled decoder tensor, encoder skip] (facts 1.2).
+      upsample_bilinear_forward(from->b.out.data(), fs, sk.h, sk.w, B.in.data(),
+                                std::size_t(B.in_shape.c) * B.in_shape.plane(), threads_);
+      copy_channels(blocks_[std::size_t(spec.skip)].b.out.data(), sk, B.in.data(), B.in_shape.c, fs.c);
+    }
+    const float* out = block_forward(B, block_input(i), B.in_shape);
+    if (spec.output != net::HeadOutput::None) {
+      const Shape s = B.b.out_shape;
+      B.z.resize(std::size_t(s.n) * s.plane());
+      conv1x1_forward(out, s, p(B.w1), p(B.b1), 1, B.z.data());
+      (spec.output == net::HeadOutput::DistanceField ? df : af) = &B;
+    }
+    const auto t1 = std::chrono::steady_clock::now();  // per-block timing (Backend::last_timings)
+    timings_.push_back({spec.name, std::chrono::duration<double, std::milli>(t1 - t0).count()});
     t0 = t1;
-  };
-  static constexpr const char* kEnc[4] = {"block1", "block2", "block3", "block4"};
-  static constexpr const char* kDec[4] = {"deblock4", "deblock3", "deblock2", "deblock1"};
-  x_.assign(x, x + s.numel());
-  block_forward(enc_[0], x_.data(), s);
-  enc_shape_[0] = enc_[0].b.out_shape;
-  lap(kEnc[0]);
-  for (std::size_t k = 1; k < 4; ++k) {
-    const Shape ps{n, enc_shape_[k - 1].c, enc_shape_[k - 1].h / 2, enc_shape_[k - 1].w / 2};
-    pool_[k - 1].resize(ps.numel());
-    avgpool2_forward(enc_[k - 1].b.out.data(), enc_shape_[k - 1], pool_[k - 1].data(), threads_);
-    block_forward(enc_[k], pool_[k - 1].data(), ps);
-    enc_shape_[k] = enc_[k].b.out_shape;
-    lap(kEnc[k]);
   }
-  block_forward(dec_[0], enc_[3].b.out.data(), enc_shape_[3]);
-  lap(kDec[0]);
-  for (std::size_t j = 1; j < 4; ++j) {
-    const ConvBn& up = dec_[j - 1].b;
-    const Shape sk = enc_shape_[3 - j];
-    const Shape cs{n, up.cout + sk.c, sk.h, sk.w};
-    cat_shape_[j - 1] = cs;
-    auto& cat = cat_[j - 1];
-    cat.resize(cs.numel());
-    // Concatenation order [upsampled decoder tensor, encoder skip] (facts 1.2).
-    upsample_bilinear_forward(up.out.data(), up.out_shape, sk.h, sk.w, cat.data(),
-                              std::size_t(cs.c) * cs.plane(), threads_);
-    copy_channels(enc_[3 - j].b.out.data(), sk, cat.data(), cs.c, up.cout);
-    block_forward(dec_[j], cat.data(), cs);
-    lap(kDec[j]);
-  }
-  head_forward(df_);
-  lap("df_head");
-  head_forward(af_);
-  lap("angle_head");
-  const std::size_t total = std::size_t(n) * s.plane();
+  const std::size_t total = x_shape_.numel();
   df_norm.resize(total);
   line_level.resize(total);
   constexpr float kPi = std::numbers::pi_v<float>;
   for (std::size_t i = 0; i < total; ++i) {
-    df_norm[i] = std::max(df_.z[i], 0.f);
-    line_level[i] = kPi * sigmoid(af_.z[i]);
+    df_norm[i] = std::max(df->z[i], 0.f);
+    line_level[i] = kPi * sigmoid(af->z[i]);
   }
 }
 
@@ -197,14 +175,38 @@ void UNet::block_backward(Block& B, const float* x, Shape xs, const float* dout,
   convbn_backward(B.a, x, xs, mid, dx, g);
 }
 
-void UNet::head_backward(Head& H, const std::vector<float>& dz, float* dx,
-                         std::vector<std::vector<float>>& g) {
-  const Shape s = H.blk.b.out_shape;
-  std::vector<float>& dh = head_grad_;
-  dh.resize(s.numel());
-  conv1x1_backward(H.blk.b.out.data(), s, p(H.w1), 1, dz.data(), dh.data(), g[std::size_t(H.w1)].data(),
-                   g[std::size_t(H.b1)].data());
-  block_backward(H.blk, dec_[3].b.out.data(), dec_[3].b.out_shape, dh.data(), dx, g);
+float* UNet::grad_of(int from) {
+  Block& F = blocks_[std::size_t(from)];
+  const std::size_t n = F.b.out_shape.numel();
+  float* d = grow(F.d, n);
+  if (!F.has_d) std::fill_n(d, n, 0.f);
+  F.has_d = true;
+  return d;
+}
+
+void UNet::input_backward(std::size_t i, const float* dx) {
+  const net::BlockSpec& spec = arch_[i];
+  const Shape is = blocks_[i].in_shape;
+  switch (spec.input) {
+    case net::BlockInput::Image:
+      break;
+    case net::BlockInput::Direct: {  // consumers' gradients add up (both heads read deblock1)
+      float* d = grad_of(spec.from);
+      for (std::size_t k = 0; k < is.numel(); ++k) d[k] += dx[k];
+      break;
+    }
+    case net::BlockInput::Pool:
+      avgpool2_backward(blocks_[std::size_t(spec.from)].b.out_shape, dx, grad_of(spec.from), threads_);
+      break;
+    case net::BlockInput::UpCat: {
+      const Shape fs = blocks_[std::size_t(spec.from)].b.out_shape;
+      upsample_bilinear_backward(fs, is.h, is.w, dx, std::size_t(is.c) * is.plane(), grad_of(spec.from),
+                                 threads_);
+      add_channels_back(dx, is.c, fs.c, blocks_[std::size_t(spec.skip)].b.out_shape, grad_of(spec.skip),
+                        threads_);
+      break;
+    }
+  }
 }
 
 void UNet::backward(const std::vector<float>& g_df_norm, const std::vector<float>& g_line_level,
@@ -212,77 +214,50 @@ void UNet::backward(const std::vector<float>& g_df_norm, const std::vector<float
   if (!last_train_) fail(ErrorKind::Internal, "cpu engine: backward needs a train-mode forward first");
   grads.resize(w_.tensors.size());
   for (std::size_t i = 0; i < grads.size(); ++i) grads[i].assign(w_.tensors[i].data.size(), 0.f);
-  const std::size_t total = df_.z.size();
+  const std::size_t total = x_shape_.numel();
   if (g_df_norm.size() != total || g_line_level.size() != total)
     fail(ErrorKind::Internal, "cpu engine: backward without a matching train-mode forward");
   constexpr float kPi = std::numbers::pi_v<float>;
-  std::vector<float>& dzdf = df_.dz;
-  std::vector<float>& dzaf = af_.dz;
-  dzdf.resize(total);
-  dzaf.resize(total);
-  for (std::size_t i = 0; i < total; ++i) {
-    dzdf[i] = df_.z[i] > 0.f ? g_df_norm[i] : 0.f;
-    const float sg = sigmoid(af_.z[i]);
-    dzaf[i] = g_line_level[i] * kPi * sg * (1.f - sg);
+  for (auto& B : blocks_) B.has_d = false;
+  // Blocks in reverse order: each one's output gradient is complete when it is reached.
+  for (std::size_t i = arch_.size(); i-- > 0;) {
+    const net::BlockSpec& spec = arch_[i];
+    Block& B = blocks_[i];
+    const Shape os = B.b.out_shape;
+    const float* dout = B.d.data();
+    if (spec.output != net::HeadOutput::None) {
+      std::vector<float>& dz = B.d;  // d loss / d z, then through the 1x1 conv
+      dz.resize(total);
+      for (std::size_t k = 0; k < total; ++k)
+        if (spec.output == net::HeadOutput::DistanceField) {
+          dz[k] = B.z[k] > 0.f ? g_df_norm[k] : 0.f;
+        } else {
+          const float sg = sigmoid(B.z[k]);
+          dz[k] = g_line_level[k] * kPi * sg * (1.f - sg);
+        }
+      float* dh = grow(head_grad_, os.numel());
+      conv1x1_backward(B.b.out.data(), os, p(B.w1), 1, dz.data(), dh, grads[std::size_t(B.w1)].data(),
+                       grads[std::size_t(B.b1)].data());
+      dout = dh;
+    } else if (!B.has_d) {
+      fail(ErrorKind::Internal, "cpu engine: block '" + spec.name + "' feeds nothing");
+    }
+    float* dx = spec.input == net::BlockInput::Image ? nullptr : grow(d_in_, B.in_shape.numel());
+    block_backward(B, block_input(i), B.in_shape, dout, dx, grads);
+    input_backward(i, dx);
   }
-  // Both heads read the backbone output: their input gradients add up.
-  const Shape s3 = dec_[3].b.out_shape;
-  float* dd = grow(d_dec_[3], s3.numel());
-  head_backward(df_, dzdf, dd, grads);
-  float* tmp = grow(d_tmp_, s3.numel());
-  head_backward(af_, dzaf, tmp, grads);
-  for (std::size_t i = 0; i < s3.numel(); ++i) dd[i] += tmp[i];
-  for (std::size_t k = 0; k < 3; ++k)
-    std::fill_n(grow(d_enc_[k], enc_shape_[k].numel()), enc_shape_[k].numel(), 0.f);
-  for (std::size_t j = 3; j >= 1; --j) {
-    const Shape cs = cat_shape_[j - 1];
-    float* dcat = grow(d_cat_, cs.numel());
-    block_backward(dec_[j], cat_[j - 1].data(), cs, d_dec_[j].data(), dcat, grads);
-    const ConvBn& up = dec_[j - 1].b;
-    float* dup = grow(d_dec_[j - 1], up.out_shape.numel());
-    std::fill_n(dup, up.out_shape.numel(), 0.f);
-    upsample_bilinear_backward(up.out_shape, cs.h, cs.w, dcat, std::size_t(cs.c) * cs.plane(), dup, threads_);
-    add_channels_back(dcat, cs.c, up.cout, enc_shape_[3 - j], d_enc_[3 - j].data(), threads_);
-  }
-  block_backward(dec_[0], enc_[3].b.out.data(), enc_shape_[3], d_dec_[0].data(),
-                 grow(d_enc_[3], enc_shape_[3].numel()), grads);
-  for (std::size_t k = 3; k >= 1; --k) {
-    const Shape ps{enc_shape_[k - 1].n, enc_shape_[k - 1].c, enc_shape_[k - 1].h / 2,
-                   enc_shape_[k - 1].w / 2};
-    float* dp = grow(d_pool_, ps.numel());
-    block_backward(enc_[k], pool_[k - 1].data(), ps, d_enc_[k].data(), dp, grads);
-    avgpool2_backward(enc_shape_[k - 1], dp, d_enc_[k - 1].data(), threads_);
-  }
-  block_backward(enc_[0], x_.data(), {enc_shape_[0].n, 1, enc_shape_[0].h, enc_shape_[0].w}, d_enc_[0].data(),
-                 nullptr, grads);
 }
 
 void UNet::release() {
   auto drop = [](std::vector<float>& v) { std::vector<float>().swap(v); };
-  for (auto* arr : {&enc_, &dec_})
-    for (auto& b : *arr)
-      for (auto* l : {&b.a, &b.b}) {
-        drop(l->act);
-        drop(l->out);
-      }
-  for (auto* h : {&df_, &af_}) {
-    for (auto* l : {&h->blk.a, &h->blk.b}) {
+  for (auto& B : blocks_) {
+    for (auto* l : {&B.a, &B.b}) {
       drop(l->act);
       drop(l->out);
     }
-    drop(h->z);
+    for (auto* v : {&B.in, &B.z, &B.d}) drop(*v);
   }
-  for (auto& v : pool_) drop(v);
-  for (auto& v : cat_) drop(v);
-  for (auto& v : d_enc_) drop(v);
-  for (auto& v : d_dec_) drop(v);
-  drop(d_cat_);
-  drop(d_pool_);
-  drop(d_tmp_);
-  drop(head_grad_);
-  drop(scratch_dz_);
-  drop(scratch_mid_);
-  drop(x_);
+  for (auto* v : {&d_in_, &head_grad_, &scratch_dz_, &scratch_mid_, &x_}) drop(*v);
   Workspace fresh;
   fresh.threads = ws_.threads;
   fresh.winograd_min_pixels = ws_.winograd_min_pixels;

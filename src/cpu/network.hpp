@@ -1,17 +1,15 @@
-// The UNet graph of the CPU engine (facts 1.2-1.4): parameters are read from a net::Weights by
-// their state_dict names, shapes (widths, head width) are taken from the tensors, so any width
-// works. Eval-mode forward with planned memory (infer, src/cpu/inference.cpp), train-mode forward
-// (batch statistics, keeps every activation the backward needs) and backward to parameter
-// gradients.
+// The UNet of the CPU engine (facts 1.2-1.4): the blocks of net::architecture(weights.config), each
+// wired as its BlockSpec says; parameters are read from a net::Weights by their state_dict names. Eval-mode
+// forward with planned memory (infer, src/cpu/inference.cpp), train-mode forward (batch statistics, keeps
+// every activation the backward needs) and backward to parameter gradients.
 #pragma once
 
-#include <array>
 #include <string>
 #include <vector>
 
 #include "dlsd/cpu/backend.hpp"
 #include "dlsd/cpu/kernels.hpp"
-#include "dlsd/net/model.hpp"
+#include "dlsd/net/architecture.hpp"
 #include "host_arena.hpp"
 
 namespace dlsd::cpu {
@@ -26,15 +24,15 @@ struct ConvBn {
   std::vector<float> mean, var, invstd;
 };
 
+// One block of net::architecture(): two ConvBn, and for a head its 1x1 conv.
 struct Block {
   ConvBn a, b;
-};
-
-struct Head {
-  Block blk;
-  int w1 = -1, b1 = -1;   // the 1x1 conv (".6")
-  std::vector<float> z;   // 1x1 output before the final activation [N, 1, H, W]
-  std::vector<float> dz;  // its gradient (backward)
+  int w1 = -1, b1 = -1;   // head: the 1x1 conv (".6")
+  std::vector<float> in;  // train-mode input when it is computed (pooled or concatenated)
+  Shape in_shape;         // its shape (or that of the tensor read as it is)
+  std::vector<float> z;   // head: 1x1 output before the final activation [N, 1, H, W]
+  std::vector<float> d;   // backward: gradient of the output (b.out)
+  bool has_d = false;     // backward: d holds a contribution
 };
 
 class UNet {
@@ -61,8 +59,8 @@ class UNet {
   uint64_t infer_bytes(int h, int w) const;
 
   const net::Weights& weights() const { return w_; }
-  // Wall time of each block in the last forward (block1 .. angle_head; pooling and upsampling
-  // are counted in the block that reads them).
+  // Wall time of each block in the last forward (BlockSpec names; pooling and upsampling are
+  // counted in the block that reads them).
   const std::vector<net::LayerTime>& timings() const { return timings_; }
   // Releases the activation buffers (they are reallocated by the next forward).
   void release();
@@ -75,8 +73,12 @@ class UNet {
                        std::vector<std::vector<float>>& g);
   void block_backward(Block& B, const float* x, Shape xs, const float* dout, float* dx,
                       std::vector<std::vector<float>>& g);
-  void head_forward(Head& H);
-  void head_backward(Head& H, const std::vector<float>& dz, float* dx, std::vector<std::vector<float>>& g);
+  // The tensor block i reads in train mode (the input copy, an earlier output or B.in).
+  const float* block_input(std::size_t i) const;
+  // Backward of block i's input op into the output gradients of the blocks it read.
+  void input_backward(std::size_t i, const float* dx);
+  // The gradient buffer of block `from`'s output, zeroed when nothing has been added yet.
+  float* grad_of(int from);
   const float* p(int idx) const { return w_.tensors[std::size_t(idx)].data.data(); }
   float* pm(int idx) { return w_.tensors[std::size_t(idx)].data.data(); }
 
@@ -85,8 +87,8 @@ class UNet {
   // One eval-mode conv + ReLU + BN of infer(); origin: the tensor's (0, 0) in the whole image.
   void infer_conv(const ConvBn& L, const float* x, Shape xs, float* y, int origin_x, int origin_y);
   // A head over bands of rows of the backbone output `feat` (scratch: the band buffers).
-  void head_bands(const Head& hd, const float* feat, Shape fs, float* scratch, const net::TileGeometry& where,
-                  float* out, bool df);
+  void head_bands(const Block& hd, const float* feat, Shape fs, float* scratch,
+                  const net::TileGeometry& where, float* out, bool df);
 
   net::Weights& w_;
   bool last_train_ = false;
@@ -94,20 +96,14 @@ class UNet {
   std::vector<net::LayerTime> timings_;
   int threads_ = 1;
   float momentum_ = 0.1f, eps_ = 1e-5f;
-  std::array<Block, 4> enc_;  // block1..block4
-  std::array<Block, 4> dec_;  // deblock4, deblock3, deblock2, deblock1
-  Head df_, af_;
-  // Activations between blocks.
-  std::vector<float> x_;                    // input copy
-  std::array<Shape, 4> enc_shape_;          // output shape of each encoder block
-  std::array<std::vector<float>, 3> pool_;  // pooled block1..3 outputs
-  std::array<std::vector<float>, 3> cat_;   // deblock3, deblock2, deblock1 inputs
-  std::array<Shape, 3> cat_shape_;
+  std::vector<net::BlockSpec> arch_;  // net::architecture(w.config)
+  std::vector<Block> blocks_;         // parallel to arch_
+  std::vector<float> x_;              // train-mode input copy
+  Shape x_shape_;
   Workspace ws_;
   std::vector<float> scratch_dz_, scratch_mid_;
-  // Backward buffers: gradients of block outputs, concat inputs, pooled tensors.
-  std::array<std::vector<float>, 4> d_enc_, d_dec_;
-  std::vector<float> d_cat_, d_pool_, d_tmp_, head_grad_;
+  // Backward scratch: the gradient of a block's input and of a head's 1x1 input.
+  std::vector<float> d_in_, head_grad_;
 };
 
 }  // namespace dlsd::cpu

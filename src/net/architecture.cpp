@@ -1,5 +1,6 @@
 #include "dlsd/net/architecture.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <sstream>
@@ -15,16 +16,56 @@ const Tensor& Weights::at(const std::string& name) const {
 }
 
 std::vector<BlockSpec> architecture(const NetConfig& c) {
-  const auto [s1, s2, s3, s4] = c.widths;
+  const auto& s = c.widths;
+  const int depth = int(s.size());
   using K = BlockKind;
-  // Facts 1.2 (encoder and decoder tables) and 1.3 (heads, inner width 64).
-  return {
-      {"backbone.block1", K::Encoder, 1, s1, s1},         {"backbone.block2", K::Encoder, s1, s2, s2},
-      {"backbone.block3", K::Encoder, s2, s3, s3},        {"backbone.block4", K::Encoder, s3, s4, s4},
-      {"backbone.deblock4", K::Decoder, s4, s3, s3},      {"backbone.deblock3", K::Decoder, s3 + s3, s3, s2},
-      {"backbone.deblock2", K::Decoder, s2 + s2, s2, s1}, {"backbone.deblock1", K::Decoder, s1 + s1, s1, s1},
-      {"df_head", K::Head, s1, kHeadWidth, kHeadWidth},   {"angle_head", K::Head, s1, kHeadWidth, kHeadWidth},
+  using In = BlockInput;
+  std::vector<BlockSpec> out;
+  auto add = [&](std::string prefix, std::string name, K kind, int cin, int cmid, int cout, int level,
+                 In input, int from, int skip = -1, HeadOutput head = HeadOutput::None) {
+    out.push_back(
+        {std::move(prefix), std::move(name), kind, cin, cmid, cout, level, input, from, skip, head});
+    return int(out.size()) - 1;
   };
+  // Facts 1.2 (encoder and decoder tables): pooling sits between encoder blocks; the deepest
+  // decoder block reads the deepest encoder block, the others cat([up(decoder), skip]).
+  std::vector<int> enc(static_cast<size_t>(depth));
+  for (int k = 0; k < depth; ++k) {
+    const std::string n = "block" + std::to_string(k + 1);
+    enc[size_t(k)] = add("backbone." + n, n, K::Encoder, k ? s[size_t(k - 1)] : 1, s[size_t(k)], s[size_t(k)],
+                         k, k ? In::Pool : In::Image, k ? enc[size_t(k - 1)] : -1);
+  }
+  int d = enc.back();
+  for (int k = depth - 1; k >= 0; --k) {
+    const std::string n = "deblock" + std::to_string(k + 1);
+    const int below = std::max(k - 1, 0), cin = k == depth - 1 ? s[size_t(k)] : 2 * s[size_t(k)];
+    const int cmid = k == depth - 1 ? s[size_t(below)] : s[size_t(k)];
+    d = k == depth - 1 ? add("backbone." + n, n, K::Decoder, cin, cmid, s[size_t(below)], k, In::Direct, d)
+                       : add("backbone." + n, n, K::Decoder, cin, cmid, s[size_t(below)], k, In::UpCat, d,
+                             enc[size_t(k)]);
+  }
+  // Facts 1.3: two heads on the backbone output, inner width 64 in DeepLSD.
+  const int hw = c.head_width;
+  add("df_head", "df_head", K::Head, s[0], hw, hw, 0, In::Direct, d, -1, HeadOutput::DistanceField);
+  add("angle_head", "angle_head", K::Head, s[0], hw, hw, 0, In::Direct, d, -1, HeadOutput::AngleField);
+  return out;
+}
+
+int pool_count(const NetConfig& c) {
+  return int(c.widths.size()) - 1;
+}
+
+int min_input_side(const NetConfig& c) {
+  return 1 << pool_count(c);
+}
+
+void check_input_size(const NetConfig& c, int w, int h) {
+  const int m = min_input_side(c);
+  if (w < m || h < m)
+    fail(ErrorKind::Input, "network input " + std::to_string(w) + "x" + std::to_string(h) +
+                               " is too small: the UNet needs at least " + std::to_string(m) + "x" +
+                               std::to_string(m) + " pixels (" + std::to_string(pool_count(c)) +
+                               " pooling steps)");
 }
 
 namespace {
@@ -61,10 +102,16 @@ int64_t parameter_count(const NetConfig& config) {
 }
 
 void validate_config(const NetConfig& c) {
-  for (int i = 0; i < 4; ++i)
+  if (c.widths.size() < 2 || c.widths.size() > 8)
+    fail(ErrorKind::Usage, "network config: " + std::to_string(c.widths.size()) +
+                               " widths (the UNet's depth) is outside [2, 8]");
+  for (size_t i = 0; i < c.widths.size(); ++i)
     if (c.widths[i] < 1 || c.widths[i] > 4096)
       fail(ErrorKind::Usage, "network config: width s" + std::to_string(i + 1) + " = " +
                                  std::to_string(c.widths[i]) + " is outside [1, 4096]");
+  if (c.head_width < 1 || c.head_width > 4096)
+    fail(ErrorKind::Usage,
+         "network config: head_width = " + std::to_string(c.head_width) + " is outside [1, 4096]");
   if (!std::isfinite(c.r) || c.r <= 0)
     fail(ErrorKind::Usage,
          "network config: line neighbourhood r = " + std::to_string(c.r) + " must be finite and > 0");
@@ -72,18 +119,25 @@ void validate_config(const NetConfig& c) {
 
 NetConfig detect_config(const std::vector<Tensor>& tensors) {
   NetConfig c;
-  const std::string names[4] = {"backbone.block1.0.weight", "backbone.block2.0.weight",
-                                "backbone.block3.0.weight", "backbone.block4.0.weight"};
-  for (int i = 0; i < 4; ++i) {
-    const Tensor* t = nullptr;
+  c.widths.clear();
+  auto find = [&](const std::string& name) -> const Tensor* {
     for (const auto& x : tensors)
-      if (x.name == names[i]) t = &x;
-    if (!t) fail(ErrorKind::Input, "cannot detect the network widths: tensor '" + names[i] + "' is absent");
+      if (x.name == name) return &x;
+    return nullptr;
+  };
+  // block1..block4 are required (DeepLSD's depth); deeper blocks are read while they exist.
+  for (int i = 0; i < 8; ++i) {
+    const std::string name = "backbone.block" + std::to_string(i + 1) + ".0.weight";
+    const Tensor* t = find(name);
+    if (!t && i >= 4) break;
+    if (!t) fail(ErrorKind::Input, "cannot detect the network widths: tensor '" + name + "' is absent");
     if (t->shape.size() != 4 || t->shape[0] < 1 || t->shape[0] > 4096)
-      fail(ErrorKind::Input, "cannot detect the network widths: tensor '" + names[i] +
+      fail(ErrorKind::Input, "cannot detect the network widths: tensor '" + name +
                                  "' has an unexpected shape (want [cout, cin, 3, 3])");
-    c.widths[i] = static_cast<int>(t->shape[0]);
+    c.widths.push_back(static_cast<int>(t->shape[0]));
   }
+  if (const Tensor* t = find("df_head.0.weight"); t && t->shape.size() == 4 && t->shape[0] >= 1)
+    c.head_width = static_cast<int>(t->shape[0]);
   c.r = 5.0f;
   return c;
 }

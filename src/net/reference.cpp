@@ -216,51 +216,37 @@ void record(Trace* t, const std::string& name, const NCHW& x) {
 
 }  // namespace
 
-NCHW backbone_forward(const Weights& w, const NCHW& x, Trace* trace, const TileGeometry* where) {
-  const TileGeometry g = where ? *where : TileGeometry::whole(x.w, x.h);
-  // cat([up(decoder -> skip at `level`), skip]) with the whole image's sampling (tiling.hpp).
-  auto up_cat = [&](const NCHW& d, const NCHW& skip, int level) {
-    return concat_channels(resample(d, upsample_taps(x.h, g.full_h, g.y0, level),
-                                    upsample_taps(x.w, g.full_w, g.x0, level)),
-                           skip);
-  };
-  check(x.c == 1 && x.h >= 1 && x.w >= 1, "backbone: input " + dims(x) + " must be n x 1 x H x W");
-  // Encoder (facts 1.2): pooling sits between blocks.
-  NCHW e1 = block(w, "backbone.block1", x);
-  record(trace, "block1", e1);
-  NCHW e2 = block(w, "backbone.block2", avgpool2(e1));
-  record(trace, "block2", e2);
-  NCHW e3 = block(w, "backbone.block3", avgpool2(e2));
-  record(trace, "block3", e3);
-  NCHW e4 = block(w, "backbone.block4", avgpool2(e3));
-  record(trace, "block4", e4);
-  // Decoder: cat([up(decoder), skip]).
-  NCHW d = block(w, "backbone.deblock4", e4);
-  record(trace, "deblock4", d);
-  d = block(w, "backbone.deblock3", up_cat(d, e3, 2));
-  record(trace, "deblock3", d);
-  d = block(w, "backbone.deblock2", up_cat(d, e2, 1));
-  record(trace, "deblock2", d);
-  d = block(w, "backbone.deblock1", up_cat(d, e1, 0));
-  record(trace, "deblock1", d);
-  return d;
-}
-
-NCHW head_forward(const Weights& w, const std::string& prefix, const NCHW& feat) {
-  return conv2d(block(w, prefix, feat), w.at(prefix + ".6.weight"), w.at(prefix + ".6.bias"));
-}
-
 std::pair<NCHW, NCHW> forward_nchw(const Weights& w, const NCHW& x, Trace* trace, const TileGeometry* where) {
-  // Any H, W >= 1 works only if each pooled size stays >= 1, i.e. floor(H / 8) >= 1.
-  if (x.h < 8 || x.w < 8)
-    fail(ErrorKind::Input, "network input " + std::to_string(x.w) + "x" + std::to_string(x.h) +
-                               " is too small: the UNet needs at least 8x8 pixels (3 pooling steps)");
-  const NCHW feat = backbone_forward(w, x, trace, where);
-  NCHW df = head_forward(w, "df_head", feat);
-  relu_inplace(df);  // df_norm (facts 1.3: final ReLU)
-  record(trace, "df_head", df);
-  NCHW af = head_forward(w, "angle_head", feat);
-  record(trace, "angle_head", af);
+  check(x.c == 1 && x.h >= 1 && x.w >= 1, "forward: input " + dims(x) + " must be n x 1 x H x W");
+  check_input_size(w.config, x.w, x.h);
+  const TileGeometry g = where ? *where : TileGeometry::whole(x.w, x.h);
+  // The blocks of architecture(), each reading what its spec says; cat([up(from -> skip), skip])
+  // samples as the whole image does (tiling.hpp).
+  const auto arch = architecture(w.config);
+  std::vector<NCHW> out(arch.size());
+  NCHW df, af;
+  for (size_t i = 0; i < arch.size(); ++i) {
+    const BlockSpec& b = arch[i];
+    const NCHW* from = b.from >= 0 ? &out[size_t(b.from)] : &x;
+    NCHW in;
+    if (b.input == BlockInput::Pool) in = avgpool2(*from);
+    if (b.input == BlockInput::UpCat) {
+      const NCHW& skip = out[size_t(b.skip)];
+      in = concat_channels(resample(*from, upsample_taps(x.h, g.full_h, g.y0, b.level),
+                                    upsample_taps(x.w, g.full_w, g.x0, b.level)),
+                           skip);
+    }
+    const NCHW& input = in.data.empty() ? *from : in;
+    if (b.output == HeadOutput::None) {
+      out[i] = block(w, b.prefix, input);
+      record(trace, b.name, out[i]);
+      continue;
+    }
+    NCHW head = conv2d(block(w, b.prefix, input), w.at(b.prefix + ".6.weight"), w.at(b.prefix + ".6.bias"));
+    if (b.output == HeadOutput::DistanceField) relu_inplace(head);  // df_norm (facts 1.3: final ReLU)
+    record(trace, b.name, head);
+    (b.output == HeadOutput::DistanceField ? df : af) = std::move(head);
+  }
   // Facts 1.4: DF = r exp(-df_norm); AF = pi sigmoid(logits).
   for (auto& v : df.data) v = w.config.r * std::exp(-v);
   sigmoid_inplace(af);

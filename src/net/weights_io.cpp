@@ -116,6 +116,11 @@ void round_to_fp16(Weights& w) {
 
 std::vector<uint8_t> serialize_weights(const Weights& w, WeightDtype dtype) {
   validate_weights(w, "serialize_weights");
+  if (w.config.widths.size() != 4 || w.config.head_width != kHeadWidth)
+    fail(ErrorKind::Usage, "serialize_weights: the .dlsd format stores a UNet of depth 4 with heads " +
+                               std::to_string(kHeadWidth) + " wide, not " +
+                               std::to_string(w.config.widths.size()) + " levels and heads " +
+                               std::to_string(w.config.head_width) + " wide");
   if (dtype != WeightDtype::F32 && dtype != WeightDtype::F16)
     fail(ErrorKind::Usage, "serialize_weights: unknown dtype " + std::to_string(uint32_t(dtype)));
   Writer wr;
@@ -194,7 +199,7 @@ Weights parse_weights(std::span<const uint8_t> bytes, const std::string& src, We
     fail(ErrorKind::Input, src + ": unknown dtype code " + std::to_string(dt) + " (1 = fp32, 2 = fp16)");
   const WeightDtype dtype = WeightDtype(dt);
   Weights w;
-  for (int i = 0; i < 4; ++i) w.config.widths[i] = rd(16 + 4 * i, int32_t{});
+  for (size_t i = 0; i < 4; ++i) w.config.widths[i] = rd(16 + 4 * i, int32_t{});
   w.config.r = rd(32, float{});
   try {
     validate_config(w.config);

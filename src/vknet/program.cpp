@@ -9,18 +9,16 @@ namespace dlsd::vknet {
 
 std::vector<ConvSpec> conv_specs(const net::NetConfig& config) {
   const auto blocks = net::architecture(config);
-  // blocks: block1..4, deblock4..1, df_head, angle_head (architecture.hpp).
-  if (blocks.size() != 10) fail(ErrorKind::Internal, "conv_specs: expected 10 blocks");
   std::vector<ConvSpec> out;
-  for (size_t b = 0; b < blocks.size(); ++b) {
-    const auto& s = blocks[b];
+  for (const auto& s : blocks) {
     std::vector<int> map = identity_map(s.cin);
-    if (b >= 5 && b <= 7) {  // deblock3..1 read cat([up(previous decoder), encoder skip])
-      const int c_up = blocks[b - 1].cout, c_skip = blocks[7 - b].cout;
+    int cin4 = c4_of(s.cin);
+    if (s.input == net::BlockInput::UpCat) {  // cat([up(from), skip]), each part padded to 4 channels
+      const int c_up = blocks[size_t(s.from)].cout, c_skip = blocks[size_t(s.skip)].cout;
       if (c_up + c_skip != s.cin) fail(ErrorKind::Internal, "conv_specs: concat widths of " + s.prefix);
       map = concat_map(c_up, c_skip);
+      cin4 = c4_of(c_up) + c4_of(c_skip);
     }
-    const int cin4 = b >= 5 && b <= 7 ? c4_of(blocks[b - 1].cout) + c4_of(blocks[7 - b].cout) : c4_of(s.cin);
     out.push_back({s.prefix + ".0", s.prefix + ".2", s.cin, s.cmid, map, cin4, c4_of(s.cmid)});
     out.push_back({s.prefix + ".3", s.prefix + ".5", s.cmid, s.cout, identity_map(s.cmid), c4_of(s.cmid),
                    c4_of(s.cout)});
@@ -29,9 +27,8 @@ std::vector<ConvSpec> conv_specs(const net::NetConfig& config) {
 }
 
 Program build_program(const net::NetConfig& config, int width, int height) {
-  if (width < 8 || height < 8)
-    fail(ErrorKind::Input, "network input " + std::to_string(width) + "x" + std::to_string(height) +
-                               " is too small: the UNet needs at least 8x8 pixels (3 pooling steps)");
+  net::check_input_size(config, width, height);
+  const auto blocks = net::architecture(config);
   const auto convs = conv_specs(config);
   Program p;
   auto tensor = [&](int c4, int w, int h) {
@@ -41,7 +38,7 @@ Program build_program(const net::NetConfig& config, int width, int height) {
   auto step = [&](StepKind k, std::vector<int> in, int out, int conv, std::string label) {
     p.steps.push_back({k, std::move(in), out, conv, std::move(label)});
   };
-  int ci = 0;  // next conv
+  int ci = 0;  // next conv: conv_specs holds two per block, in block order
   auto conv_step = [&](int in) {
     const ConvSpec& c = convs[static_cast<size_t>(ci)];
     const int out =
@@ -50,29 +47,33 @@ Program build_program(const net::NetConfig& config, int width, int height) {
     ++ci;
     return out;
   };
-  int x = tensor(1, width, height);
+  const int x = tensor(1, width, height);
   step(StepKind::Input, {}, x, -1, "input");
-  int enc[4];
-  for (int b = 0; b < 4; ++b) {
-    if (b > 0) {
-      const auto& t = p.tensors[static_cast<size_t>(x)];
+  // The blocks of net::architecture(), each reading what its spec says; one Heads step writes both
+  // fields from the heads' last conv outputs.
+  std::vector<int> out(blocks.size(), -1);
+  int df = -1, af = -1;
+  for (size_t b = 0; b < blocks.size(); ++b) {
+    const net::BlockSpec& s = blocks[b];
+    int in = s.from >= 0 ? out[static_cast<size_t>(s.from)] : x;
+    if (s.input == net::BlockInput::Pool) {
+      const auto& t = p.tensors[static_cast<size_t>(in)];
       const int pooled = tensor(t.c4, t.w / 2, t.h / 2);
-      step(StepKind::Pool, {x}, pooled, -1, "backbone.pool" + std::to_string(b));
-      x = pooled;
+      step(StepKind::Pool, {in}, pooled, -1, "backbone.pool" + std::to_string(s.level));
+      in = pooled;
+    } else if (s.input == net::BlockInput::UpCat) {
+      const int skip = out[static_cast<size_t>(s.skip)];
+      const auto& dt = p.tensors[static_cast<size_t>(in)];
+      const auto& st = p.tensors[static_cast<size_t>(skip)];
+      const int cat = tensor(dt.c4 + st.c4, st.w, st.h);
+      step(StepKind::Upcat, {in, skip}, cat, -1, "backbone.upcat" + std::to_string(s.level + 1));
+      p.steps.back().level = s.level;
+      in = cat;
     }
-    enc[b] = x = conv_step(conv_step(x));
+    out[b] = conv_step(conv_step(in));
+    if (s.output == net::HeadOutput::DistanceField) df = out[b];
+    if (s.output == net::HeadOutput::AngleField) af = out[b];
   }
-  int d = conv_step(conv_step(enc[3]));  // deblock4
-  for (int b = 2; b >= 0; --b) {         // deblock3..1
-    const auto& dt = p.tensors[static_cast<size_t>(d)];
-    const auto& st = p.tensors[static_cast<size_t>(enc[b])];
-    const int cat = tensor(dt.c4 + st.c4, st.w, st.h);
-    step(StepKind::Upcat, {d, enc[b]}, cat, -1, "backbone.upcat" + std::to_string(b + 1));
-    p.steps.back().level = b;
-    d = conv_step(conv_step(cat));
-  }
-  const int df = conv_step(conv_step(d));
-  const int af = conv_step(conv_step(d));
   step(StepKind::Heads, {df, af}, -1, -1, "heads");
   return p;
 }

@@ -68,6 +68,8 @@ net::Weights weights_with_prefix(const std::map<std::string, FixtureTensor>& fx,
     const auto& t = fx.at(name);
     w.tensors.push_back({name.substr(prefix.size()), t.shape, t.data});
   }
+  // The fixture's heads are 8 wide inside (tools/make_cpu_fixtures.py).
+  if (const net::Tensor* h = w.find("df_head.0.weight")) w.config.head_width = int(h->shape[0]);
   return w;
 }
 

@@ -1,6 +1,6 @@
 dlsd_add_test(test_vknet
-  SOURCES test_layers.cpp test_network.cpp
-  LIBS dlsd_vknet dlsd_net nlohmann_json::nlohmann_json
+  SOURCES test_layers.cpp test_network.cpp test_engines.cpp
+  LIBS dlsd_vknet dlsd_net dlsd_cpu nlohmann_json::nlohmann_json
   LABELS vknet)
 # Same ICD choice as the runtime tests (tests/runtime/CMakeLists.txt: DLSD_TEST_VK_ICD).
 if(DLSD_TEST_VK_ICD)

@@ -10,27 +10,51 @@
 
 namespace dlsd::net {
 
-// Inner width of both heads, independent of the encoder widths (facts 1.3).
+// Inner width of both heads in DeepLSD, independent of the encoder widths (facts 1.3); the
+// default of NetConfig::head_width.
 inline constexpr int kHeadWidth = 64;
 // BatchNorm epsilon (PyTorch default, facts 1.5).
 inline constexpr float kBnEps = 1e-5f;
 
 enum class BlockKind { Encoder, Decoder, Head };
 
+// What a block reads (facts 1.2): the network input, avgpool2 of an earlier block's output, an
+// earlier block's output as it is, or cat([bilinear_up(earlier block -> skip size), skip]).
+enum class BlockInput { Image, Pool, Direct, UpCat };
+
+// What a head's last activation makes of its 1x1 conv (facts 1.3, 1.4): the DF (ReLU, then
+// r exp(-x)) or the AF (pi sigmoid(x)).
+enum class HeadOutput { None, DistanceField, AngleField };
+
 // One Sequential of the network: conv3x3 .0 (cin -> cmid), ReLU .1, BN .2, conv3x3 .3 (cmid -> cout),
 // ReLU .4, BN .5; heads add conv1x1 .6 (cout -> 1) and the final ReLU (DF) or Sigmoid (AF) .7.
-// Encoder blocks 2-4 read avgpool(previous block); decoder blocks 3-1 read
-// cat(bilinear_up(previous decoder block -> skip size), skip) with skip = encoder block of that number.
+// The list is the whole network: every engine (net/reference.cpp, cpu/network.cpp + inference.cpp,
+// vknet/program.cpp) runs the blocks in list order, wiring each one's input as it says, so a
+// change of the architecture is an edit of architecture() alone.
 struct BlockSpec {
   std::string prefix;  // state_dict prefix, e.g. "backbone.block1", "df_head"
+  std::string name;    // label of timings and traces, e.g. "block1", "deblock3", "df_head"
   BlockKind kind = BlockKind::Encoder;
   int cin = 0;
   int cmid = 0;
   int cout = 0;
+  int level = 0;  // pyramid level of its tensors: the input's size floor-halved `level` times
+  BlockInput input = BlockInput::Image;
+  int from = -1;  // the block (index in the list) whose output it reads; -1 for Image
+  int skip = -1;  // UpCat: the block concatenated after the upsampled `from`, at the skip's size
+  HeadOutput output = HeadOutput::None;
 };
 
-// The 10 blocks in state_dict order: block1..block4, deblock4..deblock1, df_head, angle_head.
+// The blocks in state_dict order, which is also an execution order: block1..blockD (D = depth =
+// widths.size()), deblockD..deblock1, df_head, angle_head; 10 blocks for DeepLSD's depth 4.
 std::vector<BlockSpec> architecture(const NetConfig& config);
+
+// Pooling steps of the encoder (depth - 1) and the smallest input side they leave non-empty
+// (2^pools; 8 for DeepLSD: floor-pools below it leave an empty tensor, as in PyTorch).
+int pool_count(const NetConfig& config);
+int min_input_side(const NetConfig& config);
+// Throws dlsd::Error(Input) when a w x h input is smaller than min_input_side (any engine).
+void check_input_size(const NetConfig& config, int w, int h);
 
 // One state_dict entry (name and PyTorch shape).
 struct TensorSpec {
@@ -52,12 +76,14 @@ std::vector<TensorSpec> expected_tensors(const NetConfig& config, bool with_num_
 // tiny = 2,217,730 (facts 1.7). Running statistics are not counted.
 int64_t parameter_count(const NetConfig& config);
 
-// Throws dlsd::Error(Usage) unless every width is in [1, 4096] and r is finite and > 0.
+// Throws dlsd::Error(Usage) unless there are 2 to 8 widths, each in [1, 4096], head_width is in
+// [1, 4096] and r is finite and > 0.
 void validate_config(const NetConfig& config);
 
-// Reads the widths from the shapes of the conv .0 weights of block1..block4 (any widths, not only
-// full and tiny). r is not stored in a state_dict: it is set to 5 (facts 1.4). Throws
-// dlsd::Error(Input) naming the missing or malformed tensor.
+// Reads the widths from the shapes of the conv .0 weights of block1, block2, ... (any widths and
+// depth, not only full and tiny), and the head width from df_head.0.weight (64 when absent). r is not stored
+// in a state_dict: it is set to 5 (facts 1.4). Throws dlsd::Error(Input) naming the missing or malformed
+// tensor.
 NetConfig detect_config(const std::vector<Tensor>& tensors);
 
 // Checks that `w.tensors` are exactly expected_tensors(w.config) (names, order, shapes, data sizes),

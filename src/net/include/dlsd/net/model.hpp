@@ -5,7 +5,6 @@
 // backend; the CPU engine (src/cpu) implements a fast CPU backend of the same interface.
 #pragma once
 
-#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -17,11 +16,15 @@
 
 namespace dlsd::net {
 
-// Encoder widths s = [s1, s2, s3, s4]; full = [64,128,256,512], tiny = [32,64,128,256].
-// Heads are always 64 wide inside. r = line neighbourhood (DF saturates at r px).
+// Encoder widths s = [s1, s2, s3, s4]; full = [64,128,256,512], tiny = [32,64,128,256]. The
+// number of widths is the UNet's depth (DeepLSD's is 4; net::architecture takes any depth >= 2,
+// the .dlsd format and the official checkpoints store 4). r = line neighbourhood (DF saturates at
+// r px). head_width: inner width of both heads, 64 in DeepLSD whatever the encoder widths (facts
+// 1.3; the .dlsd format stores no other); the CPU engine's training fixture uses 8.
 struct NetConfig {
-  std::array<int, 4> widths{64, 128, 256, 512};
+  std::vector<int> widths{64, 128, 256, 512};
   float r = 5.0f;
+  int head_width = 64;
 
   static NetConfig full() { return {}; }
   static NetConfig tiny() { return {{32, 64, 128, 256}, 5.0f}; }

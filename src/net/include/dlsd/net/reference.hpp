@@ -65,8 +65,9 @@ Image<float> af_transform(const NCHW& head_logits, int item = 0);
 NCHW from_image(ImageView<const float> image01);
 
 // Intermediate outputs of one forward pass, in execution order, named
-// "block1".."block4", "deblock4".."deblock1" (block outputs), "df_head" (after its ReLU, i.e.
-// df_norm), "angle_head" (logits before the Sigmoid), "df", "af" (1 channel each).
+// by the BlockSpec names of architecture(): "block1".."block4", "deblock4".."deblock1" (block
+// outputs), "df_head" (after its ReLU, i.e. df_norm), "angle_head" (logits before the Sigmoid),
+// then "df", "af" (1 channel each).
 // `times` holds the milliseconds spent since the previous entry (or since the Trace was made),
 // per entry; with keep_tensors = false only the times are kept (for Backend::last_timings).
 struct Trace {
@@ -77,15 +78,9 @@ struct Trace {
   const NCHW& get(const std::string& name) const;
 };
 
-// The backbone: block outputs of the encoder and decoder (trace entries block1 .. deblock1).
-// x: n x 1 x H x W. Returns the 's1'-channel backbone output.
+// Full forward of a batch (x: n x 1 x H x W, H, W >= net::min_input_side): the blocks of
+// net::architecture(w.config) in order; returns DF and AF as n x 1 x H x W.
 // `where` places x in a larger image for tiled runs (dlsd/net/tiling.hpp); null = x is the image.
-NCHW backbone_forward(const Weights& w, const NCHW& x, Trace* trace = nullptr, const TileGeometry* where = nullptr);
-// A head (prefix "df_head" / "angle_head") on the backbone output: the 1-channel output of its
-// 1x1 conv, before the final activation.
-NCHW head_forward(const Weights& w, const std::string& prefix, const NCHW& feat);
-
-// Full forward of a batch (x: n x 1 x H x W, H, W >= 1): returns DF and AF as n x 1 x H x W.
 std::pair<NCHW, NCHW> forward_nchw(const Weights& w, const NCHW& x, Trace* trace = nullptr,
                                    const TileGeometry* where = nullptr);
 
