@@ -6,6 +6,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cstdio>
 #include <cstring>
 #include <functional>
 #include <map>
@@ -19,6 +20,7 @@
 #include "dlsd/error.hpp"
 #include "dlsd/fields/orientation.hpp"
 #include "dlsd/io/image_io.hpp"
+#include "dlsd/log.hpp"
 #include "dlsd/lsd/lsd.hpp"
 #include "dlsd/refine/df_fit.hpp"
 #include "dlsd/refine/grad_fit.hpp"
@@ -226,6 +228,10 @@ PyObject* new_exception(py::module_& m, const char* name, PyObject* base_a, PyOb
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "DeepLSD-VK native core; use the deeplsd_vk package (docs/python.md).";
+  // The library's messages (dlsd/log.hpp) go to stderr as from the CLI, without the GIL (they
+  // may come from worker threads while Python waits); docs/python.md.
+  dlsd::set_log_callback(
+      [](dlsd::LogLevel, const std::string& msg) { std::fputs((msg + "\n").c_str(), stderr); });
   PyObject* base = new_exception(m, "Error", PyExc_Exception, nullptr, "Base of every deeplsd_vk error.");
   g_usage = new_exception(m, "UsageError", base, PyExc_ValueError, "A bad option or parameter value.");
   g_input = new_exception(m, "InputError", base, PyExc_ValueError,

@@ -13,14 +13,11 @@
 
 #include "batch.hpp"
 #include "command.hpp"
+#include "dlsd/detector/detector.hpp"
 #include "dlsd/error.hpp"
 #include "dlsd/eval/report.hpp"
 #include "dlsd/eval/runner.hpp"
 #include "dlsd/io/image_io.hpp"
-#if __has_include("dlsd/detector/detector.hpp")
-#include "dlsd/detector/detector.hpp"
-#define DLSD_EVAL_HAVE_DEEPLSD 1
-#endif
 
 namespace fs = std::filesystem;
 
@@ -46,7 +43,6 @@ std::vector<std::string> split(const std::string& s) {
   return out;
 }
 
-#ifdef DLSD_EVAL_HAVE_DEEPLSD
 // One DeepLSD configuration of the eval registry; the defaults are `deeplsd detect`'s.
 struct DeepLsdVariant {
   const char *name, *help;
@@ -68,13 +64,11 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, const DeepLsdVariant& 
   o.refine = v.refine;  // the Detector's own --refine path (paper lambdas, VPs)
   return std::make_shared<Detector>(o);
 }
-#endif
 
 // Detectors of the application: the built-in ones plus DeepLSD when the facade is built. One
 // line per detector. The facade reports pixel-centre coordinates, as the metrics expect.
 eval::DetectorRegistry make_registry(const EvalArgs& a) {
   eval::DetectorRegistry reg;
-#ifdef DLSD_EVAL_HAVE_DEEPLSD
   // The -nofit variants are the reference pipeline exactly (raw-image NFA, grad_thresh 3, no
   // fits); -dfonly stops after the DF fit; -rawnfa and -gt3 change one default back to the
   // reference's (the NFA image, the gradient threshold).
@@ -132,9 +126,6 @@ eval::DetectorRegistry make_registry(const EvalArgs& a) {
                                    return det->detect(g).lines;
                                  }};
     });
-#else
-  (void)a;
-#endif
   return reg;
 }
 

@@ -9,13 +9,10 @@
 
 #include "command.hpp"
 #include "dlsd/error.hpp"
-#include "dlsd/io/lines_io.hpp"
-#include "dlsd/refine/vp.hpp"
-#if __has_include("dlsd/lsd/lsd.hpp")
 #include "dlsd/io/image_io.hpp"
+#include "dlsd/io/lines_io.hpp"
 #include "dlsd/lsd/lsd.hpp"
-#define DLSD_VP_HAVE_LSD 1
-#endif
+#include "dlsd/refine/vp.hpp"
 
 namespace fs = std::filesystem;
 
@@ -60,7 +57,6 @@ struct VpArgs {
 
 io::LinesFile load_segments(const VpArgs& a) {
   if (io::is_lines_extension(a.input)) return io::read_lines(a.input);
-#ifdef DLSD_VP_HAVE_LSD
   // An image: LSD 1.6 segments longer than --min-length (as the York Urban VP evaluation does).
   const Image<std::uint8_t> img = io::load_gray(a.input);
   io::LinesFile f;
@@ -69,10 +65,6 @@ io::LinesFile load_segments(const VpArgs& a) {
   for (const auto& d : lsd::detect(img.view()).lines)
     if (d.seg.length() > a.min_length) f.lines.push_back(d.seg);
   return f;
-#else
-  fail(ErrorKind::Usage,
-       "'" + a.input + "' is not a segment file (.json .csv .txt .npy), and this build has no LSD");
-#endif
 }
 
 int run(const VpArgs& a) {

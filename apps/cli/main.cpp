@@ -6,6 +6,7 @@
 
 #include "command.hpp"
 #include "dlsd/error.hpp"
+#include "dlsd/log.hpp"
 
 namespace dlsd::cli {
 std::vector<CommandInfo>& registry() {
@@ -52,6 +53,9 @@ std::string with_flag_names(std::string msg, const CLI::App& sub) {
 
 int main(int argc, char** argv) {
   using namespace dlsd;
+  // The libraries' messages (dlsd/log.hpp), one line each on stderr. One write per line, so that
+  // lines of concurrent threads do not interleave.
+  set_log_callback([](LogLevel, const std::string& m) { std::fputs((m + "\n").c_str(), stderr); });
   CLI::App app{"DeepLSD-VK: line segment detection and refinement with deep image gradients"};
   app.set_version_flag("--version", std::string("deeplsd ") + DLSD_VERSION);
   app.require_subcommand(1);

@@ -1,11 +1,11 @@
-// bench_cpu_conv: each 3x3 convolution of the UNet (issue 5), timed alone, for every Winograd
-// variant the engine has (selected with DLSD_CPU_WINOGRAD, read by conv_winograd.cpp), measured in
-// the same run so the ratios are comparable on a shared machine. Prints per layer the best wall
-// time and CPU time of `repeats` runs and the effective GFLOP/s (2 * 9 * cin * cout * H * W).
+// bench_cpu_conv: each 3x3 convolution of the UNet (issue 5, the layers of net::architecture),
+// timed alone, once per --winograd-min value, measured in the same run so the ratios are
+// comparable on a shared machine. Prints per layer the best wall time and CPU time of `repeats`
+// runs and the effective GFLOP/s (2 * 9 * cin * cout * H * W).
 //
 // Usage: bench_cpu_conv [--width full|tiny] [--size 512] [--batch 1] [--repeats 5] [--threads 2]
-//                       [--variants 4,auto] [--layers block1.b,head.b] [--winograd-min PIXELS]
-// (--winograd-min 0: the direct kernel everywhere; 1: Winograd everywhere)
+//                       [--layers block1.b,df_head.b] [--winograd-min PIXELS,...]
+// (--winograd-min 0: the direct kernel everywhere; 1: Winograd everywhere; default: the engine's)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "dlsd/cpu/kernels.hpp"
+#include "dlsd/net/architecture.hpp"
 
 namespace {
 
@@ -34,7 +35,7 @@ std::vector<std::string> split(const std::string& s) {
 }
 
 struct Layer {
-  const char* name;
+  std::string name;
   int cin, cout, div;  // div: input size / layer size
 };
 
@@ -43,8 +44,7 @@ struct Layer {
 int main(int argc, char** argv) {
   std::string width = "full";
   int size = 512, batch = 1, reps = 5, threads = 2;
-  std::size_t wmin = dlsd::cpu::Workspace{}.winograd_min_pixels;
-  std::vector<std::string> variants{"4", "auto"}, only;
+  std::vector<std::string> variants{std::to_string(dlsd::cpu::Workspace{}.winograd_min_pixels)}, only;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
@@ -58,43 +58,29 @@ int main(int argc, char** argv) {
       reps = std::max(1, std::stoi(next()));
     else if (a == "--threads")
       threads = std::stoi(next());
-    else if (a == "--variants")
-      variants = split(next());
     else if (a == "--layers")
       only = split(next());
     else if (a == "--winograd-min")
-      wmin = std::stoul(next());
+      variants = split(next());
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 1;
     }
   }
-  const int s = width == "tiny" ? 32 : 64;  // facts 1.2: widths s, 2s, 4s, 8s; heads 64 wide
-  const std::vector<Layer> layers = {{"block1.a", 1, s, 1},
-                                     {"block1.b", s, s, 1},
-                                     {"block2.a", s, 2 * s, 2},
-                                     {"block2.b", 2 * s, 2 * s, 2},
-                                     {"block3.a", 2 * s, 4 * s, 4},
-                                     {"block3.b", 4 * s, 4 * s, 4},
-                                     {"block4.a", 4 * s, 8 * s, 8},
-                                     {"block4.b", 8 * s, 8 * s, 8},
-                                     {"deblock4.a", 8 * s, 4 * s, 8},
-                                     {"deblock4.b", 4 * s, 4 * s, 8},
-                                     {"deblock3.a", 8 * s, 4 * s, 4},
-                                     {"deblock3.b", 4 * s, 2 * s, 4},
-                                     {"deblock2.a", 4 * s, 2 * s, 2},
-                                     {"deblock2.b", 2 * s, s, 2},
-                                     {"deblock1.a", 2 * s, s, 1},
-                                     {"deblock1.b", s, s, 1},
-                                     {"head.a", s, 64, 1},
-                                     {"head.b", 64, 64, 1}};
+  std::vector<Layer> layers;
+  for (const auto& blk : dlsd::net::architecture(width == "tiny" ? dlsd::net::NetConfig::tiny()
+                                                                 : dlsd::net::NetConfig::full())) {
+    if (blk.prefix == "angle_head") continue;  // counted twice with df_head: two heads
+    layers.push_back({blk.name + ".a", blk.cin, blk.cmid, 1 << blk.level});
+    layers.push_back({blk.name + ".b", blk.cmid, blk.cout, 1 << blk.level});
+  }
   std::printf("%-11s %5s %5s %5s", "layer", "cin", "cout", "size");
   for (const auto& v : variants)
-    std::printf(" | %-7s %8s %8s %7s", ("wino=" + v).c_str(), "ms", "cpu_ms", "GFLOP/s");
+    std::printf(" | %-7s %8s %8s %7s", ("wmin=" + v).c_str(), "ms", "cpu_ms", "GFLOP/s");
   std::printf("\n");
   std::vector<double> total(variants.size(), 0.0), total_cpu(variants.size(), 0.0);
   for (const Layer& L : layers) {
-    if (!only.empty() && std::find(only.begin(), only.end(), std::string(L.name)) == only.end()) continue;
+    if (!only.empty() && std::find(only.begin(), only.end(), L.name) == only.end()) continue;
     const int hw = size / L.div;
     const dlsd::cpu::Shape xs{batch, L.cin, hw, hw};
     std::mt19937 g(7);
@@ -106,13 +92,12 @@ int main(int argc, char** argv) {
     for (auto& v : b) v = u(g);
     std::vector<float> y(std::size_t(batch) * L.cout * xs.plane());
     const double flop = 18.0 * L.cin * L.cout * double(xs.plane()) * batch;
-    const int mult = L.name[0] == 'h' ? 2 : 1;  // two heads
-    std::printf("%-11s %5d %5d %5d", L.name, L.cin, L.cout, hw);
+    const int mult = L.name.starts_with("df_head") ? 2 : 1;  // two heads
+    std::printf("%-11s %5d %5d %5d", L.name.c_str(), L.cin, L.cout, hw);
     for (std::size_t v = 0; v < variants.size(); ++v) {
-      setenv("DLSD_CPU_WINOGRAD", variants[v].c_str(), 1);
       dlsd::cpu::Workspace ws;
       ws.threads = threads;
-      ws.winograd_min_pixels = wmin;
+      ws.winograd_min_pixels = std::stoul(variants[v]);
       double best = 1e30, best_cpu = 1e30;
       for (int r = 0; r < reps + 1; ++r) {
         const auto t0 = std::chrono::steady_clock::now();

@@ -7,7 +7,6 @@ add_library(dlsd_cpu STATIC
   conv.cpp
   conv_direct.cpp
   conv_winograd.cpp
-  conv_winograd63.cpp
   elementwise.cpp
   network.cpp
   inference.cpp
@@ -16,13 +15,6 @@ add_library(dlsd_cpu STATIC
   loss.cpp
   trainer.cpp)
 target_include_directories(dlsd_cpu PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-if(TARGET dlsd_net)
-  target_link_libraries(dlsd_cpu PUBLIC dlsd_net)
-else()
-  # The net module is not built yet: use its contract header only (model.hpp is header-only
-  # apart from Weights::at, which the engine does not call).
-  target_include_directories(dlsd_cpu PUBLIC ${PROJECT_SOURCE_DIR}/src/net/include)
-  target_link_libraries(dlsd_cpu PUBLIC dlsd_core)
-endif()
+target_link_libraries(dlsd_cpu PUBLIC dlsd_net)
 target_link_libraries(dlsd_cpu PRIVATE dlsd_memory PkgConfig::DLSD_OPENBLAS Threads::Threads)
 dlsd_enable_warnings(dlsd_cpu)

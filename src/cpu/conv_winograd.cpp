@@ -4,8 +4,8 @@
 // masked gathers otherwise) and transformed (V = B^T d B), then 36 independent products
 // M_t[co][tile] = sum_ci U_t[co][ci] V_t[ci][tile] run in register tiles (8 output channels x 48
 // tiles), and the output transform Y = A^T M A with the fused epilogue stores 4x4 pixels per
-// lane. U = G g G^T is computed once per call. Layers where F(6x6, 3x3) measured faster go to
-// conv_winograd63.cpp instead.
+// lane. U = G g G^T is computed once per call. (F(6x6, 3x3) measured slower in every layer here and
+// was removed, docs/cpu.md.)
 
 // GCC 12 flags the intentionally undefined lanes inside avx512fintrin.h (a known false positive).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
@@ -19,8 +19,7 @@
 #include <cstring>
 
 #include "conv_direct.hpp"
-#include "conv_winograd63.hpp"
-#include "parallel.hpp"
+#include "dlsd/parallel.hpp"
 
 namespace dlsd::cpu::detail {
 
@@ -390,27 +389,8 @@ void transform_weights(const Plan& P, const float* w, std::vector<float>& U, int
 
 }  // namespace
 
-namespace {
-
-// F(6x6, 3x3) (conv_winograd63.cpp) or F(4x4, 3x3) (here). DLSD_CPU_WINOGRAD=4 or =6 forces one
-// (benchmarks compare them in one run, tests run both); otherwise the measured choice, docs/cpu.md.
-bool use_winograd63(Shape xs, int cout) {
-  const char* e = std::getenv("DLSD_CPU_WINOGRAD");
-  if (e && e[0] == '4') return false;
-  if (e && e[0] == '6') return true;
-  (void)xs;
-  (void)cout;
-  return false;
-}
-
-}  // namespace
-
 void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
                       const Epilogue& ep, Workspace& ws) {
-  if (use_winograd63(xs, cout)) {
-    conv3x3_winograd63(x, xs, w, bias, cout, y, ep, ws);
-    return;
-  }
   Plan P{};
   P.cin = xs.c;
   P.cout = cout;

@@ -1,10 +1,5 @@
 # The facade `dlsd`: wires the network backends (Vulkan, CPU), LSD, the DF/AF filter and the
 # refinement together. It is the only module that sees both the network and the line code.
-if(NOT TARGET dlsd_lsd)
-  message(STATUS "detector: dlsd_lsd not available yet, skipping the detection facade")
-  return()
-endif()
-
 add_library(dlsd_lines_from_fields STATIC lines_from_fields.cpp)
 target_include_directories(dlsd_lines_from_fields PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dlsd_lines_from_fields PUBLIC dlsd_core PRIVATE dlsd_fields dlsd_lsd)
@@ -13,18 +8,7 @@ dlsd_enable_warnings(dlsd_lines_from_fields)
 # The facade library `dlsd`.
 add_library(dlsd STATIC detector.cpp backends.cpp viz.cpp)
 target_include_directories(dlsd PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dlsd PUBLIC dlsd_core dlsd_net dlsd_lines_from_fields PRIVATE dlsd_io opencv_core opencv_imgproc)
+target_link_libraries(dlsd PUBLIC dlsd_core dlsd_net dlsd_lines_from_fields
+  PRIVATE dlsd_io dlsd_cpu dlsd_vknet dlsd_refine dlsd_fields opencv_core opencv_imgproc)
 target_compile_definitions(dlsd PRIVATE DLSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-if(TARGET dlsd_cpu)
-  target_link_libraries(dlsd PRIVATE dlsd_cpu)
-  target_compile_definitions(dlsd PRIVATE DLSD_HAVE_CPU=1)
-endif()
-if(TARGET dlsd_vknet AND EXISTS ${PROJECT_SOURCE_DIR}/src/vknet/include/dlsd/vknet/backend.hpp)
-  target_link_libraries(dlsd PRIVATE dlsd_vknet)
-  target_compile_definitions(dlsd PRIVATE DLSD_HAVE_VKNET=1)
-endif()
 dlsd_enable_warnings(dlsd)
-if(TARGET dlsd_refine)
-  target_link_libraries(dlsd PRIVATE dlsd_refine dlsd_fields)
-  target_compile_definitions(dlsd PRIVATE DLSD_HAVE_REFINE=1)
-endif()

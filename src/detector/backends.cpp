@@ -5,16 +5,12 @@
 
 #include <cstdlib>
 #include <filesystem>
-#include <iostream>
 
-#include "dlsd/error.hpp"
-#include "dlsd/net/reference.hpp"
-#ifdef DLSD_HAVE_CPU
 #include "dlsd/cpu/backend.hpp"
-#endif
-#ifdef DLSD_HAVE_VKNET
+#include "dlsd/error.hpp"
+#include "dlsd/log.hpp"
+#include "dlsd/net/reference.hpp"
 #include "dlsd/vknet/backend.hpp"
-#endif
 
 namespace fs = std::filesystem;
 
@@ -35,14 +31,9 @@ fs::path library_dir() {
 }
 
 std::unique_ptr<net::Backend> cpu_backend(const net::Weights& w, int threads) {
-#ifdef DLSD_HAVE_CPU
   cpu::CpuOptions o;
   o.threads = threads;
   return cpu::make_cpu_backend(w, o);
-#else
-  (void)threads;
-  return net::make_reference_backend(w);
-#endif
 }
 
 }  // namespace
@@ -74,19 +65,14 @@ std::unique_ptr<net::Backend> make_backend(const net::Weights& w, const std::str
   if (!vulkan && device != "auto")
     fail(ErrorKind::Usage,
          "unknown device '" + device + "' (use auto, cpu, reference, vulkan or vulkan:<index|name>)");
-#ifdef DLSD_HAVE_VKNET
   const std::string selector = device.rfind("vulkan:", 0) == 0 ? device.substr(7) : "";
   if (vulkan) return vknet::make_vulkan_backend(w, selector, verbose);
   // auto: a real GPU if there is one; on a CPU-only Vulkan (lavapipe) the native CPU engine is
   // several times faster (docs/detect.md), so use it instead and say so.
   if (vknet::has_gpu_device()) return vknet::make_vulkan_backend(w, selector, verbose);
-  if (verbose) std::cerr << "deeplsd: no Vulkan GPU found; using the CPU engine (lavapipe is slower)\n";
+  if (verbose)
+    log_message(LogLevel::Info, "deeplsd: no Vulkan GPU found; using the CPU engine (lavapipe is slower)");
   return cpu_backend(w, threads);
-#else
-  if (vulkan) fail(ErrorKind::Device, "this build has no Vulkan network backend");
-  if (verbose) std::cerr << "deeplsd: using the CPU engine\n";
-  return cpu_backend(w, threads);
-#endif
 }
 
 }  // namespace dlsd

@@ -11,11 +11,9 @@
 #include "dlsd/detector/lines_from_fields.hpp"
 #include "dlsd/error.hpp"
 #include "dlsd/net/weights_io.hpp"
-#ifdef DLSD_HAVE_REFINE
 #include "dlsd/refine/df_fit.hpp"
 #include "dlsd/refine/grad_fit.hpp"
 #include "dlsd/refine/refine.hpp"
-#endif
 
 namespace dlsd {
 namespace {
@@ -263,7 +261,6 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
 }
 
 void Detector::refine_lines(const Image<float>& oriented, DetectResult& r, Segments& segs) const {
-#ifdef DLSD_HAVE_REFINE
   const auto t0 = Clock::now();
   refine::Options ro = refine::Options::line_refiner();  // the paper's lambdas, raw DF
   ro.use_vps = impl_->opt.refine_vps;
@@ -274,30 +271,18 @@ void Detector::refine_lines(const Image<float>& oriented, DetectResult& r, Segme
   r.vps.clear();
   r.vps = res.vps;
   r.timings.push_back({"refine", ms_since(t0)});
-#else
-  (void)oriented, (void)r, (void)segs;
-  fail(ErrorKind::Usage, "this build has no refinement module");
-#endif
 }
 
 void Detector::fit_lines(DetectResult& r, Segments& segs) const {
-#ifdef DLSD_HAVE_REFINE
   const auto t0 = Clock::now();
   segs = refine::fit_to_distance_field(r.fields.df.view(), segs).lines;
   r.timings.push_back({"df-fit", ms_since(t0)});
-#else
-  (void)r, (void)segs;
-#endif
 }
 
 void Detector::grad_fit_lines(const Image<std::uint8_t>& img, DetectResult& r, Segments& segs) const {
-#ifdef DLSD_HAVE_REFINE
   const auto t0 = Clock::now();
   segs = refine::fit_to_image_gradient(img.view(), segs).lines;
   r.timings.push_back({"grad-fit", ms_since(t0)});
-#else
-  (void)img, (void)r, (void)segs;
-#endif
 }
 
 DetectResult Detector::detect(ImageView<const std::uint8_t> gray) {

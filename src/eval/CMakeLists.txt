@@ -4,14 +4,5 @@ add_library(dlsd_eval STATIC
   york_urban.cpp detectors.cpp protocols.cpp runner.cpp report.cpp)
 target_include_directories(dlsd_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(dlsd_eval PUBLIC dlsd_core Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE dlsd_io dlsd_gt opencv_core opencv_imgproc opencv_line_descriptor)
-# Optional modules (added before src/eval): our LSD as a detector, the refine VP detector.
-if(TARGET dlsd_lsd)
-  target_link_libraries(dlsd_eval PRIVATE dlsd_lsd)
-  target_compile_definitions(dlsd_eval PRIVATE DLSD_EVAL_HAVE_LSD=1)
-endif()
-if(TARGET dlsd_refine)
-  target_link_libraries(dlsd_eval PRIVATE dlsd_refine)
-  target_compile_definitions(dlsd_eval PRIVATE DLSD_EVAL_HAVE_REFINE=1)
-endif()
+  PRIVATE dlsd_io dlsd_gt dlsd_lsd dlsd_refine opencv_core opencv_imgproc opencv_line_descriptor)
 dlsd_enable_warnings(dlsd_eval)

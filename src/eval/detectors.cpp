@@ -6,9 +6,7 @@
 
 #include "dlsd/error.hpp"
 #include "dlsd/io/lines_io.hpp"
-#ifdef DLSD_EVAL_HAVE_LSD
 #include "dlsd/lsd/lsd.hpp"
-#endif
 
 namespace dlsd::eval {
 
@@ -41,7 +39,6 @@ NamedDetector lines_from_files(const std::string& name, const std::string& dir, 
           }};
 }
 
-#ifdef DLSD_EVAL_HAVE_LSD
 bool have_our_lsd() {
   return true;
 }
@@ -55,21 +52,14 @@ NamedDetector our_lsd(const std::string& name, lsd::Options opt) {
           }};
 }
 }  // namespace
-#else
-bool have_our_lsd() {
-  return false;
-}
-#endif
 
 DetectorRegistry::DetectorRegistry() {
   add("opencv-lsd", "OpenCV 4 LSD (LSD_REFINE_ADV)", [] { return opencv_lsd(); });
-#ifdef DLSD_EVAL_HAVE_LSD
   add("lsd", "our LSD 1.6 (src/lsd, defaults)", [] { return our_lsd("lsd", lsd::Options{}); });
   add("lsd-pytlsd", "our LSD, pytlsd variant as DeepLSD calls it", [] {
     lsd::Options o = lsd::pytlsd_options();
     return our_lsd("lsd-pytlsd", o);
   });
-#endif
 }
 
 void DetectorRegistry::add(const std::string& name, const std::string& help, Factory f) {

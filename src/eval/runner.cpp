@@ -7,9 +7,7 @@
 #include "dlsd/error.hpp"
 #include "dlsd/eval/lbd.hpp"
 #include "dlsd/io/image_io.hpp"
-#ifdef DLSD_EVAL_HAVE_REFINE
 #include "dlsd/refine/vp.hpp"
-#endif
 
 namespace dlsd::eval {
 namespace {
@@ -109,7 +107,6 @@ ProtocolRun run_pairs(const std::string& dataset, const std::vector<PairSpec>& p
 }
 
 VpEstimator default_vp_estimator() {
-#ifdef DLSD_EVAL_HAVE_REFINE
   return [](const Segments& segs) {
     refine::VpOptions o;
     o.threshold = 1.5;
@@ -119,9 +116,6 @@ VpEstimator default_vp_estimator() {
     for (const refine::Vp& v : refine::detect_vps(segs, o).vps) out.emplace_back(v[0], v[1], v[2]);
     return out;
   };
-#else
-  return {};
-#endif
 }
 
 std::vector<VpRun> run_vp(const YorkUrbanSet& set, const std::vector<NamedDetector>& detectors,

@@ -2,10 +2,6 @@
 # rasterizer, the homography sampler and warps, the HA aggregation and the GT file format.
 add_library(dlsd_gt STATIC rasterize.cpp homography.cpp ha.cpp detector.cpp gt_io.cpp)
 target_include_directories(dlsd_gt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dlsd_gt PUBLIC dlsd_core Eigen3::Eigen PRIVATE dlsd_io opencv_core opencv_imgproc Threads::Threads)
-# LSD of the project when it is built (src/lsd comes before src/gt), else OpenCV's.
-if(TARGET dlsd_lsd)
-  target_link_libraries(dlsd_gt PRIVATE dlsd_lsd)
-  target_compile_definitions(dlsd_gt PRIVATE DLSD_GT_HAVE_LSD=1)
-endif()
+target_link_libraries(dlsd_gt PUBLIC dlsd_core Eigen3::Eigen
+  PRIVATE dlsd_io dlsd_lsd opencv_core opencv_imgproc Threads::Threads)
 dlsd_enable_warnings(dlsd_gt)

@@ -3,13 +3,9 @@
 #include <vector>
 
 #include "dlsd/gt/ha.hpp"
-#if DLSD_GT_HAVE_LSD
 #include "dlsd/lsd/lsd.hpp"
-#endif
 
 namespace dlsd::gt {
-
-#if DLSD_GT_HAVE_LSD
 
 Detector default_detector() {
   return [](ImageView<const std::uint8_t> img) {
@@ -32,17 +28,6 @@ Detector default_detector() {
 const char* default_detector_name() {
   return "dlsd_lsd";
 }
-
-#else
-
-Detector default_detector() {
-  return opencv_detector();
-}
-const char* default_detector_name() {
-  return "opencv";
-}
-
-#endif
 
 // OpenCV's LSD (IPOL 1.6 code) without refinement, at the pytlsd parameters. Its output is
 // already in integer-pixel-centre coordinates (forward gradient + IPOL's 0.5 compensation).

@@ -1,10 +1,10 @@
 #include "dlsd/runtime/context.hpp"
 
 #include <cstring>
-#include <iostream>
 
 #include "core.hpp"
 #include "dlsd/error.hpp"
+#include "dlsd/log.hpp"
 #include "dlsd/runtime/vk_check.hpp"
 
 namespace dlsd::rt {
@@ -59,7 +59,7 @@ VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT
   if (log && counts)
     log->add(std::move(msg));
   else if (counts || is_error)
-    std::cerr << "dlsd vulkan " << msg << "\n";
+    log_message(is_error ? LogLevel::Warning : LogLevel::Info, "dlsd vulkan " + msg);
   return VK_FALSE;
 }
 

@@ -8,12 +8,12 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
-#include <iostream>
 #include <sstream>
 
 #include "checkpoint.hpp"
 #include "data.hpp"
 #include "dlsd/error.hpp"
+#include "dlsd/log.hpp"
 #include "dlsd/net/architecture.hpp"
 #include "dlsd/net/weights_io.hpp"
 #include "plot.hpp"
@@ -93,8 +93,9 @@ int64_t run_training(const TrainConfig& cfg) {
   cfg.validate();
   const std::string ckpt = cfg.out + ".ckpt", csv = cfg.out + ".log.csv", png = cfg.out + ".curves.png";
   if (!cfg.resume && !cfg.overwrite && (fs::exists(cfg.out) || fs::exists(ckpt)))
-    fail(ErrorKind::Usage,
-         "'" + cfg.out + "' or its checkpoint exists: pass --resume to continue or --overwrite");
+    fail(ErrorKind::Usage, "'" + cfg.out +
+                               "' or its checkpoint exists: resume must be set to continue it, or overwrite "
+                               "must be set to start over");
   std::vector<Pair> pairs = list_pairs(cfg.images, cfg.gt), val_pairs;
   if (!cfg.val_images.empty()) {
     val_pairs = list_pairs(cfg.val_images, cfg.val_gt.empty() ? cfg.gt : cfg.val_gt);
@@ -109,9 +110,9 @@ int64_t run_training(const TrainConfig& cfg) {
   }
   if (int(val_pairs.size()) > cfg.val_max) val_pairs.resize(std::size_t(cfg.val_max));
   const std::vector<Batch> val = validation_batches(val_pairs, cfg.aug.crop, cfg.batch);
-  std::cerr << "train: " << pairs.size() << " training images, " << val_pairs.size() << " validation, width "
-            << (cfg.net.is_tiny() ? "tiny" : "full") << ", crop " << cfg.aug.crop << ", batch " << cfg.batch
-            << "\n";
+  log_parts(LogLevel::Info, "train: ", pairs.size(), " training images, ", val_pairs.size(),
+            " validation, width ", (cfg.net.is_tiny() ? "tiny" : "full"), ", crop ", cfg.aug.crop, ", batch ",
+            cfg.batch);
 
   const net::Weights init =
       cfg.init.empty() ? net::random_weights(cfg.net, cfg.seed) : net::load_weights(cfg.init);
@@ -127,15 +128,14 @@ int64_t run_training(const TrainConfig& cfg) {
     st = load_checkpoint(ckpt, trainer);
     std::istringstream(st.rng) >> rng;
     if (cfg.lr_override && cfg.lr != st.lr) {
-      std::cerr << "train: learning rate " << st.lr << " of the checkpoint replaced by --lr " << cfg.lr
-                << "\n";
+      log_parts(LogLevel::Info, "train: learning rate ", st.lr,
+                " of the checkpoint replaced by the configured ", cfg.lr);
       st.lr = cfg.lr;
       st.bad_validations = 0;
       trainer.set_learning_rate(st.lr);
     }
     truncate_log(csv, long(st.step));
-    std::cerr << "train: resumed at step " << st.step << ", lr " << st.lr << ", best val " << st.best_val
-              << "\n";
+    log_parts(LogLevel::Info, "train: resumed at step ", st.step, ", lr ", st.lr, ", best val ", st.best_val);
   } else {
     std::ofstream(csv) << "step,elapsed_s,lr,train_loss,val_loss,train_df,train_angle\n";
   }
@@ -171,9 +171,9 @@ int64_t run_training(const TrainConfig& cfg) {
     run_loss += lv.total, run_df += lv.df, run_ang += lv.angle, ++run_n;
     if (st.step % cfg.log_every == 0) {
       const double rate = double(st.step - first_step) / std::max(1e-9, elapsed() - elapsed0);
-      std::cerr << "step " << st.step << "  loss " << run_loss / run_n << " (df " << run_df / run_n
-                << ", angle " << run_ang / run_n << ")  lr " << st.lr << "  " << 1.0 / rate << " s/step  ETA "
-                << (cfg.max_steps - st.step) / rate / 3600 << " h\n";
+      log_parts(LogLevel::Info, "step ", st.step, "  loss ", run_loss / run_n, " (df ", run_df / run_n,
+                ", angle ", run_ang / run_n, ")  lr ", st.lr, "  ", 1.0 / rate, " s/step  ETA ",
+                (cfg.max_steps - st.step) / rate / 3600, " h");
     }
     const bool hours_up = cfg.max_hours > 0 && elapsed() > cfg.max_hours * 3600;
     if (st.step % cfg.val_every == 0 || st.step == cfg.max_steps || hours_up) {
@@ -188,12 +188,12 @@ int64_t run_training(const TrainConfig& cfg) {
         st.lr *= 0.1;
         st.bad_validations = 0;
         trainer.set_learning_rate(st.lr);
-        std::cerr << "train: validation plateau, lr -> " << st.lr << "\n";
+        log_parts(LogLevel::Info, "train: validation plateau, lr -> ", st.lr);
       }
       std::ofstream(csv, std::ios::app)
           << st.step << ',' << elapsed() << ',' << st.lr << ',' << run_loss / std::max(1, run_n) << ',' << v
           << ',' << run_df / std::max(1, run_n) << ',' << run_ang / std::max(1, run_n) << "\n";
-      std::cerr << "validation at step " << st.step << ": " << v << " (best " << st.best_val << ")\n";
+      log_parts(LogLevel::Info, "validation at step ", st.step, ": ", v, " (best ", st.best_val, ")");
       plot_curves(png, read_log(csv));
       run_loss = run_df = run_ang = 0;
       run_n = 0;
@@ -211,8 +211,8 @@ int64_t run_training(const TrainConfig& cfg) {
   st.elapsed_s = elapsed();
   st.rng = rng_before_pending;
   save_checkpoint(ckpt, trainer, st);
-  std::cerr << "train: stopped at step " << st.step << (g_stop ? " (signal)" : "")
-            << ", best validation loss " << st.best_val << "; checkpoint " << ckpt << "\n";
+  log_parts(LogLevel::Info, "train: stopped at step ", st.step, (g_stop ? " (signal)" : ""),
+            ", best validation loss ", st.best_val, "; checkpoint ", ckpt);
   return st.step;
 }
 

@@ -5,10 +5,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <iostream>
 #include <optional>
 
 #include "dlsd/error.hpp"
+#include "dlsd/log.hpp"
 #include "dlsd/net/architecture.hpp"
 #include "dlsd/vknet/backend.hpp"
 #include "ops.hpp"
@@ -122,11 +122,11 @@ class VulkanBackend final : public net::Backend {
     ctx_.emplace(co);
     const auto& info = ctx_->info();
     if (o.verbose) {
-      std::cerr << "deeplsd: Vulkan device [" << info.index << "] " << info.name << " (" << info.type_name()
-                << ")\n";
+      log_parts(LogLevel::Info, "deeplsd: Vulkan device [", info.index, "] ", info.name, " (",
+                info.type_name(), ")");
       if (info.is_cpu())
-        std::cerr << "deeplsd: note: " << info.name
-                  << " is a CPU implementation of Vulkan (much slower than a GPU)\n";
+        log_parts(LogLevel::Warning, "deeplsd: note: ", info.name,
+                  " is a CPU implementation of Vulkan (much slower than a GPU)");
     }
     kernels_.emplace(*ctx_);
     // The pipelines a forward uses by default, created now so that a shader the driver rejects
