@@ -14,6 +14,7 @@
 #include "dlsd/gt/gt_io.hpp"
 #include "dlsd/gt/ha.hpp"
 #include "dlsd/io/image_io.hpp"
+#include "dlsd/parallel.hpp"
 
 namespace fs = std::filesystem;
 
@@ -79,55 +80,39 @@ int run(const GtArgs& a) {
 
   Progress progress("gt", todo.size(), a.quiet);
   std::mutex mu;
-  std::atomic<std::size_t> next{0}, failed{0};
-  std::exception_ptr fatal;
-  auto worker = [&] {
-    for (std::size_t k = next++; k < todo.size(); k = next++) {
-      const std::size_t i = todo[k];
-      bool ok = true;
-      try {
-        const Image<std::uint8_t> img = io::load_gray(files[i]);
-        gt::HaOptions o;
-        o.num_warps = a.num_warps;
-        o.border_margin = a.border_margin;
-        o.min_counts = a.min_counts;
-        o.max_dist = a.max_dist;
-        o.seed = image_seed(a.seed, fs::path(files[i]).filename().string());
-        o.threads = std::max(1, threads / images);
-        const gt::GtFields f = gt::homography_adaptation(img.view(), det, o);
-        const fs::path dst = fs::path(a.out) / gt::gt_relative_path(rel[i]);
-        fs::create_directories(dst.parent_path());
-        if (a.viz) {
-          fs::path v = dst;
-          v.replace_extension("").replace_extension(".viz.jpg");
-          gt::save_visualization(v.string(), img.view(), f);
-        }
-        gt::save_gt(dst.string(), f);  // last: its existence marks the image as done
-      } catch (const Error& e) {
-        std::lock_guard<std::mutex> lock(mu);
-        if (e.kind() == ErrorKind::Usage) {
-          if (!fatal) fatal = std::current_exception();
-          next = todo.size();
-        } else {
-          std::cerr << "\ndeeplsd: skipping " << files[i] << ": " << e.what() << "\n";
-        }
-        ok = false;
-        ++failed;
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mu);
-        if (!fatal) fatal = std::current_exception();
-        next = todo.size();
-        ok = false;
+  std::atomic<std::size_t> failed{0};
+  // A usage error stops every image (rethrown once the threads are joined); a bad image is skipped.
+  parallel_dynamic(int(todo.size()), images, 1, [&](int k) {
+    const std::size_t i = todo[std::size_t(k)];
+    bool ok = true;
+    try {
+      const Image<std::uint8_t> img = io::load_gray(files[i]);
+      gt::HaOptions o;
+      o.num_warps = a.num_warps;
+      o.border_margin = a.border_margin;
+      o.min_counts = a.min_counts;
+      o.max_dist = a.max_dist;
+      o.seed = image_seed(a.seed, fs::path(files[i]).filename().string());
+      o.threads = std::max(1, threads / images);
+      const gt::GtFields f = gt::homography_adaptation(img.view(), det, o);
+      const fs::path dst = fs::path(a.out) / gt::gt_relative_path(rel[i]);
+      fs::create_directories(dst.parent_path());
+      if (a.viz) {
+        fs::path v = dst;
+        v.replace_extension("").replace_extension(".viz.jpg");
+        gt::save_visualization(v.string(), img.view(), f);
       }
+      gt::save_gt(dst.string(), f);  // last: its existence marks the image as done
+    } catch (const Error& e) {
+      if (e.kind() == ErrorKind::Usage) throw;
       std::lock_guard<std::mutex> lock(mu);
-      progress.tick(1, !ok);
+      std::cerr << "\ndeeplsd: skipping " << files[i] << ": " << e.what() << "\n";
+      ok = false;
+      ++failed;
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < images; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  if (fatal) std::rethrow_exception(fatal);
+    std::lock_guard<std::mutex> lock(mu);
+    progress.tick(1, !ok);
+  });
   progress.finish();
   return failed ? int(ErrorKind::Input) : 0;
 }
@@ -157,7 +142,9 @@ const Register reg{
           ->capture_default_str();
       app.add_flag("--viz", a->viz, "also write <name>.viz.jpg: image | DF | AF | count");
       app.add_flag("--overwrite", a->overwrite, "recompute images whose GT file exists (default: skip them)");
-      app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8; auto = from a Slurm array or Kubernetes Indexed Job")
+      app.add_option("--shard", a->shard,
+                     "process the I-th of N deterministic parts, e.g. 3/8; auto = from a Slurm array or "
+                     "Kubernetes Indexed Job")
           ->capture_default_str();
       app.add_flag("--flat", a->flat, "do not descend into sub-folders");
       app.add_flag("-q,--quiet", a->quiet, "no progress or information lines on stderr (errors stay)");

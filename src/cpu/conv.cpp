@@ -10,7 +10,7 @@
 
 #include "conv_direct.hpp"
 #include "dlsd/cpu/kernels.hpp"
-#include "parallel.hpp"
+#include "dlsd/parallel.hpp"
 
 namespace dlsd::cpu {
 

@@ -13,7 +13,7 @@
 #include <algorithm>
 #include <cstring>
 
-#include "parallel.hpp"
+#include "dlsd/parallel.hpp"
 
 namespace dlsd::cpu::detail {
 

@@ -5,7 +5,7 @@
 #include <cstring>
 
 #include "dlsd/cpu/kernels.hpp"
-#include "parallel.hpp"
+#include "dlsd/parallel.hpp"
 
 namespace dlsd::cpu {
 

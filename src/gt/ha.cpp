@@ -9,7 +9,7 @@
 #include <string>
 
 #include "dlsd/error.hpp"
-#include "parallel.hpp"
+#include "dlsd/parallel.hpp"
 
 namespace dlsd::gt {
 namespace {
@@ -163,11 +163,11 @@ GtFields aggregate(const std::vector<Segments>& segs, const std::vector<Homograp
   const cv::Mat kernel =
       cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * opt.border_margin, 2 * opt.border_margin));
   const int bands = (height + kBandRows - 1) / kBandRows;
-  const int threads = std::min(detail::resolve_threads(opt.threads), bands);
+  const int threads = std::min(resolve_threads(opt.threads), bands);
   std::vector<Band> buf(static_cast<std::size_t>(threads));
   std::atomic<int> slot{0};
   // One Band buffer per worker: workers take a slot on their first band.
-  detail::parallel_for(threads, threads, [&](int t) {
+  parallel_dynamic(threads, threads, 1, [&](int t) {
     Band& b = buf[std::size_t(t)];
     for (int band = slot++; band < bands; band = slot++) {
       const int y0 = band * kBandRows, y1 = std::min(height, y0 + kBandRows);
@@ -184,7 +184,7 @@ GtFields homography_adaptation(ImageView<const std::uint8_t> image, const Detect
   const int w = image.width, h = image.height;
   const std::vector<Homography> Hs = sample_warps(w, h, opt);
   std::vector<Segments> segs(Hs.size());
-  detail::parallel_for(int(Hs.size()), opt.threads, [&](int i) {
+  parallel_dynamic(int(Hs.size()), resolve_threads(opt.threads), 1, [&](int i) {
     const Homography& H = Hs[std::size_t(i)];
     Segments found;
     if (i == 0) {

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <thread>
 
+#include "dlsd/parallel.hpp"
 #include "internal.hpp"
-#include "parallel.hpp"
 
 namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {

@@ -10,8 +10,8 @@
 #include <cstring>
 #include <vector>
 
+#include "dlsd/parallel.hpp"
 #include "internal.hpp"
-#include "parallel.hpp"
 
 namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {

@@ -7,8 +7,8 @@
 #include <immintrin.h>
 #endif
 
+#include "dlsd/parallel.hpp"
 #include "internal.hpp"
-#include "parallel.hpp"
 
 namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {

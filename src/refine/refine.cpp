@@ -2,14 +2,11 @@
 #include "dlsd/refine/refine.hpp"
 
 #include <Eigen/Dense>
-#include <atomic>
 #include <cmath>
-#include <exception>
-#include <mutex>
 #include <string>
-#include <thread>
 
 #include "dlsd/error.hpp"
+#include "dlsd/parallel.hpp"
 #include "dlsd/refine/costs.hpp"
 
 namespace dlsd::refine {
@@ -50,34 +47,6 @@ void check_options(const Options& o) {
   if (!std::isfinite(o.df_flat_above) || !std::isfinite(o.df_flat_value))
     bad("df_flat_* must be finite", o.df_flat_above);
   if (o.num_threads < 0 || o.num_threads > 1024) bad("num_threads must be in [0, 1024]", o.num_threads);
-}
-
-// Runs f(i) for i in [0, n) on up to `threads` threads; rethrows the first exception.
-template <class F>
-void parallel_for(std::size_t n, int threads, F&& f) {
-  if (threads == 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));
-  const std::size_t nt = std::min<std::size_t>(std::size_t(threads), n);
-  if (nt <= 1) {
-    for (std::size_t i = 0; i < n; ++i) f(i);
-    return;
-  }
-  std::atomic<std::size_t> next{0};
-  std::exception_ptr err;
-  std::mutex m;
-  auto work = [&] {
-    try {
-      for (std::size_t i; (i = next.fetch_add(1)) < n;) f(i);
-    } catch (...) {
-      std::lock_guard<std::mutex> lk(m);
-      if (!err) err = std::current_exception();
-      next = n;
-    }
-  };
-  std::vector<std::thread> pool;
-  for (std::size_t t = 1; t < nt; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-  if (err) std::rethrow_exception(err);
 }
 
 ceres::Solver::Options solver_options(int max_iterations) {
@@ -255,7 +224,7 @@ Result refine(ImageView<const float> df, ImageView<const float> af, const Segmen
   std::vector<long> iters(segs.size(), 0);
   for (int round = 0; round < rounds; ++round) {
     Segments next(segs.size());
-    parallel_for(segs.size(), opt.num_threads, [&](std::size_t i) {
+    parallel_dynamic(int(segs.size()), resolve_threads(opt.num_threads), 1, [&](int i) {
       const int l = res.assignment[i];
       const Vp* vp = opt.use_vps && l >= 0 ? &res.vps[std::size_t(l)] : nullptr;
       long it = 0;
@@ -267,8 +236,9 @@ Result refine(ImageView<const float> df, ImageView<const float> af, const Segmen
     res.solves += long(segs.size());
     if (!opt.use_vps) continue;
     res.assignment = assign_vps(res.lines, res.vps, opt.vp_threshold);
-    parallel_for(res.vps.size(), opt.num_threads,
-                 [&](std::size_t k) { refit_vp(res.vps[k], int(k), res.lines, res.assignment, opt, so); });
+    parallel_dynamic(int(res.vps.size()), resolve_threads(opt.num_threads), 1, [&](std::size_t k) {
+      refit_vp(res.vps[k], int(k), res.lines, res.assignment, opt, so);
+    });
     res.assignment = assign_vps(res.lines, res.vps, opt.vp_threshold);
   }
   for (long it : iters) res.iterations += it;
