@@ -19,62 +19,14 @@ import sys
 import numpy as np
 import torch
 import torch.nn as nn
-import torch.nn.functional as F
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from deeplsd_torch import DeepLSDNet  # noqa: E402  (the one network description)
 
 R = 5.0
 WIDTHS = [4, 8, 8, 16]
 HEAD = 8
 N, H, W = 2, 22, 19
-
-
-def block(cin, cmid, cout):
-    return nn.Sequential(nn.Conv2d(cin, cmid, 3, padding=1), nn.ReLU(), nn.BatchNorm2d(cmid),
-                         nn.Conv2d(cmid, cout, 3, padding=1), nn.ReLU(), nn.BatchNorm2d(cout))
-
-
-class VGGUNet(nn.Module):
-    def __init__(self, s):
-        super().__init__()
-        self.pool = nn.AvgPool2d(kernel_size=2, stride=2)
-        self.block1 = block(1, s[0], s[0])
-        self.block2 = block(s[0], s[1], s[1])
-        self.block3 = block(s[1], s[2], s[2])
-        self.block4 = block(s[2], s[3], s[3])
-        self.deblock4 = block(s[3], s[2], s[2])
-        self.deblock3 = block(2 * s[2], s[2], s[1])
-        self.deblock2 = block(2 * s[1], s[1], s[0])
-        self.deblock1 = block(2 * s[0], s[0], s[0])
-
-    def forward(self, x):
-        f1 = self.block1(x)
-        f2 = self.block2(self.pool(f1))
-        f3 = self.block3(self.pool(f2))
-        f4 = self.block4(self.pool(f3))
-        d = self.deblock4(f4)
-        for skip, blk in ((f3, self.deblock3), (f2, self.deblock2), (f1, self.deblock1)):
-            up = F.interpolate(d, size=skip.shape[2:], mode='bilinear')
-            d = blk(torch.cat([up, skip], dim=1))
-        return d
-
-
-def head(cin, hw, act):
-    return nn.Sequential(nn.Conv2d(cin, hw, 3, padding=1), nn.ReLU(), nn.BatchNorm2d(hw),
-                         nn.Conv2d(hw, hw, 3, padding=1), nn.ReLU(), nn.BatchNorm2d(hw),
-                         nn.Conv2d(hw, 1, 1), act)
-
-
-class DeepLSDNet(nn.Module):
-    def __init__(self):
-        super().__init__()
-        self.backbone = VGGUNet(WIDTHS)
-        self.df_head = head(WIDTHS[0], HEAD, nn.ReLU())
-        self.angle_head = head(WIDTHS[0], HEAD, nn.Sigmoid())
-
-    def forward(self, x):
-        b = self.backbone(x)
-        df_norm = self.df_head(b).squeeze(1)
-        line_level = self.angle_head(b).squeeze(1) * math.pi
-        return df_norm, line_level
 
 
 def loss_fn(df_norm, line_level, gt_df, gt_af, valid):
@@ -92,7 +44,7 @@ def loss_fn(df_norm, line_level, gt_df, gt_af, valid):
 def main():
     torch.manual_seed(0)
     torch.set_num_threads(1)
-    net = DeepLSDNet()
+    net = DeepLSDNet(WIDTHS, R, head_width=HEAD)
     with torch.no_grad():  # non-trivial BN affine and running statistics
         for m in net.modules():
             if isinstance(m, nn.BatchNorm2d):
@@ -121,13 +73,13 @@ def main():
         add('w0/' + k, v)
     net.eval()
     with torch.no_grad():
-        dfn, ll = net(images)
+        dfn, ll = net.raw(images)
     add('eval/df', R * torch.exp(-dfn))
     add('eval/af', ll)
     net.train()
     opt = torch.optim.Adam(net.parameters(), lr=1e-3)
     opt.zero_grad()
-    dfn, ll = net(images)
+    dfn, ll = net.raw(images)
     total, l_df, l_ang = loss_fn(dfn, ll, gt_df, gt_af, valid)
     total.backward()
     add('train/df_norm', dfn)

@@ -31,82 +31,14 @@ from collections import OrderedDict
 
 import numpy as np
 import torch
-import torch.nn as nn
-import torch.nn.functional as F
 
-HEAD_WIDTH = 64
-
-
-# ----------------------------------------------------------------------------- reference model
-def conv_block(cin, cmid, cout):
-    # conv -> ReLU -> BN -> conv -> ReLU -> BN (facts 1.2): indices 0..5
-    return nn.Sequential(nn.Conv2d(cin, cmid, 3, padding=1), nn.ReLU(inplace=True), nn.BatchNorm2d(cmid),
-                         nn.Conv2d(cmid, cout, 3, padding=1), nn.ReLU(inplace=True), nn.BatchNorm2d(cout))
-
-
-class VGGUNet(nn.Module):
-    def __init__(self, widths):
-        super().__init__()
-        s1, s2, s3, s4 = widths
-        self.block1 = conv_block(1, s1, s1)
-        self.pool = nn.AvgPool2d(2, 2)
-        self.block2 = conv_block(s1, s2, s2)
-        self.block3 = conv_block(s2, s3, s3)
-        self.block4 = conv_block(s3, s4, s4)
-        self.deblock4 = conv_block(s4, s3, s3)
-        self.deblock3 = conv_block(2 * s3, s3, s2)
-        self.deblock2 = conv_block(2 * s2, s2, s1)
-        self.deblock1 = conv_block(2 * s1, s1, s1)
-
-    def forward(self, x, trace=None):
-        def rec(name, t):
-            if trace is not None:
-                trace[name] = t
-            return t
-
-        e1 = rec('block1', self.block1(x))
-        e2 = rec('block2', self.block2(self.pool(e1)))
-        e3 = rec('block3', self.block3(self.pool(e2)))
-        e4 = rec('block4', self.block4(self.pool(e3)))
-        d = rec('deblock4', self.deblock4(e4))
-        for name, skip in (('deblock3', e3), ('deblock2', e2), ('deblock1', e1)):
-            up = F.interpolate(d, size=skip.shape[2:], mode='bilinear', align_corners=False)
-            d = rec(name, getattr(self, name)(torch.cat([up, skip], dim=1)))
-        return d
-
-
-def head(cin, act):
-    b = conv_block(cin, HEAD_WIDTH, HEAD_WIDTH)
-    return nn.Sequential(*b, nn.Conv2d(HEAD_WIDTH, 1, 1), act)
-
-
-class DeepLSDNet(nn.Module):
-    def __init__(self, widths, r=5.0):
-        super().__init__()
-        self.r = r
-        self.backbone = VGGUNet(widths)
-        self.df_head = head(widths[0], nn.ReLU())
-        self.angle_head = head(widths[0], nn.Sigmoid())
-
-    def forward(self, x, trace=None):
-        feat = self.backbone(x, trace)
-        df_norm = self.df_head(feat)
-        logits = self.angle_head[:-1](feat)
-        if trace is not None:
-            trace['df_head'] = df_norm
-            trace['angle_head'] = logits
-        # facts 1.4 (sharpen): DF = r exp(-df_norm), AF = pi sigmoid
-        return self.r * torch.exp(-df_norm), torch.sigmoid(logits) * math.pi
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from deeplsd_torch import DeepLSDNet, architecture  # noqa: E402  (the one network description)
 
 
 # ----------------------------------------------------------------------------- seeded weights
 def expected_tensors(widths, with_nbt=False):
-    s1, s2, s3, s4 = widths
-    blocks = [('backbone.block1', 1, s1, s1, False), ('backbone.block2', s1, s2, s2, False),
-              ('backbone.block3', s2, s3, s3, False), ('backbone.block4', s3, s4, s4, False),
-              ('backbone.deblock4', s4, s3, s3, False), ('backbone.deblock3', 2 * s3, s3, s2, False),
-              ('backbone.deblock2', 2 * s2, s2, s1, False), ('backbone.deblock1', 2 * s1, s1, s1, False),
-              ('df_head', s1, HEAD_WIDTH, HEAD_WIDTH, True), ('angle_head', s1, HEAD_WIDTH, HEAD_WIDTH, True)]
+    blocks = architecture(widths)
     out = []
 
     def bn(p, c):

@@ -1,41 +1,14 @@
 #!/usr/bin/python3
 """PyTorch CPU baseline for bench_vknet: the DeepLSD UNet (facts 1) forward, eval, 2 threads.
 Usage: torch_unet.py full|tiny WIDTH HEIGHT REPEATS   -> prints '<best seconds>'."""
-import math
+import os
 import sys
 import time
 
 import torch
-import torch.nn as nn
-import torch.nn.functional as F
 
-
-def block(cin, cmid, cout):
-    return nn.Sequential(nn.Conv2d(cin, cmid, 3, padding=1), nn.ReLU(), nn.BatchNorm2d(cmid),
-                         nn.Conv2d(cmid, cout, 3, padding=1), nn.ReLU(), nn.BatchNorm2d(cout))
-
-
-class Net(nn.Module):
-    def __init__(self, s):
-        super().__init__()
-        self.pool = nn.AvgPool2d(2, 2)
-        self.enc = nn.ModuleList([block(1, s[0], s[0]), block(s[0], s[1], s[1]),
-                                  block(s[1], s[2], s[2]), block(s[2], s[3], s[3])])
-        self.dec = nn.ModuleList([block(s[3], s[2], s[2]), block(2 * s[2], s[2], s[1]),
-                                  block(2 * s[1], s[1], s[0]), block(2 * s[0], s[0], s[0])])
-        self.heads = nn.ModuleList([nn.Sequential(block(s[0], 64, 64), nn.Conv2d(64, 1, 1))
-                                    for _ in range(2)])
-
-    def forward(self, x):
-        f = []
-        for i, b in enumerate(self.enc):
-            x = b(x if i == 0 else self.pool(x))
-            f.append(x)
-        d = self.dec[0](f[3])
-        for j in range(1, 4):
-            sk = f[3 - j]
-            d = self.dec[j](torch.cat([F.interpolate(d, size=sk.shape[2:], mode='bilinear'), sk], 1))
-        return 5 * torch.exp(-torch.relu(self.heads[0](d))), torch.sigmoid(self.heads[1](d)) * math.pi
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', 'tools'))
+from deeplsd_torch import DeepLSDNet  # noqa: E402  (the one network description)
 
 
 def main():
@@ -43,7 +16,7 @@ def main():
     w, h, reps = int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
     torch.set_num_threads(2)
     torch.manual_seed(0)
-    net = Net(widths).eval()
+    net = DeepLSDNet(widths).eval()
     x = torch.rand(1, 1, h, w)
     best = float('inf')
     with torch.no_grad():
