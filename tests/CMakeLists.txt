@@ -7,7 +7,7 @@ target_include_directories(dlsd_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(dlsd_test_support PRIVATE
   DLSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   DLSD_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
-target_link_libraries(dlsd_test_support PUBLIC dlsd_core GTest::gtest)
+target_link_libraries(dlsd_test_support PUBLIC dlsd_core dlsd_io GTest::gtest)
 
 # dlsd_add_test(<name> SOURCES ... [LIBS ...] [LABELS ...])
 # One ctest entry per test executable. Label slow tests `slow`: the default run excludes them.

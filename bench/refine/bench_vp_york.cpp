@@ -2,7 +2,7 @@
 // 8.6: predicted VPs unprojected with K^-1 and y-flipped (data README), matched to the 3 GT
 // directions by |cos| (best one-to-one assignment), error clipped at 10 deg, a missing VP counts
 // 10 deg; mean per image then over images; AUC of the recall curve at 0, 0.5, ..., 10 deg (/10).
-// Segments: the GT segments, and LSD 1.6 segments longer than 15 px when dlsd_lsd is built.
+// Segments: the GT segments, and LSD 1.6 segments longer than 15 px.
 // Usage: bench_vp_york [threshold=1.5] [min_support=10]
 #include <algorithm>
 #include <cmath>
@@ -13,35 +13,20 @@
 #include <sstream>
 #include <string>
 
-#include "dlsd/refine/vp.hpp"
-#ifdef DLSD_BENCH_HAVE_LSD
+#include "dlsd/eval/york_urban.hpp"
 #include "dlsd/io/image_io.hpp"
 #include "dlsd/lsd/lsd.hpp"
-#endif
+#include "dlsd/refine/vp.hpp"
 
 using namespace dlsd;
 namespace fs = std::filesystem;
 
 namespace {
 
-constexpr double kF = 674.917975, kPx = 307.551305 - 1, kPy = 251.454245 - 1;
 using Dir = std::array<double, 3>;
 
-std::vector<std::vector<double>> rows(const std::string& path) {
-  std::ifstream f(path);
-  std::vector<std::vector<double>> out;
-  for (std::string line; std::getline(f, line);) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream is(line);
-    std::vector<double> r;
-    for (double v; is >> v;) r.push_back(v);
-    if (!r.empty()) out.push_back(r);
-  }
-  return out;
-}
-
-Dir direction(const refine::Vp& v) {  // diag(1, -1, 1) K^-1 v, normalised
-  Dir d{(v[0] - kPx * v[2]) / kF, -(v[1] - kPy * v[2]) / kF, v[2]};
+Dir direction(const refine::Vp& v, const eval::Intrinsics& K) {  // diag(1, -1, 1) K^-1 v, normalised
+  Dir d{(v[0] - K.px * v[2]) / K.f, -(v[1] - K.py * v[2]) / K.f, v[2]};
   const double n = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
   return {d[0] / n, d[1] / n, d[2] / n};
 }
@@ -114,24 +99,17 @@ int main(int argc, char** argv) {
   refine::VpOptions opt;
   opt.threshold = argc > 1 ? std::atof(argv[1]) : 1.5;
   opt.min_support = argc > 2 ? std::atoi(argv[2]) : 10;
-  std::vector<std::string> ids;
-  for (const auto& e : fs::directory_iterator(root + "/gt")) {
-    const std::string f = e.path().filename().string();
-    if (f.size() > 10 && f.compare(f.size() - 10, 10, "_lines.txt") == 0)
-      ids.push_back(f.substr(0, f.size() - 10));
-  }
-  std::sort(ids.begin(), ids.end());
-  std::printf("York Urban val, %zu images, VP threshold %.2f px, min support %d\n", ids.size(), opt.threshold,
-              opt.min_support);
+  const eval::YorkUrbanSet set = eval::load_york_urban(root);  // the one York Urban reader
+  std::printf("York Urban val, %zu images, VP threshold %.2f px, min support %d\n", set.images.size(),
+              opt.threshold, opt.min_support);
   Stats gt_stats, lsd_stats;
-  for (const std::string& id : ids) {
+  for (const eval::YorkUrbanImage& im : set.images) {
     std::vector<Dir> gt;
-    const auto cam = rows(root + "/gt/" + id + "_GroundTruthVP_CamParams.txt");
-    for (int c = 0; c < 3; ++c) gt.push_back({cam.at(0).at(c), cam.at(1).at(c), cam.at(2).at(c)});
+    for (const auto& d : im.yud_dirs) gt.push_back({d[0], d[1], d[2]});
     auto measure = [&](const Segments& segs, Stats& st) {
       const refine::VpResult r = refine::detect_vps(segs, opt);
       std::vector<Dir> pred;
-      for (const auto& v : r.vps) pred.push_back(direction(v));
+      for (const auto& v : r.vps) pred.push_back(direction(v, set.K));
       const std::vector<double> e = errors(gt, pred);
       double m = 0;
       for (double v : e) m += v / double(e.size());
@@ -140,17 +118,12 @@ int main(int argc, char** argv) {
       st.vps += double(r.vps.size());
       ++st.images;
     };
-    Segments segs;
-    for (const auto& r : rows(root + "/gt/" + id + "_lines.txt"))
-      segs.push_back({r[0] - 1, r[1] - 1, r[2] - 1, r[3] - 1});
-    measure(segs, gt_stats);
-#ifdef DLSD_BENCH_HAVE_LSD
-    const Image<std::uint8_t> img = io::load_gray(root + "/images/" + id + ".jpg");
+    measure(im.gt_lines, gt_stats);
+    const Image<std::uint8_t> img = io::load_gray(im.image_path);
     Segments ls;
     for (const auto& d : lsd::detect(img.view()).lines)
       if (d.seg.length() > 15) ls.push_back(d.seg);
     measure(ls, lsd_stats);
-#endif
   }
   report("GT segments", gt_stats);
   if (lsd_stats.images > 0) report("LSD 1.6 (> 15 px)", lsd_stats);

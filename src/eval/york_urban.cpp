@@ -7,27 +7,14 @@
 #include <sstream>
 
 #include "dlsd/error.hpp"
+#include "dlsd/io/number_rows.hpp"
 
 namespace dlsd::eval {
 namespace fs = std::filesystem;
 namespace {
 
-// Numeric rows of a text file, '#' lines skipped.
 std::vector<std::vector<double>> read_rows(const fs::path& p) {
-  std::ifstream f(p);
-  if (!f) fail(ErrorKind::Input, "York Urban: cannot read " + p.string());
-  std::vector<std::vector<double>> rows;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream is(line);
-    std::vector<double> r;
-    double v;
-    while (is >> v) r.push_back(v);
-    if (!is.eof()) fail(ErrorKind::Input, "York Urban: non-numeric row in " + p.string() + ": " + line);
-    if (!r.empty()) rows.push_back(r);
-  }
-  return rows;
+  return io::read_number_rows(p.string(), "York Urban");
 }
 
 // 3 x M matrix of column directions, each normalised.

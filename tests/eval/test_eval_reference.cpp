@@ -11,6 +11,7 @@
 #include <string>
 
 #include "dlsd/eval/line_metrics.hpp"
+#include "dlsd/io/number_rows.hpp"
 #include "support/test_paths.hpp"
 
 namespace {
@@ -20,19 +21,7 @@ using namespace dlsd::eval;
 namespace fs = std::filesystem;
 
 std::vector<std::vector<double>> read_rows(const fs::path& p) {
-  std::ifstream f(p);
-  EXPECT_TRUE(f.good()) << p;
-  std::vector<std::vector<double>> rows;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream is(line);
-    std::vector<double> r;
-    double v;
-    while (is >> v) r.push_back(v);
-    rows.push_back(r);
-  }
-  return rows;
+  return io::read_number_rows(p.string());
 }
 
 Segments to_segments(const std::vector<std::vector<double>>& rows, std::size_t off) {

@@ -3,4 +3,4 @@ dlsd_add_test(gt_homography_test SOURCES test_homography.cpp LIBS dlsd_gt LABELS
 dlsd_add_test(gt_ha_test SOURCES test_ha.cpp LIBS dlsd_gt opencv_imgproc LABELS gt)
 dlsd_add_test(gt_io_test SOURCES test_gt_io.cpp LIBS dlsd_gt LABELS gt)
 dlsd_add_test(gt_cli_test SOURCES test_cli_gt.cpp LIBS dlsd_gt dlsd_io LABELS gt)
-dlsd_add_test(gt_ha_real_test SOURCES test_ha_real.cpp LIBS dlsd_gt dlsd_io LABELS gt)
+dlsd_add_test(gt_ha_real_test SOURCES test_ha_real.cpp LIBS dlsd_gt dlsd_eval dlsd_io LABELS gt)

@@ -4,9 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <fstream>
-#include <sstream>
 
+#include "dlsd/eval/york_urban.hpp"
 #include "dlsd/gt/ha.hpp"
 #include "dlsd/io/image_io.hpp"
 #include "support/test_paths.hpp"
@@ -15,29 +14,20 @@ namespace {
 
 using namespace dlsd::gt;
 
-dlsd::Segments read_york_lines(const std::string& path) {
-  std::ifstream f(path);
-  dlsd::Segments s;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream is(line);
-    double x1, y1, x2, y2;
-    if (is >> x1 >> y1 >> x2 >> y2) s.push_back({x1 - 1, y1 - 1, x2 - 1, y2 - 1});  // 1-based -> centres
-  }
-  return s;
-}
-
 TEST(HomographyAdaptationReal, LinesLieOnYorkUrbanAnnotations) {
   DLSD_REQUIRE_SHARED_DATA();
   const std::string root = dlsd::test::shared_data() + "/yorkurban-val/";
+  const dlsd::eval::YorkUrbanSet york = dlsd::eval::load_york_urban(root);
   // Images whose annotations are one line per edge (in others, e.g. P1020819, thin bars are
   // annotated by their middle while LSD finds both edges, so medians of 1-1.6 px are normal).
   double sum = 0;
   int count = 0;
   for (const char* id : {"P1020177", "P1020833", "P1020841", "P1020871"}) {
-    const auto img = dlsd::io::load_gray(root + "images/" + id + ".jpg");
-    const auto lines = read_york_lines(root + "gt/" + id + "_lines.txt");
+    const auto it =
+        std::find_if(york.images.begin(), york.images.end(), [&](const auto& im) { return im.id == id; });
+    ASSERT_NE(it, york.images.end()) << id;
+    const auto img = dlsd::io::load_gray(it->image_path);
+    const dlsd::Segments& lines = it->gt_lines;  // 0-based: pixel centres
     ASSERT_GT(lines.size(), 20u);
     HaOptions opt;
     opt.num_warps = 20;

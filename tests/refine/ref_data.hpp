@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "dlsd/io/number_rows.hpp"
 #include "dlsd/refine/vp.hpp"
 #include "dlsd/segment.hpp"
 #include "support/test_paths.hpp"
@@ -18,19 +19,9 @@ inline std::string ref_dir(const std::string& c) {
   return shared_data() + "/refine-reference/" + c;
 }
 
-// Rows of whitespace-separated numbers; '#' lines skipped.
+// Rows of whitespace-separated numbers; '#' lines skipped (dlsd/io/number_rows.hpp).
 inline std::vector<std::vector<double>> read_rows(const std::string& path) {
-  std::ifstream f(path);
-  std::vector<std::vector<double>> rows;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream is(line);
-    std::vector<double> r;
-    for (double v; is >> v;) r.push_back(v);
-    if (!r.empty()) rows.push_back(r);
-  }
-  return rows;
+  return io::read_number_rows(path);
 }
 
 inline Segments read_segs(const std::string& path) {
