@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <functional>
 
 #include "dlsd/cpu/backend.hpp"
 #include "dlsd/cpu/trainer.hpp"
@@ -15,6 +16,15 @@
 
 namespace dlsd::cpu {
 namespace {
+
+ErrorKind thrown_kind(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const dlsd::Error& e) {
+    return e.kind();
+  }
+  return ErrorKind::Internal;  // none thrown: a mismatch below
+}
 
 struct Fixture {
   std::map<std::string, test::FixtureTensor> fx;
@@ -181,21 +191,24 @@ TEST(CpuNet, AdamStepsOverfitOneBatch) {
   tr.train_step(F.batch());
   EXPECT_EQ(before, tr.weights().tensors[0].data);
   EXPECT_EQ(tr.adam_state().step, 62);
-  EXPECT_THROW(tr.set_learning_rate(-1.0), dlsd::Error);
+  EXPECT_EQ(thrown_kind([&] { tr.set_learning_rate(-1.0); }), ErrorKind::Usage);
 }
 
 TEST(CpuNet, RejectsBadInput) {
   const Fixture F;
   net::Weights bad = F.w0;
   bad.tensors[0].shape[1] = 2;
-  EXPECT_THROW(make_cpu_backend(bad), dlsd::Error);
+  EXPECT_EQ(thrown_kind([&] { make_cpu_backend(bad); }), ErrorKind::Input);
   net::Weights missing = F.w0;
   missing.tensors.pop_back();
-  EXPECT_THROW(Trainer{missing}, dlsd::Error);
+  EXPECT_EQ(thrown_kind([&] { Trainer t{missing}; }), ErrorKind::Input);
   Trainer tr(F.w0);
   TrainBatch b = F.batch();
   b.h = 4;
-  EXPECT_THROW(tr.forward_backward(b), dlsd::Error);
+  EXPECT_EQ(thrown_kind([&] { tr.forward_backward(b); }), ErrorKind::Usage);
+  auto be = make_cpu_backend(F.w0);
+  Image<float> small(20, 7, 0.5f);
+  EXPECT_EQ(thrown_kind([&] { be->forward(small.view()); }), ErrorKind::Input);  // < 8 rows
 }
 
 }  // namespace

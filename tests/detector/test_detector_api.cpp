@@ -15,6 +15,7 @@
 #include "dlsd/gt/rasterize.hpp"
 #include "dlsd/net/architecture.hpp"
 #include "dlsd/net/weights_io.hpp"
+#include "support/test_paths.hpp"
 
 namespace fs = std::filesystem;
 
@@ -30,6 +31,12 @@ std::string tiny_weights() {
   const auto p = (tmpdir() / "tiny.dlsd").string();
   if (!fs::exists(p)) dlsd::net::save_weights(p, dlsd::net::random_weights(dlsd::net::NetConfig::tiny(), 7));
   return p;
+}
+
+// The bundled model (real weights: lines are found), or "" when absent.
+std::string bundled_model() {
+  const fs::path p = fs::path(dlsd::test::source_dir()) / "models" / "deeplsd.dlsd";
+  return fs::exists(p) ? p.string() : "";
 }
 
 dlsd::ErrorKind error_kind(const std::function<void()>& f) {
@@ -85,17 +92,21 @@ TEST(Detector, MissingOrCorruptWeightsAreInputErrors) {
 
 // One Model, read once, shared by Detectors on two threads: each gives the serial result.
 TEST(Detector, OneModelSharedByDetectorsOnSeveralThreads) {
-  const auto model = dlsd::Model::load(tiny_weights());
-  EXPECT_TRUE(model->is_tiny());
-  EXPECT_EQ(model->path(), tiny_weights());
+  const auto tiny = dlsd::Model::load(tiny_weights());
+  EXPECT_TRUE(tiny->is_tiny());
+  EXPECT_EQ(tiny->path(), tiny_weights());
+  if (bundled_model().empty()) GTEST_SKIP() << "models/deeplsd.dlsd is absent";
+  const auto model = dlsd::Model::load(bundled_model());
   dlsd::Image<std::uint8_t> img(48, 40);
   for (int y = 0; y < img.height(); ++y)
     for (int x = 0; x < img.width(); ++x) img(x, y) = std::uint8_t(x < 20 || y > 30 ? 40 : 200);
   dlsd::DetectorOptions o;
   o.device = "cpu";
   o.threads = 1;
-  o.weights = tiny_weights();
+  o.weights = bundled_model();
   const dlsd::DetectResult serial = dlsd::Detector(o).detect(img.view());
+  // The two edges of the bright quadrant (x = 19.5, y = 30.5) are found.
+  ASSERT_GE(serial.lines.size(), 2u);
   o.weights = "/nonexistent.dlsd";  // ignored: the model is given
   std::vector<dlsd::DetectResult> got(2);
   std::vector<std::thread> pool;
@@ -109,11 +120,15 @@ TEST(Detector, OneModelSharedByDetectorsOnSeveralThreads) {
   EXPECT_EQ(model.use_count(), 1);  // the Detectors are gone, nothing else holds it
   for (const auto& r : got) {
     ASSERT_EQ(r.lines.size(), serial.lines.size());
+    EXPECT_EQ(r.scores, serial.scores);
     for (std::size_t i = 0; i < r.lines.size(); ++i) {
       EXPECT_EQ(r.lines[i].x1, serial.lines[i].x1);
+      EXPECT_EQ(r.lines[i].y1, serial.lines[i].y1);
+      EXPECT_EQ(r.lines[i].x2, serial.lines[i].x2);
       EXPECT_EQ(r.lines[i].y2, serial.lines[i].y2);
     }
-    EXPECT_EQ(r.fields.df.data()[100], serial.fields.df.data()[100]);
+    EXPECT_EQ(r.fields.df.vec(), serial.fields.df.vec());
+    EXPECT_EQ(r.fields.af.vec(), serial.fields.af.vec());
   }
   EXPECT_EQ(error_kind([] { dlsd::Model::load("/nonexistent/none.dlsd"); }), dlsd::ErrorKind::Input);
 }
@@ -141,8 +156,9 @@ TEST(Detector, EmptyImageIsInputError) {
 }
 
 TEST(Detector, MaxSideKeepsInputCoordinatesAndFieldSize) {
+  if (bundled_model().empty()) GTEST_SKIP() << "models/deeplsd.dlsd is absent";
   dlsd::DetectorOptions o;
-  o.weights = tiny_weights();
+  o.weights = bundled_model();
   o.device = "cpu";
   o.max_side = 40;
   o.lines.filtering = dlsd::detector::Filtering::Off;
@@ -156,11 +172,13 @@ TEST(Detector, MaxSideKeepsInputCoordinatesAndFieldSize) {
   EXPECT_EQ(r.fields.df.width(), 40);
   EXPECT_EQ(r.fields.df.height(), 24);
   EXPECT_EQ(r.lines.size(), r.scores.size());
-  for (const auto& s : r.lines) {
-    EXPECT_GE(std::min(s.x1, s.x2), -1.0);
-    EXPECT_LE(std::max(s.x1, s.x2), 101.0);
-    EXPECT_LE(std::max(s.y1, s.y2), 61.0);
-  }
+  // Found at 40 x 24 and scaled back: on the rectangle's edges in input pixels (x = 14.5, 79.5,
+  // y = 19.5, 44.5) within 4 px, i.e. 1.6 processing pixels (measured worst: 3.0, the top edge
+  // one processing pixel high); lines left at the processing scale would be 10-40 px off.
+  ASSERT_GE(r.lines.size(), 2u);
+  const dlsd::Segments truth{
+      {14.5, 19.5, 79.5, 19.5}, {79.5, 19.5, 79.5, 44.5}, {79.5, 44.5, 14.5, 44.5}, {14.5, 44.5, 14.5, 19.5}};
+  EXPECT_LT(worst_distance_to_truth(r.lines, truth), 4.0);
   ASSERT_FALSE(r.timings.empty());
 }
 

@@ -1,16 +1,18 @@
 // Soak (issue 11): many detections in one process keep memory flat and give identical output,
-// whatever the thread count. The count comes from DLSD_SOAK_N (default 1000 in the slow test).
+// whatever the thread count: the bundled model's network, LSD, the fits and the refinement, every
+// coordinate and score compared (issue 22: the network used to be replaced by rasterized fields
+// and only x1 and y2 compared). The count comes from DLSD_SOAK_N (default 1000 in the slow test).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
 #include "dlsd/detector/detector.hpp"
-#include "dlsd/gt/rasterize.hpp"
-#include "dlsd/net/architecture.hpp"
-#include "dlsd/net/weights_io.hpp"
+#include "support/test_paths.hpp"
 
 namespace fs = std::filesystem;
 
@@ -30,10 +32,9 @@ long rss_kb() {
   return 0;
 }
 
-std::string weights_file() {
-  const auto p = fs::temp_directory_path() / ("dlsd_soak_" + std::to_string(::getpid()) + ".dlsd");
-  if (!fs::exists(p)) dlsd::net::save_weights(p.string(), dlsd::net::random_weights(dlsd::net::NetConfig::tiny(), 3));
-  return p.string();
+std::string model_file() {
+  const fs::path p = fs::path(dlsd::test::source_dir()) / "models" / "deeplsd.dlsd";
+  return fs::exists(p) ? p.string() : "";
 }
 
 dlsd::Image<std::uint8_t> scene(int w, int h) {
@@ -43,12 +44,18 @@ dlsd::Image<std::uint8_t> scene(int w, int h) {
   return img;
 }
 
-// The CPU stage on rasterized fields (lines found) plus a network forward each time.
-dlsd::DetectResult run_once(dlsd::Detector& d, const dlsd::Image<std::uint8_t>& img, const dlsd::gt::Raster& f) {
-  dlsd::DetectResult r = d.fields(img.view());
-  r.fields = {f.df, f.af};
-  d.lines(img.view(), r);
-  return r;
+void expect_same(const dlsd::DetectResult& r, const dlsd::DetectResult& ref, int run) {
+  ASSERT_EQ(r.lines.size(), ref.lines.size()) << "run " << run;
+  ASSERT_EQ(r.scores.size(), ref.scores.size()) << "run " << run;
+  for (std::size_t k = 0; k < r.lines.size(); ++k) {
+    ASSERT_EQ(r.lines[k].x1, ref.lines[k].x1) << "run " << run << ", line " << k;
+    ASSERT_EQ(r.lines[k].y1, ref.lines[k].y1) << "run " << run << ", line " << k;
+    ASSERT_EQ(r.lines[k].x2, ref.lines[k].x2) << "run " << run << ", line " << k;
+    ASSERT_EQ(r.lines[k].y2, ref.lines[k].y2) << "run " << run << ", line " << k;
+    ASSERT_EQ(r.scores[k], ref.scores[k]) << "run " << run << ", line " << k;
+  }
+  ASSERT_EQ(r.vp_index, ref.vp_index) << "run " << run;
+  ASSERT_EQ(r.vps, ref.vps) << "run " << run;
 }
 
 }  // namespace
@@ -58,29 +65,37 @@ TEST(Soak, FlatMemoryAndIdenticalOutput) {
   const int n = env ? std::atoi(env) : 50;
   const int w = 96, h = 72;
   const auto img = scene(w, h);
-  const dlsd::Segments truth{{18.5, 17.5, 76.5, 17.5}, {76.5, 17.5, 76.5, 53.5}, {76.5, 53.5, 18.5, 53.5},
-                             {18.5, 53.5, 18.5, 17.5}};
-  dlsd::gt::RasterOptions ro;
-  ro.max_dist = 5;
-  const auto f = dlsd::gt::rasterize(truth, w, h, ro);
+  const std::string model = model_file();
+  if (model.empty()) GTEST_SKIP() << "models/deeplsd.dlsd is absent";
   dlsd::DetectorOptions o;
-  o.weights = weights_file();
+  o.weights = model;
   o.device = "cpu";
   o.threads = 2;
   o.refine = true;
   dlsd::Detector d2(o);
   o.threads = 1;
   dlsd::Detector d1(o);
-  const auto ref = run_once(d1, img, f);
-  ASSERT_EQ(ref.lines.size(), 4u);
+  const auto ref = d1.detect(img.view());
+  // The rectangle's four sides (x 19..76, y 18..53), each found.
+  ASSERT_GE(ref.lines.size(), 4u);
+  ASSERT_EQ(ref.scores.size(), ref.lines.size());
+  for (const dlsd::Segment& side : dlsd::Segments{{18.5, 17.5, 76.5, 17.5},
+                                                  {76.5, 17.5, 76.5, 53.5},
+                                                  {76.5, 53.5, 18.5, 53.5},
+                                                  {18.5, 53.5, 18.5, 17.5}}) {
+    const bool found = std::any_of(ref.lines.begin(), ref.lines.end(), [&](const dlsd::Segment& s) {
+      auto near = [&](double x, double y) {
+        const double dx = side.x2 - side.x1, dy = side.y2 - side.y1;
+        return std::fabs(dy * (x - side.x1) - dx * (y - side.y1)) / std::hypot(dx, dy) < 1.5;
+      };
+      return near(s.x1, s.y1) && near(s.x2, s.y2) && s.length() > 20;
+    });
+    EXPECT_TRUE(found) << "side " << side.x1 << "," << side.y1 << " -> " << side.x2 << "," << side.y2;
+  }
   long rss_after_warmup = 0, rss_peak = 0;
   for (int i = 0; i < n; ++i) {
-    const auto r = run_once(d2, img, f);
-    ASSERT_EQ(r.lines.size(), ref.lines.size()) << "run " << i;
-    for (std::size_t k = 0; k < r.lines.size(); ++k) {
-      ASSERT_EQ(r.lines[k].x1, ref.lines[k].x1) << "run " << i;
-      ASSERT_EQ(r.lines[k].y2, ref.lines[k].y2) << "run " << i;
-    }
+    expect_same(d2.detect(img.view()), ref, i);
+    if (::testing::Test::HasFatalFailure()) return;
     if (i == std::min(10, n - 1)) rss_after_warmup = rss_kb();
     rss_peak = std::max(rss_peak, rss_kb());
   }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <random>
 
@@ -256,8 +257,16 @@ TEST(NetReferenceFixtures, BatchEqualsSingles) {
 TEST(NetReferenceFixtures, RejectsBadInput) {
   const Weights w = random_weights(NetConfig{{4, 8, 16, 32}, 5.0f}, 1);
   std::vector<float> img(7 * 20, 0.5f);
-  EXPECT_THROW(reference_forward(w, {img.data(), 20, 7}), dlsd::Error);  // < 8 rows: pools to nothing
+  auto kind = [](const std::function<void()>& f) {
+    try {
+      f();
+    } catch (const dlsd::Error& e) {
+      return e.kind();
+    }
+    return dlsd::ErrorKind::Internal;  // none thrown: a mismatch below
+  };
+  EXPECT_EQ(kind([&] { reference_forward(w, {img.data(), 20, 7}); }), dlsd::ErrorKind::Input);  // < 8 rows
   img[3] = NAN;
-  EXPECT_THROW(reference_forward(w, {img.data(), 10, 14}), dlsd::Error);
-  EXPECT_THROW(reference_forward(w, {}), dlsd::Error);
+  EXPECT_EQ(kind([&] { reference_forward(w, {img.data(), 10, 14}); }), dlsd::ErrorKind::Input);
+  EXPECT_EQ(kind([&] { reference_forward(w, {}); }), dlsd::ErrorKind::Usage);
 }

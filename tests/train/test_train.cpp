@@ -108,15 +108,51 @@ TEST(Augment, ResizeScalesDistances) {
 }
 
 TEST(Augment, PhotometricKeepsSizeAndRange) {
-  dlsd::Image<std::uint8_t> img(64, 48, 120);
+  // A ramp with a bright square: structure the primitives (brightness, contrast, noise, shade,
+  // blur, darkening, JPEG) must keep, in a range they must not saturate.
+  dlsd::Image<std::uint8_t> img(64, 48);
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x)
+      img(x, y) = std::uint8_t(x > 20 && x < 40 && y > 10 && y < 30 ? 220 : 40 + 2 * x);
+  auto mean_of = [](const dlsd::Image<std::uint8_t>& a) {
+    double m = 0;
+    for (auto v : a.vec()) m += v;
+    return m / double(a.size());
+  };
+  auto correlation = [&](const dlsd::Image<std::uint8_t>& a, const dlsd::Image<std::uint8_t>& b) {
+    const double ma = mean_of(a), mb = mean_of(b);
+    double sab = 0, saa = 0, sbb = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      const double da = a.vec()[i] - ma, db = b.vec()[i] - mb;
+      sab += da * db, saa += da * da, sbb += db * db;
+    }
+    return sab / std::sqrt(saa * sbb + 1e-12);
+  };
   dlsd::train::AugmentOptions o;
+  int changed = 0;
   for (int seed = 0; seed < 20; ++seed) {
-    std::mt19937_64 rng(seed);
-    auto copy = img;
+    std::mt19937_64 rng(seed), again(seed);
+    auto copy = img, copy2 = img;
     dlsd::train::photometric_augment(copy, o, rng);
+    dlsd::train::photometric_augment(copy2, o, again);
     ASSERT_EQ(copy.width(), 64);
     ASSERT_EQ(copy.height(), 48);
+    EXPECT_EQ(copy.vec(), copy2.vec()) << "seed " << seed << ": not reproducible";
+    changed += copy.vec() != img.vec();
+    // Still the same picture, not saturated: mean in range, structure kept.
+    const double m = mean_of(copy);
+    EXPECT_GT(m, 10.0) << "seed " << seed;
+    EXPECT_LT(m, 245.0) << "seed " << seed;
+    EXPECT_GT(correlation(copy, img), 0.5) << "seed " << seed;
   }
+  // n_used = randint(0, 7): about 1 seed in 7 leaves the image alone.
+  EXPECT_GE(changed, 12);
+  // No primitive allowed: the image is unchanged.
+  o.max_primitives = 0;
+  std::mt19937_64 rng(3);
+  auto copy = img;
+  dlsd::train::photometric_augment(copy, o, rng);
+  EXPECT_EQ(copy.vec(), img.vec());
 }
 
 TEST(Train, LossDecreasesOnSyntheticLines) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <random>
 
@@ -13,8 +14,8 @@
 #include "dlsd/error.hpp"
 #include "dlsd/net/architecture.hpp"
 #include "dlsd/net/reference.hpp"
-#include "dlsd/net/weights_io.hpp"
 #include "dlsd/net/tiling.hpp"
+#include "dlsd/net/weights_io.hpp"
 #include "dlsd/vknet/backend.hpp"
 #include "support/test_paths.hpp"
 
@@ -39,6 +40,16 @@ double max_abs(const std::vector<float>& a, const std::vector<float>& b) {
     m = std::max(m, d);
   }
   return m;
+}
+
+// The kind of the dlsd::Error that f throws (Internal when it throws none, a mismatch below).
+ErrorKind thrown_kind(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.kind();
+  }
+  return ErrorKind::Internal;
 }
 
 std::unique_ptr<net::Backend> backend(const net::Weights& w, const std::shared_ptr<rt::ValidationLog>& log) {
@@ -102,10 +113,10 @@ TEST(VkNet, SizesChangeAndRepeatAndMatchReference) {
   }
   EXPECT_TRUE(log->empty()) << joined(*log);
   Image<float> tiny(7, 30);
-  EXPECT_THROW(be->forward(tiny.view()), Error);
+  EXPECT_EQ(thrown_kind([&] { be->forward(tiny.view()); }), ErrorKind::Input);  // < 8 px: pools to nothing
   Image<float> bad(9, 9);
   bad(3, 4) = NAN;
-  EXPECT_THROW(be->forward(bad.view()), Error);
+  EXPECT_EQ(thrown_kind([&] { be->forward(bad.view()); }), ErrorKind::Input);  // a NaN pixel
 }
 
 // Photo-sized inputs: the fixtures above are small, and a bug that appeared only above about
@@ -159,7 +170,7 @@ TEST(VkNet, TiledForwardOnASmallHeapEqualsUntiled) {
   EXPECT_LT(max_abs(tiled.df.vec(), want.df.vec()), 1e-4);
   EXPECT_LT(max_abs(tiled.af.vec(), want.af.vec()), 1e-5);
   // The untiled image does not fit the small heap: the backend refuses it before allocating.
-  EXPECT_THROW(small_be->forward(img.view()), Error);
+  EXPECT_EQ(thrown_kind([&] { small_be->forward(img.view()); }), ErrorKind::Device);
   EXPECT_TRUE(log->empty()) << joined(*log);
 }
 
