@@ -23,7 +23,7 @@ step "cmake --install $BUILD --prefix $P"
 cmake --install "$BUILD" --prefix "$P" > "$TMP/install.log"
 LIBDIR=$(sed -n 's/^libdir=\${prefix}\///p' "$P"/lib*/pkgconfig/deeplsd-vk.pc 2>/dev/null || true)
 [ -n "$LIBDIR" ] || bad "no deeplsd-vk.pc"
-for f in bin/deeplsd include/dlsd/detector/detector.hpp include/dlsd/io/image_io.hpp share/deeplsd-vk/deeplsd.dlsd \
+for f in bin/deeplsd include/dlsd/detector/detector.hpp include/dlsd/io/image_io.hpp include/dlsd/log.hpp share/deeplsd-vk/deeplsd.dlsd \
   "$LIBDIR/libdeeplsd-vk.so" "$LIBDIR/cmake/DeepLSDVK/DeepLSDVKConfig.cmake" \
   "$LIBDIR/cmake/DeepLSDVK/DeepLSDVKConfigVersion.cmake" "$LIBDIR/pkgconfig/deeplsd-vk.pc"; do
   [ -e "$P/$f" ] || bad "$f not installed"
