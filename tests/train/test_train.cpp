@@ -150,7 +150,8 @@ TEST(Augment, PhotometricKeepsSizeAndRange) {
     lowest_mean = std::min(lowest_mean, m);
     lowest_corr = std::min(lowest_corr, c);
   }
-  std::printf("photometric: lowest mean %.1f, lowest correlation with the input %.3f\n", lowest_mean, lowest_corr);
+  std::printf("photometric: lowest mean %.1f, lowest correlation with the input %.3f\n", lowest_mean,
+              lowest_corr);
   // n_used = randint(0, 7): about 1 seed in 7 leaves the image alone.
   EXPECT_GE(changed, 12);
   // No primitive allowed: the image is unchanged.
