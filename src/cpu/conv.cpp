@@ -1,8 +1,9 @@
 // 3x3 and 1x1 convolutions. Forward (and the input gradient, a forward with the flipped kernel)
-// run the AVX-512 direct kernel of conv_direct.cpp when the CPU has it, otherwise im2col over
-// bands of rows + OpenBLAS sgemm. The weight gradient is im2col + sgemm (a GEMM whose inner
-// dimension is the pixel count, where sgemm is efficient). OpenBLAS runs single-threaded inside
-// our own threads, each on its own band: no OpenBLAS worker threads spinning between calls.
+// run the direct kernel of conv_direct.cpp (AVX-512 or AVX2 + FMA) or AVX-512 Winograd when the
+// CPU has them, otherwise im2col over blocks of pixels + OpenBLAS sgemm. The weight gradient is im2col +
+// sgemm (a GEMM whose inner dimension is the pixel count, where sgemm is efficient). OpenBLAS runs
+// single-threaded inside our own threads, each on its own band: no OpenBLAS worker threads spinning between
+// calls.
 #include <cblas.h>
 
 #include <algorithm>
@@ -177,17 +178,22 @@ void conv3x3_gemm(const float* x, Shape xs, const float* w, const float* bias, i
                  });
 }
 
+Isa kernel_isa(const Workspace& ws) {
+  return ws.force_gemm ? Isa::none : std::min(detail::best_isa(), ws.max_isa);
+}
+
 }  // namespace
 
 void conv3x3_forward(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
                      Workspace& ws, const Epilogue& ep) {
   ws.threads = std::max(1, ws.threads);
-  if (!ws.force_gemm && detail::has_avx512()) {
-    if (ws.winograd_min_pixels > 0 && std::size_t(xs.n) * xs.plane() >= ws.winograd_min_pixels)
-      detail::conv3x3_winograd(x, xs, w, bias, cout, y, ep, ws);
-    else
-      detail::conv3x3_direct(x, xs, w, bias, cout, y, ep, ws);
-  } else
+  const Isa isa = kernel_isa(ws);
+  const std::size_t pixels = std::size_t(xs.n) * (ws.whole_pixels ? ws.whole_pixels : xs.plane());
+  if (isa == Isa::avx512 && ws.winograd_min_pixels > 0 && pixels >= ws.winograd_min_pixels)
+    detail::conv3x3_winograd(x, xs, w, bias, cout, y, ep, ws);
+  else if (isa != Isa::none)
+    detail::conv3x3_direct(x, xs, w, bias, cout, y, ep, ws, isa);
+  else
     conv3x3_gemm(x, xs, w, bias, cout, y, ws, ep);
 }
 
@@ -198,7 +204,7 @@ void conv3x3_backward(const float* x, Shape xs, const float* w, int cout, const 
   const std::size_t hw = xs.plane();
   const Shape ys{xs.n, cout, xs.h, xs.w};
   if (db) sum_planes(dy, ys, db, ws.threads);
-  const bool wino = !ws.force_gemm && detail::has_avx512() && ws.winograd_min_pixels > 0 &&
+  const bool wino = kernel_isa(ws) == Isa::avx512 && ws.winograd_min_pixels > 0 &&
                     std::size_t(xs.n) * hw >= ws.winograd_min_pixels;
   if (dw && wino) {
     detail::conv3x3_winograd_dweight(x, xs, cout, dy, dw, ws);

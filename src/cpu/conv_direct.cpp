@@ -1,8 +1,9 @@
-// Direct 3x3 convolution, NCHW, AVX-512. Each register tile holds CB output channels x NV
-// vectors of 16 consecutive output pixels of one row (CB * NV = 24 accumulators); the inner loop
-// runs over input channels and the 9 taps: NV unaligned loads of a zero-padded input row and CB
-// broadcast weights feed CB * NV FMAs. Zero padding is a padded copy of each input image
-// ([Cin][H + 2][Wp]), so the kernel has no border cases. Work is split over (channel block, row).
+// Direct 3x3 convolution, NCHW, AVX-512 or AVX2 + FMA. Each register tile holds CB output
+// channels x NV vectors of L consecutive output pixels of one row (24 accumulators of 16 lanes
+// with AVX-512's 32 registers, 12 of 8 lanes with AVX2's 16); the inner loop runs over input
+// channels and the 9 taps: NV unaligned loads of a zero-padded input row and CB broadcast weights
+// feed CB * NV FMAs (conv_direct_tile.inc). Zero padding is a padded copy of each input image
+// ([H + 2][Cin][Wp]), so the kernel has no border cases. Work is split over (channel block, row).
 // GCC 12 flags the intentionally undefined lanes inside avx512fintrin.h (a known false positive).
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #pragma GCC diagnostic ignored "-Wuninitialized"
@@ -21,95 +22,120 @@ bool has_avx512() {
   return __builtin_cpu_supports("avx512f");
 }
 
+bool has_avx2() {
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
+
+Isa best_isa() {
+  return has_avx512() ? Isa::avx512 : has_avx2() ? Isa::avx2 : Isa::none;
+}
 void pad_image(const float* x, int c, int h, int w, float* xp, int hp, int wp, int threads) {
-  const std::size_t plane_p = std::size_t(hp) * std::size_t(wp), hw = std::size_t(h) * std::size_t(w);
-  parallel_for(threads, std::size_t(c), plane_p, [&](std::size_t b, std::size_t e) {
-    for (std::size_t ci = b; ci < e; ++ci) {
-      float* p = xp + ci * plane_p;
-      std::memset(p, 0, sizeof(float) * std::size_t(wp));  // top border row
-      for (int r = 0; r < h; ++r) {
-        float* row = p + std::size_t(r + 1) * std::size_t(wp);
-        row[0] = 0.f;
-        std::memcpy(row + 1, x + ci * hw + std::size_t(r) * std::size_t(w), sizeof(float) * std::size_t(w));
-        std::memset(row + 1 + w, 0, sizeof(float) * std::size_t(wp - 1 - w));
+  const std::size_t hw = std::size_t(h) * std::size_t(w), row_p = std::size_t(c) * std::size_t(wp);
+  parallel_for(threads, std::size_t(hp), row_p, [&](std::size_t b, std::size_t e) {
+    for (std::size_t rp = b; rp < e; ++rp) {
+      float* p = xp + rp * row_p;
+      if (rp == 0 || rp > std::size_t(h)) {  // border rows
+        std::memset(p, 0, sizeof(float) * row_p);
+        continue;
       }
-      std::memset(p + std::size_t(h + 1) * std::size_t(wp), 0,
-                  sizeof(float) * std::size_t(hp - h - 1) * std::size_t(wp));
+      for (int ci = 0; ci < c; ++ci, p += wp) {
+        p[0] = 0.f;
+        std::memcpy(p + 1, x + std::size_t(ci) * hw + (rp - 1) * std::size_t(w),
+                    sizeof(float) * std::size_t(w));
+        std::memset(p + 1 + w, 0, sizeof(float) * std::size_t(wp - 1 - w));
+      }
     }
   });
 }
 
 namespace {
 
+// The padded copy is row-interleaved, [H + 2][Cin][Wp]: the 3 x Cin input rows of an output row
+// are one contiguous run, not 3 x Cin rows a plane apart (which cost a TLB miss per channel and
+// defeat the hardware prefetcher: 1.5-2x slower with AVX2 on an AMD EPYC).
 struct Geometry {
-  int cin, h, w, wp;  // wp: padded row length
-  std::size_t plane_p;
+  int cin, h, w, wp;       // wp: padded row length (the channel stride)
+  std::size_t row_stride;  // cin * wp
 };
 
-template <int NV, int CB>
-__attribute__((target("avx512f"))) void tile(const float* xrow, const Geometry& g, const float* wk,
-                                             const float* bias, int co0, int ncb, float* yrow, std::size_t hw,
-                                             int x0, const Epilogue& ep) {
-  __m512 acc[CB][NV];
-#pragma GCC unroll 32
-  for (int c = 0; c < CB; ++c)
-#pragma GCC unroll 4
-    for (int v = 0; v < NV; ++v) acc[c][v] = _mm512_set1_ps(bias[c]);
-  for (int ci = 0; ci < g.cin; ++ci) {
-    const float* xc = xrow + std::size_t(ci) * g.plane_p;
-    const float* wc = wk + std::size_t(ci) * 9 * CB;
-#pragma GCC unroll 3
-    for (int ky = 0; ky < 3; ++ky)
-#pragma GCC unroll 3
-      for (int kx = 0; kx < 3; ++kx) {
-        const float* src = xc + std::size_t(ky) * g.wp + kx;
-        __m512 in[NV];
-#pragma GCC unroll 4
-        for (int v = 0; v < NV; ++v) in[v] = _mm512_loadu_ps(src + 16 * v);
-        const float* wt = wc + (ky * 3 + kx) * CB;
-#pragma GCC unroll 32
-        for (int c = 0; c < CB; ++c) {
-          const __m512 b = _mm512_set1_ps(wt[c]);
-#pragma GCC unroll 4
-          for (int v = 0; v < NV; ++v) acc[c][v] = _mm512_fmadd_ps(in[v], b, acc[c][v]);
-        }
-      }
+#define DLSD_AVX512 __attribute__((target("avx512f"), always_inline)) static inline
+struct Avx512Ops {
+  using V = __m512;
+  static constexpr int L = 16;
+  DLSD_AVX512 V load(const float* p) { return _mm512_loadu_ps(p); }
+  DLSD_AVX512 V set1(float v) { return _mm512_set1_ps(v); }
+  DLSD_AVX512 V fma(V a, V b, V c) { return _mm512_fmadd_ps(a, b, c); }
+  DLSD_AVX512 V relu(V a) { return _mm512_max_ps(a, _mm512_setzero_ps()); }
+  // Stores the first min(left, 16) lanes.
+  DLSD_AVX512 void store(float* p, V v, int left) {
+    _mm512_mask_storeu_ps(p, left >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << left) - 1u), v);
   }
-  const __m512 zero = _mm512_setzero_ps();
-  for (int c = 0; c < ncb; ++c) {
-    const int co = co0 + c;
-    const __m512 sc = _mm512_set1_ps(ep.scale ? ep.scale[co] : 1.f);
-    const __m512 sh = _mm512_set1_ps(ep.shift ? ep.shift[co] : 0.f);
-#pragma GCC unroll 4
-    for (int v = 0; v < NV; ++v) {
-      const int left = g.w - x0 - 16 * v;
-      if (left <= 0) break;
-      __m512 r = acc[c][v];
-      if (ep.relu) r = _mm512_max_ps(r, zero);
-      if (ep.scale) r = _mm512_fmadd_ps(r, sc, sh);
-      const __mmask16 m = left >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << left) - 1u);
-      _mm512_mask_storeu_ps(yrow + std::size_t(c) * hw + 16 * v, m, r);
-    }
+};
+#undef DLSD_AVX512
+
+#define DLSD_AVX2 __attribute__((target("avx2,fma"), always_inline)) static inline
+struct Avx2Ops {
+  using V = __m256;
+  static constexpr int L = 8;
+  DLSD_AVX2 V load(const float* p) { return _mm256_loadu_ps(p); }
+  DLSD_AVX2 V set1(float v) { return _mm256_set1_ps(v); }
+  DLSD_AVX2 V fma(V a, V b, V c) { return _mm256_fmadd_ps(a, b, c); }
+  DLSD_AVX2 V relu(V a) { return _mm256_max_ps(a, _mm256_setzero_ps()); }
+  DLSD_AVX2 void store(float* p, V v, int left) {
+    if (left >= 8) return _mm256_storeu_ps(p, v);
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    _mm256_maskstore_ps(p, _mm256_cmpgt_epi32(_mm256_set1_epi32(left), lane), v);
+  }
+};
+#undef DLSD_AVX2
+
+namespace avx512 {
+#define DLSD_ISA Avx512Ops
+#define DLSD_ISA_TARGET "avx512f"
+#include "conv_direct_tile.inc"
+#undef DLSD_ISA
+#undef DLSD_ISA_TARGET
+}  // namespace avx512
+
+namespace avx2 {
+#define DLSD_ISA Avx2Ops
+#define DLSD_ISA_TARGET "avx2,fma"
+#include "conv_direct_tile.inc"
+#undef DLSD_ISA
+#undef DLSD_ISA_TARGET
+}  // namespace avx2
+
+using TileFn = void (*)(const float*, const Geometry&, const float*, const float*, int, int, float*,
+                        std::size_t, int, const Epilogue&);
+
+// Packs the weights as [cob][ci][9][CB] (zero for channels past cout) followed by the bias padded
+// to ncob * CB.
+void pack_weights(const float* w, const float* bias, int cin, int cout, int cb_size,
+                  std::vector<float>& out) {
+  const int ncob = (cout + cb_size - 1) / cb_size;
+  const std::size_t nw = std::size_t(ncob) * cin * 9 * cb_size;
+  out.assign(nw + std::size_t(ncob) * cb_size, 0.f);
+  for (int co = 0; co < cout; ++co) {
+    const int cb = co / cb_size, cc = co % cb_size;
+    if (bias) out[nw + std::size_t(co)] = bias[co];
+    for (int ci = 0; ci < cin; ++ci)
+      for (int t = 0; t < 9; ++t)
+        out[((std::size_t(cb) * cin + ci) * 9 + t) * cb_size + cc] = w[(std::size_t(co) * cin + ci) * 9 + t];
   }
 }
 
-template <int NV, int CB>
-void run(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y, const Epilogue& ep,
-         Workspace& ws) {
-  const int wp = (xs.w + 16 * NV - 1) / (16 * NV) * (16 * NV) + 16;
-  const Geometry g{xs.c, xs.h, xs.w, wp, std::size_t(xs.h + 2) * std::size_t(wp)};
+// One convolution with the tile `fn` of NV vectors of L pixels x CB channels.
+void run(TileFn fn, int L, int NV, int CB, const float* x, Shape xs, const float* w, const float* bias,
+         int cout, float* y, const Epilogue& ep, Workspace& ws) {
+  const int span = L * NV;
+  const int wp = (xs.w + span - 1) / span * span + L;  // loads reach x0 + span + 2 at most
+  const Geometry g{xs.c, xs.h, xs.w, wp, std::size_t(xs.c) * std::size_t(wp)};
   const int ncob = (cout + CB - 1) / CB;
-  // Packed weights [cob][ci][9][CB] (zero for channels past cout) and padded bias.
-  ws.wpk.assign(std::size_t(ncob) * xs.c * 9 * CB, 0.f);
-  ws.bpk.assign(std::size_t(ncob) * CB, 0.f);
-  for (int co = 0; co < cout; ++co) {
-    const int cb = co / CB, cc = co % CB;
-    if (bias) ws.bpk[std::size_t(co)] = bias[co];
-    for (int ci = 0; ci < xs.c; ++ci)
-      for (int t = 0; t < 9; ++t)
-        ws.wpk[((std::size_t(cb) * xs.c + ci) * 9 + t) * CB + cc] = w[(std::size_t(co) * xs.c + ci) * 9 + t];
-  }
-  ws.xpad.resize(std::size_t(xs.c) * g.plane_p);
+  bool fresh = false;
+  std::vector<float>& packed = prepared_weights(ws, w, bias, CB, fresh);
+  if (fresh) pack_weights(w, bias, xs.c, cout, CB, packed);
+  const float* bpk = packed.data() + std::size_t(ncob) * xs.c * 9 * CB;
+  ws.xpad.resize(std::size_t(xs.h + 2) * g.row_stride);
   const std::size_t hw = xs.plane();
   for (int n = 0; n < xs.n; ++n) {
     const float* xn = x + std::size_t(n) * xs.c * hw;
@@ -122,35 +148,62 @@ void run(const float* x, Shape xs, const float* w, const float* bias, int cout, 
       for (std::size_t it = b; it < e; ++it) {
         const int cb = int(it / std::size_t(xs.h)), r = int(it % std::size_t(xs.h));
         const int co0 = cb * CB, ncb = std::min(CB, cout - co0);
-        const float* wk = ws.wpk.data() + std::size_t(cb) * xs.c * 9 * CB;
-        for (int x0 = 0; x0 < xs.w; x0 += 16 * NV)
-          tile<NV, CB>(xp + std::size_t(r) * wp + x0, g, wk, ws.bpk.data() + std::size_t(co0), co0, ncb,
-                       yn + std::size_t(co0) * hw + std::size_t(r) * xs.w + x0, hw, x0, ep);
+        const float* wk = packed.data() + std::size_t(cb) * xs.c * 9 * CB;
+        for (int x0 = 0; x0 < xs.w; x0 += span)
+          fn(xp + std::size_t(r) * g.row_stride + x0, g, wk, bpk + std::size_t(co0), co0, ncb,
+             yn + std::size_t(co0) * hw + std::size_t(r) * xs.w + x0, hw, x0, ep);
       }
     });
   }
 }
 
+struct TileChoice {
+  TileFn fn;
+  int nv, cb;
+};
+
 }  // namespace
 
+std::vector<float>& prepared_weights(Workspace& ws, const float* w, const float* bias, int layout,
+                                     bool& fresh) {
+  fresh = true;
+  if (!ws.keep_prepared) {  // one scratch entry that no lookup matches, remade by every call
+    ws.prepared.resize(1);
+    ws.prepared.front().w = nullptr;
+    return ws.prepared.front().data;
+  }
+  for (auto& p : ws.prepared)
+    if (p.w == w && p.bias == bias && p.layout == layout) {
+      fresh = false;
+      return p.data;
+    }
+  ws.prepared.push_back({w, bias, layout, {}});
+  return ws.prepared.back().data;
+}
+
 void conv3x3_direct(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
-                    const Epilogue& ep, Workspace& ws) {
-  // Pick the tile shape with the least padded work (all use 24 accumulators).
-  auto waste = [&](int nv, int cb) {
-    const long px = (xs.w + 16 * nv - 1) / (16 * nv) * (16 * nv);
-    const long co = (cout + cb - 1) / cb * cb;
+                    const Epilogue& ep, Workspace& ws, Isa isa) {
+  // Tile shapes that fill the accumulator registers; pick the one with the least padded work.
+  // Ties go to the earlier entry.
+  static const TileChoice k512[] = {{avx512::tile<2, 12>, 2, 12},
+                                    {avx512::tile<3, 8>, 3, 8},
+                                    {avx512::tile<4, 6>, 4, 6},
+                                    {avx512::tile<1, 24>, 1, 24}};
+  static const TileChoice k256[] = {
+      {avx2::tile<2, 6>, 2, 6}, {avx2::tile<3, 4>, 3, 4}, {avx2::tile<1, 12>, 1, 12}};
+  const bool wide = isa == Isa::avx512;
+  const int L = wide ? 16 : 8;
+  const TileChoice* first = wide ? std::begin(k512) : std::begin(k256);
+  const TileChoice* last = wide ? std::end(k512) : std::end(k256);
+  auto waste = [&](const TileChoice& t) {
+    const long px = (xs.w + L * t.nv - 1) / (L * t.nv) * (L * t.nv);
+    const long co = (cout + t.cb - 1) / t.cb * t.cb;
     return px * co;
   };
-  const long c1 = waste(1, 24), c2 = waste(2, 12), c3 = waste(3, 8), c4 = waste(4, 6);
-  const long best = std::min({c1, c2, c3, c4});
-  if (best == c2)
-    run<2, 12>(x, xs, w, bias, cout, y, ep, ws);
-  else if (best == c3)
-    run<3, 8>(x, xs, w, bias, cout, y, ep, ws);
-  else if (best == c4)
-    run<4, 6>(x, xs, w, bias, cout, y, ep, ws);
-  else
-    run<1, 24>(x, xs, w, bias, cout, y, ep, ws);
+  const TileChoice* best = first;
+  for (const TileChoice* t = first; t != last; ++t)
+    if (waste(*t) < waste(*best)) best = t;
+  run(best->fn, L, best->nv, best->cb, x, xs, w, bias, cout, y, ep, ws);
 }
 
 }  // namespace dlsd::cpu::detail

@@ -1,5 +1,5 @@
-// Direct 3x3 convolution with AVX-512 register tiles (chosen at run time; the im2col + sgemm path
-// in conv.cpp is the fallback for CPUs without AVX-512F).
+// Direct 3x3 convolution with AVX-512 or AVX2 + FMA register tiles (chosen at run time; the
+// im2col + sgemm path in conv.cpp is the fallback for CPUs with neither).
 #pragma once
 
 #include "dlsd/cpu/kernels.hpp"
@@ -7,12 +7,23 @@
 namespace dlsd::cpu::detail {
 
 bool has_avx512();
-// Zero-padded copy of one image x [c][h][w] into xp [c][hp][wp] at offset (1, 1); hp >= h + 2,
-// wp >= w + 2. Only the border is zeroed.
+bool has_avx2();  // AVX2 and FMA
+// The widest instruction set of this CPU that the kernels use.
+Isa best_isa();
+// Zero-padded, row-interleaved copy of one image x [c][h][w] into xp [hp][c][wp] at offset (1, 1);
+// hp >= h + 2, wp >= w + 2.
 void pad_image(const float* x, int c, int h, int w, float* xp, int hp, int wp, int threads);
-// Same contract as conv3x3_forward (with the epilogue applied at the store).
+// The prepared weights of (w, bias, layout) (Workspace::prepared; layout: the direct kernel's
+// channel block, or kPreparedWinograd): `fresh` says that the caller must fill them (a new or a
+// scratch entry).
+constexpr int kPreparedWinograd = -1;
+std::vector<float>& prepared_weights(Workspace& ws, const float* w, const float* bias, int layout,
+                                     bool& fresh);
+
+// Same contract as conv3x3_forward (with the epilogue applied at the store); isa is avx512 or
+// avx2 (the CPU must have it).
 void conv3x3_direct(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
-                    const Epilogue& ep, Workspace& ws);
+                    const Epilogue& ep, Workspace& ws, Isa isa);
 
 // Winograd F(4x4, 3x3) (conv_winograd.cpp), same contract; AVX-512F only.
 void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,

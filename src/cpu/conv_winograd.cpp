@@ -420,7 +420,9 @@ void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bia
   P.tx = (xs.w + 3) / 4;
   P.ncob = (cout + kCB - 1) / kCB;
   P.tiles = std::size_t(P.ty) * P.tx;
-  transform_weights(P, w, ws.wpk, ws.threads);
+  bool fresh = false;
+  std::vector<float>& prepared = prepared_weights(ws, w, nullptr, kPreparedWinograd, fresh);
+  if (fresh) transform_weights(P, w, prepared, ws.threads);
   const std::size_t hw = xs.plane();
   const std::size_t chunks = (P.tiles + kTC - 1) / kTC;
   // Loop order (measured, docs/cpu.md): with few input channels V (36 x cin x kTC floats) stays
@@ -431,7 +433,7 @@ void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bia
   const bool fused = P.cin <= 128;
   const std::size_t ms = fused ? kMbStride : tstride(P.ncob * kCB, kTC);
   const std::size_t vsize = 36 * tstride(P.cin, kTC), msize = 36 * ms;
-  const float* U = ws.wpk.data();
+  const float* U = prepared.data();
   if (ws.col.size() < std::size_t(ws.threads)) ws.col.resize(std::size_t(ws.threads));
   if (ws.dw_part.size() < std::size_t(ws.threads)) ws.dw_part.resize(std::size_t(ws.threads));
   for (int t = 0; t < ws.threads; ++t) {

@@ -155,6 +155,7 @@ void UNet::infer(const float* x, int h, int w, const net::TileGeometry& where, f
     fail(ErrorKind::Usage, "cpu engine: input " + std::to_string(w) + "x" + std::to_string(h) +
                                " is too small (the 3 poolings need at least 8x8)");
   const InferProgram prog = infer_program(h, w);
+  ws_.keep_prepared = true;  // eval mode: weights fixed until weights_changed()
   char* base = reinterpret_cast<char*>(arena_.reserve(prog.plan.peak()));
   auto ptr = [&](int id) -> float* {
     return id == 0 ? const_cast<float*>(x) : reinterpret_cast<float*>(base + prog.plan.offset(id - 1));
@@ -165,6 +166,7 @@ void UNet::infer(const float* x, int h, int w, const net::TileGeometry& where, f
     const Shape& is = prog.tensors[std::size_t(st.in)];
     switch (st.op) {
       case InferProgram::Op::Conv:
+        ws_.whole_pixels = std::size_t(where.full_w >> st.level) * std::size_t(where.full_h >> st.level);
         infer_conv(*st.conv, ptr(st.in), is, ptr(st.out), where.x0 >> st.level, where.y0 >> st.level);
         break;
       case InferProgram::Op::Pool:
@@ -180,6 +182,7 @@ void UNet::infer(const float* x, int h, int w, const net::TileGeometry& where, f
         break;
       }
       case InferProgram::Op::Head:
+        ws_.whole_pixels = std::size_t(where.full_w) * std::size_t(where.full_h);
         head_bands(*st.head, ptr(st.in), is, ptr(st.in2), where, st.out == -1 ? df_norm : line_level,
                    st.out == -1);
         break;
@@ -191,6 +194,7 @@ void UNet::infer(const float* x, int h, int w, const net::TileGeometry& where, f
     }
   }
   ws_.origin_x = ws_.origin_y = 0;
+  ws_.whole_pixels = 0;
 }
 
 }  // namespace dlsd::cpu

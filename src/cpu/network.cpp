@@ -128,6 +128,7 @@ void UNet::forward_train(const float* x, int n, int h, int w, std::vector<float>
     fail(ErrorKind::Usage, "cpu engine: input batch " + std::to_string(n) + " x " + std::to_string(h) +
                                " x " + std::to_string(w) +
                                " is too small (need N >= 1, H, W >= 8 for 3 poolings)");
+  ws_.keep_prepared = false;  // train mode: the weights change between calls
   const Shape s{n, 1, h, w};
   last_train_ = true;
   timings_.clear();
@@ -289,6 +290,10 @@ void UNet::release() {
   fresh.force_gemm = ws_.force_gemm;
   ws_ = std::move(fresh);
   arena_.release();
+}
+
+void UNet::weights_changed() {
+  ws_.prepared.clear();
 }
 
 }  // namespace dlsd::cpu

@@ -66,6 +66,9 @@ class UNet {
   const std::vector<net::LayerTime>& timings() const { return timings_; }
   // Releases the activation buffers (they are reallocated by the next forward).
   void release();
+  // To be called after the weights were changed in place: infer() keeps the convolutions'
+  // rearranged weights (Workspace::prepared) from one call to the next.
+  void weights_changed();
 
  private:
   void convbn_forward(ConvBn& L, const float* x, Shape xs);

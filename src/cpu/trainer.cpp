@@ -97,6 +97,7 @@ void Trainer::adam_step() {
     adam_update(p.data(), D.grads[i].data(), D.state.m[i].data(), D.state.v[i].data(), p.size(), D.state.step,
                 D.adam);
   }
+  D.net.weights_changed();
 }
 
 LossValues Trainer::train_step(const TrainBatch& b) {
@@ -171,6 +172,7 @@ void Trainer::set_weights(const net::Weights& w) {
                                  w.tensors[i].name + "' does not match '" + t[i].name + "'");
   for (std::size_t i = 0; i < t.size(); ++i) t[i].data = w.tensors[i].data;
   d_->weights.config = w.config;
+  d_->net.weights_changed();
 }
 
 void Trainer::release_buffers() {

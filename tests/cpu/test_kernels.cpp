@@ -85,13 +85,16 @@ TEST(CpuKernels, Conv3x3ForwardMatchesNaive) {
   const ConvCase cases[] = {{{2, 3, 7, 9}, 5},     {{1, 1, 5, 4}, 3},   {{2, 2, 1, 3}, 2},
                             {{1, 5, 6, 40}, 13},   {{1, 4, 3, 70}, 25}, {{2, 3, 4, 33}, 8},
                             {{1, 64, 20, 200}, 4}, {{2, 8, 9, 130}, 13}};
-  for (const int mode : {0, 1, 2})  // direct, Winograd, im2col + sgemm
+  // Modes: the CPU's direct kernel, Winograd, im2col + sgemm, the AVX2 direct kernel (on AVX-512
+  // CPUs mode 0 runs the AVX-512 one); each path the CPU lacks falls back to the next one.
+  for (const int mode : {0, 1, 2, 3})
     for (const int threads : {1, 2}) {
       const bool gemm = mode == 2;
       Workspace ws;
       ws.threads = threads;
       ws.force_gemm = gemm;
       ws.winograd_min_pixels = mode == 1 ? 1 : 0;
+      if (mode == 3) ws.max_isa = Isa::avx2;
       for (const ConvCase& cc : cases) {
         const Shape s = cc.s;
         auto x = rnd(s.numel(), g), w = rnd(std::size_t(cc.cout) * s.c * 9, g),

@@ -166,6 +166,34 @@ TEST(CpuNet, TrainEvalTrainIsRepeatable) {
   EXPECT_NE(loss_eval_1, loss_eval_2);  // the running statistics moved (momentum 0.1)
 }
 
+// Eval mode keeps the convolutions' rearranged weights across calls (Workspace::prepared): an
+// Adam step or set_weights must drop them, so evaluating after either equals a fresh trainer
+// built from the new weights, bit for bit.
+TEST(CpuNet, EvaluateAfterWeightChangesUsesTheNewWeights) {
+  const Fixture F;
+  Trainer tr(F.w0);
+  tr.evaluate(F.batch());  // fills the kept weights
+  tr.train_step(F.batch());
+  tr.evaluate(F.batch());
+  const auto after_step = tr.last_line_level();
+  Trainer fresh(tr.weights());
+  fresh.evaluate(F.batch());
+  EXPECT_EQ(after_step, fresh.last_line_level());
+  Trainer at_start(F.w0);
+  at_start.evaluate(F.batch());
+  EXPECT_NE(after_step, at_start.last_line_level());  // the step changed the output
+
+  net::Weights other = F.w0;
+  for (auto& t : other.tensors)
+    if (t.shape.size() == 4)
+      for (float& v : t.data) v *= 0.5f;
+  tr.set_weights(other);
+  tr.evaluate(F.batch());
+  Trainer from_other(other);
+  from_other.evaluate(F.batch());
+  EXPECT_EQ(tr.last_line_level(), from_other.last_line_level());
+}
+
 // Training works end to end: 60 Adam steps on one batch lower the loss a lot (overfitting), and
 // the learning rate setter is honoured (lr 0 leaves the parameters unchanged).
 TEST(CpuNet, AdamStepsOverfitOneBatch) {

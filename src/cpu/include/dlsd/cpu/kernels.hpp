@@ -19,21 +19,44 @@ struct Shape {
   bool operator==(const Shape&) const = default;
 };
 
+// Instruction sets of the 3x3 convolution kernels, in increasing order.
+enum class Isa { none, avx2, avx512 };
+
 // Scratch memory of the convolutions (padded inputs, packed weights, im2col bands) and the
 // number of threads they may use. Not thread-safe: one per network instance.
 struct Workspace {
   int threads = 1;
-  bool force_gemm = false;  // use im2col + sgemm even where the AVX-512 kernels run
+  bool force_gemm = false;  // use im2col + sgemm even where the AVX2 / AVX-512 kernels run
+  // The widest instruction set the kernels may use (the CPU's own is the other limit): tests
+  // run the AVX2 kernel on AVX-512 machines with avx2.
+  Isa max_isa = Isa::avx512;
   // Winograd F(4x4, 3x3) for 3x3 convolutions whose batch holds at least this many pixels
   // (N * H * W; 0 = never); smaller ones (few tiles per weight) use the direct kernel. Measured
   // crossover, docs/cpu.md. AVX-512 CPUs only.
   std::size_t winograd_min_pixels = 64 * 64;
-  std::vector<float> wt, wpk, bpk, xpad;
+  std::vector<float> wt, wpk, xpad;
+  // Weights rearranged for a kernel (the direct kernel's channel blocks and bias, Winograd's
+  // G w G^T), one entry per (weight tensor, layout). With keep_prepared (inference: the weights
+  // are fixed) an entry is made once and reused by every later call, tile and image; otherwise
+  // (training updates weights in place) it is remade on every call. Whoever changes weights that
+  // a kept entry was made from clears `prepared`.
+  struct Prepared {
+    const float* w = nullptr;
+    const float* bias = nullptr;
+    int layout = 0;
+    std::vector<float> data;
+  };
+  std::vector<Prepared> prepared;
+  bool keep_prepared = false;
   std::vector<std::vector<float>> col, dw_part;  // per thread
   std::vector<std::vector<float>> acc;           // per thread: the sgemm forward's block
   // Position of the tensor's (0, 0) in the whole image at its level (a tile's origin, else 0):
   // the sgemm forward anchors its pixel blocks there so that tiles round as the whole image.
   int origin_x = 0, origin_y = 0;
+  // Pixels of the whole image at the tensor's level (0: the tensor is the whole image). The
+  // choice between Winograd and the direct kernel (which round differently) is made on it, so a
+  // tile or a band of rows takes the kernel the whole image takes.
+  std::size_t whole_pixels = 0;
 };
 
 // What a convolution applies to each output before storing it: optional ReLU, then an optional
