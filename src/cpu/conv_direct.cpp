@@ -29,18 +29,19 @@ bool has_avx2() {
 Isa best_isa() {
   return has_avx512() ? Isa::avx512 : has_avx2() ? Isa::avx2 : Isa::none;
 }
-void pad_image(const float* x, int c, int h, int w, float* xp, int hp, int wp, int threads) {
+void pad_rows(const float* x, int c, int h, int w, int r0, int rows, float* xp, int wp, int threads) {
   const std::size_t hw = std::size_t(h) * std::size_t(w), row_p = std::size_t(c) * std::size_t(wp);
-  parallel_for(threads, std::size_t(hp), row_p, [&](std::size_t b, std::size_t e) {
-    for (std::size_t rp = b; rp < e; ++rp) {
-      float* p = xp + rp * row_p;
-      if (rp == 0 || rp > std::size_t(h)) {  // border rows
+  parallel_for(threads, std::size_t(rows + 2), row_p, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      float* p = xp + i * row_p;
+      const int sy = r0 - 1 + int(i);
+      if (sy < 0 || sy >= h) {  // border rows
         std::memset(p, 0, sizeof(float) * row_p);
         continue;
       }
       for (int ci = 0; ci < c; ++ci, p += wp) {
         p[0] = 0.f;
-        std::memcpy(p + 1, x + std::size_t(ci) * hw + (rp - 1) * std::size_t(w),
+        std::memcpy(p + 1, x + std::size_t(ci) * hw + std::size_t(sy) * std::size_t(w),
                     sizeof(float) * std::size_t(w));
         std::memset(p + 1 + w, 0, sizeof(float) * std::size_t(wp - 1 - w));
       }
@@ -135,25 +136,40 @@ void run(TileFn fn, int L, int NV, int CB, const float* x, Shape xs, const float
   std::vector<float>& packed = prepared_weights(ws, w, bias, CB, fresh);
   if (fresh) pack_weights(w, bias, xs.c, cout, CB, packed);
   const float* bpk = packed.data() + std::size_t(ncob) * xs.c * 9 * CB;
-  ws.xpad.resize(std::size_t(xs.h + 2) * g.row_stride);
+  // The padded copy covers a band of output rows at a time (~4 MB), not the whole input: a copy
+  // of the largest input (96 channels at full size) would add ~400 bytes per pixel of memory.
+  const int band = std::clamp(int((std::size_t(4) << 20) / (g.row_stride * sizeof(float))) - 2, 4, xs.h);
+  ws.xpad.resize(std::size_t(band + 2) * g.row_stride);
   const std::size_t hw = xs.plane();
+  // Per output row, each span of pixels runs a group of channel blocks while the span's 3 x Cin
+  // input lines are in L1/L2: a row-sized window (3 x 96 channels x 640 px = 0.75 MB at the
+  // full-size layers) read once per channel block did not fit L2 (perf: 40 % of the cycles on
+  // one load). A group's packed weights stay within ~128 KB (L2), so the deep layers (2.4 MB
+  // of weights) do not stream all their weights for every span.
+  const std::size_t per_cb = std::size_t(xs.c) * 9 * CB * sizeof(float);
+  const int group = int(std::clamp<std::size_t>((std::size_t(128) << 10) / per_cb, 1, std::size_t(ncob)));
+  const std::size_t cost = std::size_t(xs.c) * 9 * std::size_t(ncob) * CB * std::size_t(wp);
+  float* xp = ws.xpad.data();
   for (int n = 0; n < xs.n; ++n) {
     const float* xn = x + std::size_t(n) * xs.c * hw;
-    float* xp = ws.xpad.data();
-    pad_image(xn, xs.c, xs.h, xs.w, xp, xs.h + 2, wp, ws.threads);
     float* yn = y + std::size_t(n) * cout * hw;
-    const std::size_t items = std::size_t(ncob) * std::size_t(xs.h);
-    const std::size_t cost = std::size_t(xs.c) * 9 * CB * std::size_t(wp);
-    parallel_for(ws.threads, items, cost, [&](std::size_t b, std::size_t e) {
-      for (std::size_t it = b; it < e; ++it) {
-        const int cb = int(it / std::size_t(xs.h)), r = int(it % std::size_t(xs.h));
-        const int co0 = cb * CB, ncb = std::min(CB, cout - co0);
-        const float* wk = packed.data() + std::size_t(cb) * xs.c * 9 * CB;
-        for (int x0 = 0; x0 < xs.w; x0 += span)
-          fn(xp + std::size_t(r) * g.row_stride + x0, g, wk, bpk + std::size_t(co0), co0, ncb,
-             yn + std::size_t(co0) * hw + std::size_t(r) * xs.w + x0, hw, x0, ep);
-      }
-    });
+    for (int r0 = 0; r0 < xs.h; r0 += band) {
+      const int rows = std::min(band, xs.h - r0);
+      pad_rows(xn, xs.c, xs.h, xs.w, r0, rows, xp, wp, ws.threads);
+      parallel_for(ws.threads, std::size_t(rows), cost, [&](std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e; ++i) {
+          const std::size_t r = std::size_t(r0) + i;
+          for (int cb0 = 0; cb0 < ncob; cb0 += group)
+            for (int x0 = 0; x0 < xs.w; x0 += span)
+              for (int cb = cb0; cb < std::min(ncob, cb0 + group); ++cb) {
+                const int co0 = cb * CB, ncb = std::min(CB, cout - co0);
+                const float* wk = packed.data() + std::size_t(cb) * xs.c * 9 * CB;
+                fn(xp + i * g.row_stride + x0, g, wk, bpk + std::size_t(co0), co0, ncb,
+                   yn + std::size_t(co0) * hw + r * xs.w + x0, hw, x0, ep);
+              }
+        }
+      });
+    }
   }
 }
 

@@ -10,9 +10,9 @@ bool has_avx512();
 bool has_avx2();  // AVX2 and FMA
 // The widest instruction set of this CPU that the kernels use.
 Isa best_isa();
-// Zero-padded, row-interleaved copy of one image x [c][h][w] into xp [hp][c][wp] at offset (1, 1);
-// hp >= h + 2, wp >= w + 2.
-void pad_image(const float* x, int c, int h, int w, float* xp, int hp, int wp, int threads);
+// Zero-padded, row-interleaved copy of the input rows r0 - 1 .. r0 + rows of one image x [c][h][w]
+// (zero outside it) into xp [rows + 2][c][wp], each row at offset 1; wp >= w + 2.
+void pad_rows(const float* x, int c, int h, int w, int r0, int rows, float* xp, int wp, int threads);
 // The prepared weights of (w, bias, layout) (Workspace::prepared; layout: the direct kernel's
 // channel block, or kPreparedWinograd): `fresh` says that the caller must fill them (a new or a
 // scratch entry).
