@@ -113,6 +113,7 @@ void UNet::forward_train(const float* x, int n, int h, int w, std::vector<float>
                          std::vector<float>& line_level) {
   if (n < 1) fail(ErrorKind::Usage, "cpu engine: empty input batch");
   net::check_input_size(w_.config, w, h);
+  ws_.keep_prepared = false;  // train mode: the weights change between calls
   x_shape_ = {n, 1, h, w};
   last_train_ = true;
   timings_.clear();
@@ -264,6 +265,10 @@ void UNet::release() {
   fresh.force_gemm = ws_.force_gemm;
   ws_ = std::move(fresh);
   arena_.release();
+}
+
+void UNet::weights_changed() {
+  ws_.prepared.clear();
 }
 
 }  // namespace dlsd::cpu
