@@ -1,5 +1,6 @@
-// Separable Gaussian blur of an 8-bit image to float, shared by the detection (the image
-// gradient that validates segments) and the gradient fit of refinement. No dependencies.
+// Separable Gaussian blur of an 8-bit image to float: the image whose gradient validates
+// segments in detection (LineOptions::nfa_sigma) and that the gradient fit of refinement reads
+// (GradFitOptions::sigma); the detector's frame makes it once per image. No dependencies.
 #pragma once
 
 #include <algorithm>
@@ -12,32 +13,48 @@
 namespace dlsd {
 
 // Kernel exp(-i^2 / (2 sigma^2)) on |i| <= max(1, ceil(3 sigma)), normalized to sum 1; borders
-// replicated. sigma <= 0 returns the image converted to float, unchanged.
+// replicated; taps summed in increasing i (first along x, then along y). sigma <= 0 returns the
+// image converted to float, unchanged. The result is the only full-size plane: rows filtered
+// along x live in a ring of 2R + 1 rows, and each pass runs across a row (vectorizable) while
+// keeping every pixel's own order of additions.
 inline Image<float> gaussian_blur(ImageView<const std::uint8_t> gray, double sigma) {
   const int W = gray.width, H = gray.height;
-  Image<float> src(W, H);
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) src(x, y) = float(gray(x, y));
-  if (!(sigma > 0)) return src;
+  Image<float> out(W, H);
+  if (!(sigma > 0)) {
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) out(x, y) = float(gray(x, y));
+    return out;
+  }
   const int R = std::max(1, int(std::ceil(3 * sigma)));
-  std::vector<float> k(std::size_t(2 * R + 1));
+  const int n = 2 * R + 1;
+  std::vector<float> k(static_cast<std::size_t>(n));
   double sum = 0;
   for (int i = -R; i <= R; ++i)
     sum += k[std::size_t(i + R)] = float(std::exp(-0.5 * i * i / (sigma * sigma)));
   for (float& v : k) v = float(v / sum);
-  Image<float> tmp(W, H), out(W, H);
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      float s = 0;
-      for (int i = -R; i <= R; ++i) s += k[std::size_t(i + R)] * src(std::clamp(x + i, 0, W - 1), y);
-      tmp(x, y) = s;
+  std::vector<float> pad(std::size_t(W + 2 * R)), ring(std::size_t(n) * W);
+  std::vector<int> held(std::size_t(n), -1);  // the source row in each ring slot
+  // Row sy filtered along x, in slot sy mod n (the rows one output row reads are distinct mod n).
+  auto xrow = [&](int sy) {
+    float* o = ring.data() + std::size_t(sy % n) * W;
+    if (held[std::size_t(sy % n)] == sy) return o;
+    held[std::size_t(sy % n)] = sy;
+    const std::uint8_t* g = gray.row(sy);
+    for (int j = 0; j < W + 2 * R; ++j) pad[std::size_t(j)] = float(g[std::clamp(j - R, 0, W - 1)]);
+    std::fill(o, o + W, 0.0f);
+    for (int i = 0; i < n; ++i) {
+      const float ki = k[std::size_t(i)], *p = pad.data() + i;
+      for (int x = 0; x < W; ++x) o[x] += ki * p[x];
     }
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      float s = 0;
-      for (int i = -R; i <= R; ++i) s += k[std::size_t(i + R)] * tmp(x, std::clamp(y + i, 0, H - 1));
-      out(x, y) = s;
+    return o;
+  };
+  for (int y = 0; y < H; ++y) {
+    float* o = &out(0, y);
+    for (int i = 0; i < n; ++i) {
+      const float ki = k[std::size_t(i)], *t = xrow(std::clamp(y + i - R, 0, H - 1));
+      for (int x = 0; x < W; ++x) o[x] += ki * t[x];
     }
+  }
   return out;
 }
 

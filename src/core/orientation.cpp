@@ -18,65 +18,92 @@ double circ(double d) {
   return std::min(d, 2 * kPi - d);
 }
 
-// Python's modulo for a positive period (result in [0, m)).
+// Python's modulo for a positive period (result in [0, m)). For |a| < m, fmod(a, m) is a
+// itself, so the common case needs no division (same result, bit for bit).
 double pymod(double a, double m) {
-  double r = std::fmod(a, m);
+  double r = a >= 0 && a < m ? a : a < 0 && a > -m ? a : std::fmod(a, m);
   if (r < 0) r += m;
   return r >= m ? 0.0 : r;
 }
 
+// The image gradient at column c of row b (bu: the row above, or null): backward 2x2
+// differences of the blurred image, doubled (facts 3.2: row 0 uses the first term only, column
+// 0 has dx = 0; dy symmetric). Halving them is exact, so their angle is the reference's.
+void gradient_at(const std::uint8_t* b, const std::uint8_t* bu, int c, float& dx, float& dy) {
+  dx = 0, dy = 0;
+  if (c > 0) dx = float(b[c] - b[c - 1]);
+  if (c > 0 && bu) dx += float(bu[c] - bu[c - 1]);
+  if (bu) dy = float(b[c] - bu[c]);
+  if (bu && c > 0) dy += float(b[c - 1] - bu[c - 1]);
+}
+
+// preprocess_angle of one pixel: the gradient direction g (modulo pi, in [0, pi)) oriented to
+// the image gradient angle t (theta = g or g - pi), then as the level-line angle
+// mod(theta - pi/2, 2 pi) in [0, 2 pi).
+double keep_or_flip(double g, double t) {
+  // Keep g when it is strictly closer to the image gradient than g - pi (ties -> g - pi).
+  return circ(t - g) < circ(t - g + kPi) ? g : g - kPi;
+}
+float level_line(double theta) {
+  // Values just below 2 pi round up to 2 pi in float: fold them onto 0 to keep [0, 2 pi).
+  const float v = float(pymod(theta - kPi / 2, 2 * kPi));
+  return v >= float(2 * kPi) ? 0.0f : v;
+}
+
+// sin and cos of h in [-pi/2, pi/2] by their Taylor polynomials (error below 1e-9).
+void sincos_poly(double h, double& s, double& c) {
+  const double x2 = h * h;
+  double ps = 1 / 6227020800.0, pc = -1 / 87178291200.0;  // 1/13!, -1/14!
+  for (double k : {-1 / 39916800.0, 1 / 362880.0, -1 / 5040.0, 1 / 120.0, -1 / 6.0, 1.0}) ps = ps * x2 + k;
+  for (double k : {1 / 479001600.0, -1 / 3628800.0, 1 / 40320.0, -1 / 720.0, 1 / 24.0, -0.5, 1.0}) pc = pc * x2 + k;
+  s = h * ps;
+  c = pc;
+}
+
+// keep_or_flip(g, atan2(dy, dx)) without the atan2 where the answer is clear. g is kept when
+// the angle between it and the gradient (dx, dy) is below pi/2, i.e. when
+// n = dx cos g + dy sin g > 0. The float atan2 is within 2 ulp (5e-7 rad) of the true angle and
+// the polynomial within 1e-9, so where |n| > 4e-6 (|dx| + |dy|) the sign of n is the answer of
+// the reference's comparison; closer to the tie (and for a zero gradient, whose atan2 is 0) the
+// comparison itself decides. Same result, bit for bit, as atan2 everywhere (test_orientation).
+double orient(double g, float dx, float dy) {
+  if (dx == 0 && dy == 0) return keep_or_flip(g, 0.0);
+  double s, c;
+  sincos_poly(g - kPi / 2, s, c);  // cos g = -sin(g - pi/2), sin g = cos(g - pi/2)
+  const double n = -double(dx) * s + double(dy) * c;
+  if (std::fabs(n) > 4e-6 * (std::fabs(dx) + std::fabs(dy))) return n > 0 ? g : g - kPi;
+  return keep_or_flip(g, std::atan2(dy * 0.5f, dx * 0.5f));
+}
+
 }  // namespace
 
-Image<float> image_gradient_angle(ImageView<const std::uint8_t> gray) {
-  if (gray.empty()) fail(ErrorKind::Input, "image_gradient_angle: empty image");
+Image<float> oriented_level_angle(ImageView<const float> af, ImageView<const std::uint8_t> gray, bool mask) {
+  if (gray.empty()) fail(ErrorKind::Input, "oriented_level_angle: empty image");
+  if (af.width != gray.width || af.height != gray.height)
+    fail(ErrorKind::Internal, "oriented_level_angle: field and image sizes differ");
   const cv::Mat src(gray.height, gray.width, CV_8UC1, const_cast<std::uint8_t*>(gray.data),
                     std::size_t(gray.stride));
-  cv::Mat blur;
+  cv::Mat blur;  // the reference's compute_image_grad: 7x7, sigma 1, kept uint8 as OpenCV rounds it
   cv::GaussianBlur(src, blur, cv::Size(7, 7), 1.0, 1.0, cv::BORDER_REFLECT_101);
   Image<float> out(gray.width, gray.height);
   for (int r = 0; r < gray.height; ++r) {
     const std::uint8_t* b = blur.ptr<std::uint8_t>(r);
     const std::uint8_t* bu = r > 0 ? blur.ptr<std::uint8_t>(r - 1) : nullptr;
+    const float* a = af.row(r);
+    float* o = &out(0, r);
     for (int c = 0; c < gray.width; ++c) {
-      float dx = 0, dy = 0;
-      if (c > 0) dx = float(b[c] - b[c - 1]);
-      if (c > 0 && bu) dx += float(bu[c] - bu[c - 1]);
-      if (bu) dy = float(b[c] - bu[c]);
-      if (bu && c > 0) dy += float(b[c - 1] - bu[c - 1]);
-      out(c, r) = std::atan2(dy * 0.5f, dx * 0.5f);
+      // The network AF is the line direction in [0, pi): the gradient direction is AF - pi/2.
+      const double g = pymod(float(a[c] - kPi / 2), kPi);
+      float dx, dy;
+      gradient_at(b, bu, c, dx, dy);
+      o[c] = level_line(orient(g, dx, dy));
     }
   }
-  return out;
-}
-
-Image<float> orient_angle(ImageView<const float> grad_dir, ImageView<const float> img_angle, bool mask,
-                          float notdef) {
-  if (grad_dir.width != img_angle.width || grad_dir.height != img_angle.height)
-    fail(ErrorKind::Internal, "orient_angle: field and image sizes differ");
-  Image<float> out(grad_dir.width, grad_dir.height);
-  for (int y = 0; y < grad_dir.height; ++y)
-    for (int x = 0; x < grad_dir.width; ++x) {
-      const double g = pymod(grad_dir(x, y), kPi);
-      const double t = img_angle(x, y);
-      // Keep g when it is strictly closer to the image gradient than g - pi (ties -> g - pi).
-      const double theta = circ(t - g) < circ(t - g + kPi) ? g : g - kPi;
-      // Values just below 2 pi round up to 2 pi in float: fold them onto 0 to keep [0, 2 pi).
-      const float v = float(pymod(theta - kPi / 2, 2 * kPi));
-      out(x, y) = v >= float(2 * kPi) ? 0.0f : v;
-    }
   if (mask) {
-    for (int x = 0; x < out.width(); ++x) out(x, 0) = notdef;
-    for (int y = 0; y < out.height(); ++y) out(0, y) = notdef;
+    for (int x = 0; x < out.width(); ++x) out(x, 0) = -1024.0f;
+    for (int y = 0; y < out.height(); ++y) out(0, y) = -1024.0f;
   }
   return out;
-}
-
-Image<float> oriented_level_angle(ImageView<const float> af, ImageView<const std::uint8_t> gray, bool mask) {
-  const Image<float> ia = image_gradient_angle(gray);
-  Image<float> dir(af.width, af.height);
-  for (int y = 0; y < af.height; ++y)
-    for (int x = 0; x < af.width; ++x) dir(x, y) = float(af(x, y) - kPi / 2);
-  return orient_angle(dir.view(), ia.view(), mask);
 }
 
 float read_nearest(ImageView<const float> img, double x, double y) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <iostream>
 #include <numeric>
+#include <utility>
 #include <opencv2/imgproc.hpp>
 
 #include "backends.hpp"
@@ -37,20 +38,16 @@ Image<float> from_mat(const cv::Mat& m) {
   return out;
 }
 
-// The image the network sees: the input, or its INTER_AREA reduction to max_side.
-Image<std::uint8_t> processing_image(ImageView<const std::uint8_t> gray, int max_side) {
-  cv::Mat src = as_mat(gray), dst;
+// The image the network sees when it is not the input: the INTER_AREA reduction to max_side
+// (empty when the input already fits).
+Image<std::uint8_t> reduced_image(ImageView<const std::uint8_t> gray, int max_side) {
   const int side = std::max(gray.width, gray.height);
-  if (max_side > 0 && side > max_side) {
-    const double s = double(max_side) / side;
-    const int w = std::max(1, int(gray.width * s)), h = std::max(1, int(gray.height * s));
-    cv::resize(src, dst, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-  } else {
-    dst = src;
-  }
-  Image<std::uint8_t> out(dst.cols, dst.rows);
-  for (int y = 0; y < dst.rows; ++y)
-    std::copy_n(dst.ptr<std::uint8_t>(y), dst.cols, out.data() + std::size_t(y) * dst.cols);
+  if (max_side <= 0 || side <= max_side) return {};
+  const double s = double(max_side) / side;
+  const int w = std::max(1, int(gray.width * s)), h = std::max(1, int(gray.height * s));
+  Image<std::uint8_t> out(w, h);
+  cv::Mat dst(h, w, CV_8UC1, out.data());
+  cv::resize(as_mat(gray), dst, cv::Size(w, h), 0, 0, cv::INTER_AREA);
   return out;
 }
 
@@ -111,14 +108,14 @@ struct Detector::Impl {
     return {from_mat(df), from_mat(af)};
   }
 
-  net::Fields forward(const Image<std::uint8_t>& img) {
-    const cv::Mat u8(img.height(), img.width(), CV_8UC1, const_cast<std::uint8_t*>(img.data()));
+  net::Fields forward(ImageView<const std::uint8_t> img) {
+    const cv::Mat u8 = as_mat(img);
     if (!opt.multiscale) return forward_at(u8, 1.0);
     std::vector<net::Fields> all;
     for (double s : opt.scales) all.push_back(forward_at(u8, s));
     // DF = mean over scales; AF = torch.median over scales, i.e. the lower middle value
     // (index (n - 1) / 2 of the sorted values; the min for two scales, facts 1.6 QUIRK).
-    net::Fields out{Image<float>(img.width(), img.height()), Image<float>(img.width(), img.height())};
+    net::Fields out{Image<float>(img.width, img.height), Image<float>(img.width, img.height)};
     std::vector<float> v(all.size());
     for (std::size_t i = 0; i < out.df.size(); ++i) {
       double sum = 0;
@@ -186,8 +183,9 @@ DetectResult Detector::fields(ImageView<const std::uint8_t> gray) {
   r.width = gray.width;
   r.height = gray.height;
   auto t0 = Clock::now();
-  const Image<std::uint8_t> img = processing_image(gray, impl_->opt.max_side);
-  r.scale = double(img.width()) / gray.width;
+  r.processed = reduced_image(gray, impl_->opt.max_side);
+  const ImageView<const std::uint8_t> img = r.processed.empty() ? gray : std::as_const(r.processed).view();
+  r.scale = double(img.width) / gray.width;
   r.timings.push_back({"resize", ms_since(t0)});
   t0 = Clock::now();
   r.fields = impl_->forward(img);
@@ -203,17 +201,28 @@ DetectResult Detector::fields(ImageView<const std::uint8_t> gray) {
 void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const {
   const auto& opt = impl_->opt;
   auto t0 = Clock::now();
-  const Image<std::uint8_t> img = processing_image(gray, opt.max_side);
-  if (img.width() != r.fields.df.width() || img.height() != r.fields.df.height())
+  // The processing-size image fields() made (or the input itself): never resized again.
+  const ImageView<const std::uint8_t> img = r.processed.empty() ? gray : std::as_const(r.processed).view();
+  if (img.width != r.fields.df.width() || img.height != r.fields.df.height())
     fail(ErrorKind::Internal, "Detector::lines: fields do not match the image");
-  const detector::FieldLines fl =
-      detector::lines_from_fields(img.view(), r.fields.df.view(), r.fields.af.view(), opt.lines);
-  r.timings.push_back({"gradient", fl.ms_gradient});
+  // Every plane of this image, made once; each stage below takes what it needs and the planes
+  // are dropped as soon as no later stage reads them.
+#ifdef DLSD_HAVE_REFINE
+  const double fit_sigma = opt.grad_fit ? refine::GradFitOptions{}.sigma : -1.0;
+#else
+  const double fit_sigma = -1.0;
+#endif
+  detector::Frame frame =
+      detector::make_frame(img, r.fields.df.view(), r.fields.af.view(), opt.lines, fit_sigma, opt.plane_log);
+  r.timings.push_back({"gradient", ms_since(t0)});
+  const detector::FieldLines fl = detector::lines_from_frame(frame, r.fields.df.view(), opt.lines);
+  if (opt.lines.grad_nfa) frame.magnitude = {}, frame.angle = {};  // rescoring reads nfa_angle
   r.timings.push_back({"lsd", fl.ms_lsd});
   r.timings.push_back({"filter", fl.ms_filter});
   r.timings.push_back({"lines", ms_since(t0)});  // the whole CPU stage
   Segments segs = fl.lines;                      // in the fields' frame until the shift below
-  if (opt.refine) refine_lines(fl.oriented, r, segs);
+  if (opt.refine) refine_lines(frame.oriented.view(), r, segs);
+  frame.oriented = {};
   if (opt.df_fit) fit_lines(r, segs);
   // A model trained in pytlsd's frame puts lines 0.5 px right of and below where they are: into
   // pixel centres before the fit to the image's own gradient, which lives there.
@@ -223,16 +232,17 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   };
   shift(segs, -off);
   for (auto& v : r.vps) v = {v[0] - off * v[2], v[1] - off * v[2], v[2]};
-  if (opt.grad_fit) grad_fit_lines(img, r, segs);
+  if (opt.grad_fit) grad_fit_lines(frame.fit_image.view(), r, segs);
+  frame.fit_image = {};
   // The score of the final segment on the gradient that validated LSD's (docs/detect.md "Scores").
   std::vector<double> score = fl.nfa;
   if (opt.refine || opt.df_fit || opt.grad_fit) {
     Segments in_fields = segs;
     shift(in_fields, off);
-    score = detector::rescore(fl, in_fields, opt.lines);
+    score = detector::rescore(frame, fl, in_fields, opt.lines);
   }
   // Pixel-centre coordinates: x_in + 0.5 = (x + 0.5) * (W_in / W_processed).
-  const double sx = double(gray.width) / img.width(), sy = double(gray.height) / img.height();
+  const double sx = double(gray.width) / img.width, sy = double(gray.height) / img.height;
   auto to_input = [&](const Segment& s) {
     return Segment{(s.x1 + 0.5) * sx - 0.5, (s.y1 + 0.5) * sy - 0.5, (s.x2 + 0.5) * sx - 0.5,
                    (s.y2 + 0.5) * sy - 0.5};
@@ -262,13 +272,13 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
     v = {(v[0] + 0.5 * v[2]) * sx - 0.5 * v[2], (v[1] + 0.5 * v[2]) * sy - 0.5 * v[2], v[2]};
 }
 
-void Detector::refine_lines(const Image<float>& oriented, DetectResult& r, Segments& segs) const {
+void Detector::refine_lines(ImageView<const float> oriented, DetectResult& r, Segments& segs) const {
 #ifdef DLSD_HAVE_REFINE
   const auto t0 = Clock::now();
   refine::Options ro = refine::Options::line_refiner();  // the paper's lambdas, raw DF
   ro.use_vps = impl_->opt.refine_vps;
   ro.num_threads = impl_->opt.threads;
-  const refine::Result res = refine::refine(r.fields.df.view(), oriented.view(), segs, ro);
+  const refine::Result res = refine::refine(r.fields.df.view(), oriented, segs, ro);
   segs = res.lines;
   r.vp_index = res.assignment;
   r.vps.clear();
@@ -290,13 +300,13 @@ void Detector::fit_lines(DetectResult& r, Segments& segs) const {
 #endif
 }
 
-void Detector::grad_fit_lines(const Image<std::uint8_t>& img, DetectResult& r, Segments& segs) const {
+void Detector::grad_fit_lines(ImageView<const float> fit_image, DetectResult& r, Segments& segs) const {
 #ifdef DLSD_HAVE_REFINE
   const auto t0 = Clock::now();
-  segs = refine::fit_to_image_gradient(img.view(), segs).lines;
+  segs = refine::fit_to_blurred_image(fit_image, segs).lines;
   r.timings.push_back({"grad-fit", ms_since(t0)});
 #else
-  (void)img, (void)r, (void)segs;
+  (void)fit_image, (void)r, (void)segs;
 #endif
 }
 

@@ -106,13 +106,6 @@ SurrogateGradient surrogate_gradient(ImageView<const float> df, ImageView<const 
   return g;
 }
 
-SurrogateGradient surrogate_gradient(ImageView<const std::uint8_t> gray, ImageView<const float> df,
-                                     ImageView<const float> af, const LineOptions& opt) {
-  check_same_size(gray, df, af);
-  const Image<float> oriented = fields::oriented_level_angle(af, gray, /*mask=*/false);
-  return surrogate_gradient(df, oriented.view(), opt);
-}
-
 double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<const float> oriented,
                        Filtering mode) {
   if (mode == Filtering::Off) return 1.0;
@@ -131,33 +124,57 @@ double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<co
   return double(inliers) / kSamples;
 }
 
-FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const float> df,
-                             ImageView<const float> af, const LineOptions& opt) {
+Frame make_frame(ImageView<const std::uint8_t> gray, ImageView<const float> df, ImageView<const float> af,
+                 const LineOptions& opt, double fit_sigma, const PlaneLog& log) {
+  opt.validate();
+  check_same_size(gray, df, af);
+  auto made = [&](const char* name, const auto& plane) {
+    if (log) log(name, plane.size() * sizeof(*plane.data()));
+  };
+  Frame f;
+  f.gray = gray;
+  f.oriented = fields::oriented_level_angle(af, gray, /*mask=*/false);
+  made("oriented", f.oriented);
+  SurrogateGradient g = surrogate_gradient(df, f.oriented.view(), opt);
+  f.magnitude = std::move(g.magnitude);
+  f.angle = std::move(g.angle);
+  made("magnitude", f.magnitude);
+  made("angle", f.angle);
+  const bool fit = fit_sigma >= 0;
+  if (opt.grad_nfa) {
+    // The image whose gradient the NFA counts. The reference uses the raw image at scale 1,
+    // where pixel noise scatters the 2x2 gradient angles and rejects faint true lines; a blur of
+    // nfa_sigma restores the smoothing LSD applies before its own gradient (facts 4.2 step 1).
+    // Only the validation sees it: region growing and rectangles come from the fields.
+    Image<float> blurred = gaussian_blur(gray, opt.nfa_sigma);
+    made("blur", blurred);
+    f.nfa_angle = lsd::nfa_angles(blurred.view(), field_lsd_options(opt));
+    made("nfa_angle", f.nfa_angle);
+    if (fit && fit_sigma == opt.nfa_sigma) f.fit_image = std::move(blurred);
+  }
+  if (fit && f.fit_image.empty()) {
+    f.fit_image = gaussian_blur(gray, fit_sigma);
+    made("fit_blur", f.fit_image);
+  }
+  return f;
+}
+
+FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const LineOptions& opt) {
   opt.validate();
   using Clock = std::chrono::steady_clock;
   auto ms = [](Clock::time_point t0) {
     return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   };
   auto t0 = Clock::now();
-  check_same_size(gray, df, af);
   FieldLines out;
-  out.oriented = fields::oriented_level_angle(af, gray, /*mask=*/false);
-  SurrogateGradient g = surrogate_gradient(df, out.oriented.view(), opt);
-  // The image whose gradient the NFA counts (grad_nfa). The reference uses the raw image at scale
-  // 1, where pixel noise scatters the 2x2 gradient angles and rejects faint true lines; a blur of
-  // nfa_sigma restores the smoothing LSD applies before its own gradient (facts 4.2 step 1).
-  // Only the validation sees it: region growing and rectangles come from the fields.
-  out.nfa_image = gaussian_blur(gray, opt.grad_nfa ? opt.nfa_sigma : 0.0);
-  const double ms_gradient = ms(t0);
-  t0 = Clock::now();
-  const lsd::Result res = lsd::detect(
-      out.nfa_image.view(), lsd::GradientField{g.magnitude.view(), g.angle.view()}, field_lsd_options(opt));
-  out.ms_gradient = ms_gradient;
+  const lsd::Result res =
+      lsd::detect({}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), frame.nfa_angle.view()},
+                  field_lsd_options(opt));
   out.ms_lsd = ms(t0);
   t0 = Clock::now();
   out.lsd_count = int(res.lines.size());
   for (const auto& d : res.lines) {
-    const double f = inlier_fraction(d.seg, df, out.oriented.view(), opt.filtering);
+    const double f = inlier_fraction(d.seg, df, frame.oriented.view(), opt.filtering);
     if (opt.filtering != Filtering::Off && !(f > 0.5)) continue;  // strictly more than half
     out.lines.push_back(d.seg);
     out.nfa.push_back(d.log_nfa);
@@ -165,13 +182,17 @@ FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const
     out.precisions.push_back(d.p);
     out.inlier_fraction.push_back(f);
   }
-  out.magnitude = std::move(g.magnitude);
-  out.angle = std::move(g.angle);
   out.ms_filter = ms(t0);
   return out;
 }
 
-std::vector<double> rescore(const FieldLines& fl, const Segments& segs, const LineOptions& opt) {
+FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const float> df,
+                             ImageView<const float> af, const LineOptions& opt) {
+  return lines_from_frame(make_frame(gray, df, af, opt), df, opt);
+}
+
+std::vector<double> rescore(const Frame& frame, const FieldLines& fl, const Segments& segs,
+                            const LineOptions& opt) {
   if (segs.size() != fl.lines.size()) fail(ErrorKind::Internal, "rescore: one segment per detected line");
   // A segment that did not move keeps LSD's value (the rectangle rebuilt from its endpoints can
   // differ from LSD's by an ulp, which moves a pixel lying exactly on its border).
@@ -185,9 +206,9 @@ std::vector<double> rescore(const FieldLines& fl, const Segments& segs, const Li
   }
   std::vector<double> out = fl.nfa;
   if (moved.empty()) return out;
-  const std::vector<double> s =
-      lsd::rescore(fl.nfa_image.view(), lsd::GradientField{fl.magnitude.view(), fl.angle.view()}, moved,
-                   field_lsd_options(opt));
+  const std::vector<double> s = lsd::rescore(
+      {}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), frame.nfa_angle.view()}, moved,
+      field_lsd_options(opt));
   for (std::size_t k = 0; k < at.size(); ++k) out[at[k]] = s[k];
   return out;
 }

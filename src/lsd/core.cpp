@@ -147,7 +147,7 @@ Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const flo
   }
   if (sw < 2 || sh < 2) return {};
   const double max_grad =
-      gradient(src, sw, sh, opt.variant, grad_threshold(opt), nullptr, ws.mag, &ws.unit, &ws.used, thr);
+      gradient(src, sw, sh, opt.variant, grad_threshold(opt), nullptr, &ws.mag, &ws.unit, &ws.used, thr);
   // No stored angles: Field recomputes the few that are read from the image (internal.hpp).
   Field f{sw, sh, nullptr, ws.mag.data(), ws.unit.data()};
   f.img = src;
@@ -157,30 +157,39 @@ Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const flo
 }
 
 namespace {
-// The field the NFA of detect_field counts alignment in: the external field, or with grad_nfa
-// the real image's gradient at scale 1 (facts 4.3), computed into ws.nang / ws.nmag.
-Field nfa_field(Workspace& ws, int w, int h, const Options& opt) {
-  if (!opt.grad_nfa) return Field{w, h, ws.ang.data(), ws.mag.data()};
-  gradient(ws.img.data(), w, h, opt.variant, grad_threshold(opt), &ws.nang, ws.nmag, nullptr, nullptr,
-           thread_count(opt));
-  return Field{w, h, ws.nang.data(), ws.nmag.data()};
+// The external field's planes, read in place (Field::fmag / fang); unit: its unit vectors.
+Field external_field(const FieldPlanes& p, const double* unit) {
+  Field f{p.w, p.h, nullptr, nullptr, unit};
+  f.fmag = p.mag;
+  f.fang = p.ang;
+  return f;
+}
+// The field the NFA counts alignment in with grad_nfa: the real image's gradient angles at
+// scale 1 (facts 4.3), which lsd.cpp made or was given.
+Field nfa_field(const FieldPlanes& p) {
+  return Field{p.w, p.h, p.nfa_ang, nullptr};
 }
 }  // namespace
 
-Result detect_field(Workspace& ws, int w, int h, const Options& opt) {
-  if (w < 2 || h < 2) return {};
-  const Field f{w, h, ws.ang.data(), ws.mag.data(), ws.unit.empty() ? nullptr : ws.unit.data()};
-  const double max_grad = max_magnitude(ws.mag.data(), std::size_t(w) * h);
+void nfa_gradient(const float* img, int w, int h, const Options& opt, double* ang) {
+  gradient(img, w, h, opt.variant, grad_threshold(opt), ang, nullptr, nullptr, nullptr, thread_count(opt));
+}
+
+Result detect_field(Workspace& ws, const FieldPlanes& p, const Options& opt) {
+  if (p.w < 2 || p.h < 2) return {};
+  const Field f = external_field(p, ws.unit.empty() ? nullptr : ws.unit.data());
+  const double max_grad = max_magnitude(p.mag, std::size_t(p.w) * p.h);
   if (!opt.grad_nfa) return run(ws, f, f, opt, 1.0, true, thread_count(opt), max_grad, false);
-  const Field nf = nfa_field(ws, w, h, opt);
+  const Field nf = nfa_field(p);
   return run(ws, f, nf, opt, 1.0, true, thread_count(opt), max_grad, false);
 }
 
-std::vector<double> rescore_field(Workspace& ws, int w, int h, const Options& opt,
+std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Options& opt,
                                   const std::vector<Detection>& dets) {
   std::vector<double> out(dets.size(), 0.0);
+  const int w = p.w, h = p.h;
   if (w < 2 || h < 2) return out;
-  const Field nf = nfa_field(ws, w, h, opt);
+  const Field nf = opt.grad_nfa ? nfa_field(p) : external_field(p, nullptr);
   const double logNT = log_tests(w, h);
   const LogFactorials lf = log_factorials(ws);
   for (std::size_t i = 0; i < dets.size(); ++i) {

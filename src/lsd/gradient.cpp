@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <type_traits>
 #if defined(__AVX2__) && defined(__FMA__)
 #include <immintrin.h>
 #endif
@@ -119,20 +120,25 @@ inline void grad4(const double* r0, const double* r1, int x, bool flip, double t
 
 }  // namespace
 
-double gradient(const double* img, int w, int h, Variant v, double threshold, Buf<double>* ang,
-                Buf<double>& mag, Buf<double>* unit, Buf<std::uint16_t>* used, int threads) {
+namespace {
+
+// gradient() on double or float rows: every pixel value is converted to double before any
+// arithmetic, so both give the same bits.
+template <class T>
+double gradient_of(const T* img, int w, int h, Variant v, double threshold, double* ang, Buf<double>* mag,
+                   Buf<double>* unit, Buf<std::uint16_t>* used, int threads) {
   const std::size_t n = std::size_t(w) * h;
-  if (ang) ang->resize(n);
-  mag.resize(n);
+  if (mag) mag->resize(n);
   if (unit) unit->resize(2 * n);
   if (used) used->resize(n);
   const bool pyt = v == Variant::Pytlsd;
   std::vector<double> row_max(std::size_t(h), 0.0);  // per row, so that bands need no sharing
   parallel_bands(h, threads, [&](int y0, int y1) {
     std::vector<double> ya(std::size_t(w), 0.0), xa(std::size_t(w), 1.0);  // atan2 arguments
+    std::vector<double> mrow(mag ? 0 : std::size_t(w));                     // without mag
     for (int y = y0; y < y1; ++y) {
-      double* ar = ang ? ang->data() + std::size_t(y) * w : nullptr;
-      double* mr = mag.data() + std::size_t(y) * w;
+      double* ar = ang ? ang + std::size_t(y) * w : nullptr;
+      double* mr = mag ? mag->data() + std::size_t(y) * w : mrow.data();
       double* ur = unit ? unit->data() + 2 * std::size_t(y) * w : nullptr;
       std::uint16_t* cr = used ? used->data() + std::size_t(y) * w : nullptr;
       // Pixel x: magnitude, and either the exact angle (ar) or the `used` word's NOTDEF bit and
@@ -157,18 +163,20 @@ double gradient(const double* img, int w, int h, Variant v, double threshold, Bu
       if (yt < 0 || yt + 1 >= h) {
         for (int x = 0; x < w; ++x) notdef(x);
       } else {
-        const double* r0 = img + std::size_t(yt) * w;
-        const double* r1 = r0 + w;
+        const T* r0 = img + std::size_t(yt) * w;
+        const T* r1 = r0 + w;
         // Pixels x in [xb, xe) have windows starting at column x - off.
         const int off = pyt ? 1 : 0, xb = pyt ? 1 : 0, xe = pyt ? w : w - 1;
         int x = xb;
 #if defined(__AVX2__) && defined(__FMA__)
-        if (!ar && cr)
-          for (; x + 4 <= xe; x += 4)
+        if constexpr (std::is_same_v<T, double>)
+          if (!ar && cr)
+            for (; x + 4 <= xe; x += 4)
             grad4(r0, r1, x - off, pyt, threshold, mr + x, ur ? ur + 2 * x : nullptr, cr + x, ya.data() + x,
                   xa.data() + x);
 #endif
-        for (; x < xe; ++x) px(x, r0[x - off], r0[x - off + 1], r1[x - off], r1[x - off + 1]);
+        for (; x < xe; ++x)
+          px(x, double(r0[x - off]), double(r0[x - off + 1]), double(r1[x - off]), double(r1[x - off + 1]));
         notdef(pyt ? 0 : w - 1);
       }
       row_max[std::size_t(y)] = max_magnitude(mr, std::size_t(w));
@@ -181,6 +189,24 @@ double gradient(const double* img, int w, int h, Variant v, double threshold, Bu
     }
   });
   return max_magnitude(row_max.data(), row_max.size());
+}
+
+}  // namespace
+
+double gradient(const double* img, int w, int h, Variant v, double threshold, double* ang, Buf<double>* mag,
+                Buf<double>* unit, Buf<std::uint16_t>* used, int threads) {
+  return gradient_of(img, w, h, v, threshold, ang, mag, unit, used, threads);
+}
+
+double gradient(const float* img, int w, int h, Variant v, double threshold, double* ang, Buf<double>* mag,
+                Buf<double>* unit, Buf<std::uint16_t>* used, int threads) {
+  return gradient_of(img, w, h, v, threshold, ang, mag, unit, used, threads);
+}
+
+double max_magnitude(const float* mag, std::size_t n) {
+  float m = 0;  // float to double is exact and monotonic: the same maximum as on doubles
+  for (std::size_t i = 0; i < n; ++i) m = std::max(m, mag[i]);
+  return double(m);
 }
 
 double max_magnitude(const double* mag, std::size_t n) {
@@ -201,6 +227,32 @@ double max_magnitude(const double* mag, std::size_t n) {
   return m;
 }
 
+namespace {
+
+// The `used` words of one row of stored angles.
+template <class T>
+void codes_of(const T* ar, std::uint16_t* ur, int w) {
+  for (int x = 0; x < w; ++x) ur[x] = ar[x] == T(kNotDefD) ? kNoAngle : angle_code(double(ar[x]));
+}
+
+// Pseudo-order keys of the seed candidates x < w - 1 of one row: bins count from the top, and
+// pixels without an angle get n_bins (sorted last, then cut off).
+template <class T>
+void seed_keys(const T* mr, const std::uint16_t* ur, std::uint16_t* kr, int w, double max_grad, int n_bins) {
+  const double nb = double(n_bins);
+  const unsigned top = unsigned(n_bins - 1);
+  for (int x = 0; x + 1 < w; ++x) {
+    unsigned bin = 0;
+    if (max_grad > 0) {
+      const double q = double(mr[x]) * nb / max_grad;
+      bin = q >= double(top) ? top : unsigned(q);
+    }
+    kr[x] = std::uint16_t((ur[x] & kNoAngle) ? unsigned(n_bins) : top - bin);
+  }
+}
+
+}  // namespace
+
 void pseudo_order(const Field& f, double max_grad, int n_bins, OrderBuffers& b, Buf<std::uint32_t>& list,
                   Buf<std::uint16_t>& used, bool have_codes) {
   const int w = f.w, h = f.h;
@@ -220,8 +272,6 @@ void pseudo_order(const Field& f, double max_grad, int n_bins, OrderBuffers& b, 
   // Four histograms (by x mod 4): runs of equal keys would otherwise serialise on one counter.
   const std::size_t nh = no_seed + 2;
   b.hist.assign(4 * nh, 0);
-  const double nb = double(n_bins);
-  const unsigned top = unsigned(n_bins - 1);
   // Pass 1 (row-major, the only pass over the fields), in strips of kStrip rows: the `used`
   // words, the keys of the strip, and the histogram; then the strip's keys are transposed into
   // key_t (column-major, (w-1) x (h-1)) so that pass 2 reads them contiguously.
@@ -229,22 +279,19 @@ void pseudo_order(const Field& f, double max_grad, int n_bins, OrderBuffers& b, 
     const int y1 = std::min(h, y0 + kStrip);
     for (int y = y0; y < y1; ++y) {
       const std::size_t row = std::size_t(y) * w;
-      const double* mr = f.mag + row;
       std::uint16_t* ur = used.data() + row;
       if (!have_codes) {
-        const double* ar = f.ang + row;
-        for (int x = 0; x < w; ++x) ur[x] = ar[x] == kNotDefD ? kNoAngle : angle_code(ar[x]);
+        if (f.fang)
+          codes_of(f.fang + row, ur, w);
+        else
+          codes_of(f.ang + row, ur, w);
       }
       if (y >= sh) continue;
       std::uint16_t* kr = b.strip.data() + std::size_t(y - y0) * w;
-      for (int x = 0; x + 1 < w; ++x) {
-        unsigned bin = 0;
-        if (max_grad > 0) {
-          const double q = mr[x] * nb / max_grad;
-          bin = q >= double(top) ? top : unsigned(q);
-        }
-        kr[x] = std::uint16_t((ur[x] & kNoAngle) ? no_seed : top - bin);
-      }
+      if (f.fmag)
+        seed_keys(f.fmag + row, ur, kr, w, max_grad, n_bins);
+      else
+        seed_keys(f.mag + row, ur, kr, w, max_grad, n_bins);
       for (int x = 0; x + 1 < w; ++x) ++b.hist[std::size_t(x & 3) * nh + kr[x] + 1];
     }
     const int ys = std::min(y1, sh);

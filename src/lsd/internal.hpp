@@ -47,8 +47,15 @@ struct Field {
   const double* img = nullptr;
   bool pytlsd = false;
   double threshold = 0;
+  // An external field given as float planes (detect on a GradientField), read where it lies:
+  // each value converts exactly to the double a copy would have held, so no double copy of
+  // the planes is made. When set they replace ang / mag.
+  const float* fang = nullptr;
+  const float* fmag = nullptr;
 
+  double mag_at(std::size_t k) const { return fmag ? double(fmag[k]) : mag[k]; }
   double angle_at(std::size_t k) const {
+    if (fang) return fang[k];
     if (ang) return ang[k];
     // gradient(): NOTDEF where |g| <= threshold, and on the rows / columns without a window
     // (magnitude 0 there, and threshold >= 0).
@@ -100,11 +107,17 @@ void gaussian_sample(const float* in, std::ptrdiff_t stride, int w, int h, doubl
 // (max_magnitude of mag, found while the rows are in cache).
 // ang (optional) receives the exact angles; without it the `used` codes are computed from an
 // approximation of atan2 (gradient.cpp; the angles are then recomputed on demand, Field).
-double gradient(const double* img, int w, int h, Variant v, double threshold, Buf<double>* ang,
-                Buf<double>& mag, Buf<double>* unit, Buf<std::uint16_t>* used, int threads);
+// mag may be null when only the angles are wanted (the NFA field of grad_nfa). img may be float
+// rows (the external-field mode's image, read without a double copy; same result).
+// ang, when given, points to w * h doubles.
+double gradient(const double* img, int w, int h, Variant v, double threshold, double* ang, Buf<double>* mag,
+                Buf<double>* unit, Buf<std::uint16_t>* used, int threads);
+double gradient(const float* img, int w, int h, Variant v, double threshold, double* ang, Buf<double>* mag,
+                Buf<double>* unit, Buf<std::uint16_t>* used, int threads);
 
 // Largest magnitude (0 for an empty or all-zero field).
 double max_magnitude(const double* mag, std::size_t n);
+double max_magnitude(const float* mag, std::size_t n);
 
 // Pseudo-ordering: indices y*w+x of the pixels with a defined angle and x < w-1, y < h-1,
 // by decreasing bin of magnitude (n_bins bins up to max_grad), inside a bin by increasing x,
@@ -186,12 +199,14 @@ double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps, co
 // opt.scale != 1), the float image fin (row stride fstride) is sub-sampled instead of ws.img.
 Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const float* fin = nullptr,
                       std::ptrdiff_t fstride = 0);
-// External field in ws.mag / ws.ang (w x h); with opt.grad_nfa the NFA uses the gradient of
-// ws.img (same size).
-Result detect_field(Workspace& ws, int w, int h, const Options& opt);
-// -log10(NFA) of each detection's rectangle, counted as detect_field validates (Field ws.ang /
-// ws.mag, or with opt.grad_nfa the gradient of ws.img); seg in the field's coordinates.
-std::vector<double> rescore_field(Workspace& ws, int w, int h, const Options& opt,
+// External field p (lsd.cpp checked it), its unit vectors in ws.unit (empty: exact growing
+// only); with opt.grad_nfa the NFA counts alignment in p.nfa_ang.
+Result detect_field(Workspace& ws, const FieldPlanes& p, const Options& opt);
+// -log10(NFA) of each detection's rectangle, counted as detect_field validates (the field, or
+// with opt.grad_nfa p.nfa_ang); seg in the field's coordinates.
+std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Options& opt,
                                   const std::vector<Detection>& dets);
+// The image gradient's angles of grad_nfa (lsd::nfa_angles) of float rows img (w x h) into ang.
+void nfa_gradient(const float* img, int w, int h, const Options& opt, double* ang);
 
 }  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

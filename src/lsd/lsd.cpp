@@ -2,6 +2,7 @@
 // the run-time choice between the two builds of the implementation (internal.hpp).
 #include "dlsd/lsd/lsd.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -17,17 +18,19 @@ namespace detail {
 namespace generic {
 Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const float* fin,
                       std::ptrdiff_t fstride);
-Result detect_field(Workspace& ws, int w, int h, const Options& opt);
-std::vector<double> rescore_field(Workspace& ws, int w, int h, const Options& opt,
+Result detect_field(Workspace& ws, const FieldPlanes& p, const Options& opt);
+std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Options& opt,
                                   const std::vector<Detection>& d);
+void nfa_gradient(const float* img, int w, int h, const Options& opt, double* ang);
 }  // namespace generic
 #if DLSD_LSD_HAVE_FMA
 namespace fma {
 Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const float* fin,
                       std::ptrdiff_t fstride);
-Result detect_field(Workspace& ws, int w, int h, const Options& opt);
-std::vector<double> rescore_field(Workspace& ws, int w, int h, const Options& opt,
+Result detect_field(Workspace& ws, const FieldPlanes& p, const Options& opt);
+std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Options& opt,
                                   const std::vector<Detection>& d);
+void nfa_gradient(const float* img, int w, int h, const Options& opt, double* ang);
 }  // namespace fma
 #endif
 }  // namespace detail
@@ -53,11 +56,13 @@ Result classic(Workspace& ws, int w, int h, const Options& opt, const float* fin
   return detail::generic::detect_classic(ws, w, h, opt, fin, fstride);
 }
 
-Result field(Workspace& ws, int w, int h, const Options& opt) {
+
+
+void nfa_gradient(const float* img, int w, int h, const Options& opt, double* ang) {
 #if DLSD_LSD_HAVE_FMA
-  if (use_fma()) return detail::fma::detect_field(ws, w, h, opt);
+  if (use_fma()) return detail::fma::nfa_gradient(img, w, h, opt, ang);
 #endif
-  return detail::generic::detect_field(ws, w, h, opt);
+  detail::generic::nfa_gradient(img, w, h, opt, ang);
 }
 
 void check(bool ok, const std::string& what) {
@@ -82,11 +87,10 @@ void to_double(ImageView<const T> im, detail::Buf<double>& out, const char* what
 // Level-line unit vectors of an external angle field, for the trigonometry-free region growing
 // (region.cpp). Its test equals the published one only for angles in [-pi, 2pi] (the wrap of
 // isaligned); any other value selects the exact path (empty ws.unit).
-void unit_vectors(Workspace& ws) {
-  const std::size_t n = ws.ang.size();
+void unit_vectors(Workspace& ws, const float* ang, std::size_t n) {
   ws.unit.resize(2 * n);
   for (std::size_t i = 0; i < n; ++i) {
-    const double a = ws.ang[i];
+    const double a = ang[i];
     if (a == double(kNotDef)) continue;
     if (!(a >= -3.14159265358979323846 && a <= 2 * 3.14159265358979323846)) {
       ws.unit.clear();
@@ -128,29 +132,80 @@ std::string size_str(int w, int h) {
   return std::to_string(w) + "x" + std::to_string(h);
 }
 
-// Checks the field (and the image with grad_nfa) and copies them into the workspace.
-void load_field(Workspace& ws, ImageView<const float> image, const GradientField& gf, const Options& opt) {
+// The rows of a view as one contiguous block: its own memory, or (padded rows) a copy.
+template <class T>
+const T* contiguous(ImageView<const T> v, detail::Buf<T>& copy) {
+  if (v.stride == v.width) return v.data;
+  copy.resize(std::size_t(v.width) * v.height);
+  for (int y = 0; y < v.height; ++y) std::copy_n(v.row(y), v.width, copy.data() + std::size_t(y) * v.width);
+  return copy.data();
+}
+
+template <class T>
+void check_finite(ImageView<const T> im, const char* what) {
+  bool finite = true;
+  for (int y = 0; y < im.height; ++y) {
+    const T* r = im.row(y);
+    for (int x = 0; x < im.width; ++x) finite = finite && std::isfinite(r[x]);
+  }
+  if (!finite) fail(ErrorKind::Input, std::string("lsd: ") + what + " contains NaN or infinity");
+}
+
+void check_same_size(int w, int h, int iw, int ih, const char* what) {
+  if (iw != w || ih != h)
+    fail(ErrorKind::Input, std::string("lsd: detect(image, field): grad_nfa needs ") + what +
+                               " at the field's size (" + size_str(w, h) + "), got " + size_str(iw, ih));
+}
+
+// Checks the field (and the image or the given NFA angles with grad_nfa) and hands the planes
+// to the implementation where they lie: no double copy of any plane. The NFA angles are made
+// from the image only when they were not given.
+// Rescoring on given NFA angles reads no field: then the field may be empty.
+detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, const GradientField& gf,
+                               const Options& opt, bool rescoring = false) {
+  const bool given = opt.grad_nfa && !gf.nfa_angle.empty();
+  if (rescoring && given && gf.magnitude.empty() && gf.angle.empty()) {
+    detail::FieldPlanes p;
+    p.w = gf.nfa_angle.width, p.h = gf.nfa_angle.height;
+    p.nfa_ang = contiguous(gf.nfa_angle, ws.nang);
+    return p;
+  }
   const int w = gf.magnitude.width, h = gf.magnitude.height;
   if (gf.magnitude.empty() || gf.angle.empty())
     fail(ErrorKind::Input, "lsd: detect(image, field): empty gradient field");
   if (gf.angle.width != w || gf.angle.height != h)
     fail(ErrorKind::Input, "lsd: detect(image, field): magnitude is " + size_str(w, h) + " but angle is " +
                                size_str(gf.angle.width, gf.angle.height));
-  if (opt.grad_nfa && (image.width != w || image.height != h))
-    fail(ErrorKind::Input, "lsd: detect(image, field): grad_nfa needs the image at the field's size (" +
-                               size_str(w, h) + "), got " + size_str(image.width, image.height));
-  to_double(gf.magnitude, ws.mag, "gradient magnitude");
-  to_double(gf.angle, ws.ang, "gradient angle");
-  for (const double m : ws.mag)
-    if (m < 0) fail(ErrorKind::Input, "lsd: gradient magnitude has a negative value");
-  if (opt.grad_nfa) to_double(image, ws.img, "image");
+  if (given) check_same_size(w, h, gf.nfa_angle.width, gf.nfa_angle.height, "the NFA angles");
+  if (opt.grad_nfa && !given) check_same_size(w, h, image.width, image.height, "the image");
+  check_finite(gf.magnitude, "gradient magnitude");
+  check_finite(gf.angle, "gradient angle");
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (gf.magnitude.row(y)[x] < 0) fail(ErrorKind::Input, "lsd: gradient magnitude has a negative value");
+  detail::FieldPlanes p;
+  p.w = w, p.h = h;
+  p.mag = contiguous(gf.magnitude, ws.fmag);
+  p.ang = contiguous(gf.angle, ws.fang);
+  if (given) {
+    p.nfa_ang = contiguous(gf.nfa_angle, ws.nang);
+  } else if (opt.grad_nfa) {
+    check_finite(image, "image");
+    ws.nang.resize(std::size_t(w) * h);
+    nfa_gradient(contiguous(image, ws.fimg), w, h, opt, ws.nang.data());
+    p.nfa_ang = ws.nang.data();
+  }
+  return p;
 }
 
 Result detect_on_field(Workspace& ws, ImageView<const float> image, const GradientField& gf,
                        const Options& opt) {
-  load_field(ws, image, gf, opt);
-  unit_vectors(ws);
-  return field(ws, gf.magnitude.width, gf.magnitude.height, opt);
+  const detail::FieldPlanes p = load_field(ws, image, gf, opt);
+  unit_vectors(ws, p.ang, std::size_t(p.w) * p.h);
+#if DLSD_LSD_HAVE_FMA
+  if (use_fma()) return detail::fma::detect_field(ws, p, opt);
+#endif
+  return detail::generic::detect_field(ws, p, opt);
 }
 
 Workspace& local_workspace() {
@@ -223,12 +278,21 @@ std::vector<double> rescore(ImageView<const float> image, const GradientField& g
                             const std::vector<Detection>& segments, const Options& opt) {
   validate(opt);
   Workspace& ws = local_workspace();
-  load_field(ws, image, gf, opt);
-  const int w = gf.magnitude.width, h = gf.magnitude.height;
+  const detail::FieldPlanes p = load_field(ws, image, gf, opt, /*rescoring=*/true);
 #if DLSD_LSD_HAVE_FMA
-  if (use_fma()) return detail::fma::rescore_field(ws, w, h, opt, segments);
+  if (use_fma()) return detail::fma::rescore_field(ws, p, opt, segments);
 #endif
-  return detail::generic::rescore_field(ws, w, h, opt, segments);
+  return detail::generic::rescore_field(ws, p, opt, segments);
+}
+
+Image<double> nfa_angles(ImageView<const float> image, const Options& opt) {
+  validate(opt);
+  if (image.empty()) fail(ErrorKind::Input, "lsd: nfa_angles: empty image");
+  check_finite(image, "image");
+  Workspace& ws = local_workspace();
+  Image<double> out(image.width, image.height);
+  nfa_gradient(contiguous(image, ws.fimg), image.width, image.height, opt, out.data());
+  return out;
 }
 
 }  // namespace dlsd::lsd

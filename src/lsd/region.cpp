@@ -38,7 +38,7 @@ double region_theta(const Pt* reg, int n, double cx, double cy, const Field& f, 
                     double prec) {
   double ixx = 0, iyy = 0, ixy = 0;
   for (int i = 0; i < n; ++i) {
-    const double wgt = f.mag[std::size_t(reg[i].y) * f.w + reg[i].x];
+    const double wgt = f.mag_at(std::size_t(reg[i].y) * f.w + reg[i].x);
     const double ex = reg[i].x - cx, ey = reg[i].y - cy;
     ixx += ey * ey * wgt;
     iyy += ex * ex * wgt;
@@ -181,7 +181,11 @@ void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, s
   auto exact_sums = [&] {
     for (; ex_n < reg_size; ++ex_n) {
       const std::size_t k = std::size_t(reg[std::size_t(ex_n)].y) * w + reg[std::size_t(ex_n)].x;
-      __builtin_prefetch(f.mag + k);  // for region2rect, which follows for the regions kept
+      // For region2rect, which follows for the regions kept.
+      if (f.fmag)
+        __builtin_prefetch(f.fmag + k);
+      else
+        __builtin_prefetch(f.mag + k);
       const double* u = f.u + 2 * k;
       if (ex_n == 0)
         ex_x = u[0], ex_y = u[1];
@@ -263,7 +267,7 @@ void region2rect(const Pt* reg, int reg_size, const Field& f, double reg_angle, 
                  Rect& rec) {
   double x = 0, y = 0, sum = 0;
   for (int i = 0; i < reg_size; ++i) {
-    const double wgt = f.mag[std::size_t(reg[i].y) * f.w + reg[i].x];
+    const double wgt = f.mag_at(std::size_t(reg[i].y) * f.w + reg[i].x);
     x += reg[i].x * wgt;
     y += reg[i].y * wgt;
     sum += wgt;

@@ -70,13 +70,22 @@ struct OrderBuffers {              // pseudo-ordering scratch (gradient.cpp)
   Buf<std::uint16_t> key_t;  // bin key per seed candidate, column-major
   Buf<std::uint16_t> strip;  // keys of kStrip rows, row-major
 };
+// An external field as lsd.cpp hands it to core.cpp (checked, contiguous rows of w x h).
+struct FieldPlanes {
+  int w = 0, h = 0;
+  const float* mag = nullptr;
+  const float* ang = nullptr;
+  // The angles the NFA counts alignment in with grad_nfa (kNotDef = undefined); null without.
+  const double* nfa_ang = nullptr;
+};
 }  // namespace detail
 
 struct Workspace {
-  detail::Buf<double> img, aux, scaled;  // input as double, x-filtered, sub-sampled
-  detail::Buf<double> ang, mag;          // field used for growing (and for NFA by default)
-  detail::Buf<double> unit;              // its level-line unit vectors (cos, sin)
-  detail::Buf<double> nang, nmag;        // real-image field for grad_nfa
+  detail::Buf<double> img, aux, scaled;  // classic: input as double, x-filtered, sub-sampled
+  detail::Buf<double> mag;               // classic: gradient magnitudes
+  detail::Buf<double> unit;              // level-line unit vectors (cos, sin) of the growing field
+  detail::Buf<double> nang;              // external field: the image gradient's angles (grad_nfa)
+  detail::Buf<float> fmag, fang, fimg;   // external field: copies of padded input views only
   detail::OrderBuffers order;
   detail::Buf<std::uint32_t> list;
   detail::Buf<std::uint16_t> used;  // state and angle code per pixel (internal.hpp)

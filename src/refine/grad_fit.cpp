@@ -19,16 +19,40 @@ struct Frame {
   bool major_is_x;
 };
 
+// The gradient as the fit reads it: stored planes (ImageGradient), or the central differences
+// of the blurred image computed where they are read (the same values as smoothed_gradient's).
+struct PlanesRead {
+  const ImageGradient& g;
+  int width() const { return g.gx.width(); }
+  int height() const { return g.gx.height(); }
+  float gx(int x, int y) const { return g.gx(x, y); }
+  float gy(int x, int y) const { return g.gy(x, y); }
+};
+struct BlurredRead {
+  ImageView<const float> I;
+  int width() const { return I.width; }
+  int height() const { return I.height; }
+  float gx(int x, int y) const {
+    const int xl = std::max(x - 1, 0), xr = std::min(x + 1, I.width - 1);
+    return xr > xl ? (I(xr, y) - I(xl, y)) / float(xr - xl) : 0.0f;
+  }
+  float gy(int x, int y) const {
+    const int yu = std::max(y - 1, 0), yd = std::min(y + 1, I.height - 1);
+    return yd > yu ? (I(x, yd) - I(x, yu)) / float(yd - yu) : 0.0f;
+  }
+};
+
 struct Crossings {
   std::vector<double> t, o;  // along-line and normal coordinates in the original frame
   int columns = 0;           // columns (or rows) looked at
 };
 
 // Edge crossings of the columns around the line o = a + b t of frame F (step 1 of the header).
-Crossings measure(const ImageGradient& g, const Frame& F, double a, double b, double polarity,
+template <class G>
+Crossings measure(const G& g, const Frame& F, double a, double b, double polarity,
                   const GradFitOptions& o) {
   Crossings out;
-  const int W = g.gx.width(), H = g.gx.height();
+  const int W = g.width(), H = g.height();
   // The current line: point c + a n, direction u + b n (not normalized: t stays the original t).
   const double px = F.cx + a * F.nx, py = F.cy + a * F.ny;
   const double dx = F.ux + b * F.nx, dy = F.uy + b * F.ny;
@@ -101,13 +125,14 @@ bool fuse(const Crossings& c, double half, const GradFitOptions& o, double& a, d
 }
 
 // Sign of the gradient across the line: + when n . grad > 0 along it (nearest pixels).
-double polarity_of(const ImageGradient& g, const Frame& F) {
+template <class G>
+double polarity_of(const G& g, const Frame& F) {
   double s = 0;
   const int steps = std::max(1, int(2 * F.half));
   for (int i = 0; i <= steps; ++i) {
     const double t = -F.half + 2 * F.half * i / steps;
     const int x = int(std::lround(F.cx + t * F.ux)), y = int(std::lround(F.cy + t * F.uy));
-    if (x < 0 || y < 0 || x >= g.gx.width() || y >= g.gx.height()) continue;
+    if (x < 0 || y < 0 || x >= g.width() || y >= g.height()) continue;
     s += F.nx * g.gx(x, y) + F.ny * g.gy(x, y);
   }
   return s > 0 ? 1.0 : s < 0 ? -1.0 : 0.0;
@@ -137,22 +162,18 @@ ImageGradient smoothed_gradient(ImageView<const std::uint8_t> gray, double sigma
   if (gray.empty()) fail(ErrorKind::Usage, "smoothed_gradient: empty image");
   if (!(sigma >= 0 && sigma <= 10)) fail(ErrorKind::Usage, "smoothed_gradient: sigma out of [0, 10]");
   const Image<float> I = gaussian_blur(gray, sigma);
+  const BlurredRead b{I.view()};
   const int W = I.width(), H = I.height();
   ImageGradient g{Image<float>(W, H), Image<float>(W, H)};
   for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      const int xl = std::max(x - 1, 0), xr = std::min(x + 1, W - 1);
-      const int yu = std::max(y - 1, 0), yd = std::min(y + 1, H - 1);
-      g.gx(x, y) = xr > xl ? (I(xr, y) - I(xl, y)) / float(xr - xl) : 0.0f;
-      g.gy(x, y) = yd > yu ? (I(x, yd) - I(x, yu)) / float(yd - yu) : 0.0f;
-    }
+    for (int x = 0; x < W; ++x) g.gx(x, y) = b.gx(x, y), g.gy(x, y) = b.gy(x, y);
   return g;
 }
 
-GradFitResult fit_to_image_gradient(const ImageGradient& g, const Segments& segs, const GradFitOptions& opt) {
-  opt.validate();
-  if (g.gx.empty() || g.gx.width() != g.gy.width() || g.gx.height() != g.gy.height())
-    fail(ErrorKind::Usage, "fit_to_image_gradient: empty or mismatched gradient");
+namespace {
+
+template <class G>
+GradFitResult fit(const G& g, const Segments& segs, const GradFitOptions& opt) {
   GradFitResult out;
   out.lines = segs;
   out.fit.assign(segs.size(), 0);
@@ -162,7 +183,7 @@ GradFitResult fit_to_image_gradient(const ImageGradient& g, const Segments& segs
       fail(ErrorKind::Input, "fit_to_image_gradient: segment " + std::to_string(i) + " is not finite");
     const double len = s.length();
     // Far outside any image (also keeps the int conversions below defined): kept.
-    const double far = 1e6 + g.gx.width() + g.gx.height();
+    const double far = 1e6 + g.width() + g.height();
     if (len <= 2 * opt.end_margin + 2 ||
         std::max({std::abs(s.x1), std::abs(s.y1), std::abs(s.x2), std::abs(s.y2)}) > far)
       continue;
@@ -197,10 +218,28 @@ GradFitResult fit_to_image_gradient(const ImageGradient& g, const Segments& segs
   return out;
 }
 
+}  // namespace
+
+GradFitResult fit_to_image_gradient(const ImageGradient& g, const Segments& segs, const GradFitOptions& opt) {
+  opt.validate();
+  if (g.gx.empty() || g.gx.width() != g.gy.width() || g.gx.height() != g.gy.height())
+    fail(ErrorKind::Usage, "fit_to_image_gradient: empty or mismatched gradient");
+  return fit(PlanesRead{g}, segs, opt);
+}
+
+GradFitResult fit_to_blurred_image(ImageView<const float> blurred, const Segments& segs,
+                                   const GradFitOptions& opt) {
+  opt.validate();
+  if (blurred.empty()) fail(ErrorKind::Usage, "fit_to_blurred_image: empty image");
+  return fit(BlurredRead{blurred}, segs, opt);
+}
+
 GradFitResult fit_to_image_gradient(ImageView<const std::uint8_t> gray, const Segments& segs,
                                     const GradFitOptions& opt) {
   opt.validate();
-  return fit_to_image_gradient(smoothed_gradient(gray, opt.sigma), segs, opt);
+  if (gray.empty()) fail(ErrorKind::Usage, "fit_to_image_gradient: empty image");
+  const Image<float> I = gaussian_blur(gray, opt.sigma);
+  return fit_to_blurred_image(I.view(), segs, opt);
 }
 
 }  // namespace dlsd::refine

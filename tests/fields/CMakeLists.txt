@@ -1,1 +1,1 @@
-dlsd_add_test(test_fields_orientation SOURCES test_orientation.cpp LIBS dlsd_fields LABELS fields)
+dlsd_add_test(test_fields_orientation SOURCES test_orientation.cpp LIBS dlsd_fields opencv_core opencv_imgproc LABELS fields)

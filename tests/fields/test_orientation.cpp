@@ -3,8 +3,12 @@
 // direction is known.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
+#include <opencv2/imgproc.hpp>
+#include <random>
 
 #include "dlsd/fields/orientation.hpp"
 
@@ -82,4 +86,80 @@ TEST(Orientation, NearestReadRoundsHalfToEven) {
   EXPECT_EQ(dlsd::fields::read_nearest(img.view(), 0.5, 0), 0.0f);
   EXPECT_EQ(dlsd::fields::read_nearest(img.view(), 1.5, 0), 2.0f);
   EXPECT_EQ(dlsd::fields::read_nearest(img.view(), 9.0, -3), 3.0f);
+}
+
+namespace {
+
+// The orientation as it was written before the fast decision (issue 22): atan2 of every pixel's
+// gradient, then the reference's comparison. The oracle of the bit-identity test below.
+dlsd::Image<float> oriented_with_atan2(const dlsd::Image<float>& af, const dlsd::Image<std::uint8_t>& blur) {
+  auto circ = [](double d) {
+    d = std::fabs(d);
+    return std::min(d, 2 * kPi - d);
+  };
+  auto pymod = [](double a, double m) {
+    double r = std::fmod(a, m);
+    if (r < 0) r += m;
+    return r >= m ? 0.0 : r;
+  };
+  dlsd::Image<float> out(af.width(), af.height());
+  for (int r = 0; r < af.height(); ++r)
+    for (int c = 0; c < af.width(); ++c) {
+      float dx = 0, dy = 0;
+      if (c > 0) dx = float(blur(c, r) - blur(c - 1, r));
+      if (c > 0 && r > 0) dx += float(blur(c, r - 1) - blur(c - 1, r - 1));
+      if (r > 0) dy = float(blur(c, r) - blur(c, r - 1));
+      if (r > 0 && c > 0) dy += float(blur(c - 1, r) - blur(c - 1, r - 1));
+      const double t = std::atan2(dy * 0.5f, dx * 0.5f);
+      const double g = pymod(float(af(c, r) - kPi / 2), kPi);
+      const double theta = circ(t - g) < circ(t - g + kPi) ? g : g - kPi;
+      const float v = float(pymod(theta - kPi / 2, 2 * kPi));
+      out(c, r) = v >= float(2 * kPi) ? 0.0f : v;
+    }
+  return out;
+}
+
+}  // namespace
+
+TEST(Orientation, FastDecisionIsBitIdenticalToAtan2) {
+  // Random images (with flat patches: zero gradients) and random AF, plus AF values placed
+  // exactly perpendicular to the image gradient (the near-ties the fast test hands back to the
+  // comparison), against atan2 everywhere.
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> px(0, 255);
+  std::uniform_real_distribution<float> ang(0.0f, float(kPi));
+  std::size_t ties = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    const int w = 97, h = 61;
+    dlsd::Image<std::uint8_t> img(w, h);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) img(x, y) = std::uint8_t(trial % 2 && x < w / 3 ? 128 : px(rng) / (1 + trial));
+    cv::Mat blur;
+    cv::GaussianBlur(cv::Mat(h, w, CV_8UC1, img.data()), blur, cv::Size(7, 7), 1.0, 1.0, cv::BORDER_REFLECT_101);
+    dlsd::Image<std::uint8_t> b(w, h);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) b(x, y) = blur.at<std::uint8_t>(y, x);
+    dlsd::Image<float> af(w, h);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        af(x, y) = ang(rng);
+        if (x > 0 && y > 0 && (x + y) % 3 == 0) {
+          // The line direction along the gradient: AF - pi/2 is then perpendicular to it.
+          const float dx = float(b(x, y) - b(x - 1, y) + b(x, y - 1) - b(x - 1, y - 1));
+          const float dy = float(b(x, y) - b(x, y - 1) + b(x - 1, y) - b(x - 1, y - 1));
+          double a = std::atan2(dy, dx);
+          while (a < 0) a += kPi;
+          while (a >= kPi) a -= kPi;
+          af(x, y) = float(a);
+          ++ties;
+        }
+      }
+    const auto want = oriented_with_atan2(af, b);
+    const auto got = dlsd::fields::oriented_level_angle(af.view(), img.view(), false);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        ASSERT_EQ(std::memcmp(&want(x, y), &got(x, y), sizeof(float)), 0)
+            << "trial " << trial << " at " << x << "," << y << ": " << want(x, y) << " vs " << got(x, y);
+  }
+  EXPECT_GT(ties, 1000u);
 }

@@ -13,19 +13,14 @@
 
 namespace dlsd::fields {
 
-// Angle atan2(dy, dx) in [-pi, pi] of the image gradient: cv::GaussianBlur 7x7, sigma 1, on the
-// uint8 image (result kept uint8, as OpenCV rounds it), then backward 2x2 differences
-// dx(r,c) = [(B(r,c) - B(r,c-1)) + (B(r-1,c) - B(r-1,c-1))] / 2 (row 0 and column 0 as in facts
-// 3.2: row 0 uses the first term only, column 0 has dx = 0; dy symmetric).
-Image<float> image_gradient_angle(ImageView<const std::uint8_t> gray);
-
-// preprocess_angle: `grad_dir` = gradient direction modulo pi (AF - pi/2), oriented to the image
-// gradient angle `img_angle` (from image_gradient_angle), returned as the level-line angle
-// mod(theta - pi/2, 2 pi) in [0, 2 pi). With `mask`, row 0 and column 0 are set to `notdef`.
-Image<float> orient_angle(ImageView<const float> grad_dir, ImageView<const float> img_angle, bool mask,
-                          float notdef = -1024.0f);
-
-// Convenience: orient the network AF (line direction in [0, pi)) for an image.
+// preprocess_angle(AF - pi/2, compute_image_grad(gray)): the network AF (line direction in
+// [0, pi)) oriented by the sign of the image gradient, as the level-line angle in [0, 2 pi).
+// The image gradient is the reference's: cv::GaussianBlur 7x7, sigma 1, on the uint8 image
+// (result kept uint8, as OpenCV rounds it), then backward 2x2 differences
+// dx(r,c) = [(B(r,c) - B(r,c-1)) + (B(r-1,c) - B(r-1,c-1))] / 2 (row 0 uses the first term only,
+// column 0 has dx = 0; dy symmetric), angle atan2(dy, dx). The direction g = AF - pi/2 mod pi is
+// kept when strictly closer to that angle than g - pi. One pass: the blur is the only plane
+// besides the result. With `mask`, row 0 and column 0 are set to -1024 (NOTDEF).
 Image<float> oriented_level_angle(ImageView<const float> af, ImageView<const std::uint8_t> gray, bool mask);
 
 // get_line_orientation (facts 3.2 step 5): orientation in [-pi, pi) of a segment given the

@@ -49,7 +49,8 @@ struct DetectorOptions {
   // (dlsd/refine/grad_fit.hpp; our addition): moves lines on clean images, barely on noisy ones.
   bool grad_fit = true;
   bool verbose = false;   // say on stderr which device/backend was chosen and why
-  void validate() const;  // throws dlsd::Error(Usage)
+  detector::PlaneLog plane_log;  // optional: told of each full-size plane lines() makes
+  void validate() const;         // throws dlsd::Error(Usage)
 };
 
 struct StageTime {
@@ -67,6 +68,9 @@ struct DetectResult {
   std::vector<int> vp_index;               // with refine_vps: the VP of each segment (-1 none)
   std::vector<std::array<double, 3>> vps;  // homogeneous VPs in input pixels ([x, y, w], w = 0 at infinity)
   Fields fields;                           // DF/AF at the processing resolution (see `scale`)
+  // The processing-size image when it differs from the input (empty at native size): made once
+  // by fields(), read by lines().
+  Image<std::uint8_t> processed;
   double scale = 1.0;                      // processing size / input size
   int tiles = 1;                           // network tiles of the (last) forward
   std::vector<StageTime> timings;
@@ -121,9 +125,9 @@ class Detector {
   std::shared_ptr<const Model> model() const;  // to make more Detectors on the same weights
 
  private:
-  void refine_lines(const Image<float>& oriented, DetectResult& r, Segments& segs) const;
+  void refine_lines(ImageView<const float> oriented, DetectResult& r, Segments& segs) const;
   void fit_lines(DetectResult& r, Segments& segs) const;
-  void grad_fit_lines(const Image<std::uint8_t>& img, DetectResult& r, Segments& segs) const;
+  void grad_fit_lines(ImageView<const float> fit_image, DetectResult& r, Segments& segs) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -2,6 +2,8 @@
 // public facade (dlsd/detector/detector.hpp) carries them without the detection internals.
 #pragma once
 
+#include <cstddef>
+#include <functional>
 #include <string>
 
 namespace dlsd::detector {
@@ -20,6 +22,11 @@ enum class Rank {
   Length,  // the longest (as LIMAP's take_longest_k)
 };
 Rank parse_rank(const std::string& s);  // "score" | "length"
+
+// Reports each full-size plane the CPU stages make for an image (its name and bytes), once,
+// when it is made (detector::make_frame): the instrumentation seam of the benchmark and of the
+// tests that check that each plane is made once.
+using PlaneLog = std::function<void(const char* plane, std::size_t bytes)>;
 
 struct LineOptions {
   // Surrogate magnitude r - DF below this is undefined: pixels farther than r - grad_thresh from

@@ -13,30 +13,45 @@
 
 namespace dlsd::detector {
 
+// One image's planes at the processing size, each made once (make_frame) and read by every CPU
+// stage that needs it; no stage recomputes a plane it is handed (docs/detect.md "One frame").
+struct Frame {
+  ImageView<const std::uint8_t> gray;  // the processing-size image (kept alive by the caller)
+  // AF oriented by the image gradient (fields::oriented_level_angle, unmasked, [0, 2 pi)): the
+  // surrogate angle, the inlier filter and refinement read it.
+  Image<float> oriented;
+  // The surrogate gradient (facts 3.2 steps 1-3): magnitude max(r - DF, 0); angle = the oriented
+  // field, kNotDef (-1024) where the magnitude is below grad_thresh and on row 0 / column 0.
+  // LSD grows regions on it and, without grad_nfa, validates and rescores on it.
+  Image<float> magnitude, angle;
+  // With grad_nfa: the angles of the gradient of the image blurred by nfa_sigma
+  // (lsd::nfa_angles), which validate detections and rescore moved segments.
+  Image<double> nfa_angle;
+  // The image blurred by the gradient fit's sigma (gaussian_blur), which the fit reads; when
+  // that sigma is nfa_sigma this is the very blur nfa_angle was made from. Empty without the fit.
+  Image<float> fit_image;
+};
+
+// Builds the frame: the 7x7 orientation of the AF, the surrogate gradient and, with grad_nfa,
+// the validation blur and its gradient angles; `fit_sigma` >= 0 also keeps the image blurred by
+// it (one blur when it equals nfa_sigma). Each plane is reported to `log` when made.
+Frame make_frame(ImageView<const std::uint8_t> gray, ImageView<const float> df, ImageView<const float> af,
+                 const LineOptions& opt, double fit_sigma = -1, const PlaneLog& log = {});
+
 struct FieldLines {
   Segments lines;                          // pixel centres at integer coordinates (docs/detect.md)
   std::vector<double> nfa;                 // -log10(NFA) from LSD (the score)
   std::vector<double> widths, precisions;  // LSD's rectangle of each line (width px, p), for rescore
   std::vector<double> inlier_fraction;     // of the DF/AF filter (1 when the filter is off)
   int lsd_count = 0;                       // segments before filtering
-  Image<float> oriented;  // AF oriented by the image gradient, unmasked, [0, 2 pi): for refinement
-  // What LSD validated the lines on (for rescore): the surrogate gradient and the (blurred)
-  // image whose gradient the NFA counts with grad_nfa.
-  Image<float> magnitude, angle, nfa_image;
-  double ms_gradient = 0, ms_lsd = 0, ms_filter = 0;  // stage times
+  double ms_lsd = 0, ms_filter = 0;        // stage times
 };
 
-// The surrogate gradient (facts 3.2 steps 1-3): magnitude max(r - DF, 0); angle = AF - pi/2
-// oriented by the image gradient, as a level-line angle in [0, 2 pi); kNotDef (-1024) where the
-// magnitude is below grad_thresh and on row 0 / column 0.
+// The surrogate gradient from the DF and the unmasked oriented field (make_frame's planes).
 struct SurrogateGradient {
   Image<float> magnitude;
   Image<float> angle;
 };
-SurrogateGradient surrogate_gradient(ImageView<const std::uint8_t> gray, ImageView<const float> df,
-                                     ImageView<const float> af, const LineOptions& opt);
-// The same from the unmasked oriented field (fields::oriented_level_angle(af, gray, false)), so
-// that detection computes the 7x7 blur and atan2 once per image for all its stages.
 SurrogateGradient surrogate_gradient(ImageView<const float> df, ImageView<const float> oriented,
                                      const LineOptions& opt);
 
@@ -48,11 +63,14 @@ double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<co
 // The score of segments moved after detection (fits, refinement): -log10(NFA) of each one's
 // rectangle (the width and precision LSD gave line i of `fl`; segs[i] replaces fl.lines[i], in
 // the fields' pixel coordinates), counted on the gradient that validated the detection (the
-// blurred image's with grad_nfa, else the surrogate's): lsd::rescore. On fl.lines it returns
+// frame's nfa_angle with grad_nfa, else its surrogate): lsd::rescore. On fl.lines it returns
 // fl.nfa.
-std::vector<double> rescore(const FieldLines& fl, const Segments& segs, const LineOptions& opt);
+std::vector<double> rescore(const Frame& frame, const FieldLines& fl, const Segments& segs,
+                            const LineOptions& opt);
 
-// Steps 1-5: surrogate gradient, LSD in DeepLSD mode, inlier filter.
+// Steps 4-5 on the frame: LSD in DeepLSD mode, inlier filter.
+FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const LineOptions& opt);
+// Steps 1-5: make_frame, then lines_from_frame.
 FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const float> df,
                              ImageView<const float> af, const LineOptions& opt);
 

@@ -68,11 +68,23 @@ struct Result {
 };
 
 // External gradient field at the image's resolution. angle = level-line angle in radians in
-// pytlsd's convention (gradient angle - pi/2), kNotDef where undefined.
+// pytlsd's convention (gradient angle - pi/2), kNotDef where undefined. The planes are read
+// where they lie (no copy; a view with padded rows is copied once).
 struct GradientField {
   ImageView<const float> magnitude;
   ImageView<const float> angle;
+  // Optional, for opt.grad_nfa: the image gradient's angles that the NFA counts alignment in,
+  // as nfa_angles(image, opt) made them. Given, detect and rescore use them and ignore the image
+  // (which may then be empty); otherwise each call computes them from the image.
+  ImageView<const double> nfa_angle = {};
 };
+
+// The real image's gradient that validates detections on an external field with grad_nfa
+// (facts 4.3): the variant's 2x2 window on `image` at scale 1, level-line angles, kNotDef where
+// |g| <= quant / sin(ang_th) and on the rows / columns without a window. Doubles, as the
+// published program keeps them (an angle rounded to float would move the alignment tests). Made
+// once per image, it serves detect and rescore (GradientField::nfa_angle).
+Image<double> nfa_angles(ImageView<const float> image, const Options& opt);
 
 // Classic detection on a gray image (values 0..255 as in the references).
 Result detect(ImageView<const float> image, const Options& opt = {});
@@ -118,6 +130,8 @@ class Detector {
 // coordinates, i.e. PixelCenter), alignment counted in the field, or with opt.grad_nfa in the
 // image's gradient. On detect's own output it returns each log_nfa; on segments moved after
 // detection (sub-pixel fits, refinement) it says how well the gradient supports them there.
+// With opt.grad_nfa and field.nfa_angle given, the field's magnitude and angle may be empty
+// (they are not read).
 std::vector<double> rescore(ImageView<const float> image, const GradientField& field,
                             const std::vector<Detection>& segments, const Options& opt);
 

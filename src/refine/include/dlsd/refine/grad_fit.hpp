@@ -61,7 +61,8 @@ struct GradFitOptions {
 };
 
 // Components of grad(G_sigma * I) by central differences (one-sided at the border), in grey
-// levels per pixel; computed once per image and shared by all segments.
+// levels per pixel, as planes (tests and callers that keep them; detection reads them from the
+// blurred image instead, fit_to_blurred_image).
 struct ImageGradient {
   Image<float> gx, gy;
 };
@@ -75,7 +76,12 @@ struct GradFitResult {
 // Throws Error(Usage) for bad options or an empty gradient, Error(Input) for non-finite segments.
 GradFitResult fit_to_image_gradient(const ImageGradient& g, const Segments& segs,
                                     const GradFitOptions& opt = {});
-// Convenience: smoothed_gradient(gray, opt.sigma), then the fit.
+// The same fit on an image already blurred by opt.sigma (gaussian_blur(gray, opt.sigma), e.g.
+// the detector's frame): the central differences of smoothed_gradient are computed where the
+// segments read them, so no gradient plane is made (same result as the planes).
+GradFitResult fit_to_blurred_image(ImageView<const float> blurred, const Segments& segs,
+                                   const GradFitOptions& opt = {});
+// Convenience: gaussian_blur(gray, opt.sigma), then fit_to_blurred_image.
 GradFitResult fit_to_image_gradient(ImageView<const std::uint8_t> gray, const Segments& segs,
                                     const GradFitOptions& opt = {});
 

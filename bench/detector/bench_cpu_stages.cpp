@@ -1,0 +1,154 @@
+// bench_cpu_stages [--reps N] [--weights FILE] [--max-side N] IMAGES...: for each image, the
+// network once (CPU engine, one thread), then Detector::lines() N times on one thread (default
+// fits, no --refine): the median time of each CPU stage and of the whole, and how many
+// full-size planes lines() allocates per image: the frame's planes as make_frame reports them
+// (DetectorOptions::plane_log), and every heap block of at least one byte per pixel that any
+// code (the frame, LSD, the fits) allocates during lines(), counted by this program's own
+// malloc (after the first call, which also fills LSD's reusable workspace).
+#include <malloc.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "dlsd/detector/detector.hpp"
+#include "dlsd/error.hpp"
+#include "dlsd/io/image_io.hpp"
+
+// Counting allocator: glibc's own entry points do the work. Blocks >= g_min bytes are counted
+// while g_on is set (one thread allocates then).
+extern "C" void* __libc_malloc(std::size_t);
+extern "C" void* __libc_calloc(std::size_t, std::size_t);
+extern "C" void* __libc_realloc(void*, std::size_t);
+extern "C" void* __libc_memalign(std::size_t, std::size_t);
+namespace {
+std::atomic<bool> g_on{false};
+std::atomic<std::size_t> g_min{~std::size_t(0)}, g_count{0}, g_bytes{0};
+void note(std::size_t n) {
+  if (g_on.load(std::memory_order_relaxed) && n >= g_min.load(std::memory_order_relaxed)) {
+    g_count.fetch_add(1, std::memory_order_relaxed);
+    g_bytes.fetch_add(n, std::memory_order_relaxed);
+  }
+}
+}  // namespace
+extern "C" {
+void* malloc(std::size_t n) {
+  note(n);
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t a, std::size_t b) {
+  note(a * b);
+  return __libc_calloc(a, b);
+}
+void* realloc(void* p, std::size_t n) {
+  note(n);
+  return __libc_realloc(p, n);
+}
+void* aligned_alloc(std::size_t al, std::size_t n) {
+  note(n);
+  return __libc_memalign(al, n);
+}
+void* memalign(std::size_t al, std::size_t n) {
+  note(n);
+  return __libc_memalign(al, n);
+}
+int posix_memalign(void** out, std::size_t al, std::size_t n) {
+  note(n);
+  *out = __libc_memalign(al, n);
+  return *out ? 0 : 12;  // ENOMEM
+}
+}
+
+namespace {
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int reps = 9;
+  dlsd::DetectorOptions opt;
+  opt.device = "cpu";
+  opt.threads = 1;
+  std::vector<std::string> images;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--reps" && i + 1 < argc)
+      reps = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--weights" && i + 1 < argc)
+      opt.weights = argv[++i];
+    else if (a == "--max-side" && i + 1 < argc)
+      opt.max_side = std::atoi(argv[++i]);
+    else
+      images.push_back(a);
+  }
+  if (images.empty()) {
+    std::fprintf(stderr, "usage: bench_cpu_stages [--reps N] [--weights FILE] [--max-side N] IMAGES...\n");
+    return 1;
+  }
+  std::map<std::string, std::size_t> frame_planes;
+  // (A build of the old detector has no plane_log: the same source then counts the heap only.)
+  auto set_log = [&](auto& o) {
+    if constexpr (requires { o.plane_log; }) o.plane_log = [&](const char* name, std::size_t) { ++frame_planes[name]; };
+  };
+  set_log(opt);
+  try {
+    dlsd::Detector det(opt);
+    const char* stages[] = {"gradient", "lsd", "filter", "df-fit", "grad-fit"};
+    std::map<std::string, std::vector<double>> all;  // per-image medians
+    std::vector<double> planes_all;
+    std::printf("# bench_cpu_stages: one thread, %d reps per image (median), default fits, no refine\n", reps);
+    std::printf("%-16s %9s %9s %9s %9s %9s %9s %7s %7s %9s\n", "image", "gradient", "lsd", "filter", "df-fit",
+                "grad-fit", "cpu_ms", "frame", "planes", "plane_MB");
+    for (const std::string& path : images) {
+      const dlsd::Image<std::uint8_t> gray = dlsd::io::load_gray(path);
+      const dlsd::DetectResult base = det.fields(gray.view());
+      std::map<std::string, std::vector<double>> t;
+      std::size_t planes = 0, bytes = 0, frame = 0;
+      const std::size_t w = std::size_t(base.fields.df.width()), h = std::size_t(base.fields.df.height());
+      for (int k = 0; k <= reps; ++k) {
+        dlsd::DetectResult r = base;
+        frame_planes.clear();
+        g_count = 0, g_bytes = 0, g_min = w * h;
+        g_on = true;
+        const auto t0 = std::chrono::steady_clock::now();
+        det.lines(gray.view(), r);
+        const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        g_on = false;
+        if (k == 0) continue;  // warm-up: LSD's workspace grows to the image once
+        planes = g_count, bytes = g_bytes, frame = 0;
+        for (const auto& [name, n] : frame_planes) frame += n;
+        for (const auto& s : r.timings) t[s.stage].push_back(s.ms);
+        t["cpu"].push_back(ms);
+      }
+      std::string name = path.substr(path.find_last_of('/') + 1);
+      if (name.size() > 16) name = name.substr(0, 16);
+      std::printf("%-16s", name.c_str());
+      for (const char* s : stages) {
+        all[s].push_back(median(t[s]));
+        std::printf(" %9.2f", median(t[s]));
+      }
+      all["cpu"].push_back(median(t["cpu"]));
+      planes_all.push_back(double(planes));
+      std::printf(" %9.2f %7zu %7zu %9.1f\n", median(t["cpu"]), frame, planes, double(bytes) / 1048576.0);
+    }
+    std::printf("%-16s", "median");
+    for (const char* s : stages) std::printf(" %9.2f", median(all[s]));
+    std::printf(" %9.2f %7s %7.0f\n", median(all["cpu"]), "", median(planes_all));
+    std::printf("# frame planes (make_frame, per image):");
+    for (const auto& [name, n] : frame_planes) std::printf(" %s x%zu", name.c_str(), n);
+    std::printf("\n");
+  } catch (const dlsd::Error& e) {
+    std::fprintf(stderr, "bench_cpu_stages: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}
