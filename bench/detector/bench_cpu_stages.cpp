@@ -6,6 +6,7 @@
 // code (the frame, LSD, the fits) allocates during lines(), counted by this program's own
 // malloc (after the first call, which also fills LSD's reusable workspace).
 #include <malloc.h>
+#include <time.h>
 
 #include <algorithm>
 #include <atomic>
@@ -66,6 +67,13 @@ int posix_memalign(void** out, std::size_t al, std::size_t n) {
 
 namespace {
 
+// CPU time of this thread (lines() runs on it alone): less disturbed by other load than wall.
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0 : v[v.size() / 2];
@@ -106,8 +114,11 @@ int main(int argc, char** argv) {
     std::map<std::string, std::vector<double>> all;  // per-image medians
     std::vector<double> planes_all;
     std::printf("# bench_cpu_stages: one thread, %d reps per image (median), default fits, no refine\n", reps);
-    std::printf("%-16s %9s %9s %9s %9s %9s %9s %7s %7s %9s\n", "image", "gradient", "lsd", "filter", "df-fit",
-                "grad-fit", "cpu_ms", "frame", "planes", "plane_MB");
+    std::printf("# stage columns: wall ms (Detector timings); wall_ms / cpu_ms: the whole lines() call, wall and\n"
+                "# this thread's CPU time; frame: planes make_frame reported; planes / plane_MB: heap blocks of\n"
+                "# >= W*H bytes allocated during lines()\n");
+    std::printf("%-16s %9s %9s %9s %9s %9s %9s %9s %7s %7s %9s\n", "image", "gradient", "lsd", "filter", "df-fit",
+                "grad-fit", "wall_ms", "cpu_ms", "frame", "planes", "plane_MB");
     for (const std::string& path : images) {
       const dlsd::Image<std::uint8_t> gray = dlsd::io::load_gray(path);
       const dlsd::DetectResult base = det.fields(gray.view());
@@ -120,14 +131,17 @@ int main(int argc, char** argv) {
         g_count = 0, g_bytes = 0, g_min = w * h;
         g_on = true;
         const auto t0 = std::chrono::steady_clock::now();
+        const double c0 = thread_cpu_ms();
         det.lines(gray.view(), r);
+        const double cpu = thread_cpu_ms() - c0;
         const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         g_on = false;
         if (k == 0) continue;  // warm-up: LSD's workspace grows to the image once
         planes = g_count, bytes = g_bytes, frame = 0;
         for (const auto& [name, n] : frame_planes) frame += n;
         for (const auto& s : r.timings) t[s.stage].push_back(s.ms);
-        t["cpu"].push_back(ms);
+        t["wall"].push_back(ms);
+        t["cpu"].push_back(cpu);
       }
       std::string name = path.substr(path.find_last_of('/') + 1);
       if (name.size() > 16) name = name.substr(0, 16);
@@ -136,13 +150,15 @@ int main(int argc, char** argv) {
         all[s].push_back(median(t[s]));
         std::printf(" %9.2f", median(t[s]));
       }
+      all["wall"].push_back(median(t["wall"]));
       all["cpu"].push_back(median(t["cpu"]));
       planes_all.push_back(double(planes));
-      std::printf(" %9.2f %7zu %7zu %9.1f\n", median(t["cpu"]), frame, planes, double(bytes) / 1048576.0);
+      std::printf(" %9.2f %9.2f %7zu %7zu %9.1f\n", median(t["wall"]), median(t["cpu"]), frame, planes,
+                  double(bytes) / 1048576.0);
     }
     std::printf("%-16s", "median");
     for (const char* s : stages) std::printf(" %9.2f", median(all[s]));
-    std::printf(" %9.2f %7s %7.0f\n", median(all["cpu"]), "", median(planes_all));
+    std::printf(" %9.2f %9.2f %7s %7.0f\n", median(all["wall"]), median(all["cpu"]), "", median(planes_all));
     std::printf("# frame planes (make_frame, per image):");
     for (const auto& [name, n] : frame_planes) std::printf(" %s x%zu", name.c_str(), n);
     std::printf("\n");

@@ -111,7 +111,7 @@ Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, d
   // The NFA of the growing field may pre-test alignment on the angle codes (nfa.cpp); their
   // state bits changed during growing, the code bits did not.
   Field nfc = nf;
-  if (&nf == &f && f.u) nfc.code = ws.used.data();
+  if (&nf == &f && f.has_units()) nfc.code = ws.used.data();
   std::vector<Rect>& cands = ws.cands;
   ws.cand_nfa.resize(cands.size());
   const LogFactorials lf = log_factorials(ws);
@@ -157,11 +157,13 @@ Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const flo
 }
 
 namespace {
-// The external field's planes, read in place (Field::fmag / fang); unit: its unit vectors.
-Field external_field(const FieldPlanes& p, const double* unit) {
-  Field f{p.w, p.h, nullptr, nullptr, unit};
+// The external field's planes, read in place (Field::fmag / fang); with `units`, region
+// growing takes the unit vectors of its angles (Field::unit_at).
+Field external_field(const FieldPlanes& p, bool units) {
+  Field f{p.w, p.h, nullptr, nullptr};
   f.fmag = p.mag;
   f.fang = p.ang;
+  f.units_of_angles = units;
   return f;
 }
 // The field the NFA counts alignment in with grad_nfa: the real image's gradient angles at
@@ -177,7 +179,7 @@ void nfa_gradient(const float* img, int w, int h, const Options& opt, double* an
 
 Result detect_field(Workspace& ws, const FieldPlanes& p, const Options& opt) {
   if (p.w < 2 || p.h < 2) return {};
-  const Field f = external_field(p, ws.unit.empty() ? nullptr : ws.unit.data());
+  const Field f = external_field(p, p.units);
   const double max_grad = max_magnitude(p.mag, std::size_t(p.w) * p.h);
   if (!opt.grad_nfa) return run(ws, f, f, opt, 1.0, true, thread_count(opt), max_grad, false);
   const Field nf = nfa_field(p);
@@ -189,7 +191,7 @@ std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Opt
   std::vector<double> out(dets.size(), 0.0);
   const int w = p.w, h = p.h;
   if (w < 2 || h < 2) return out;
-  const Field nf = opt.grad_nfa ? nfa_field(p) : external_field(p, nullptr);
+  const Field nf = opt.grad_nfa ? nfa_field(p) : external_field(p, false);
   const double logNT = log_tests(w, h);
   const LogFactorials lf = log_factorials(ws);
   for (std::size_t i = 0; i < dets.size(); ++i) {

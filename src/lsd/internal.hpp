@@ -52,6 +52,20 @@ struct Field {
   // the planes is made. When set they replace ang / mag.
   const float* fang = nullptr;
   const float* fmag = nullptr;
+  // Without stored unit vectors u: true when region growing may use (cos a, sin a) of the
+  // angles instead, computed when read (the external field, whose angles all lie in [-pi, 2pi];
+  // a region reads them for its own pixels only, so this costs fewer cos / sin than a plane).
+  bool units_of_angles = false;
+
+  bool has_units() const { return u || units_of_angles; }
+  void unit_at(std::size_t k, double& ux, double& uy) const {
+    if (u) {
+      ux = u[2 * k], uy = u[2 * k + 1];
+    } else {
+      const double a = angle_at(k);
+      ux = std::cos(a), uy = std::sin(a);
+    }
+  }
 
   double mag_at(std::size_t k) const { return fmag ? double(fmag[k]) : mag[k]; }
   double angle_at(std::size_t k) const {
@@ -170,13 +184,13 @@ struct Tolerance {
 // Grows the region of (x, y): 8-connected pixels aligned with the running mean angle.
 // reg_angle (the mean angle) is computed only when reg_size >= angle_min_size (callers drop
 // smaller regions; this saves the seed's cache miss on most of them).
-void region_grow(int x, int y, const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle,
+void region_grow(int x, int y, const Field& f, RegionBuf& reg, int& reg_size, double& reg_angle,
                  std::uint16_t* used, const Tolerance& tol, int angle_min_size);
 // Rectangle approximation of a region (magnitude-weighted centre and principal axis).
 void region2rect(const Pt* reg, int reg_size, const Field& f, double reg_angle, double prec, double p,
                  Rect& rec);
 // Density refinement of LSD 1.6 (reduce tolerance, then radius). False: region rejected.
-bool refine(Buf<Pt>& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p, Rect& rec,
+bool refine(RegionBuf& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p, Rect& rec,
             std::uint16_t* used, double density_th);
 
 // --- nfa.cpp ---------------------------------------------------------------------------------

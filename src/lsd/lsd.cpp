@@ -84,21 +84,16 @@ void to_double(ImageView<const T> im, detail::Buf<double>& out, const char* what
   if (!finite) fail(ErrorKind::Input, std::string("lsd: ") + what + " contains NaN or infinity");
 }
 
-// Level-line unit vectors of an external angle field, for the trigonometry-free region growing
-// (region.cpp). Its test equals the published one only for angles in [-pi, 2pi] (the wrap of
-// isaligned); any other value selects the exact path (empty ws.unit).
-void unit_vectors(Workspace& ws, const float* ang, std::size_t n) {
-  ws.unit.resize(2 * n);
+// Whether region growing may use the unit vectors of an external angle field (region.cpp):
+// its test equals the published one only for angles in [-pi, 2pi] (the wrap of isaligned); any
+// other value selects the exact path.
+bool units_usable(const float* ang, std::size_t n) {
   for (std::size_t i = 0; i < n; ++i) {
     const double a = ang[i];
     if (a == double(kNotDef)) continue;
-    if (!(a >= -3.14159265358979323846 && a <= 2 * 3.14159265358979323846)) {
-      ws.unit.clear();
-      return;
-    }
-    ws.unit[2 * i] = std::cos(a);
-    ws.unit[2 * i + 1] = std::sin(a);
+    if (!(a >= -3.14159265358979323846 && a <= 2 * 3.14159265358979323846)) return false;
   }
+  return true;
 }
 
 // Classic detection on a float image: with sub-sampling the Gaussian reads the floats directly
@@ -200,8 +195,8 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
 
 Result detect_on_field(Workspace& ws, ImageView<const float> image, const GradientField& gf,
                        const Options& opt) {
-  const detail::FieldPlanes p = load_field(ws, image, gf, opt);
-  unit_vectors(ws, p.ang, std::size_t(p.w) * p.h);
+  detail::FieldPlanes p = load_field(ws, image, gf, opt);
+  p.units = units_usable(p.ang, std::size_t(p.w) * p.h);
 #if DLSD_LSD_HAVE_FMA
   if (use_fma()) return detail::fma::detect_field(ws, p, opt);
 #endif

@@ -58,7 +58,7 @@ double density(int reg_size, const Rect& r) {
 }
 
 // Second refinement: shrink the region around the seed (radius x 0.75 per step) until dense.
-bool reduce_radius(Buf<Pt>& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p,
+bool reduce_radius(RegionBuf& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p,
                    Rect& rec, std::uint16_t* used, double density_th) {
   double dens = density(reg_size, rec);
   if (dens >= density_th) return true;
@@ -86,7 +86,7 @@ namespace {
 
 // Region growing with the exact published test: the mean angle atan2(sum sin, sum cos) after
 // every addition, compared with each candidate's angle (used when no unit vectors exist).
-void grow_exact(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, std::uint16_t* used,
+void grow_exact(const Field& f, RegionBuf& reg, int& reg_size, double& reg_angle, std::uint16_t* used,
                 double prec) {
   const int w = f.w, h = f.h;
   reg_angle = f.angle(reg[0].x, reg[0].y);
@@ -166,7 +166,7 @@ constexpr double kEu = kStep / 2.0 + 1.2e-6;
 // |phi| - prec have the same sign and are at least 1e-3 rad from zero, where exact_ok decides
 // by that sign too. Otherwise exact_ok runs on the exact sums, which are accumulated (in the
 // region's order, as the published program adds them) only then and at the end.
-void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, std::uint16_t* used,
+void grow_fast(const Field& f, RegionBuf& reg, int& reg_size, double& reg_angle, std::uint16_t* used,
                const Tolerance& tol, int angle_min_size) {
   const int w = f.w, h = f.h;
   const float* tab = code_table().v;
@@ -186,11 +186,12 @@ void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, s
         __builtin_prefetch(f.fmag + k);
       else
         __builtin_prefetch(f.mag + k);
-      const double* u = f.u + 2 * k;
+      double u0, u1;
+      f.unit_at(k, u0, u1);
       if (ex_n == 0)
-        ex_x = u[0], ex_y = u[1];
+        ex_x = u0, ex_y = u1;
       else
-        ex_x += u[0], ex_y += u[1];
+        ex_x += u0, ex_y += u1;
     }
   };
   auto theta = [&] { return reg_size == 1 ? f.angle_at(k0) : std::atan2(ex_y, ex_x); };
@@ -207,7 +208,9 @@ void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, s
     bool ok = lhs < 0;
     if (!(std::fabs(lhs) > margin)) [[unlikely]] {
       exact_sums();
-      ok = exact_ok(ex_x, ex_y, f.u[2 * k], f.u[2 * k + 1], tp, f, k, prec, theta);
+      double u0, u1;
+      f.unit_at(k, u0, u1);
+      ok = exact_ok(ex_x, ex_y, u0, u1, tp, f, k, prec, theta);
     }
     // Branch-free addition: the outcome is close to a coin flip for the candidates.
     const double m = ok ? 1.0 : 0.0;
@@ -249,7 +252,7 @@ void grow_fast(const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle, s
 
 }  // namespace
 
-void region_grow(int x, int y, const Field& f, Buf<Pt>& reg, int& reg_size, double& reg_angle,
+void region_grow(int x, int y, const Field& f, RegionBuf& reg, int& reg_size, double& reg_angle,
                  std::uint16_t* used, const Tolerance& tol, int angle_min_size) {
   reg_size = 1;
   reg[0] = {x, y};
@@ -257,7 +260,7 @@ void region_grow(int x, int y, const Field& f, Buf<Pt>& reg, int& reg_size, doub
   c0 = std::uint16_t(c0 | kUsed);
   // Neighbours in the published order (xx outer, yy inner): the mean angle is updated after
   // each addition, so the order decides borderline memberships.
-  if (f.u && tol.prec < 1.4)
+  if (f.has_units() && tol.prec < 1.4)
     grow_fast(f, reg, reg_size, reg_angle, used, tol, angle_min_size);
   else
     grow_exact(f, reg, reg_size, reg_angle, used, tol.prec);
@@ -301,7 +304,7 @@ void region2rect(const Pt* reg, int reg_size, const Field& f, double reg_angle, 
   if (rec.width < 1.0) rec.width = 1.0;
 }
 
-bool refine(Buf<Pt>& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p, Rect& rec,
+bool refine(RegionBuf& reg, int& reg_size, const Field& f, double reg_angle, double prec, double p, Rect& rec,
             std::uint16_t* used, double density_th) {
   if (density(reg_size, rec) >= density_th) return true;
   // First try: a tolerance of twice the standard deviation of the angles of the pixels near

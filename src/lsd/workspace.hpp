@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <new>
+#include <utility>
 #include <vector>
 #if defined(__linux__)
 #include <sys/mman.h>
@@ -50,6 +51,28 @@ struct HugeAlloc {
 template <class T>
 using Buf = std::vector<T, HugeAlloc<T>>;
 
+// HugeAlloc whose resize leaves the elements uninitialised: for the region buffer, sized for
+// the whole image but written before it is read and mostly never reached, whose untouched pages
+// then take no memory.
+template <class T>
+struct UninitAlloc : HugeAlloc<T> {
+  template <class U>
+  struct rebind {
+    using other = UninitAlloc<U>;
+  };
+  UninitAlloc() = default;
+  template <class U>
+  UninitAlloc(const UninitAlloc<U>&) {}
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... A>
+  void construct(U* p, A&&... a) {
+    ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+  }
+};
+
 // Rectangle of a line-support region (IPOL 2012, section "Rectangle approximation").
 struct Rect {
   double x1, y1, x2, y2;  // end points of the central line
@@ -64,6 +87,7 @@ struct Rect {
 struct Pt {
   int x, y;
 };
+using RegionBuf = std::vector<Pt, UninitAlloc<Pt>>;
 inline constexpr int kStrip = 32;  // rows per strip of the pseudo-ordering's first pass
 struct OrderBuffers {              // pseudo-ordering scratch (gradient.cpp)
   std::vector<std::uint32_t> bin_start, hist;
@@ -77,19 +101,21 @@ struct FieldPlanes {
   const float* ang = nullptr;
   // The angles the NFA counts alignment in with grad_nfa (kNotDef = undefined); null without.
   const double* nfa_ang = nullptr;
+  // All defined angles lie in [-pi, 2pi]: region growing may use their unit vectors (region.cpp).
+  bool units = false;
 };
 }  // namespace detail
 
 struct Workspace {
   detail::Buf<double> img, aux, scaled;  // classic: input as double, x-filtered, sub-sampled
   detail::Buf<double> mag;               // classic: gradient magnitudes
-  detail::Buf<double> unit;              // level-line unit vectors (cos, sin) of the growing field
+  detail::Buf<double> unit;              // classic: level-line unit vectors (cos, sin)
   detail::Buf<double> nang;              // external field: the image gradient's angles (grad_nfa)
   detail::Buf<float> fmag, fang, fimg;   // external field: copies of padded input views only
   detail::OrderBuffers order;
   detail::Buf<std::uint32_t> list;
   detail::Buf<std::uint16_t> used;  // state and angle code per pixel (internal.hpp)
-  detail::Buf<detail::Pt> reg;
+  detail::RegionBuf reg;
   std::vector<detail::Rect> cands;  // candidates awaiting rect_improve + NFA
   std::vector<double> cand_nfa;
   std::vector<double> log_fact[2];  // log Gamma(i + 1) tables of the generic and FMA builds

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -313,4 +315,54 @@ TEST(Detector, GradFitMovesLinesFromOffsetFieldsToTheImageEdges) {
   EXPECT_LT(with_fit, 0.08);  // measured 0.047: the corners' other edge disturbs the last columns
   EXPECT_GT(without, 0.2);
   std::printf("worst edge error: %.4f px with the gradient fit, %.4f px without\n", with_fit, without);
+}
+
+bool same_lines(const dlsd::Segments& a, const dlsd::Segments& b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](const auto& p, const auto& q) {
+           return p.x1 == q.x1 && p.y1 == q.y1 && p.x2 == q.x2 && p.y2 == q.y2;
+         });
+}
+
+TEST(Detector, EachPlaneOfAnImageIsMadeOnce) {
+  // The seam injected through DetectorOptions: every full-size plane lines() makes, per call.
+  const Rectangle R;
+  const dlsd::Image<std::uint8_t> img = R.image();
+  dlsd::gt::RasterOptions ro;
+  ro.max_dist = 5;
+  const auto f = dlsd::gt::rasterize(R.edges, R.w, R.h, ro);
+  for (const bool grad_fit : {true, false}) {
+    std::map<std::string, int> made;
+    dlsd::DetectorOptions o;
+    o.grad_fit = grad_fit;
+    const dlsd::DetectResult plain = lines_on_fields(o, img, f);
+    o.plane_log = [&](const char* name, std::size_t) { ++made[name]; };
+    const dlsd::DetectResult r = lines_on_fields(o, img, f);
+    ASSERT_EQ(r.lines.size(), 4u);
+    EXPECT_TRUE(same_lines(r.lines, plain.lines)) << "the seam does not change the result";
+    std::map<std::string, int> want{{"angle", 1}, {"blur", 1}, {"magnitude", 1}, {"nfa_angle", 1}, {"oriented", 1}};
+    if (grad_fit) want["fit_blur"] = 1;
+    EXPECT_EQ(made, want) << "grad_fit " << grad_fit;
+  }
+}
+
+TEST(Detector, ProcessingImageIsMadeOnceByFields) {
+  dlsd::DetectorOptions o;
+  o.weights = tiny_weights();
+  o.device = "cpu";
+  o.max_side = 40;
+  dlsd::Detector d(o);
+  dlsd::Image<std::uint8_t> img(100, 60, 30);
+  for (int y = 20; y < 45; ++y)
+    for (int x = 15; x < 80; ++x) img(x, y) = 220;
+  dlsd::DetectResult r = d.fields(img.view());
+  EXPECT_EQ(r.processed.width(), 40);
+  EXPECT_EQ(r.processed.height(), 24);
+  // lines() reads the processed image fields() made: a different input of the same size is
+  // not resized again (the lines stay those of the first image).
+  dlsd::DetectResult again = r;
+  d.lines(img.view(), r);
+  const dlsd::Image<std::uint8_t> other(100, 60, 30);
+  d.lines(other.view(), again);
+  EXPECT_TRUE(same_lines(r.lines, again.lines));
+  EXPECT_EQ(d.fields(dlsd::Image<std::uint8_t>(30, 20, 5).view()).processed.width(), 0) << "native size: no copy";
 }

@@ -3,10 +3,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
+#include <string>
 #include <numbers>
 #include <random>
 
 #include "dlsd/detector/lines_from_fields.hpp"
+#include "dlsd/fields/orientation.hpp"
+#include "dlsd/gaussian_blur.hpp"
+#include "dlsd/lsd/lsd.hpp"
 #include "dlsd/error.hpp"
 #include "dlsd/gt/rasterize.hpp"
 
@@ -246,5 +251,99 @@ TEST(FieldsToLines, DefaultBandSeparatesCloseParallelEdges) {
   for (double gap : {5.5, 7.0}) {
     EXPECT_EQ(close_edges_found(gap, 3.0), 2) << gap;
     EXPECT_EQ(close_edges_found(gap, def), 2) << gap;
+  }
+}
+
+// ---- The per-image frame (issue 22) ----------------------------------------------------------
+
+namespace {
+
+struct FrameScene {
+  dlsd::Image<std::uint8_t> img;
+  dlsd::gt::Raster field;
+};
+
+FrameScene frame_scene() {
+  Poly p{{{30.2, 20.7}, {130.6, 28.1}, {121.3, 101.9}, {25.8, 90.4}}};
+  FrameScene s{render(p, 160, 120), {}};
+  dlsd::gt::RasterOptions ro;
+  ro.max_dist = 5;
+  s.field = dlsd::gt::rasterize(edges(p), 160, 120, ro);
+  return s;
+}
+
+std::map<std::string, int> planes_made(const FrameScene& s, const dlsd::detector::LineOptions& opt, double fit_sigma,
+                                       dlsd::detector::Frame* out = nullptr) {
+  std::map<std::string, int> n;
+  dlsd::detector::Frame f = dlsd::detector::make_frame(
+      s.img.view(), s.field.df.view(), s.field.af.view(), opt, fit_sigma,
+      [&](const char* name, std::size_t bytes) {
+        ++n[name];
+        EXPECT_GE(bytes, std::size_t(160 * 120 * 4)) << name;
+      });
+  if (out) *out = std::move(f);
+  return n;
+}
+
+}  // namespace
+
+TEST(Frame, EachPlaneIsMadeOnce) {
+  const FrameScene s = frame_scene();
+  dlsd::detector::LineOptions opt;  // grad_nfa, nfa_sigma 0.8
+  using M = std::map<std::string, int>;
+  dlsd::detector::Frame f;
+  // The detector's defaults: the validation blur and the grad fit's own 0.7 px blur.
+  EXPECT_EQ(planes_made(s, opt, 0.7, &f),
+            (M{{"angle", 1}, {"blur", 1}, {"fit_blur", 1}, {"magnitude", 1}, {"nfa_angle", 1}, {"oriented", 1}}));
+  EXPECT_FALSE(f.fit_image.empty());
+  // One sigma for both: one blur, which the fit then reads.
+  EXPECT_EQ(planes_made(s, opt, 0.8, &f),
+            (M{{"angle", 1}, {"blur", 1}, {"magnitude", 1}, {"nfa_angle", 1}, {"oriented", 1}}));
+  EXPECT_EQ(f.fit_image.vec(), dlsd::gaussian_blur(s.img.view(), 0.8).vec());
+  // Without the fit and without grad_nfa: the fields' planes only.
+  opt.grad_nfa = false;
+  EXPECT_EQ(planes_made(s, opt, -1, &f), (M{{"angle", 1}, {"magnitude", 1}, {"oriented", 1}}));
+  EXPECT_TRUE(f.nfa_angle.empty());
+  EXPECT_TRUE(f.fit_image.empty());
+}
+
+TEST(Frame, GivesWhatEachStageComputedOnItsOwn) {
+  // The stages as they ran before the frame: each made its own orientation, and LSD computed the
+  // validation gradient from the blurred image itself. The frame must not change a bit.
+  const FrameScene s = frame_scene();
+  for (const bool gnfa : {true, false}) {
+    dlsd::detector::LineOptions opt;
+    opt.grad_nfa = gnfa;
+    const dlsd::detector::Frame f =
+        dlsd::detector::make_frame(s.img.view(), s.field.df.view(), s.field.af.view(), opt);
+    const dlsd::detector::FieldLines got = dlsd::detector::lines_from_frame(f, s.field.df.view(), opt);
+    const auto oriented = dlsd::fields::oriented_level_angle(s.field.af.view(), s.img.view(), false);
+    EXPECT_EQ(oriented.vec(), f.oriented.vec());
+    const auto g = dlsd::detector::surrogate_gradient(s.field.df.view(), oriented.view(), opt);
+    const auto blurred = dlsd::gaussian_blur(s.img.view(), gnfa ? opt.nfa_sigma : 0.0);
+    dlsd::lsd::Options lo;  // LSD in DeepLSD mode (facts 3.2 step 4)
+    lo.variant = dlsd::lsd::Variant::Pytlsd;
+    lo.scale = 1.0;
+    lo.grad_nfa = gnfa;
+    const dlsd::lsd::Result want = dlsd::lsd::detect(blurred.view(), {g.magnitude.view(), g.angle.view()}, lo);
+    ASSERT_GT(got.lsd_count, 3);
+    ASSERT_EQ(std::size_t(got.lsd_count), want.lines.size());
+    std::size_t k = 0;
+    for (const auto& d : want.lines) {
+      if (k < got.lines.size() && got.lines[k].x1 == d.seg.x1 && got.lines[k].y2 == d.seg.y2) {
+        EXPECT_EQ(got.nfa[k], d.log_nfa);
+        EXPECT_EQ(got.lines[k].y1, d.seg.y1);
+        EXPECT_EQ(got.lines[k].x2, d.seg.x2);
+        ++k;
+      }
+    }
+    EXPECT_EQ(k, got.lines.size()) << "every kept line is one of LSD's, in order";
+    // Rescoring on the frame equals LSD's rescoring on the image.
+    Segments moved = got.lines;
+    for (auto& m : moved) m = {m.x1 + 0.25, m.y1, m.x2 + 0.25, m.y2};
+    std::vector<dlsd::lsd::Detection> dets;
+    for (std::size_t i = 0; i < moved.size(); ++i) dets.push_back({moved[i], got.widths[i], got.precisions[i], 0});
+    EXPECT_EQ(dlsd::detector::rescore(f, got, moved, opt),
+              dlsd::lsd::rescore(blurred.view(), {g.magnitude.view(), g.angle.view()}, dets, lo));
   }
 }

@@ -1,0 +1,145 @@
+// LSD on an external field as the detector hands it over (issue 22): float planes read where
+// they lie, and the NFA's image-gradient angles given instead of recomputed. Each entry must give
+// what the double computation gives, bit for bit.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "dlsd/error.hpp"
+#include "dlsd/lsd/lsd.hpp"
+
+namespace {
+
+using dlsd::Image;
+using dlsd::ImageView;
+using namespace dlsd::lsd;
+
+// A scene with a few bright quadrilaterals and noise, and a surrogate-like field of it: the
+// magnitude of a blurred edge map, the level-line angle of the image gradient.
+struct Scene {
+  Image<float> img, mag, ang;
+};
+
+Scene make_scene(int w, int h, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> noise(0.0f, 3.0f);
+  Scene s{Image<float>(w, h), Image<float>(w, h), Image<float>(w, h, kNotDef)};
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const bool a = x > w / 5 && x < w / 2 && y > h / 4 && y < 3 * h / 4;
+      const bool b = x + y > w && x - y < w / 3;
+      s.img(x, y) = std::round(std::clamp(60.0f + 90.0f * a + 70.0f * b + noise(rng), 0.0f, 255.0f));
+    }
+  for (int y = 1; y < h; ++y)
+    for (int x = 1; x < w; ++x) {
+      const double gx = (s.img(x, y) + s.img(x, y - 1)) - (s.img(x - 1, y) + s.img(x - 1, y - 1));
+      const double gy = (s.img(x, y) + s.img(x - 1, y)) - (s.img(x, y - 1) + s.img(x - 1, y - 1));
+      const double m = std::sqrt(gx * gx + gy * gy) / 2;
+      s.mag(x, y) = float(std::max(0.0, 5.0 - std::abs(m - 60) / 12));
+      if (s.mag(x, y) > 1) s.ang(x, y) = float(std::atan2(-gx, gy) + (std::atan2(-gx, gy) < 0 ? 2 * M_PI : 0));
+    }
+  return s;
+}
+
+// pytlsd's gradient of grad_nfa, written out in doubles (facts 4.3, 4.4): backward 2x2 window,
+// gx = (b + d) - (a + c), gy = (c + d) - (a + b) via com1 = d - a, com2 = b - c, |g| = |(gx,
+// gy)| / 2, NOTDEF at or below quant / sin(ang_th), angle atan2(-gx, gy).
+Image<double> nfa_angles_in_doubles(const Image<float>& img) {
+  const int w = img.width(), h = img.height();
+  const double thr = 2.0 / std::sin(M_PI * 22.5 / 180.0);
+  Image<double> out(w, h, double(kNotDef));
+  for (int y = 1; y < h; ++y)
+    for (int x = 1; x < w; ++x) {
+      const double a = img(x - 1, y - 1), b = img(x, y - 1), c = img(x - 1, y), d = img(x, y);
+      const double com1 = d - a, com2 = b - c;
+      const double gx = com1 + com2, gy = com1 - com2;
+      if (std::sqrt((gx * gx + gy * gy) / 4.0) <= thr) continue;
+      out(x, y) = std::atan2(-gx, gy);
+    }
+  return out;
+}
+
+void expect_same(const Result& a, const Result& b, const char* what) {
+  ASSERT_EQ(a.lines.size(), b.lines.size()) << what;
+  ASSERT_GT(a.lines.size(), 2u) << what;
+  for (std::size_t i = 0; i < a.lines.size(); ++i) {
+    const Detection &p = a.lines[i], &q = b.lines[i];
+    EXPECT_EQ(std::memcmp(&p.seg, &q.seg, sizeof p.seg), 0) << what << " line " << i;
+    EXPECT_EQ(p.width, q.width) << what;
+    EXPECT_EQ(p.p, q.p) << what;
+    EXPECT_EQ(p.log_nfa, q.log_nfa) << what;
+  }
+}
+
+// The same planes in views whose rows are padded (stride > width).
+struct Padded {
+  std::vector<float> buf;
+  ImageView<const float> view;
+  explicit Padded(const Image<float>& im, int pad = 7) {
+    const int w = im.width(), h = im.height();
+    buf.assign(std::size_t(w + pad) * h, 12345.0f);
+    for (int y = 0; y < h; ++y) std::copy_n(im.data() + std::size_t(y) * w, w, buf.data() + std::size_t(y) * (w + pad));
+    view = ImageView<const float>(buf.data(), w, h, w + pad);
+  }
+};
+
+}  // namespace
+
+TEST(LsdFloatField, NfaAnglesEqualTheDoubleGradient) {
+  const Scene s = make_scene(120, 90, 1);
+  const Image<double> want = nfa_angles_in_doubles(s.img);
+  const Image<double> got = nfa_angles(s.img.view(), pytlsd_options(true));
+  ASSERT_EQ(got.width(), want.width());
+  ASSERT_EQ(got.height(), want.height());
+  std::size_t defined = 0;
+  for (int y = 0; y < want.height(); ++y)
+    for (int x = 0; x < want.width(); ++x) {
+      ASSERT_EQ(std::memcmp(&got(x, y), &want(x, y), sizeof(double)), 0) << x << "," << y;
+      defined += want(x, y) != double(kNotDef);
+    }
+  EXPECT_GT(defined, 500u);
+}
+
+TEST(LsdFloatField, GivenNfaAnglesEqualThoseOfTheImage) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    const Scene s = make_scene(160, 120, seed);
+    const Options o = pytlsd_options(true);
+    const Result from_image = detect(s.img.view(), GradientField{s.mag.view(), s.ang.view()}, o);
+    // Given, the angles replace the image, which is not even needed.
+    const Image<double> na = nfa_angles(s.img.view(), o);
+    const Result given = detect(ImageView<const float>{}, GradientField{s.mag.view(), s.ang.view(), na.view()}, o);
+    expect_same(from_image, given, "given angles");
+    // Rescoring moved segments: the same scores either way, and with the field left out.
+    std::vector<Detection> moved = from_image.lines;
+    for (Detection& d : moved) d.seg = {d.seg.x1 + 0.3, d.seg.y1 - 0.2, d.seg.x2 + 0.3, d.seg.y2 - 0.2};
+    const std::vector<double> a = rescore(s.img.view(), GradientField{s.mag.view(), s.ang.view()}, moved, o);
+    const std::vector<double> b = rescore({}, GradientField{{}, {}, na.view()}, moved, o);
+    EXPECT_EQ(a, b);
+  }
+}
+
+TEST(LsdFloatField, PaddedViewsEqualContiguousPlanes) {
+  const Scene s = make_scene(150, 100, 4);
+  for (const bool gnfa : {false, true}) {
+    const Options o = pytlsd_options(gnfa);
+    const Padded img(s.img), mag(s.mag), ang(s.ang);
+    const Result a = detect(s.img.view(), GradientField{s.mag.view(), s.ang.view()}, o);
+    const Result b = detect(img.view, GradientField{mag.view, ang.view}, o);
+    expect_same(a, b, gnfa ? "padded, grad_nfa" : "padded");
+  }
+}
+
+TEST(LsdFloatField, BadPlanesAreStillRejected) {
+  Scene s = make_scene(64, 48, 5);
+  const Options o = pytlsd_options(true);
+  const Image<double> small(10, 10);
+  EXPECT_THROW(detect({}, GradientField{s.mag.view(), s.ang.view(), small.view()}, o), dlsd::Error);
+  EXPECT_THROW(detect({}, GradientField{s.mag.view(), s.ang.view()}, o), dlsd::Error);  // no image, no angles
+  s.mag(3, 3) = -1;
+  EXPECT_THROW(detect(s.img.view(), GradientField{s.mag.view(), s.ang.view()}, o), dlsd::Error);
+  s.mag(3, 3) = 0;
+  s.ang(4, 4) = NAN;
+  EXPECT_THROW(detect(s.img.view(), GradientField{s.mag.view(), s.ang.view()}, o), dlsd::Error);
+}
