@@ -4,8 +4,10 @@
 // full-size planes lines() allocates per image: the frame's planes as make_frame reports them
 // (DetectorOptions::plane_log), and every heap block of at least one byte per pixel that any
 // code (the frame, LSD, the fits) allocates during lines(), counted by this program's own
-// malloc (after the first call, which also fills LSD's reusable workspace).
+// malloc (after the first call, which also fills LSD's reusable workspace); and the minor page
+// faults of the call.
 #include <malloc.h>
+#include <sys/resource.h>
 #include <time.h>
 
 #include <algorithm>
@@ -74,6 +76,12 @@ double thread_cpu_ms() {
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
+long minor_faults() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_minflt;
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0 : v[v.size() / 2];
@@ -117,8 +125,8 @@ int main(int argc, char** argv) {
     std::printf("# stage columns: wall ms (Detector timings); wall_ms / cpu_ms: the whole lines() call, wall and\n"
                 "# this thread's CPU time; frame: planes make_frame reported; planes / plane_MB: heap blocks of\n"
                 "# >= W*H bytes allocated during lines()\n");
-    std::printf("%-16s %9s %9s %9s %9s %9s %9s %9s %7s %7s %9s\n", "image", "gradient", "lsd", "filter", "df-fit",
-                "grad-fit", "wall_ms", "cpu_ms", "frame", "planes", "plane_MB");
+    std::printf("%-16s %9s %9s %9s %9s %9s %9s %9s %7s %7s %9s %7s\n", "image", "gradient", "lsd", "filter", "df-fit",
+                "grad-fit", "wall_ms", "cpu_ms", "frame", "planes", "plane_MB", "faults");
     for (const std::string& path : images) {
       const dlsd::Image<std::uint8_t> gray = dlsd::io::load_gray(path);
       const dlsd::DetectResult base = det.fields(gray.view());
@@ -132,8 +140,10 @@ int main(int argc, char** argv) {
         g_on = true;
         const auto t0 = std::chrono::steady_clock::now();
         const double c0 = thread_cpu_ms();
+        const long f0 = minor_faults();
         det.lines(gray.view(), r);
         const double cpu = thread_cpu_ms() - c0;
+        const long faults = minor_faults() - f0;
         const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         g_on = false;
         if (k == 0) continue;  // warm-up: LSD's workspace grows to the image once
@@ -142,6 +152,7 @@ int main(int argc, char** argv) {
         for (const auto& s : r.timings) t[s.stage].push_back(s.ms);
         t["wall"].push_back(ms);
         t["cpu"].push_back(cpu);
+        t["faults"].push_back(double(faults));
       }
       std::string name = path.substr(path.find_last_of('/') + 1);
       if (name.size() > 16) name = name.substr(0, 16);
@@ -153,8 +164,8 @@ int main(int argc, char** argv) {
       all["wall"].push_back(median(t["wall"]));
       all["cpu"].push_back(median(t["cpu"]));
       planes_all.push_back(double(planes));
-      std::printf(" %9.2f %9.2f %7zu %7zu %9.1f\n", median(t["wall"]), median(t["cpu"]), frame, planes,
-                  double(bytes) / 1048576.0);
+      std::printf(" %9.2f %9.2f %7zu %7zu %9.1f %7.0f\n", median(t["wall"]), median(t["cpu"]), frame, planes,
+                  double(bytes) / 1048576.0, median(t["faults"]));
     }
     std::printf("%-16s", "median");
     for (const char* s : stages) std::printf(" %9.2f", median(all[s]));

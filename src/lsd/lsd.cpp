@@ -84,18 +84,6 @@ void to_double(ImageView<const T> im, detail::Buf<double>& out, const char* what
   if (!finite) fail(ErrorKind::Input, std::string("lsd: ") + what + " contains NaN or infinity");
 }
 
-// Whether region growing may use the unit vectors of an external angle field (region.cpp):
-// its test equals the published one only for angles in [-pi, 2pi] (the wrap of isaligned); any
-// other value selects the exact path.
-bool units_usable(const float* ang, std::size_t n) {
-  for (std::size_t i = 0; i < n; ++i) {
-    const double a = ang[i];
-    if (a == double(kNotDef)) continue;
-    if (!(a >= -3.14159265358979323846 && a <= 2 * 3.14159265358979323846)) return false;
-  }
-  return true;
-}
-
 // Classic detection on a float image: with sub-sampling the Gaussian reads the floats directly
 // (no double copy of the input; same result), after the same finiteness check.
 Result classic_float(Workspace& ws, ImageView<const float> im, const Options& opt) {
@@ -173,13 +161,26 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
                                size_str(gf.angle.width, gf.angle.height));
   if (given) check_same_size(w, h, gf.nfa_angle.width, gf.nfa_angle.height, "the NFA angles");
   if (opt.grad_nfa && !given) check_same_size(w, h, image.width, image.height, "the image");
-  check_finite(gf.magnitude, "gradient magnitude");
-  check_finite(gf.angle, "gradient angle");
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x)
-      if (gf.magnitude.row(y)[x] < 0) fail(ErrorKind::Input, "lsd: gradient magnitude has a negative value");
+  // One pass over both planes: finite values, no negative magnitude, and whether region growing
+  // may use the unit vectors of the angles (region.cpp): its test equals the published one only
+  // for angles in [-pi, 2pi] (the wrap of isaligned); any other value selects the exact path.
+  bool mag_finite = true, ang_finite = true, negative = false, units = true;
+  for (int y = 0; y < h; ++y) {
+    const float *m = gf.magnitude.row(y), *a = gf.angle.row(y);
+    for (int x = 0; x < w; ++x) {
+      mag_finite = mag_finite && std::isfinite(m[x]);
+      ang_finite = ang_finite && std::isfinite(a[x]);
+      negative = negative || m[x] < 0;
+      const double v = a[x];
+      units = units && (v == double(kNotDef) || (v >= -3.14159265358979323846 && v <= 2 * 3.14159265358979323846));
+    }
+  }
+  if (!mag_finite) fail(ErrorKind::Input, "lsd: gradient magnitude contains NaN or infinity");
+  if (!ang_finite) fail(ErrorKind::Input, "lsd: gradient angle contains NaN or infinity");
+  if (negative) fail(ErrorKind::Input, "lsd: gradient magnitude has a negative value");
   detail::FieldPlanes p;
   p.w = w, p.h = h;
+  p.units = units;
   p.mag = contiguous(gf.magnitude, ws.fmag);
   p.ang = contiguous(gf.angle, ws.fang);
   if (given) {
@@ -195,8 +196,7 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
 
 Result detect_on_field(Workspace& ws, ImageView<const float> image, const GradientField& gf,
                        const Options& opt) {
-  detail::FieldPlanes p = load_field(ws, image, gf, opt);
-  p.units = units_usable(p.ang, std::size_t(p.w) * p.h);
+  const detail::FieldPlanes p = load_field(ws, image, gf, opt);
 #if DLSD_LSD_HAVE_FMA
   if (use_fma()) return detail::fma::detect_field(ws, p, opt);
 #endif
