@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "dlsd/error.hpp"
 
@@ -66,11 +67,13 @@ void sincos_poly(double h, double& s, double& c) {
 // the polynomial within 1e-9, so where |n| > 4e-6 (|dx| + |dy|) the sign of n is the answer of
 // the reference's comparison; closer to the tie (and for a zero gradient, whose atan2 is 0) the
 // comparison itself decides. Same result, bit for bit, as atan2 everywhere (test_orientation).
-double orient(double g, float dx, float dy) {
-  if (dx == 0 && dy == 0) return keep_or_flip(g, 0.0);
+double dot_with_direction(double g, float dx, float dy) {
   double s, c;
   sincos_poly(g - kPi / 2, s, c);  // cos g = -sin(g - pi/2), sin g = cos(g - pi/2)
-  const double n = -double(dx) * s + double(dy) * c;
+  return -double(dx) * s + double(dy) * c;
+}
+double orient(double g, float dx, float dy, double n) {
+  if (dx == 0 && dy == 0) return keep_or_flip(g, 0.0);
   if (std::fabs(n) > 4e-6 * (std::fabs(dx) + std::fabs(dy))) return n > 0 ? g : g - kPi;
   return keep_or_flip(g, std::atan2(dy * 0.5f, dx * 0.5f));
 }
@@ -86,18 +89,20 @@ Image<float> oriented_level_angle(ImageView<const float> af, ImageView<const std
   cv::Mat blur;  // the reference's compute_image_grad: 7x7, sigma 1, kept uint8 as OpenCV rounds it
   cv::GaussianBlur(src, blur, cv::Size(7, 7), 1.0, 1.0, cv::BORDER_REFLECT_101);
   Image<float> out(gray.width, gray.height);
+  // Row by row, in passes without branches where they can be vectorized.
+  const std::size_t W = std::size_t(gray.width);
+  std::vector<double> g(W), n(W);
+  std::vector<float> dx(W), dy(W);
   for (int r = 0; r < gray.height; ++r) {
     const std::uint8_t* b = blur.ptr<std::uint8_t>(r);
     const std::uint8_t* bu = r > 0 ? blur.ptr<std::uint8_t>(r - 1) : nullptr;
     const float* a = af.row(r);
     float* o = &out(0, r);
-    for (int c = 0; c < gray.width; ++c) {
-      // The network AF is the line direction in [0, pi): the gradient direction is AF - pi/2.
-      const double g = pymod(float(a[c] - kPi / 2), kPi);
-      float dx, dy;
-      gradient_at(b, bu, c, dx, dy);
-      o[c] = level_line(orient(g, dx, dy));
-    }
+    for (std::size_t c = 0; c < W; ++c) gradient_at(b, bu, int(c), dx[c], dy[c]);
+    // The network AF is the line direction in [0, pi): the gradient direction is AF - pi/2.
+    for (std::size_t c = 0; c < W; ++c) g[c] = pymod(float(a[c] - kPi / 2), kPi);
+    for (std::size_t c = 0; c < W; ++c) n[c] = dot_with_direction(g[c], dx[c], dy[c]);
+    for (std::size_t c = 0; c < W; ++c) o[c] = level_line(orient(g[c], dx[c], dy[c], n[c]));
   }
   if (mask) {
     for (int x = 0; x < out.width(); ++x) out(x, 0) = -1024.0f;
