@@ -311,9 +311,18 @@ TEST(Frame, GivesWhatEachStageComputedOnItsOwn) {
   // The stages as they ran before the frame: each made its own orientation, and LSD computed the
   // validation gradient from the blurred image itself. The frame must not change a bit.
   const FrameScene s = frame_scene();
-  for (const bool gnfa : {true, false}) {
+  // The defaults, the -nofit reference variant (raw-image validation, threshold 3) and no
+  // image validation.
+  struct Variant {
+    bool gnfa;
+    double sigma, thresh;
+  };
+  for (const Variant v : {Variant{true, 0.8, 3.75}, Variant{true, 0.0, 3.0}, Variant{false, 0.8, 3.75}}) {
+    const bool gnfa = v.gnfa;
     dlsd::detector::LineOptions opt;
     opt.grad_nfa = gnfa;
+    opt.nfa_sigma = v.sigma;
+    opt.grad_thresh = v.thresh;
     const dlsd::detector::Frame f =
         dlsd::detector::make_frame(s.img.view(), s.field.df.view(), s.field.af.view(), opt);
     const dlsd::detector::FieldLines got = dlsd::detector::lines_from_frame(f, s.field.df.view(), opt);
