@@ -113,7 +113,8 @@ int main(int argc, char** argv) {
   std::map<std::string, std::size_t> frame_planes;
   // (A build of the old detector has no plane_log: the same source then counts the heap only.)
   auto set_log = [&](auto& o) {
-    if constexpr (requires { o.plane_log; }) o.plane_log = [&](const char* name, std::size_t) { ++frame_planes[name]; };
+    if constexpr (requires { o.plane_log; })
+      o.plane_log = [&](const char* name, std::size_t) { ++frame_planes[name]; };
   };
   set_log(opt);
   try {
@@ -121,12 +122,14 @@ int main(int argc, char** argv) {
     const char* stages[] = {"gradient", "lsd", "filter", "df-fit", "grad-fit"};
     std::map<std::string, std::vector<double>> all;  // per-image medians
     std::vector<double> planes_all;
-    std::printf("# bench_cpu_stages: one thread, %d reps per image (median), default fits, no refine\n", reps);
-    std::printf("# stage columns: wall ms (Detector timings); wall_ms / cpu_ms: the whole lines() call, wall and\n"
-                "# this thread's CPU time; frame: planes make_frame reported; planes / plane_MB: heap blocks of\n"
-                "# >= W*H bytes allocated during lines()\n");
-    std::printf("%-16s %9s %9s %9s %9s %9s %9s %9s %7s %7s %9s %7s\n", "image", "gradient", "lsd", "filter", "df-fit",
-                "grad-fit", "wall_ms", "cpu_ms", "frame", "planes", "plane_MB", "faults");
+    std::printf("# bench_cpu_stages: one thread, %d reps per image (median), default fits, no refine\n",
+                reps);
+    std::printf(
+        "# stage columns: wall ms (Detector timings); wall_ms / cpu_ms: the whole lines() call, wall and\n"
+        "# this thread's CPU time; frame: planes make_frame reported; planes / plane_MB: heap blocks of\n"
+        "# >= W*H bytes allocated during lines()\n");
+    std::printf("%-16s %9s %9s %9s %9s %9s %9s %9s %7s %7s %9s %7s\n", "image", "gradient", "lsd", "filter",
+                "df-fit", "grad-fit", "wall_ms", "cpu_ms", "frame", "planes", "plane_MB", "faults");
     for (const std::string& path : images) {
       const dlsd::Image<std::uint8_t> gray = dlsd::io::load_gray(path);
       const dlsd::DetectResult base = det.fields(gray.view());
@@ -144,7 +147,8 @@ int main(int argc, char** argv) {
         det.lines(gray.view(), r);
         const double cpu = thread_cpu_ms() - c0;
         const long faults = minor_faults() - f0;
-        const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        const double ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         g_on = false;
         if (k == 0) continue;  // warm-up: LSD's workspace grows to the image once
         planes = g_count, bytes = g_bytes, frame = 0;

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <iostream>
 #include <numeric>
-#include <utility>
 #include <opencv2/imgproc.hpp>
+#include <utility>
 
 #include "backends.hpp"
 #include "dlsd/detector/lines_from_fields.hpp"
@@ -205,8 +205,8 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   const ImageView<const std::uint8_t> img = r.processed.empty() ? gray : std::as_const(r.processed).view();
   if (img.width != r.fields.df.width() || img.height != r.fields.df.height())
     fail(ErrorKind::Internal, "Detector::lines: fields do not match the image");
-  // Every plane of this image, made once; each stage below takes what it needs and the planes
-  // are dropped as soon as no later stage reads them.
+    // Every plane of this image, made once; each stage below takes what it needs and the planes
+    // are dropped as soon as no later stage reads them.
 #ifdef DLSD_HAVE_REFINE
   const double fit_sigma = opt.grad_fit ? refine::GradFitOptions{}.sigma : -1.0;
 #else

@@ -206,9 +206,9 @@ std::vector<double> rescore(const Frame& frame, const FieldLines& fl, const Segm
   }
   std::vector<double> out = fl.nfa;
   if (moved.empty()) return out;
-  const std::vector<double> s = lsd::rescore(
-      {}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), frame.nfa_angle.view()}, moved,
-      field_lsd_options(opt));
+  const std::vector<double> s =
+      lsd::rescore({}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), frame.nfa_angle.view()},
+                   moved, field_lsd_options(opt));
   for (std::size_t k = 0; k < at.size(); ++k) out[at[k]] = s[k];
   return out;
 }

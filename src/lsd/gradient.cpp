@@ -135,7 +135,7 @@ double gradient_of(const T* img, int w, int h, Variant v, double threshold, doub
   std::vector<double> row_max(std::size_t(h), 0.0);  // per row, so that bands need no sharing
   parallel_bands(h, threads, [&](int y0, int y1) {
     std::vector<double> ya(std::size_t(w), 0.0), xa(std::size_t(w), 1.0);  // atan2 arguments
-    std::vector<double> mrow(mag ? 0 : std::size_t(w));                     // without mag
+    std::vector<double> mrow(mag ? 0 : std::size_t(w));                    // without mag
     for (int y = y0; y < y1; ++y) {
       double* ar = ang ? ang + std::size_t(y) * w : nullptr;
       double* mr = mag ? mag->data() + std::size_t(y) * w : mrow.data();
@@ -172,8 +172,8 @@ double gradient_of(const T* img, int w, int h, Variant v, double threshold, doub
         if constexpr (std::is_same_v<T, double>)
           if (!ar && cr)
             for (; x + 4 <= xe; x += 4)
-            grad4(r0, r1, x - off, pyt, threshold, mr + x, ur ? ur + 2 * x : nullptr, cr + x, ya.data() + x,
-                  xa.data() + x);
+              grad4(r0, r1, x - off, pyt, threshold, mr + x, ur ? ur + 2 * x : nullptr, cr + x, ya.data() + x,
+                    xa.data() + x);
 #endif
         for (; x < xe; ++x)
           px(x, double(r0[x - off]), double(r0[x - off + 1]), double(r1[x - off]), double(r1[x - off + 1]));

@@ -56,8 +56,6 @@ Result classic(Workspace& ws, int w, int h, const Options& opt, const float* fin
   return detail::generic::detect_classic(ws, w, h, opt, fin, fstride);
 }
 
-
-
 void nfa_gradient(const float* img, int w, int h, const Options& opt, double* ang) {
 #if DLSD_LSD_HAVE_FMA
   if (use_fma()) return detail::fma::nfa_gradient(img, w, h, opt, ang);
@@ -172,7 +170,8 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
       ang_finite = ang_finite && std::isfinite(a[x]);
       negative = negative || m[x] < 0;
       const double v = a[x];
-      units = units && (v == double(kNotDef) || (v >= -3.14159265358979323846 && v <= 2 * 3.14159265358979323846));
+      units = units &&
+              (v == double(kNotDef) || (v >= -3.14159265358979323846 && v <= 2 * 3.14159265358979323846));
     }
   }
   if (!mag_finite) fail(ErrorKind::Input, "lsd: gradient magnitude contains NaN or infinity");

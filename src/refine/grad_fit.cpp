@@ -49,8 +49,7 @@ struct Crossings {
 
 // Edge crossings of the columns around the line o = a + b t of frame F (step 1 of the header).
 template <class G>
-Crossings measure(const G& g, const Frame& F, double a, double b, double polarity,
-                  const GradFitOptions& o) {
+Crossings measure(const G& g, const Frame& F, double a, double b, double polarity, const GradFitOptions& o) {
   Crossings out;
   const int W = g.width(), H = g.height();
   // The current line: point c + a n, direction u + b n (not normalized: t stays the original t).

@@ -339,7 +339,8 @@ TEST(Detector, EachPlaneOfAnImageIsMadeOnce) {
     const dlsd::DetectResult r = lines_on_fields(o, img, f);
     ASSERT_EQ(r.lines.size(), 4u);
     EXPECT_TRUE(same_lines(r.lines, plain.lines)) << "the seam does not change the result";
-    std::map<std::string, int> want{{"angle", 1}, {"blur", 1}, {"magnitude", 1}, {"nfa_angle", 1}, {"oriented", 1}};
+    std::map<std::string, int> want{
+        {"angle", 1}, {"blur", 1}, {"magnitude", 1}, {"nfa_angle", 1}, {"oriented", 1}};
     if (grad_fit) want["fit_blur"] = 1;
     EXPECT_EQ(made, want) << "grad_fit " << grad_fit;
   }
@@ -364,5 +365,6 @@ TEST(Detector, ProcessingImageIsMadeOnceByFields) {
   const dlsd::Image<std::uint8_t> other(100, 60, 30);
   d.lines(other.view(), again);
   EXPECT_TRUE(same_lines(r.lines, again.lines));
-  EXPECT_EQ(d.fields(dlsd::Image<std::uint8_t>(30, 20, 5).view()).processed.width(), 0) << "native size: no copy";
+  EXPECT_EQ(d.fields(dlsd::Image<std::uint8_t>(30, 20, 5).view()).processed.width(), 0)
+      << "native size: no copy";
 }

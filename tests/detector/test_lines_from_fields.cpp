@@ -4,16 +4,16 @@
 
 #include <cmath>
 #include <map>
-#include <string>
 #include <numbers>
 #include <random>
+#include <string>
 
 #include "dlsd/detector/lines_from_fields.hpp"
+#include "dlsd/error.hpp"
 #include "dlsd/fields/orientation.hpp"
 #include "dlsd/gaussian_blur.hpp"
-#include "dlsd/lsd/lsd.hpp"
-#include "dlsd/error.hpp"
 #include "dlsd/gt/rasterize.hpp"
+#include "dlsd/lsd/lsd.hpp"
 
 namespace {
 
@@ -272,15 +272,15 @@ FrameScene frame_scene() {
   return s;
 }
 
-std::map<std::string, int> planes_made(const FrameScene& s, const dlsd::detector::LineOptions& opt, double fit_sigma,
-                                       dlsd::detector::Frame* out = nullptr) {
+std::map<std::string, int> planes_made(const FrameScene& s, const dlsd::detector::LineOptions& opt,
+                                       double fit_sigma, dlsd::detector::Frame* out = nullptr) {
   std::map<std::string, int> n;
-  dlsd::detector::Frame f = dlsd::detector::make_frame(
-      s.img.view(), s.field.df.view(), s.field.af.view(), opt, fit_sigma,
-      [&](const char* name, std::size_t bytes) {
-        ++n[name];
-        EXPECT_GE(bytes, std::size_t(160 * 120 * 4)) << name;
-      });
+  dlsd::detector::Frame f =
+      dlsd::detector::make_frame(s.img.view(), s.field.df.view(), s.field.af.view(), opt, fit_sigma,
+                                 [&](const char* name, std::size_t bytes) {
+                                   ++n[name];
+                                   EXPECT_GE(bytes, std::size_t(160 * 120 * 4)) << name;
+                                 });
   if (out) *out = std::move(f);
   return n;
 }
@@ -293,8 +293,9 @@ TEST(Frame, EachPlaneIsMadeOnce) {
   using M = std::map<std::string, int>;
   dlsd::detector::Frame f;
   // The detector's defaults: the validation blur and the grad fit's own 0.7 px blur.
-  EXPECT_EQ(planes_made(s, opt, 0.7, &f),
-            (M{{"angle", 1}, {"blur", 1}, {"fit_blur", 1}, {"magnitude", 1}, {"nfa_angle", 1}, {"oriented", 1}}));
+  EXPECT_EQ(
+      planes_made(s, opt, 0.7, &f),
+      (M{{"angle", 1}, {"blur", 1}, {"fit_blur", 1}, {"magnitude", 1}, {"nfa_angle", 1}, {"oriented", 1}}));
   EXPECT_FALSE(f.fit_image.empty());
   // One sigma for both: one blur, which the fit then reads.
   EXPECT_EQ(planes_made(s, opt, 0.8, &f),
@@ -334,7 +335,8 @@ TEST(Frame, GivesWhatEachStageComputedOnItsOwn) {
     lo.variant = dlsd::lsd::Variant::Pytlsd;
     lo.scale = 1.0;
     lo.grad_nfa = gnfa;
-    const dlsd::lsd::Result want = dlsd::lsd::detect(blurred.view(), {g.magnitude.view(), g.angle.view()}, lo);
+    const dlsd::lsd::Result want =
+        dlsd::lsd::detect(blurred.view(), {g.magnitude.view(), g.angle.view()}, lo);
     ASSERT_GT(got.lsd_count, 3);
     ASSERT_EQ(std::size_t(got.lsd_count), want.lines.size());
     std::size_t k = 0;
@@ -351,7 +353,8 @@ TEST(Frame, GivesWhatEachStageComputedOnItsOwn) {
     Segments moved = got.lines;
     for (auto& m : moved) m = {m.x1 + 0.25, m.y1, m.x2 + 0.25, m.y2};
     std::vector<dlsd::lsd::Detection> dets;
-    for (std::size_t i = 0; i < moved.size(); ++i) dets.push_back({moved[i], got.widths[i], got.precisions[i], 0});
+    for (std::size_t i = 0; i < moved.size(); ++i)
+      dets.push_back({moved[i], got.widths[i], got.precisions[i], 0});
     EXPECT_EQ(dlsd::detector::rescore(f, got, moved, opt),
               dlsd::lsd::rescore(blurred.view(), {g.magnitude.view(), g.angle.view()}, dets, lo));
   }

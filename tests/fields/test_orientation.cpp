@@ -133,9 +133,11 @@ TEST(Orientation, FastDecisionIsBitIdenticalToAtan2) {
     const int w = 97, h = 61;
     dlsd::Image<std::uint8_t> img(w, h);
     for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x) img(x, y) = std::uint8_t(trial % 2 && x < w / 3 ? 128 : px(rng) / (1 + trial));
+      for (int x = 0; x < w; ++x)
+        img(x, y) = std::uint8_t(trial % 2 && x < w / 3 ? 128 : px(rng) / (1 + trial));
     cv::Mat blur;
-    cv::GaussianBlur(cv::Mat(h, w, CV_8UC1, img.data()), blur, cv::Size(7, 7), 1.0, 1.0, cv::BORDER_REFLECT_101);
+    cv::GaussianBlur(cv::Mat(h, w, CV_8UC1, img.data()), blur, cv::Size(7, 7), 1.0, 1.0,
+                     cv::BORDER_REFLECT_101);
     dlsd::Image<std::uint8_t> b(w, h);
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) b(x, y) = blur.at<std::uint8_t>(y, x);

@@ -38,7 +38,8 @@ Scene make_scene(int w, int h, unsigned seed) {
       const double gy = (s.img(x, y) + s.img(x - 1, y)) - (s.img(x, y - 1) + s.img(x - 1, y - 1));
       const double m = std::sqrt(gx * gx + gy * gy) / 2;
       s.mag(x, y) = float(std::max(0.0, 5.0 - std::abs(m - 60) / 12));
-      if (s.mag(x, y) > 1) s.ang(x, y) = float(std::atan2(-gx, gy) + (std::atan2(-gx, gy) < 0 ? 2 * M_PI : 0));
+      if (s.mag(x, y) > 1)
+        s.ang(x, y) = float(std::atan2(-gx, gy) + (std::atan2(-gx, gy) < 0 ? 2 * M_PI : 0));
     }
   return s;
 }
@@ -80,7 +81,8 @@ struct Padded {
   explicit Padded(const Image<float>& im, int pad = 7) {
     const int w = im.width(), h = im.height();
     buf.assign(std::size_t(w + pad) * h, 12345.0f);
-    for (int y = 0; y < h; ++y) std::copy_n(im.data() + std::size_t(y) * w, w, buf.data() + std::size_t(y) * (w + pad));
+    for (int y = 0; y < h; ++y)
+      std::copy_n(im.data() + std::size_t(y) * w, w, buf.data() + std::size_t(y) * (w + pad));
     view = ImageView<const float>(buf.data(), w, h, w + pad);
   }
 };
@@ -109,7 +111,8 @@ TEST(LsdFloatField, GivenNfaAnglesEqualThoseOfTheImage) {
     const Result from_image = detect(s.img.view(), GradientField{s.mag.view(), s.ang.view()}, o);
     // Given, the angles replace the image, which is not even needed.
     const Image<double> na = nfa_angles(s.img.view(), o);
-    const Result given = detect(ImageView<const float>{}, GradientField{s.mag.view(), s.ang.view(), na.view()}, o);
+    const Result given =
+        detect(ImageView<const float>{}, GradientField{s.mag.view(), s.ang.view(), na.view()}, o);
     expect_same(from_image, given, "given angles");
     // Rescoring moved segments: the same scores either way, and with the field left out.
     std::vector<Detection> moved = from_image.lines;

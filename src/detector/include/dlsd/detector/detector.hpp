@@ -34,7 +34,7 @@ struct DetectorOptions {
   double min_length = 0;  // drop segments shorter than this (input pixels)
   int max_lines = 0;      // keep the best lines by `rank`; 0 = all
   detector::Rank rank = detector::Rank::Score;
-  int threads = 0;         // CPU backend threads; 0 = all
+  int threads = 0;  // CPU backend threads; 0 = all
   // Memory the network stage may plan for, in bytes; larger images run as tiles whose stitched
   // fields equal the untiled ones (dlsd/net/tiling.hpp). 0 = the backend's default: the device's
   // largest heap for Vulkan, a share of physical memory for the CPU engine (cpu::default_cpu_budget).
@@ -48,7 +48,7 @@ struct DetectorOptions {
   // Then a sub-pixel fit to the image's own gradient, fused with the line by its uncertainty
   // (dlsd/refine/grad_fit.hpp; our addition): moves lines on clean images, barely on noisy ones.
   bool grad_fit = true;
-  bool verbose = false;   // say on stderr which device/backend was chosen and why
+  bool verbose = false;          // say on stderr which device/backend was chosen and why
   detector::PlaneLog plane_log;  // optional: told of each full-size plane lines() makes
   void validate() const;         // throws dlsd::Error(Usage)
 };
@@ -71,8 +71,8 @@ struct DetectResult {
   // The processing-size image when it differs from the input (empty at native size): made once
   // by fields(), read by lines().
   Image<std::uint8_t> processed;
-  double scale = 1.0;                      // processing size / input size
-  int tiles = 1;                           // network tiles of the (last) forward
+  double scale = 1.0;  // processing size / input size
+  int tiles = 1;       // network tiles of the (last) forward
   std::vector<StageTime> timings;
 };
 
