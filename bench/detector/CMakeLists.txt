@@ -3,6 +3,6 @@
 # baseline binary).
 if(TARGET dlsd)
   add_executable(bench_cpu_stages bench_cpu_stages.cpp)
-  target_link_libraries(bench_cpu_stages PRIVATE dlsd dlsd_io)
+  target_link_libraries(bench_cpu_stages PRIVATE dlsd dlsd_io opencv_core opencv_imgproc)
   dlsd_enable_warnings(bench_cpu_stages)
 endif()

@@ -7,6 +7,7 @@
 // malloc (after the first call, which also fills LSD's reusable workspace); and the minor page
 // faults of the call.
 #include <malloc.h>
+#include <opencv2/imgproc.hpp>
 #include <sys/resource.h>
 #include <time.h>
 
@@ -15,6 +16,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <map>
 #include <string>
 #include <vector>
@@ -87,10 +89,75 @@ double median(std::vector<double> v) {
   return v.empty() ? 0 : v[v.size() / 2];
 }
 
+// VmRSS or VmHWM (peak) of this process from /proc/self/status, in kB.
+long status_kb(const char* key) {
+  std::FILE* f = std::fopen("/proc/self/status", "r");
+  if (!f) return -1;
+  char line[256];
+  long v = -1;
+  while (std::fgets(line, sizeof line, f))
+    if (std::strncmp(line, key, std::strlen(key)) == 0) v = std::atol(line + std::strlen(key) + 1);
+  std::fclose(f);
+  return v;
+}
+
+// Resets the peak RSS to the current RSS (Linux: "5" into clear_refs).
+void reset_peak() {
+  malloc_trim(0);
+  if (std::FILE* f = std::fopen("/proc/self/clear_refs", "w")) {
+    std::fputs("5", f);
+    std::fclose(f);
+  }
+}
+
+// The CPU stages alone on a W x H photo: the network runs on a 1024 px reduction (cheap), its
+// fields are resized to W x H, and lines() runs at full size; the process RSS before lines() and its peak
+// during lines() (the peak is reset to the current RSS before it; the network ran before).
+int photo_peak(dlsd::DetectorOptions opt, const std::string& path, int w, int h) {
+  try {
+    const dlsd::Image<std::uint8_t> src = dlsd::io::load_gray(path);
+    dlsd::Image<std::uint8_t> gray(w, h);
+    cv::resize(cv::Mat(src.height(), src.width(), CV_8UC1, const_cast<std::uint8_t*>(src.data())),
+               cv::Mat(h, w, CV_8UC1, gray.data()), cv::Size(w, h), 0, 0, cv::INTER_CUBIC);
+    dlsd::DetectorOptions small = opt;
+    small.max_side = 1024;
+    dlsd::DetectResult r;
+    {
+      dlsd::Detector net(small);
+      const dlsd::DetectResult f = net.fields(gray.view());
+      auto up = [&](const dlsd::Image<float>& p, int interp) {
+        dlsd::Image<float> out(w, h);
+        cv::resize(cv::Mat(p.height(), p.width(), CV_32FC1, const_cast<float*>(p.data())),
+                   cv::Mat(h, w, CV_32FC1, out.data()), cv::Size(w, h), 0, 0, interp);
+        return out;
+      };
+      r.width = w, r.height = h;
+      r.fields = {up(f.fields.df, cv::INTER_LINEAR), up(f.fields.af, cv::INTER_NEAREST)};
+    }
+    opt.max_side = 0;
+    dlsd::Detector det(opt);
+    reset_peak();
+    const long before = status_kb("VmRSS:");
+    const double c0 = thread_cpu_ms();
+    det.lines(gray.view(), r);
+    const double cpu = thread_cpu_ms() - c0;
+    const long after = status_kb("VmHWM:");
+    std::printf("# bench_cpu_stages --photo %dx%d (%s): %zu lines, lines() %.0f ms CPU\n", w, h, path.c_str(),
+                r.lines.size(), cpu);
+    std::printf("RSS before lines() %ld MB (image, fields, model), peak during lines() %ld MB: the CPU stages add %ld MB\n",
+                before / 1024, after / 1024, (after - before) / 1024);
+  } catch (const dlsd::Error& e) {
+    std::fprintf(stderr, "bench_cpu_stages: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int reps = 9;
+  int photo_w = 0, photo_h = 0;  // --photo W H: the CPU stages' peak memory on a W x H photo
   dlsd::DetectorOptions opt;
   opt.device = "cpu";
   opt.threads = 1;
@@ -103,6 +170,8 @@ int main(int argc, char** argv) {
       opt.weights = argv[++i];
     else if (a == "--max-side" && i + 1 < argc)
       opt.max_side = std::atoi(argv[++i]);
+    else if (a == "--photo" && i + 2 < argc)
+      photo_w = std::atoi(argv[++i]), photo_h = std::atoi(argv[++i]);
     else
       images.push_back(a);
   }
@@ -117,6 +186,7 @@ int main(int argc, char** argv) {
       o.plane_log = [&](const char* name, std::size_t) { ++frame_planes[name]; };
   };
   set_log(opt);
+  if (photo_w > 0 && photo_h > 0) return photo_peak(opt, images.at(0), photo_w, photo_h);
   try {
     dlsd::Detector det(opt);
     const char* stages[] = {"gradient", "lsd", "filter", "df-fit", "grad-fit"};
