@@ -7,7 +7,6 @@
 // malloc (after the first call, which also fills LSD's reusable workspace); and the minor page
 // faults of the call.
 #include <malloc.h>
-#include <opencv2/imgproc.hpp>
 #include <sys/resource.h>
 #include <time.h>
 
@@ -18,6 +17,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <map>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
@@ -144,8 +144,10 @@ int photo_peak(dlsd::DetectorOptions opt, const std::string& path, int w, int h)
     const long after = status_kb("VmHWM:");
     std::printf("# bench_cpu_stages --photo %dx%d (%s): %zu lines, lines() %.0f ms CPU\n", w, h, path.c_str(),
                 r.lines.size(), cpu);
-    std::printf("RSS before lines() %ld MB (image, fields, model), peak during lines() %ld MB: the CPU stages add %ld MB\n",
-                before / 1024, after / 1024, (after - before) / 1024);
+    std::printf(
+        "RSS before lines() %ld MB (image, fields, model), peak during lines() %ld MB: the CPU stages add "
+        "%ld MB\n",
+        before / 1024, after / 1024, (after - before) / 1024);
   } catch (const dlsd::Error& e) {
     std::fprintf(stderr, "bench_cpu_stages: %s\n", e.what());
     return 2;
