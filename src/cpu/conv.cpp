@@ -199,6 +199,7 @@ void conv3x3_forward(const float* x, Shape xs, const float* w, const float* bias
 
 void conv3x3_backward(const float* x, Shape xs, const float* w, int cout, const float* dy, float* dx,
                       float* dw, float* db, Workspace& ws) {
+  ws.keep_prepared = false;  // the input gradient convolves with ws.wt, whose contents change per layer
   ws.threads = std::max(1, ws.threads);
   const int k = xs.c * 9;
   const std::size_t hw = xs.plane();

@@ -34,7 +34,7 @@ struct Workspace {
   // (N * H * W; 0 = never); smaller ones (few tiles per weight) use the direct kernel. Measured
   // crossover, docs/cpu.md. AVX-512 CPUs only.
   std::size_t winograd_min_pixels = 64 * 64;
-  std::vector<float> wt, wpk, xpad;
+  std::vector<float> wt, xpad;
   // Weights rearranged for a kernel (the direct kernel's channel blocks and bias, Winograd's
   // G w G^T), one entry per (weight tensor, layout). With keep_prepared (inference: the weights
   // are fixed) an entry is made once and reused by every later call, tile and image; otherwise

@@ -34,7 +34,7 @@ struct DetectorOptions {
   double min_length = 0;  // drop segments shorter than this (input pixels)
   int max_lines = 0;      // keep the best lines by `rank`; 0 = all
   detector::Rank rank = detector::Rank::Score;
-  int threads = 0;         // CPU backend threads; 0 = all
+  int threads = 0;  // CPU backend threads; 0 = all
   // Memory the network stage may plan for, in bytes; larger images run as tiles whose stitched
   // fields equal the untiled ones (dlsd/net/tiling.hpp). 0 = the backend's default: the device's
   // largest heap for Vulkan, a share of physical memory for the CPU engine (cpu::default_cpu_budget).
@@ -48,8 +48,9 @@ struct DetectorOptions {
   // Then a sub-pixel fit to the image's own gradient, fused with the line by its uncertainty
   // (dlsd/refine/grad_fit.hpp; our addition): moves lines on clean images, barely on noisy ones.
   bool grad_fit = true;
-  bool verbose = false;   // say on stderr which device/backend was chosen and why
-  void validate() const;  // throws dlsd::Error(Usage)
+  bool verbose = false;          // say on stderr which device/backend was chosen and why
+  detector::PlaneLog plane_log;  // optional: told of each full-size plane lines() makes
+  void validate() const;         // throws dlsd::Error(Usage)
 };
 
 struct StageTime {
@@ -67,8 +68,11 @@ struct DetectResult {
   std::vector<int> vp_index;               // with refine_vps: the VP of each segment (-1 none)
   std::vector<std::array<double, 3>> vps;  // homogeneous VPs in input pixels ([x, y, w], w = 0 at infinity)
   Fields fields;                           // DF/AF at the processing resolution (see `scale`)
-  double scale = 1.0;                      // processing size / input size
-  int tiles = 1;                           // network tiles of the (last) forward
+  // The processing-size image when it differs from the input (empty at native size): made once
+  // by fields(), read by lines().
+  Image<std::uint8_t> processed;
+  double scale = 1.0;  // processing size / input size
+  int tiles = 1;       // network tiles of the (last) forward
   std::vector<StageTime> timings;
 };
 
@@ -121,9 +125,9 @@ class Detector {
   std::shared_ptr<const Model> model() const;  // to make more Detectors on the same weights
 
  private:
-  void refine_lines(const Image<float>& oriented, DetectResult& r, Segments& segs) const;
+  void refine_lines(ImageView<const float> oriented, DetectResult& r, Segments& segs) const;
   void fit_lines(DetectResult& r, Segments& segs) const;
-  void grad_fit_lines(const Image<std::uint8_t>& img, DetectResult& r, Segments& segs) const;
+  void grad_fit_lines(ImageView<const float> fit_image, DetectResult& r, Segments& segs) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
