@@ -128,9 +128,10 @@ TexelView::TexelView(const Context& ctx, const Buffer& buffer, VkDeviceSize offs
                      VkFormat format)
     : core_(ctx.core()), buffer_(&buffer), offset_(offset), bytes_(bytes) {
   const auto& lim = ctx.info().limits;
-  const VkDeviceSize texel = format == VK_FORMAT_R32G32B32A32_SFLOAT ? 16
-                             : format == VK_FORMAT_R32_SFLOAT        ? 4
-                                                                     : 1;
+  const VkDeviceSize texel = format == VK_FORMAT_R32G32B32A32_SFLOAT   ? 16
+                             : format == VK_FORMAT_R16G16B16A16_SFLOAT ? 8
+                             : format == VK_FORMAT_R32_SFLOAT          ? 4
+                                                                       : 1;
   if (offset % lim.min_texel_offset_alignment || offset + bytes > buffer.size() || bytes % texel ||
       bytes == 0)
     fail(ErrorKind::Internal, "TexelView of buffer '" + buffer.name() + "': bad range offset " +

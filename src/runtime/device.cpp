@@ -67,6 +67,19 @@ DeviceInfo query_device(VkPhysicalDevice pd, uint32_t index) {
   d.vendor_id = p.vendorID;
   d.device_id = p.deviceID;
   d.subgroup_size = subgroup.subgroupSize;
+  d.driver_version = p.driverVersion;
+  if (base.apiVersion >= VK_API_VERSION_1_1) {
+    auto s16 = vk_struct<VkPhysicalDevice16BitStorageFeatures>(
+        VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_16BIT_STORAGE_FEATURES);
+    auto f2 = vk_struct<VkPhysicalDeviceFeatures2>(VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2);
+    f2.pNext = &s16;
+    vkGetPhysicalDeviceFeatures2(pd, &f2);
+    VkFormatProperties fp{};
+    vkGetPhysicalDeviceFormatProperties(pd, VK_FORMAT_R16G16B16A16_SFLOAT, &fp);
+    // fp16 tensors are read through RGBA16F uniform texel views (and written as packed words).
+    d.storage_16bit = s16.storageBuffer16BitAccess == VK_TRUE &&
+                      (fp.bufferFeatures & VK_FORMAT_FEATURE_UNIFORM_TEXEL_BUFFER_BIT) != 0;
+  }
   if (base.apiVersion >= VK_API_VERSION_1_2) {
     d.driver_name = driver.driverName;
     d.driver_info = driver.driverInfo;
@@ -191,7 +204,8 @@ std::string describe(const DeviceInfo& d) {
   }
   o << (d.unified_memory ? " (unified)" : "") << "\n"
     << "    subgroup size: " << d.subgroup_size << ", compute queue: " << (d.has_compute_queue ? "yes" : "no")
-    << ", timestamps: " << (d.limits.timestamp_period_ns > 0 ? "yes" : "no") << "\n";
+    << ", timestamps: " << (d.limits.timestamp_period_ns > 0 ? "yes" : "no")
+    << ", 16-bit storage: " << (d.storage_16bit ? "yes" : "no") << "\n";
   const auto& l = d.limits;
   o << "    limits: workgroup size " << l.max_workgroup_size[0] << "x" << l.max_workgroup_size[1] << "x"
     << l.max_workgroup_size[2] << " (" << l.max_workgroup_invocations << " invocations), workgroup count "

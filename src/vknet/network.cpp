@@ -10,9 +10,11 @@
 
 #include "dlsd/error.hpp"
 #include "dlsd/net/architecture.hpp"
+#include "dlsd/net/weights_io.hpp"
 #include "dlsd/vknet/backend.hpp"
 #include "ops.hpp"
 #include "program.hpp"
+#include "tuning.hpp"
 
 namespace dlsd::vknet {
 
@@ -27,16 +29,17 @@ uint64_t align_up(uint64_t v, uint64_t a) {
   return (v + a - 1) / a * a;
 }
 
-// Packed weights of every layer in one device buffer, one texel view per segment.
+// Packed weights of every layer in one device buffer, one texel view per segment (RGBA32F, or
+// RGBA16F for a segment added with half = true: rounded to nearest even, net::float_to_half).
 class WeightStore {
  public:
-  size_t add(std::vector<float> data) {
-    segments_.push_back(std::move(data));
+  size_t add(std::vector<float> data, bool half = false) {
+    segments_.push_back({std::move(data), half});
     return segments_.size() - 1;
   }
   uint64_t bytes(uint64_t alignment) const {
     uint64_t off = 0;
-    for (const auto& s : segments_) off = align_up(off, alignment) + s.size() * 4;
+    for (const auto& s : segments_) off = align_up(off, alignment) + s.bytes();
     return off;
   }
   void upload(const rt::Context& ctx, uint64_t alignment) {
@@ -44,9 +47,16 @@ class WeightStore {
     uint64_t off = 0;
     for (const auto& s : segments_) {
       off = align_up(off, alignment);
-      buffer_->upload(std::span<const float>(s), off);
-      views_.emplace_back(ctx, *buffer_, off, s.size() * 4);
-      off += s.size() * 4;
+      if (s.half) {
+        std::vector<uint16_t> h(s.data.size());
+        for (size_t i = 0; i < h.size(); ++i) h[i] = net::float_to_half(s.data[i]);
+        buffer_->upload(std::span<const uint16_t>(h), off);
+      } else {
+        buffer_->upload(std::span<const float>(s.data), off);
+      }
+      views_.emplace_back(ctx, *buffer_, off, s.bytes(),
+                          s.half ? VK_FORMAT_R16G16B16A16_SFLOAT : VK_FORMAT_R32G32B32A32_SFLOAT);
+      off += s.bytes();
     }
     segments_.clear();
   }
@@ -54,7 +64,12 @@ class WeightStore {
   uint64_t uploaded_bytes() const { return buffer_ ? buffer_->size() : 0; }
 
  private:
-  std::vector<std::vector<float>> segments_;
+  struct Segment {
+    std::vector<float> data;
+    bool half = false;
+    uint64_t bytes() const { return data.size() * (half ? 2 : 4); }
+  };
+  std::vector<Segment> segments_;
   std::optional<rt::Buffer> buffer_;
   std::vector<rt::TexelView> views_;  // declared after the buffer: destroyed first
 };
@@ -77,18 +92,31 @@ uint64_t largest_heap(const rt::DeviceInfo& d, uint64_t limit) {
 }
 
 // Device bytes of one forward at w x h besides the weights (arena + input + output buffers), and
-// whether every tensor stays within the texel-view limit.
+// whether every tensor stays within the texel-view limit (fp16: and the storage-buffer limits,
+// as fp16 tensors have no image-store path: whole outputs of the input and pool steps, at least
+// two planes of a conv or upcat output per binding).
 struct PassNeed {
   uint64_t bytes = 0, activations = 0;
   bool texels_ok = true;
 };
-PassNeed pass_need(const net::NetConfig& config, const rt::DeviceInfo& d, int w, int h) {
+PassNeed pass_need(const net::NetConfig& config, const rt::DeviceInfo& d, int w, int h, bool fp16) {
   const Program prog = build_program(config, w, h);
+  const uint64_t tb = fp16 ? 8 : 16;
   PassNeed n;
-  n.activations = plan_arena(prog, arena_alignment(d)).peak();
+  n.activations = plan_arena(prog, arena_alignment(d), tb).peak();
   n.bytes = n.activations + static_cast<uint64_t>(w) * static_cast<uint64_t>(h) * 12;
   for (const auto& t : prog.tensors)
-    if (tensor_bytes(t.c4, t.w, t.h) / 16 > d.limits.max_texel_buffer_elements) n.texels_ok = false;
+    if (tensor_bytes(t.c4, t.w, t.h, tb) / tb > d.limits.max_texel_buffer_elements) n.texels_ok = false;
+  if (fp16) {
+    const uint64_t range = d.limits.max_storage_buffer_range, align = d.limits.min_storage_offset_alignment;
+    for (const Step& s : prog.steps) {
+      if (s.out < 0) continue;
+      const auto& t = prog.tensors[static_cast<size_t>(s.out)];
+      const uint64_t plane = static_cast<uint64_t>(t.w + 2) * static_cast<uint64_t>(t.h + 2) * tb;
+      const bool whole = s.kind == StepKind::Input || s.kind == StepKind::Pool;
+      if ((whole ? tensor_bytes(t.c4, t.w, t.h, tb) : 2 * plane + align) > range) n.texels_ok = false;
+    }
+  }
   return n;
 }
 
@@ -102,6 +130,7 @@ std::string gib(uint64_t bytes) {
 struct SizedPass {
   int w = 0, h = 0;
   std::vector<DevTensor> tensors;
+  std::vector<ConvVariant> conv_variant;  // per step of the program (Conv steps only)
   net::TileGeometry where;
   std::optional<rt::CommandList> cl;
 };
@@ -111,7 +140,8 @@ class VulkanBackend final : public net::Backend {
   VulkanBackend(const net::Weights& w, const VulkanOptions& o)
       : config_(w.config),
         conv_variant_(static_cast<ConvVariant>(o.conv_variant)),
-        heap_limit_(o.heap_limit) {
+        heap_limit_(o.heap_limit),
+        tuning_(o.tuning) {
     net::validate_weights(w, "vulkan backend");
     if (o.conv_variant < -1 || o.conv_variant >= kConvVariants)
       fail(ErrorKind::Usage, "VulkanOptions::conv_variant: no variant " + std::to_string(o.conv_variant));
@@ -121,14 +151,21 @@ class VulkanBackend final : public net::Backend {
     co.validation_log = o.validation_log;
     ctx_.emplace(co);
     const auto& info = ctx_->info();
+    fp16_ = resolve_precision(o.precision, info) == Precision::Fp16;
     if (o.verbose) {
       std::cerr << "deeplsd: Vulkan device [" << info.index << "] " << info.name << " (" << info.type_name()
-                << ")\n";
+                << "), " << (fp16_ ? "fp16" : "fp32") << " storage\n";
       if (info.is_cpu())
         std::cerr << "deeplsd: note: " << info.name
                   << " is a CPU implementation of Vulkan (much slower than a GPU)\n";
     }
-    kernels_.emplace(*ctx_);
+    kernels_.emplace(*ctx_, fp16_);
+    if (tuning_ == Tuning::Auto) tuning_ = info.is_cpu() ? Tuning::Auto : Tuning::Cached;
+    tuning_cache_.emplace(tuning_file(o.tuning_cache, info, fp16_), tuning_key(info, fp16_));
+    std::string why;
+    if (tuning_ != Tuning::Off && !tuning_cache_->load(&why) && o.verbose && !o.tuning_cache.empty())
+      std::cerr << "deeplsd: tuning cache not used: " << why << "\n";
+    verbose_ = o.verbose;
     // The pipelines a forward uses by default, created now so that a shader the driver rejects
     // fails here (the others, for very large inputs, are created when first recorded).
     kernels_->conv(conv_variant_ == ConvVariant::Auto ? ConvVariant::Flat8x3c4Ssbo : conv_variant_);
@@ -141,7 +178,7 @@ class VulkanBackend final : public net::Backend {
     for (const auto& c : convs_) {
       const BnParams bn{&w.at(c.bn + ".weight"), &w.at(c.bn + ".bias"), &w.at(c.bn + ".running_mean"),
                         &w.at(c.bn + ".running_var")};
-      wseg_.push_back(weights_.add(pack_conv3x3(w.at(c.conv + ".weight"), c.in_map, c.cin4)));
+      wseg_.push_back(weights_.add(pack_conv3x3(w.at(c.conv + ".weight"), c.in_map, c.cin4), fp16_));
       eseg_.push_back(weights_.add(pack_epilogue(w.at(c.conv + ".bias"), &bn, c.cout)));
     }
     heads_seg_ = weights_.add(pack_heads(w.at("df_head.6.weight"), w.at("df_head.6.bias"),
@@ -186,7 +223,7 @@ class VulkanBackend final : public net::Backend {
   }
 
   uint64_t memory_need(int w, int h) const override {
-    const PassNeed need = pass_need(config_, ctx_->info(), w, h);
+    const PassNeed need = pass_need(config_, ctx_->info(), w, h, fp16_);
     return need.texels_ok ? need.bytes : UINT64_MAX;
   }
   uint64_t default_memory_budget() const override {
@@ -209,7 +246,7 @@ class VulkanBackend final : public net::Backend {
   void prepare(int w, int h) {
     pass_.reset();
     const uint64_t budget = default_memory_budget();
-    const PassNeed need = pass_need(config_, ctx_->info(), w, h);
+    const PassNeed need = pass_need(config_, ctx_->info(), w, h, fp16_);
     if (!need.texels_ok || (budget > 0 && need.bytes > budget)) {
       std::string msg = "vulkan: a " + std::to_string(w) + "x" + std::to_string(h) + " input needs " +
                         gib(need.bytes) + " of device memory (" + gib(need.activations) + " of activations)";
@@ -222,7 +259,7 @@ class VulkanBackend final : public net::Backend {
       fail(ErrorKind::Device, msg + "; run it in tiles (net::plan_tiles)");
     }
     const Program prog = build_program(config_, w, h);
-    const MemoryPlan plan = plan_arena(prog, arena_alignment(ctx_->info()));
+    const MemoryPlan plan = plan_arena(prog, arena_alignment(ctx_->info()), kernels_->texel_bytes());
     const uint64_t io = static_cast<uint64_t>(w) * static_cast<uint64_t>(h) * 4;
     if (!arena_ || arena_->size() < plan.peak()) {
       arena_.reset();
@@ -239,9 +276,53 @@ class VulkanBackend final : public net::Backend {
     p->h = h;
     for (size_t t = 0; t < prog.tensors.size(); ++t) {
       const auto& ts = prog.tensors[t];
-      p->tensors.push_back(make_tensor(*ctx_, *arena_, plan.offset(static_cast<int>(t)), ts.c4, ts.w, ts.h));
+      p->tensors.push_back(
+          make_tensor(*ctx_, *arena_, plan.offset(static_cast<int>(t)), ts.c4, ts.w, ts.h, fp16_));
     }
+    choose_variants(*p, prog);
     pass_ = std::move(p);
+  }
+
+  ConvParams conv_params(const Step& s, ConvVariant v) const {
+    const auto ci = static_cast<size_t>(s.conv);
+    return {&weights_.view(wseg_[ci]),
+            &weights_.view(eseg_[ci]),
+            convs_[ci].cin4,
+            convs_[ci].cout4,
+            true,
+            v,
+            convs_[ci].cin};
+  }
+
+  // The conv shader of every Conv step: the forced variant, the tuning cache's choice, a new
+  // timing (Cached / Retune, then the cache is rewritten), or the built-in choice (Auto).
+  void choose_variants(SizedPass& p, const Program& prog) {
+    p.conv_variant.assign(prog.steps.size(), conv_variant_);
+    if (conv_variant_ != ConvVariant::Auto || tuning_ == Tuning::Off) return;
+    bool changed = false;
+    for (size_t i = 0; i < prog.steps.size(); ++i) {
+      const Step& s = prog.steps[i];
+      if (s.kind != StepKind::Conv) continue;
+      const DevTensor &in = p.tensors[static_cast<size_t>(s.in[0])],
+                      &out = p.tensors[static_cast<size_t>(s.out)];
+      const ConvParams cp = conv_params(s, ConvVariant::Auto);
+      const ConvShape shape{cp.cin, cp.cin4, cp.cout4, in.w, in.h};
+      const TuneEntry* e = tuning_cache_->find(shape);
+      const bool fresh = std::find(retuned_.begin(), retuned_.end(), shape) != retuned_.end();
+      if ((!e && tuning_ != Tuning::Auto) || (tuning_ == Tuning::Retune && !fresh)) {
+        TuneEntry t = tune_conv(*ctx_, *kernels_, in, out, cp, 3);
+        if (t.variant == ConvVariant::Auto) continue;  // nothing to time (outputs too large)
+        if (verbose_)
+          std::cerr << "deeplsd: tuned " << s.label << " (" << in.w << "x" << in.h
+                    << "): " << conv_variant_name(t.variant) << "\n";
+        tuning_cache_->put(std::move(t));
+        retuned_.push_back(shape);
+        changed = true;
+        e = tuning_cache_->find(shape);
+      }
+      if (e) p.conv_variant[i] = e->variant;
+    }
+    if (changed) tuning_cache_->save();
   }
 
   // The command list of the current size for the tile `where` (only the upcats depend on it).
@@ -253,23 +334,15 @@ class VulkanBackend final : public net::Backend {
     const Program prog = build_program(config_, p.w, p.h);
     const Kernels& k = *kernels_;
     auto T = [&](int id) -> const DevTensor& { return p.tensors[static_cast<size_t>(id)]; };
-    for (const Step& s : prog.steps) {
+    for (size_t si = 0; si < prog.steps.size(); ++si) {
+      const Step& s = prog.steps[si];
       switch (s.kind) {
         case StepKind::Input:
           record_input(*p.cl, k, *image_, T(s.out));
           break;
-        case StepKind::Conv: {
-          const auto ci = static_cast<size_t>(s.conv);
-          const ConvParams cp{&weights_.view(wseg_[ci]),
-                              &weights_.view(eseg_[ci]),
-                              convs_[ci].cin4,
-                              convs_[ci].cout4,
-                              true,
-                              conv_variant_,
-                              convs_[ci].cin};
-          record_conv(*p.cl, k, T(s.in[0]), T(s.out), cp, s.label);
+        case StepKind::Conv:
+          record_conv(*p.cl, k, T(s.in[0]), T(s.out), conv_params(s, p.conv_variant[si]), s.label);
           break;
-        }
         case StepKind::Pool:
           record_pool(*p.cl, k, T(s.in[0]), T(s.out), s.label);
           break;
@@ -286,6 +359,7 @@ class VulkanBackend final : public net::Backend {
 
   net::NetConfig config_;
   ConvVariant conv_variant_;
+  bool fp16_ = false;
   std::string name_;
   // Declaration order: the context first, so everything below is released before it.
   std::optional<rt::Context> ctx_;
@@ -295,12 +369,28 @@ class VulkanBackend final : public net::Backend {
   std::vector<size_t> wseg_, eseg_;
   size_t heads_seg_ = 0;
   uint64_t heap_limit_ = 0;
+  Tuning tuning_;
+  bool verbose_ = false;
+  std::optional<TuningCache> tuning_cache_;
+  std::vector<ConvShape> retuned_;                    // shapes timed by this backend
   std::optional<rt::Buffer> arena_, image_, output_;  // after ctx_: released before it
   std::unique_ptr<SizedPass> pass_;                   // views into arena_: released first
   std::vector<net::LayerTime> stages_;                // of the last forward (last_stages)
 };
 
 }  // namespace
+
+const char* precision_name(Precision p) {
+  return p == Precision::Fp32 ? "fp32" : p == Precision::Fp16 ? "fp16" : "auto";
+}
+
+Precision resolve_precision(Precision p, const rt::DeviceInfo& d) {
+  if (p == Precision::Fp16 && !d.storage_16bit)
+    fail(ErrorKind::Device, "fp16 storage needs storageBuffer16BitAccess and RGBA16F texel buffers, which " +
+                                d.name + " does not offer");
+  if (p != Precision::Auto) return p;
+  return d.storage_16bit && !d.is_cpu() ? Precision::Fp16 : Precision::Fp32;
+}
 
 std::unique_ptr<net::Backend> make_vulkan_backend(const net::Weights& w, const VulkanOptions& options) {
   return std::make_unique<VulkanBackend>(w, options);

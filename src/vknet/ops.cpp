@@ -32,7 +32,7 @@ std::array<uint32_t, 3> linear_groups(const rt::Kernel& k, int n) {
 }
 // Whole output planes of `out` per storage-buffer binding (0: not even one fits).
 int planes_per_binding(const Kernels& k, const DevTensor& out) {
-  const uint64_t plane_bytes = static_cast<uint64_t>(plane(out.w, out.h)) * 16;
+  const uint64_t plane_bytes = static_cast<uint64_t>(plane(out.w, out.h)) * out.texel_bytes;
   return k.max_storage_range > k.storage_align
              ? static_cast<int>(
                    std::min<uint64_t>((k.max_storage_range - k.storage_align) / plane_bytes, 1 << 30))
@@ -42,10 +42,10 @@ int planes_per_binding(const Kernels& k, const DevTensor& out) {
 // padded (0, 0), aligned down; *out_base = that texel's index in the range.
 rt::BufferRange plane_range(const Kernels& k, const DevTensor& out, int plane0, int planes,
                             int32_t* out_base) {
-  const uint64_t plane_bytes = static_cast<uint64_t>(plane(out.w, out.h)) * 16;
-  const uint64_t start = out.write.offset() + kSlackTexels * 16 + static_cast<uint64_t>(plane0) * plane_bytes;
+  const uint64_t tb = out.texel_bytes, plane_bytes = static_cast<uint64_t>(plane(out.w, out.h)) * tb;
+  const uint64_t start = out.write.offset() + kSlackTexels * tb + static_cast<uint64_t>(plane0) * plane_bytes;
   const uint64_t s0 = start / k.storage_align * k.storage_align;
-  *out_base = static_cast<int32_t>((start - s0) / 16);
+  *out_base = static_cast<int32_t>((start - s0) / tb);
   return {out.write.buffer(), s0, start - s0 + static_cast<uint64_t>(planes) * plane_bytes};
 }
 
@@ -69,10 +69,39 @@ const char* conv_variant_name(ConvVariant v) {
       return "conv3x3_r3c4i1";
     case ConvVariant::Flat8x3c4Ssbo:
       return "conv3x3_r3c4s";
+    case ConvVariant::TiledP1:
+      return "conv3x3_tiled_p1";
+    case ConvVariant::TiledP2:
+      return "conv3x3_tiled_p2";
+    case ConvVariant::TiledP4:
+      return "conv3x3_tiled_p4";
     case ConvVariant::Auto:
       break;
   }
   return "auto";
+}
+
+bool conv_is_tiled(ConvVariant v) {
+  return v == ConvVariant::TiledP1 || v == ConvVariant::TiledP2 || v == ConvVariant::TiledP4;
+}
+
+TileConfig tile_config(const rt::DeviceInfo& d, uint32_t px) {
+  const auto& l = d.limits;
+  TileConfig t;
+  t.px = std::clamp<uint32_t>(px, 1, 4);
+  t.tw = std::clamp<uint32_t>(d.subgroup_size ? d.subgroup_size : 32, 4, 64);
+  t.tw = std::min(t.tw, std::max<uint32_t>(l.max_workgroup_size[0], 1));
+  const uint32_t lanes = std::clamp<uint32_t>(l.max_workgroup_invocations, t.tw, 256);
+  t.th = std::max<uint32_t>(1, std::min(lanes / t.tw, std::max<uint32_t>(l.max_workgroup_size[1], 1)));
+  while (t.shared_bytes() > l.max_shared_memory && (t.th > 1 || t.px > 1 || t.tw > 4)) {
+    if (t.th > 1)
+      t.th /= 2;
+    else if (t.px > 1)
+      t.px /= 2;
+    else
+      t.tw /= 2;
+  }
+  return t;
 }
 
 namespace {
@@ -83,10 +112,10 @@ int conv_rows(ConvVariant v) {
                                                                                                           : 1;
 }
 bool conv_ssbo_out(ConvVariant v) {
-  return v == ConvVariant::Flat8x3c4Ssbo || v == ConvVariant::Flat8x3c4In1;
+  return v == ConvVariant::Flat8x3c4Ssbo || v == ConvVariant::Flat8x3c4In1 || conv_is_tiled(v);
 }
 int conv_planes(ConvVariant v) {
-  return v == ConvVariant::Row8 || v == ConvVariant::Flat8x1 ? 2 : 1;
+  return v == ConvVariant::Row8 || v == ConvVariant::Flat8x1 || conv_is_tiled(v) ? 2 : 1;
 }
 }  // namespace
 
@@ -98,11 +127,14 @@ ConvVariant choose_conv(int cin, int /*cin4*/, int /*cout4*/, int /*w*/, int /*h
   return cin == 1 ? ConvVariant::Flat8x3c4In1 : ConvVariant::Flat8x3c4Ssbo;
 }
 
-Kernels::Kernels(const rt::Context& ctx)
+Kernels::Kernels(const rt::Context& ctx, bool fp16_storage)
     : conv_lanes(ctx.info().is_cpu() ? std::max<uint32_t>(ctx.info().subgroup_size, 1) : 64),
       max_storage_range(ctx.info().limits.max_storage_buffer_range),
       storage_align(std::max<uint64_t>(ctx.info().limits.min_storage_offset_alignment, 16)),
-      ctx_(&ctx) {}
+      ctx_(&ctx) {
+  for (uint32_t i = 0; i < 3; ++i) tile[i] = tile_config(ctx.info(), 1u << i);
+  fp16 = fp16_storage;
+}
 
 const rt::Kernel& Kernels::conv(ConvVariant v) const {
   const int i = static_cast<int>(v);
@@ -110,14 +142,32 @@ const rt::Kernel& Kernels::conv(ConvVariant v) const {
     fail(ErrorKind::Internal, "Kernels::conv: no variant " + std::to_string(i));
   if (!conv_[i]) {
     const std::span<const uint32_t> code[kConvVariants] = {
-        shaders::conv3x3(),      shaders::conv3x3_r1(),     shaders::conv3x3_r2c4(),
-        shaders::conv3x3_r3c4(), shaders::conv3x3_r3c4i1(), shaders::conv3x3_r3c4s()};
-    conv_[i].emplace(*ctx_, code[i],
-                     rt::KernelDesc{conv_variant_name(v),
-                                    {kTex, kTex, kTex, conv_ssbo_out(v) ? kBuf : kImg},
-                                    sizeof(ConvPush),
-                                    {conv_lanes, 1, 1},
-                                    {}});
+        shaders::conv3x3(),       shaders::conv3x3_r1(),     shaders::conv3x3_r2c4(),
+        shaders::conv3x3_r3c4(),  shaders::conv3x3_r3c4i1(), shaders::conv3x3_r3c4s(),
+        shaders::conv3x3_tiled(), shaders::conv3x3_tiled(),  shaders::conv3x3_tiled()};
+    const std::span<const uint32_t> code16[kConvVariants] = {{},
+                                                             {},
+                                                             {},
+                                                             {},
+                                                             shaders::conv3x3_r3c4i1_h(),
+                                                             shaders::conv3x3_r3c4s_h(),
+                                                             shaders::conv3x3_tiled_h(),
+                                                             shaders::conv3x3_tiled_h(),
+                                                             shaders::conv3x3_tiled_h()};
+    if (fp16 && code16[i].empty())
+      fail(ErrorKind::Usage, std::string("Kernels::conv: ") + conv_variant_name(v) +
+                                 " writes through image stores and has no fp16 form");
+    rt::KernelDesc desc{conv_variant_name(v),
+                        {kTex, kTex, kTex, conv_ssbo_out(v) ? kBuf : kImg},
+                        sizeof(ConvPush),
+                        {conv_lanes, 1, 1},
+                        {}};
+    if (conv_is_tiled(v)) {
+      const TileConfig& t = tile[i - static_cast<int>(ConvVariant::TiledP1)];
+      desc.local_size = {t.tw, t.th, 1};
+      desc.spec = {rt::SpecConstant::i32(3, static_cast<int32_t>(t.px))};
+    }
+    conv_[i].emplace(*ctx_, fp16 ? code16[i] : code[i], std::move(desc));
   }
   return *conv_[i];
 }
@@ -125,7 +175,10 @@ const rt::Kernel& Kernels::conv(ConvVariant v) const {
 const rt::Kernel& Kernels::pool(int path) const {
   if (!pool_[path])
     pool_[path].emplace(
-        *ctx_, path ? shaders::avgpool2_s() : shaders::avgpool2(),
+        *ctx_,
+        fp16   ? shaders::avgpool2_s_h()
+        : path ? shaders::avgpool2_s()
+               : shaders::avgpool2(),
         rt::KernelDesc{"avgpool2", {kTex, path ? kBuf : kImg}, sizeof(PoolPush), {conv_lanes, 1, 1}, {}});
   return *pool_[path];
 }
@@ -133,7 +186,10 @@ const rt::Kernel& Kernels::pool(int path) const {
 const rt::Kernel& Kernels::upcat(int path) const {
   if (!upcat_[path])
     upcat_[path].emplace(
-        *ctx_, path ? shaders::upcat_s() : shaders::upcat(),
+        *ctx_,
+        fp16   ? shaders::upcat_s_h()
+        : path ? shaders::upcat_s()
+               : shaders::upcat(),
         rt::KernelDesc{"upcat", {kTex, kTex, path ? kBuf : kImg}, sizeof(UpcatPush), {conv_lanes, 1, 1}, {}});
   return *upcat_[path];
 }
@@ -141,7 +197,10 @@ const rt::Kernel& Kernels::upcat(int path) const {
 const rt::Kernel& Kernels::input(int path) const {
   if (!input_[path])
     input_[path].emplace(
-        *ctx_, path ? shaders::pack_input_s() : shaders::pack_input(),
+        *ctx_,
+        fp16   ? shaders::pack_input_s_h()
+        : path ? shaders::pack_input_s()
+               : shaders::pack_input(),
         rt::KernelDesc{"pack_input", {kBuf, path ? kBuf : kImg}, sizeof(InputPush), {kLinear, 1, 1}, {}});
   return *input_[path];
 }
@@ -154,15 +213,17 @@ const rt::Kernel& Kernels::heads() const {
   return *heads_;
 }
 
-DevTensor make_tensor(const rt::Context& ctx, const rt::Buffer& arena, uint64_t offset, int c4, int w,
-                      int h) {
+DevTensor make_tensor(const rt::Context& ctx, const rt::Buffer& arena, uint64_t offset, int c4, int w, int h,
+                      bool fp16) {
   DevTensor t;
   t.w = w;
   t.h = h;
   t.c4 = c4;
-  const uint64_t bytes = tensor_bytes(c4, w, h);
-  t.read = rt::TexelView(ctx, arena, offset, bytes);
-  t.write = rt::TexelView(ctx, arena, offset, bytes);
+  t.texel_bytes = fp16 ? 8 : 16;
+  const uint64_t bytes = tensor_bytes(c4, w, h, t.texel_bytes);
+  const VkFormat f = fp16 ? VK_FORMAT_R16G16B16A16_SFLOAT : VK_FORMAT_R32G32B32A32_SFLOAT;
+  t.read = rt::TexelView(ctx, arena, offset, bytes, f);
+  t.write = rt::TexelView(ctx, arena, offset, bytes, f);  // (fp16: only its range() is bound)
   return t;
 }
 
@@ -204,7 +265,11 @@ void record_conv(rt::CommandList& cl, const Kernels& k, const DevTensor& in, con
       push.out_plane0 = plane0;
     }
     std::array<uint32_t, 3> groups{};
-    if (v == ConvVariant::Row8) {
+    if (conv_is_tiled(v)) {
+      // One workgroup per (tw * px) x th tile of the padded output and 8-channel block.
+      const TileConfig& t = k.tile[static_cast<int>(v) - static_cast<int>(ConvVariant::TiledP1)];
+      groups = {(u(in.w + 2) + t.tw * t.px - 1) / (t.tw * t.px), (u(in.h + 2) + t.th - 1) / t.th, u(ncb)};
+    } else if (v == ConvVariant::Row8) {
       const uint32_t lanes_x = u((in.w + 2 + kConvPixels - 1) / kConvPixels);
       groups = {(lanes_x + k.conv_lanes - 1) / k.conv_lanes, u(in.h + 2), u(cblocks)};
     } else {

@@ -43,9 +43,12 @@ static_assert(sizeof(HeadsPush) == 24, "mirrors heads_out.comp");
 //   Flat8x3c4  conv3x3_r3c4.comp: 8 interior pixels x 3 rows x 4 channels, flattened.
 //   Flat8x3c4In1 conv3x3_r3c4i1.comp: Flat8x3c4Ssbo for one input channel only (block1.0).
 //   Flat8x3c4Ssbo conv3x3_r3c4s.comp: Flat8x3c4 writing its output through a storage buffer
-//              instead of imageStore (much cheaper on llvmpipe): the network's choice.
+//              instead of imageStore (much cheaper on llvmpipe): the network's choice there.
+//   TiledP1, TiledP2, TiledP4 conv3x3_tiled.comp: workgroup-tiled implicit GEMM through shared
+//              memory for GPUs, 1, 2 or 4 pixels x 8 channels per lane; the tile's width and
+//              height come from the device (tile_config).
 // The first four write through the storage texel view (binding 3 = StorageTexelBuffer), the
-// last two through a storage buffer over the same range (binding 3 = StorageBuffer).
+// others through a storage buffer over the same range (binding 3 = StorageBuffer).
 enum class ConvVariant {
   Auto = -1,
   Row8 = 0,
@@ -53,10 +56,26 @@ enum class ConvVariant {
   Flat8x2c4 = 2,
   Flat8x3c4 = 3,
   Flat8x3c4In1 = 4,
-  Flat8x3c4Ssbo = 5
+  Flat8x3c4Ssbo = 5,
+  TiledP1 = 6,
+  TiledP2 = 7,
+  TiledP4 = 8
 };
-inline constexpr int kConvVariants = 6;
+inline constexpr int kConvVariants = 9;
 const char* conv_variant_name(ConvVariant v);
+bool conv_is_tiled(ConvVariant v);
+
+// Workgroup shape of the tiled conv: tw x th lanes, px pixels per lane along x, so a tile is
+// (tw * px) x th padded output pixels; staged bytes = ((tw * px + 2) * (th + 2) + 72) * 16.
+struct TileConfig {
+  uint32_t tw = 0, th = 0, px = 0;
+  uint64_t shared_bytes() const { return (uint64_t{tw} * px + 2) * (th + 2) * 16 + 72 * 16; }
+};
+// The tile for `px` pixels per lane on a device: tw = the subgroup size (clamped to 4..64, so a
+// tile row is whole subgroups), th = as many rows as maxComputeWorkGroupInvocations (capped at
+// 256 lanes) and maxComputeWorkGroupSize[1] allow, halved until the staged tile fits in
+// maxComputeSharedMemorySize; px is lowered when even one row does not fit.
+TileConfig tile_config(const rt::DeviceInfo& d, uint32_t px);
 
 // The pipelines. Convolutions use one subgroup-sized workgroup on CPU implementations
 // (lavapipe: 8 lanes = one AVX2 vector, issue 4's measured recipe) and 64 lanes elsewhere.
@@ -64,17 +83,22 @@ const char* conv_variant_name(ConvVariant v);
 // and each costs ~20-100 ms of shader compilation on lavapipe). pool, upcat and input: path 0
 // writes through the storage texel view, 1 through a storage buffer (faster on llvmpipe; only
 // for outputs within maxStorageBufferRange). Not thread-safe (like the backend).
+// `fp16`: activations are RGBA16F texels (8 bytes) and every shader writes them through a
+// storage buffer (the *_h.comp twins); the image-store paths do not exist then.
 struct Kernels {
-  explicit Kernels(const rt::Context& ctx);
+  explicit Kernels(const rt::Context& ctx, bool fp16 = false);
   const rt::Kernel& conv(ConvVariant v) const;
   const rt::Kernel& pool(int path) const;
   const rt::Kernel& upcat(int path) const;
   const rt::Kernel& input(int path) const;
   const rt::Kernel& heads() const;
   uint32_t conv_lanes = 8;
+  TileConfig tile[3];  // of TiledP1, TiledP2, TiledP4
+  bool fp16 = false;
+  uint64_t texel_bytes() const { return fp16 ? 8 : 16; }
   uint64_t max_storage_range = 0, storage_align = 16;
   // Path of the pool/upcat/input kernel for an output of `bytes`.
-  int out_path(uint64_t bytes) const { return bytes <= max_storage_range ? 1 : 0; }
+  int out_path(uint64_t bytes) const { return bytes <= max_storage_range || fp16 ? 1 : 0; }
 
  private:
   const rt::Context* ctx_;
@@ -89,11 +113,13 @@ ConvVariant choose_conv(int cin, int cin4, int cout4, int w, int h, bool ssbo_ok
 // An activation tensor inside the arena: texel views for reading and writing.
 struct DevTensor {
   int w = 0, h = 0, c4 = 0;
+  uint64_t texel_bytes = 16;  // RGBA32F, or 8 for RGBA16F (fp16 storage)
   rt::TexelView read, write;
   // The same bytes as a storage-buffer range (outputs written without imageStore).
   rt::BufferRange range() const { return {write.buffer(), write.offset(), write.bytes()}; }
 };
-DevTensor make_tensor(const rt::Context& ctx, const rt::Buffer& arena, uint64_t offset, int c4, int w, int h);
+DevTensor make_tensor(const rt::Context& ctx, const rt::Buffer& arena, uint64_t offset, int c4, int w, int h,
+                      bool fp16 = false);
 
 struct ConvParams {
   const rt::TexelView* weights = nullptr;

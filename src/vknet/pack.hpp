@@ -15,11 +15,12 @@ inline constexpr int kSlackTexels = 16;  // before and after every activation te
 inline int c4_of(int channels) {
   return (channels + 3) / 4;
 }
-// Bytes of an activation tensor with `c4` planes at w x h (padded planes + slack).
-inline uint64_t tensor_bytes(int c4, int w, int h) {
+// Bytes of an activation tensor with `c4` planes at w x h (padded planes + slack) of texels of
+// `texel_bytes` (16: RGBA32F, 8: RGBA16F).
+inline uint64_t tensor_bytes(int c4, int w, int h, uint64_t texel_bytes = 16) {
   return (static_cast<uint64_t>(c4) * static_cast<uint64_t>(w + 2) * static_cast<uint64_t>(h + 2) +
           2 * kSlackTexels) *
-         16;
+         texel_bytes;
 }
 
 // Packed position (texel plane * 4 + component) of each input channel of a conv. For a plain

@@ -77,7 +77,7 @@ Program build_program(const net::NetConfig& config, int width, int height) {
   return p;
 }
 
-MemoryPlan plan_arena(const Program& p, uint64_t alignment) {
+MemoryPlan plan_arena(const Program& p, uint64_t alignment, uint64_t texel_bytes) {
   std::vector<int> first(p.tensors.size(), -1), last(p.tensors.size(), -1);
   for (int s = 0; s < static_cast<int>(p.steps.size()); ++s) {
     const Step& st = p.steps[static_cast<size_t>(s)];
@@ -88,7 +88,8 @@ MemoryPlan plan_arena(const Program& p, uint64_t alignment) {
   for (size_t t = 0; t < p.tensors.size(); ++t) {
     const auto& ts = p.tensors[t];
     std::string name = std::to_string(t);  // (operator+ on a literal trips GCC 12 -Wrestrict)
-    plan.add(tensor_bytes(ts.c4, ts.w, ts.h), first[t], std::max(first[t], last[t]), std::move(name));
+    plan.add(tensor_bytes(ts.c4, ts.w, ts.h, texel_bytes), first[t], std::max(first[t], last[t]),
+             std::move(name));
   }
   plan.solve();
   return plan;

@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "dlsd/net/architecture.hpp"
 #include "dlsd/memory_plan.hpp"
+#include "dlsd/net/architecture.hpp"
 
 namespace dlsd::vknet {
 
@@ -37,7 +37,8 @@ struct Program {
 };
 Program build_program(const net::NetConfig& config, int width, int height);
 
-// Lifetimes of the program's tensors packed into one arena (offsets aligned to `alignment`).
-MemoryPlan plan_arena(const Program& p, uint64_t alignment);
+// Lifetimes of the program's tensors packed into one arena (offsets aligned to `alignment`), of
+// texels of `texel_bytes` (16 = fp32, 8 = fp16 storage).
+MemoryPlan plan_arena(const Program& p, uint64_t alignment, uint64_t texel_bytes = 16);
 
 }  // namespace dlsd::vknet

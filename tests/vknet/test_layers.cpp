@@ -120,18 +120,23 @@ INSTANTIATE_TEST_SUITE_P(PhotoShapes, ConvTest,
                                             ::testing::Values(-1)));
 
 // Outputs larger than a storage-buffer binding are written in several dispatches of whole
-// output planes (each binding starts at its first plane): forced here with a small limit.
+// output planes (each binding starts at its first plane): forced here with a small limit, for
+// the network's choice and the tiled GPU variants (8-channel blocks: 2 planes per binding at least).
 TEST_F(LayerTest, ConvSplitsOutputsLargerThanAStorageBinding) {
-  for (const ConvCase c : {ConvCase{20, 36, 16, 41, true}, ConvCase{7, 9, 11, 33, false},
-                           ConvCase{1, 32, 13, 20, true}, ConvCase{12, 20, 10, 10, true}})
-    for (int planes : {1, 2, 3}) {
-      const ConvProblem p = conv_problem(c, rng);
-      const vknet::BnParams bn = p.bn();
-      // `planes` output planes per binding (+ alignment slack).
-      run.set_storage_limit(static_cast<uint64_t>(planes) * (c.w + 2) * (c.h + 2) * 16 + 256);
-      const NCHW got = run.conv3x3(p.x, p.wt, p.b, c.bn ? &bn : nullptr);
-      EXPECT_LT(max_rel(got.data, p.want.data), 2e-5) << c << " planes per binding=" << planes;
-    }
+  for (const int variant : {-1, 6, 8})
+    for (const ConvCase c : {ConvCase{20, 36, 16, 41, true}, ConvCase{7, 9, 11, 33, false},
+                             ConvCase{1, 32, 13, 20, true}, ConvCase{12, 20, 10, 10, true}})
+      for (int planes : {1, 2, 3}) {
+        if (variant >= 0 && planes < 2) continue;
+        run.set_conv_variant(variant);
+        const ConvProblem p = conv_problem(c, rng);
+        const vknet::BnParams bn = p.bn();
+        // `planes` output planes per binding (+ alignment slack).
+        run.set_storage_limit(static_cast<uint64_t>(planes) * (c.w + 2) * (c.h + 2) * 16 + 256);
+        const NCHW got = run.conv3x3(p.x, p.wt, p.b, c.bn ? &bn : nullptr);
+        EXPECT_LT(max_rel(got.data, p.want.data), 2e-5)
+            << c << " planes per binding=" << planes << " variant " << variant;
+      }
 }
 
 struct PoolCase {

@@ -39,6 +39,9 @@ struct DeviceInfo {
   uint32_t vendor_id = 0;
   uint32_t device_id = 0;
   uint32_t subgroup_size = 0;
+  uint32_t driver_version = 0;  // VkPhysicalDeviceProperties::driverVersion (vendor encoding)
+  // storageBuffer16BitAccess and RGBA16F uniform texel buffers: fp16 activations and weights.
+  bool storage_16bit = false;
   std::vector<MemoryHeapInfo> heaps;
   bool unified_memory = false;  // every device-local heap is also host visible
   bool has_compute_queue = false;

@@ -10,8 +10,22 @@
 
 #include "dlsd/net/model.hpp"
 #include "dlsd/runtime/context.hpp"
+#include "dlsd/runtime/device.hpp"
 
 namespace dlsd::vknet {
+
+// Storage of activations and conv weights (accumulation is fp32 either way).
+enum class Precision { Auto, Fp32, Fp16 };
+const char* precision_name(Precision p);  // "auto", "fp32", "fp16"
+
+// Per-device choice of the 3x3 conv shader of each layer shape (docs/vknet.md "Tuning").
+//   Off     the built-in choice (measured on lavapipe).
+//   Cached  the choices in the tuning cache; shapes it lacks are timed on the device (GPU
+//           timestamps), and the cache is rewritten.
+//   Retune  time every shape again (once per backend) and rewrite the cache (`deeplsd tune`).
+//   Auto    Cached on GPUs; on CPU implementations (lavapipe) the cache when it covers a shape
+//           (written by an explicit tune), else the built-in choice, never timing on its own.
+enum class Tuning { Auto, Off, Cached, Retune };
 
 struct VulkanOptions {
   // Device selector: "" = best (discrete > integrated > virtual > CPU), index or name substring.
@@ -27,13 +41,30 @@ struct VulkanOptions {
   // Caps the device heap the memory plan may use, in bytes (0 = the device's own): a small GPU
   // on any device, for tests of tiling.
   uint64_t heap_limit = 0;
+  // Auto: fp16 on GPUs that offer 16-bit storage (rt::DeviceInfo::storage_16bit), fp32 on CPU
+  // implementations such as lavapipe (where fp16 storage only adds conversions) and elsewhere.
+  // Fp16 on a device without 16-bit storage is a dlsd::Error(Device). Error bound of fp16 against
+  // fp32 on the shipped model: docs/vknet.md "fp16 storage".
+  Precision precision = Precision::Auto;
+  Tuning tuning = Tuning::Auto;
+  // Directory of the tuning cache (one file per device and precision); "" = no file, tuned
+  // choices live as long as the backend. The CLI passes $XDG_CACHE_HOME/deeplsd-vk (default
+  // ~/.cache/deeplsd-vk); the library itself reads no environment variable.
+  std::string tuning_cache;
 };
+// The precision `p` resolves to on `d` (Auto as above; Fp16 without support throws Device).
+Precision resolve_precision(Precision p, const rt::DeviceInfo& d);
 
 // Copies what it needs from `w` (validated: dlsd::Error(Input) on a malformed set) and creates
 // the pipelines. Throws dlsd::Error(Device) when no device matches `options.device`.
 std::unique_ptr<net::Backend> make_vulkan_backend(const net::Weights& w, const VulkanOptions& options);
 std::unique_ptr<net::Backend> make_vulkan_backend(const net::Weights& w, const std::string& device = "",
                                                   bool verbose = false);
+
+// Lines describing the tuning cache of `d` in `cache_dir` (both precisions): the file and whether
+// it is valid for this device, driver and shader build, then each layer shape's choice and the
+// candidates' times (`deeplsd devices --verbose`).
+std::vector<std::string> describe_tuning(const std::string& cache_dir, const rt::DeviceInfo& d);
 
 // True when a Vulkan device other than a CPU implementation (lavapipe) offers compute.
 bool has_gpu_device();
