@@ -1,5 +1,5 @@
 dlsd_add_test(test_vknet
-  SOURCES test_layers.cpp test_network.cpp
+  SOURCES test_layers.cpp test_network.cpp test_tuning.cpp
   LIBS dlsd_vknet dlsd_net nlohmann_json::nlohmann_json
   LABELS vknet)
 # Same ICD choice as the runtime tests (tests/runtime/CMakeLists.txt: DLSD_TEST_VK_ICD).
