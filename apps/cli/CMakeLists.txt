@@ -5,7 +5,7 @@ file(GLOB DLSD_CLI_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.
 # (yet) in the tree never breaks the executable.
 set(_dlsd_cmd_requires
   detect:dlsd fields:dlsd train:dlsd_train lsd:dlsd_lsd gt:dlsd_gt refine:dlsd_refine vp:dlsd_refine
-  eval:dlsd_eval convert_weights:dlsd_net devices:dlsd_runtime bench:dlsd)
+  eval:dlsd_eval convert_weights:dlsd_net devices:dlsd_runtime bench:dlsd tune:dlsd_vknet)
 set(_dlsd_cmds)
 foreach(f ${DLSD_CLI_COMMANDS})
   get_filename_component(_name ${f} NAME_WE)
@@ -25,7 +25,7 @@ foreach(f ${DLSD_CLI_COMMANDS})
   endif()
 endforeach()
 
-add_executable(deeplsd main.cpp batch.cpp memory_option.cpp output.cpp ${_dlsd_cmds})
+add_executable(deeplsd main.cpp batch.cpp memory_option.cpp output.cpp vulkan_options.cpp ${_dlsd_cmds})
 target_compile_definitions(deeplsd PRIVATE DLSD_VERSION="${PROJECT_VERSION}"
   DLSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(deeplsd PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -37,4 +37,7 @@ foreach(lib dlsd_lsd dlsd_refine dlsd_gt dlsd_net dlsd_vknet dlsd_cpu dlsd_eval 
     target_link_libraries(deeplsd PRIVATE ${lib})
   endif()
 endforeach()
+if(TARGET dlsd_vknet)
+  target_compile_definitions(deeplsd PRIVATE DLSD_CLI_HAVE_VKNET=1)  # devices --verbose: tuning
+endif()
 dlsd_enable_warnings(deeplsd)

@@ -12,6 +12,7 @@
 #include "dlsd/io/codec.hpp"
 #include "batch.hpp"
 #include "command.hpp"
+#include "vulkan_options.hpp"
 #include "dlsd/detector/detector.hpp"
 #include "dlsd/error.hpp"
 #include "dlsd/io/image_io.hpp"
@@ -116,6 +117,8 @@ Register reg{
       app.add_option("-n,--count", a->count, "images used (0 = all)")->capture_default_str();
       app.add_option("--max-side", a->opt.max_side, "downscale larger images")->capture_default_str();
       app.add_option("--threads", a->opt.threads, "CPU threads (0 = all)")->capture_default_str();
+      add_precision_option(app, a->opt.precision);
+      a->opt.tuning_cache = tuning_cache_dir();
       app.add_flag("--refine", a->opt.refine, "include refinement against DF/AF and VPs (the refine stage)");
       app.add_option("--json", a->json, "write the results as JSON");
       app.add_option("--chart", a->chart, "write a PNG bar chart of the stages");

@@ -12,6 +12,7 @@
 #include "memory_option.hpp"
 #include "batch.hpp"
 #include "command.hpp"
+#include "vulkan_options.hpp"
 #include "dlsd/detector/detector.hpp"
 #include "dlsd/detector/viz.hpp"
 #include "dlsd/error.hpp"
@@ -184,6 +185,8 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
       ->required();
   app.add_option("--weights", a->opt.weights, "model weights (.dlsd); default: the bundled model");
   app.add_option("--device", a->opt.device, "auto | cpu | reference | vulkan | vulkan:<index|name>")->capture_default_str();
+  add_precision_option(app, a->opt.precision);
+  a->opt.tuning_cache = tuning_cache_dir();
   app.add_option("--filtering", a->filtering, "DF/AF inlier filter: normal | strict | off")->capture_default_str();
   app.add_flag("--no-grad-nfa", a->no_grad_nfa, "validate segments on the fields only (night, fog, blur)");
   app.add_option("--nfa-sigma", a->opt.lines.nfa_sigma,

@@ -13,6 +13,7 @@
 
 #include "batch.hpp"
 #include "command.hpp"
+#include "vulkan_options.hpp"
 #include "dlsd/error.hpp"
 #include "dlsd/eval/report.hpp"
 #include "dlsd/eval/runner.hpp"
@@ -31,7 +32,7 @@ struct EvalArgs {
   std::vector<std::string> inputs, lines_dirs;
   std::string out, detectors = "opencv-lsd,lsd", variants = "clean,illumination,dark-noisy",
                    protocol = "auto";
-  std::string export_pairs, device = "auto", weights, hest = "both";
+  std::string export_pairs, device = "auto", precision = "auto", weights, hest = "both";
   std::uint64_t seed = 0;
   int max_images = 0, hpatches_max_side = 1200;
   bool no_vp = false, overwrite = false, quiet = false, per_pair = true;
@@ -64,6 +65,8 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, const DeepLsdVariant& 
   o.grad_fit = v.grad_fit;
   o.multiscale = v.multiscale;
   o.device = a.device;
+  o.precision = a.precision;
+  o.tuning_cache = tuning_cache_dir();
   o.weights = a.weights;
   o.refine = v.refine;  // the Detector's own --refine path (paper lambdas, VPs)
   return std::make_shared<Detector>(o);
@@ -325,6 +328,7 @@ const Register reg{
       app.add_option("--export-pairs", a->export_pairs,
                      "write the pair images and H to DIR/<dataset>/ instead of evaluating");
       app.add_option("--device", a->device, "deeplsd detector: device")->capture_default_str();
+      add_precision_option(app, a->precision);
       app.add_option("--weights", a->weights, "deeplsd detector: weights (.dlsd)");
       app.add_option("--hest", a->hest,
                      "homography estimation: ref (LBD of both sets on image 0, as the reference), image1 "

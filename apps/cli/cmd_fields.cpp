@@ -5,6 +5,7 @@
 
 #include "memory_option.hpp"
 #include "command.hpp"
+#include "vulkan_options.hpp"
 #include "dlsd/detector/detector.hpp"
 #include "dlsd/detector/viz.hpp"
 #include "dlsd/error.hpp"
@@ -30,6 +31,8 @@ Register reg{"fields", "Network DF/AF of an image as PFM files and a picture", [
   app.add_option("image", a->image, "input image")->required();
   app.add_option("--weights", a->opt.weights, "model weights (.dlsd); default: the bundled model");
   app.add_option("--device", a->opt.device, "auto | cpu | reference | vulkan | vulkan:<index|name>")->capture_default_str();
+  add_precision_option(app, a->opt.precision);
+  a->opt.tuning_cache = tuning_cache_dir();
   app.add_option("--df", a->df, "write the distance field (PFM, pixels)");
   app.add_option("--af", a->af, "write the angle field (PFM, radians in [0, pi))");
   app.add_option("--viz", a->viz, "write a picture: DF heat map | AF hue");

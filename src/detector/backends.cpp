@@ -67,7 +67,8 @@ std::string default_model_path() {
 }
 
 std::unique_ptr<net::Backend> make_backend(const net::Weights& w, const std::string& device, int threads,
-                                           bool verbose) {
+                                           bool verbose, const std::string& precision,
+                                           const std::string& tuning_cache) {
   if (device == "reference") return net::make_reference_backend(w);
   if (device == "cpu") return cpu_backend(w, threads);
   const bool vulkan = device == "vulkan" || device.rfind("vulkan:", 0) == 0;
@@ -75,14 +76,22 @@ std::unique_ptr<net::Backend> make_backend(const net::Weights& w, const std::str
     fail(ErrorKind::Usage,
          "unknown device '" + device + "' (use auto, cpu, reference, vulkan or vulkan:<index|name>)");
 #ifdef DLSD_HAVE_VKNET
-  const std::string selector = device.rfind("vulkan:", 0) == 0 ? device.substr(7) : "";
-  if (vulkan) return vknet::make_vulkan_backend(w, selector, verbose);
+  vknet::VulkanOptions vo;
+  vo.device = device.rfind("vulkan:", 0) == 0 ? device.substr(7) : "";
+  vo.verbose = verbose;
+  vo.precision = precision == "fp16"   ? vknet::Precision::Fp16
+                 : precision == "fp32" ? vknet::Precision::Fp32
+                                       : vknet::Precision::Auto;
+  vo.tuning_cache = tuning_cache;
+  if (vulkan) return vknet::make_vulkan_backend(w, vo);
   // auto: a real GPU if there is one; on a CPU-only Vulkan (lavapipe) the native CPU engine is
   // several times faster (docs/detect.md), so use it instead and say so.
-  if (vknet::has_gpu_device()) return vknet::make_vulkan_backend(w, selector, verbose);
+  if (vknet::has_gpu_device()) return vknet::make_vulkan_backend(w, vo);
   if (verbose) std::cerr << "deeplsd: no Vulkan GPU found; using the CPU engine (lavapipe is slower)\n";
   return cpu_backend(w, threads);
 #else
+  (void)precision;
+  (void)tuning_cache;
   if (vulkan) fail(ErrorKind::Device, "this build has no Vulkan network backend");
   if (verbose) std::cerr << "deeplsd: using the CPU engine\n";
   return cpu_backend(w, threads);

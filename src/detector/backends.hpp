@@ -15,8 +15,11 @@ struct Model::Impl {
   net::Weights weights;
 };
 
-// The network backend for a device string (see DetectorOptions::device).
+// The network backend for a device string (see DetectorOptions::device; precision and
+// tuning_cache only matter for Vulkan).
 std::unique_ptr<net::Backend> make_backend(const net::Weights& weights, const std::string& device,
-                                           int threads = 0, bool verbose = false);
+                                           int threads = 0, bool verbose = false,
+                                           const std::string& precision = "auto",
+                                           const std::string& tuning_cache = "");
 
 }  // namespace dlsd

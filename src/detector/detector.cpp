@@ -70,6 +70,8 @@ void DetectorOptions::validate() const {
   if (!std::isfinite(min_length) || min_length < 0) fail(ErrorKind::Usage, "min_length must be >= 0");
   if (max_lines < 0) fail(ErrorKind::Usage, "max_lines must be >= 0");
   if (threads < 0 || threads > 1024) fail(ErrorKind::Usage, "threads must be in [0, 1024]");
+  if (precision != "auto" && precision != "fp32" && precision != "fp16")
+    fail(ErrorKind::Usage, "precision must be auto, fp32 or fp16, got '" + precision + "'");
   if (multiscale) {
     if (scales.empty() || scales.size() > 8) fail(ErrorKind::Usage, "multiscale needs 1 to 8 scales");
     for (double s : scales)
@@ -160,7 +162,8 @@ Detector::Detector(const DetectorOptions& options, std::shared_ptr<const Model> 
   const net::Weights& w = impl_->model->impl().weights;
   impl_->opt.lines.r = w.config.r;
   impl_->frame_offset = w.frame == net::LineFrame::Pytlsd ? 0.5 : 0.0;
-  impl_->backend = make_backend(w, options.device, options.threads, options.verbose);
+  impl_->backend = make_backend(w, options.device, options.threads, options.verbose, options.precision,
+                                options.tuning_cache);
   impl_->name = impl_->backend->name();
 }
 

@@ -60,11 +60,15 @@ void CommandList::begin_if_needed() {
 }
 
 void CommandList::record_barrier() {
+  // Compute and transfer (copy()) accesses on both sides.
+  constexpr VkAccessFlags kAccess = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT |
+                                    VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+  constexpr VkPipelineStageFlags kStages =
+      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
   auto mb = vk_struct<VkMemoryBarrier>(VK_STRUCTURE_TYPE_MEMORY_BARRIER);
-  mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
-  mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
-  vkCmdPipelineBarrier(cb_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1,
-                       &mb, 0, nullptr, 0, nullptr);
+  mb.srcAccessMask = kAccess;
+  mb.dstAccessMask = kAccess;
+  vkCmdPipelineBarrier(cb_, kStages, kStages, 0, 1, &mb, 0, nullptr, 0, nullptr);
   written_.clear();
   read_.clear();
   ++barriers_;
@@ -143,14 +147,8 @@ void CommandList::dispatch(const Kernel& k, const std::vector<Arg>& args, std::s
                           " outside [1, " + std::to_string(lim.max_workgroup_count[a]) + "]");
 
   begin_if_needed();
-  // Hazards against accesses since the last barrier: RAW, WAW (memory) and WAR (execution).
-  auto overlaps = [](const std::vector<Span>& spans, const Span& s) {
-    for (const auto& o : spans)
-      if (o.buffer == s.buffer && o.begin < s.end && s.begin < o.end) return true;
-    return false;
-  };
   std::vector<Span> spans;
-  bool hazard = false;
+  std::vector<Access> access;
   for (size_t i = 0; i < args.size(); ++i) {
     const Arg& a = args[i];
     if (!a.buffer || !a.buffer->handle()) bad_dispatch(k, "argument " + std::to_string(i) + " has no buffer");
@@ -163,15 +161,10 @@ void CommandList::dispatch(const Kernel& k, const std::vector<Arg>& args, std::s
                           " bytes " + std::to_string(a.bytes) + " (alignment " +
                           std::to_string(lim.min_storage_offset_alignment) + ", max range " +
                           std::to_string(lim.max_storage_buffer_range) + ")");
-    const Span s{a.buffer->handle(), a.offset, a.offset + a.bytes};
-    spans.push_back(s);
-    if (overlaps(written_, s) || (a.access != Access::Read && overlaps(read_, s))) hazard = true;
+    spans.push_back({a.buffer->handle(), a.offset, a.offset + a.bytes});
+    access.push_back(a.access);
   }
-  if (hazard && options_.auto_barriers) record_barrier();
-  for (size_t i = 0; i < args.size(); ++i)
-    (args[i].access == Access::Read ? read_ : written_).push_back(spans[i]);
-  for (size_t i = 0; i < args.size(); ++i)
-    if (args[i].access == Access::ReadWrite) read_.push_back(spans[i]);
+  track(spans, access);
 
   VkDescriptorSet set = allocate_set(k.set_layout());
   std::vector<VkDescriptorBufferInfo> infos(args.size());
@@ -213,16 +206,52 @@ void CommandList::dispatch(const Kernel& k, const std::vector<Arg>& args, std::s
   labels_.push_back(label.empty() ? d.name : label);
 }
 
+void CommandList::track(const std::vector<Span>& spans, const std::vector<Access>& access) {
+  // Hazards against accesses since the last barrier: RAW, WAW (memory) and WAR (execution).
+  auto overlaps = [](const std::vector<Span>& list, const Span& s) {
+    for (const auto& o : list)
+      if (o.buffer == s.buffer && o.begin < s.end && s.begin < o.end) return true;
+    return false;
+  };
+  bool hazard = false;
+  for (size_t i = 0; i < spans.size(); ++i)
+    if (overlaps(written_, spans[i]) || (access[i] != Access::Read && overlaps(read_, spans[i])))
+      hazard = true;
+  if (hazard && options_.auto_barriers) record_barrier();
+  for (size_t i = 0; i < spans.size(); ++i) {
+    (access[i] == Access::Read ? read_ : written_).push_back(spans[i]);
+    if (access[i] == Access::ReadWrite) read_.push_back(spans[i]);
+  }
+}
+
+void CommandList::copy(const Buffer& src, VkDeviceSize src_offset, const Buffer& dst, VkDeviceSize dst_offset,
+                       VkDeviceSize bytes, const std::string& label) {
+  if (!src.handle() || !dst.handle() || bytes == 0 || src_offset > src.size() ||
+      bytes > src.size() - src_offset || dst_offset > dst.size() || bytes > dst.size() - dst_offset)
+    fail(ErrorKind::Internal, "CommandList::copy '" + label + "': range [" + std::to_string(src_offset) +
+                                  ", +" + std::to_string(bytes) + ") of '" + src.name() + "' to " +
+                                  std::to_string(dst_offset) + " of '" + dst.name() + "' is out of bounds");
+  begin_if_needed();
+  track({{src.handle(), src_offset, src_offset + bytes}, {dst.handle(), dst_offset, dst_offset + bytes}},
+        {Access::Read, Access::Write});
+  const uint32_t q = static_cast<uint32_t>(labels_.size()) * 2;
+  if (timestamps_) write_timestamp(q);
+  const VkBufferCopy region{src_offset, dst_offset, bytes};
+  vkCmdCopyBuffer(cb_, src.handle(), dst.handle(), 1, &region);
+  if (timestamps_) write_timestamp(q + 1);
+  labels_.push_back(label.empty() ? "copy" : label);
+}
+
 void CommandList::submit() {
   if (pending_) fail(ErrorKind::Internal, "CommandList::submit: the previous submission was not waited for");
   if (!ended_) {
     begin_if_needed();
-    // Device writes become visible to the host after the fence wait.
+    // Device writes (shaders, copies) become visible to the host after the fence wait.
     auto mb = vk_struct<VkMemoryBarrier>(VK_STRUCTURE_TYPE_MEMORY_BARRIER);
-    mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+    mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
     mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-    vkCmdPipelineBarrier(cb_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0,
-                         nullptr, 0, nullptr);
+    vkCmdPipelineBarrier(cb_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+                         VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
     check(vkEndCommandBuffer(cb_), "vkEndCommandBuffer");
     recording_ = false;
     ended_ = true;

@@ -149,6 +149,7 @@ class VulkanBackend final : public net::Backend {
     co.device = o.device;
     co.validation = o.validation;
     co.validation_log = o.validation_log;
+    co.force_staging = o.force_staging;
     ctx_.emplace(co);
     const auto& info = ctx_->info();
     fp16_ = resolve_precision(o.precision, info) == Precision::Fp16;
@@ -202,22 +203,27 @@ class VulkanBackend final : public net::Backend {
                "network input pixel (" + std::to_string(x) + ", " + std::to_string(y) + ") is not finite");
     SizedPass& p = *pass_;
     const size_t n = static_cast<size_t>(p.w) * static_cast<size_t>(p.h);
+    // Pixels go straight into mapped memory: the input buffer itself on unified memory, else the
+    // persistent staging buffer that the recorded list copies from first (one submission, no
+    // per-image allocations or waits).
     auto t0 = Clock::now();
-    std::vector<float> staged(n);
+    auto* in = reinterpret_cast<float*>((stage_in_ ? *stage_in_ : *image_).data());
     for (int y = 0; y < p.h; ++y)
-      std::copy(img.row(y), img.row(y) + p.w, staged.begin() + static_cast<std::ptrdiff_t>(y) * p.w);
-    image_->upload(std::span<const float>(staged));
+      std::copy(img.row(y), img.row(y) + p.w, in + static_cast<std::ptrdiff_t>(y) * p.w);
     stages_.assign({{"upload", ms_since(t0)}});
     t0 = Clock::now();
     p.cl->run();
     stages_.push_back({"unet", ms_since(t0)});
-    double gpu_ms = 0;
-    for (const auto& t : p.cl->timings()) gpu_ms += t.ms;
+    double gpu_ms = 0, copy_ms = 0;
+    for (const auto& t : p.cl->timings())
+      (t.label == "upload" || t.label == "download" ? copy_ms : gpu_ms) += t.ms;
     if (!p.cl->timings().empty()) stages_.push_back({"unet-gpu", gpu_ms});
+    if (stage_in_ && !p.cl->timings().empty()) stages_.push_back({"copies-gpu", copy_ms});
     t0 = Clock::now();
     net::Fields f{Image<float>(p.w, p.h), Image<float>(p.w, p.h)};
-    output_->download(std::span<float>(f.df.data(), n), 0);
-    output_->download(std::span<float>(f.af.data(), n), n * 4);
+    const auto* out = reinterpret_cast<const float*>((stage_out_ ? *stage_out_ : *output_).data());
+    std::copy(out, out + n, f.df.data());
+    std::copy(out + n, out + 2 * n, f.af.data());
     stages_.push_back({"download", ms_since(t0)});
     return f;
   }
@@ -266,10 +272,17 @@ class VulkanBackend final : public net::Backend {
       arena_.emplace(*ctx_, plan.peak(), rt::BufferKind::Device, "unet-activations");
     }
     if (!image_ || image_->size() < io) {
+      stage_in_.reset();
+      stage_out_.reset();
       image_.reset();
       output_.reset();
       image_.emplace(*ctx_, io, rt::BufferKind::Device, "unet-input");
       output_.emplace(*ctx_, io * 2, rt::BufferKind::Device, "unet-output");
+      // Not host-visible (discrete GPUs): persistent staging buffers, copied within the list.
+      if (!image_->mapped() || !output_->mapped()) {
+        stage_in_.emplace(*ctx_, io, rt::BufferKind::Staging, "unet-input-staging");
+        stage_out_.emplace(*ctx_, io * 2, rt::BufferKind::Staging, "unet-output-staging");
+      }
     }
     auto p = std::make_unique<SizedPass>();
     p->w = w;
@@ -334,6 +347,8 @@ class VulkanBackend final : public net::Backend {
     const Program prog = build_program(config_, p.w, p.h);
     const Kernels& k = *kernels_;
     auto T = [&](int id) -> const DevTensor& { return p.tensors[static_cast<size_t>(id)]; };
+    const uint64_t io = static_cast<uint64_t>(p.w) * static_cast<uint64_t>(p.h) * 4;
+    if (stage_in_) p.cl->copy(*stage_in_, 0, *image_, 0, io, "upload");
     for (size_t si = 0; si < prog.steps.size(); ++si) {
       const Step& s = prog.steps[si];
       switch (s.kind) {
@@ -355,6 +370,7 @@ class VulkanBackend final : public net::Backend {
           break;
       }
     }
+    if (stage_out_) p.cl->copy(*output_, 0, *stage_out_, 0, 2 * io, "download");
   }
 
   net::NetConfig config_;
@@ -374,6 +390,7 @@ class VulkanBackend final : public net::Backend {
   std::optional<TuningCache> tuning_cache_;
   std::vector<ConvShape> retuned_;                    // shapes timed by this backend
   std::optional<rt::Buffer> arena_, image_, output_;  // after ctx_: released before it
+  std::optional<rt::Buffer> stage_in_, stage_out_;    // persistent staging (non-unified memory)
   std::unique_ptr<SizedPass> pass_;                   // views into arena_: released first
   std::vector<net::LayerTime> stages_;                // of the last forward (last_stages)
 };

@@ -201,16 +201,20 @@ TuneEntry tune_conv(const rt::Context& ctx, const Kernels& k, const DevTensor& i
     ConvParams q = p;
     q.variant = v;
     record_conv(cl, k, in, out, q, "tune");
-    cl.run();  // warm-up (pipeline caches, first-touch of memory)
-    double ms = 1e300;
-    for (int r = 0; r < repeats; ++r) {
+    // Warm-up (pipeline caches, first touch of memory); a candidate already 3x slower than the
+    // best keeps that time without repeats (on lavapipe the tiled variants are 40-300x slower).
+    cl.run();
+    double ms = 0;
+    for (const auto& t : cl.timings()) ms += t.ms;
+    const bool hopeless = e.variant != ConvVariant::Auto && !cl.timings().empty() && ms > 3 * best;
+    for (int r = 0; r < repeats && !hopeless; ++r) {
       const auto t0 = std::chrono::steady_clock::now();
       cl.run();
       double gpu = 0;
       for (const auto& t : cl.timings()) gpu += t.ms;
       if (cl.timings().empty())
         gpu = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      ms = std::min(ms, gpu);
+      ms = r == 0 ? gpu : std::min(ms, gpu);
     }
     e.ms.emplace_back(v, ms);
     if (e.variant == ConvVariant::Auto || ms < best) {

@@ -68,6 +68,42 @@ TEST_F(VkTest, ChainOfDependentDispatchesWithAutomaticBarriers) {
   EXPECT_EQ(cl.dispatch_count(), 0u);
 }
 
+// Uploads and downloads as copies inside the command list (persistent staging buffers): staging
+// -> device, dispatches, device -> staging, one submission, resubmitted with new host data; the
+// copies get barriers against the dispatches (checked by synchronization validation) and
+// timestamps like dispatches.
+TEST(VkCopy, StagingCopiesInTheSameCommandListAsTheKernels) {
+  auto log = std::make_shared<rt::ValidationLog>();
+  rt::ContextOptions o = validated_options(log);
+  o.force_staging = true;
+  rt::Context ctx(o);
+  const uint32_t n = 777;
+  rt::Buffer in(ctx, n * 4, rt::BufferKind::Staging, "in"), out(ctx, n * 4, rt::BufferKind::Staging, "out");
+  rt::Buffer a(ctx, n * 4, rt::BufferKind::Device, "a"), b(ctx, n * 4, rt::BufferKind::Device, "b");
+  ASSERT_FALSE(a.mapped());
+  ASSERT_NE(in.data(), nullptr);
+  rt::Kernel k = shift_kernel(ctx);
+  rt::CommandList cl(ctx);
+  cl.copy(in, 0, a, 0, n * 4, "upload");
+  record_chain(cl, k, a, b, n, 3);  // a -> b -> a -> b
+  cl.copy(b, 0, out, 0, n * 4, "download");
+  EXPECT_EQ(cl.barrier_count(), 4u);  // upload | step0 | step1 | step2 | download
+  for (uint32_t round = 0; round < 2; ++round) {
+    auto* x = reinterpret_cast<uint32_t*>(in.data());
+    for (uint32_t i = 0; i < n; ++i) x[i] = i * 3 + round;
+    cl.run();
+    const auto* y = reinterpret_cast<const uint32_t*>(out.data());
+    for (uint32_t i = 0; i < n; ++i) ASSERT_EQ(y[i], x[(i + 3) % n] + 3) << i << " round " << round;
+  }
+  if (ctx.info().limits.timestamp_period_ns > 0) {
+    ASSERT_EQ(cl.timings().size(), 5u);
+    EXPECT_EQ(cl.timings().front().label, "upload");
+    EXPECT_EQ(cl.timings().back().label, "download");
+  }
+  EXPECT_THROW(cl.copy(in, 4, a, 0, n * 4), Error);  // past the end of the source
+  EXPECT_TRUE(log->empty()) << joined(*log);
+}
+
 TEST_F(VkTest, IndependentDispatchesNeedNoBarrier) {
   rt::Buffer a(ctx, 1024), b(ctx, 1024), c(ctx, 1024);
   rt::Kernel k = shift_kernel(ctx);

@@ -13,8 +13,8 @@
 #include "dlsd/error.hpp"
 #include "dlsd/net/architecture.hpp"
 #include "dlsd/net/reference.hpp"
-#include "dlsd/net/weights_io.hpp"
 #include "dlsd/net/tiling.hpp"
+#include "dlsd/net/weights_io.hpp"
 #include "dlsd/vknet/backend.hpp"
 #include "support/test_paths.hpp"
 
@@ -106,6 +106,40 @@ TEST(VkNet, SizesChangeAndRepeatAndMatchReference) {
   Image<float> bad(9, 9);
   bad(3, 4) = NAN;
   EXPECT_THROW(be->forward(bad.view()), Error);
+}
+
+// Discrete-GPU path on lavapipe (force_staging: device buffers unmapped): the input and the
+// fields go through persistent staging buffers copied inside the forward's command list. Same
+// fields bit for bit as the mapped path, one list with "upload" first and "download" last, over
+// size changes and repeats.
+TEST(VkNet, StagedUploadsAndDownloadsInTheForwardsCommandList) {
+  const net::NetConfig cfg{{4, 12, 8, 20}, 5.0f};
+  const net::Weights w = net::random_weights(cfg, 3, net::InitKind::Fixture);
+  auto log = std::make_shared<rt::ValidationLog>();
+  auto mapped = backend(w, log);
+  vknet::VulkanOptions o;
+  o.validation = validation_wanted();
+  o.validation_log = log;
+  o.force_staging = true;
+  auto staged = vknet::make_vulkan_backend(w, o);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(0, 1);
+  for (auto [wd, h] : std::vector<std::pair<int, int>>{{19, 23}, {19, 23}, {40, 9}, {8, 8}}) {
+    Image<float> img(wd, h);
+    for (auto& v : img.vec()) v = u(rng);
+    const net::Fields a = mapped->forward(img.view()), b = staged->forward(img.view());
+    EXPECT_EQ(a.df.vec(), b.df.vec()) << wd << "x" << h;
+    EXPECT_EQ(a.af.vec(), b.af.vec()) << wd << "x" << h;
+    const auto t = staged->last_timings();
+    ASSERT_FALSE(t.empty());
+    EXPECT_EQ(t.front().name, "upload");
+    EXPECT_EQ(t.back().name, "download");
+    EXPECT_NE(mapped->last_timings().front().name, "upload");  // unified memory: no copies
+    bool copies = false;
+    for (const auto& s : staged->last_stages()) copies |= s.name == "copies-gpu";
+    EXPECT_TRUE(copies);
+  }
+  EXPECT_TRUE(log->empty()) << joined(*log);
 }
 
 // Photo-sized inputs: the fixtures above are small, and a bug that appeared only above about

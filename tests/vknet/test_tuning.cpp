@@ -173,7 +173,8 @@ TEST(TuningCache, KeyNamesTheDriverAndTheShaders) {
   EXPECT_NE(k, vknet::tuning_key(newer, false));
   EXPECT_NE(k, vknet::tuning_key(d, true));
   EXPECT_NE(k.find("spirv="), std::string::npos);
-  EXPECT_EQ(vknet::tuning_file("/c", d, false), vknet::tuning_file("/c", newer, false));  // rewritten in place
+  EXPECT_EQ(vknet::tuning_file("/c", d, false),
+            vknet::tuning_file("/c", newer, false));  // rewritten in place
   EXPECT_NE(vknet::tuning_file("/c", d, false), vknet::tuning_file("/c", d, true));
 }
 
@@ -294,8 +295,10 @@ TEST(VkPrecision, Fp16StorageStaysWithinTheStatedBoundOfFp32) {
   const net::Weights w = net::load_weights(source_dir() + "/models/deeplsd.dlsd");
   auto log = std::make_shared<rt::ValidationLog>();
   const Image<float> img = scene(160, 120);
-  const net::Fields f32 = backend(w, log, vknet::Tuning::Off, {}, vknet::Precision::Fp32)->forward(img.view());
-  const net::Fields f16 = backend(w, log, vknet::Tuning::Off, {}, vknet::Precision::Fp16)->forward(img.view());
+  const net::Fields f32 =
+      backend(w, log, vknet::Tuning::Off, {}, vknet::Precision::Fp32)->forward(img.view());
+  const net::Fields f16 =
+      backend(w, log, vknet::Tuning::Off, {}, vknet::Precision::Fp16)->forward(img.view());
   double df_max = 0, af_all = 0;
   std::vector<double> af_line;
   for (size_t i = 0; i < f32.df.vec().size(); ++i) {

@@ -27,6 +27,11 @@ namespace dlsd {
 struct DetectorOptions {
   std::string weights;          // .dlsd file; empty = the bundled default model
   std::string device = "auto";  // auto | cpu | reference | vulkan | vulkan:<index or name part>
+  // Vulkan only: storage of activations and weights, "auto" (fp16 on GPUs with 16-bit storage,
+  // fp32 on lavapipe), "fp32" or "fp16" (docs/vknet.md), and the directory of the per-device
+  // tuning cache ("" = no file; the CLI passes $XDG_CACHE_HOME/deeplsd-vk).
+  std::string precision = "auto";
+  std::string tuning_cache;
   detector::LineOptions lines;  // grad_thresh, grad_nfa, filtering
   bool multiscale = false;      // fuse the fields of several scales (facts 1.6)
   std::vector<double> scales{1.0, 1.5};
@@ -34,7 +39,7 @@ struct DetectorOptions {
   double min_length = 0;  // drop segments shorter than this (input pixels)
   int max_lines = 0;      // keep the best lines by `rank`; 0 = all
   detector::Rank rank = detector::Rank::Score;
-  int threads = 0;         // CPU backend threads; 0 = all
+  int threads = 0;  // CPU backend threads; 0 = all
   // Memory the network stage may plan for, in bytes; larger images run as tiles whose stitched
   // fields equal the untiled ones (dlsd/net/tiling.hpp). 0 = the backend's default: the device's
   // largest heap for Vulkan, a share of physical memory for the CPU engine (cpu::default_cpu_budget).

@@ -39,6 +39,9 @@ class Buffer {
   VkBuffer handle() const { return buffer_.get(); }
   VkDeviceSize size() const { return size_; }
   bool mapped() const { return mapped_ != nullptr; }
+  // The mapped bytes (host-visible buffers only; nullptr otherwise): persistent staging buffers
+  // are filled and read in place, without a copy through a temporary.
+  std::byte* data() const { return static_cast<std::byte*>(mapped_); }
   const std::string& name() const { return name_; }
 
   // Copies host data into [offset, offset + data.size()) / out of it; stages when unmapped.

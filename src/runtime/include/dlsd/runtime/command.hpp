@@ -1,4 +1,4 @@
-// CommandList: records many dispatches into one command buffer, inserts the compute->compute
+// CommandList: records many dispatches (and buffer copies) into one command buffer, inserts the
 // barriers the recorded accesses need (by default), submits with a fence and reads back GPU
 // timestamps per dispatch.
 #pragma once
@@ -86,7 +86,12 @@ class CommandList {
     dispatch(k, std::vector<Arg>(args), {}, groups, label);
   }
 
-  // An explicit full compute->compute memory barrier.
+  // Records a buffer-to-buffer copy (vkCmdCopyBuffer) with the same hazard tracking and
+  // timestamps as a dispatch: uploads from and downloads to persistent staging buffers go in the
+  // same command buffer as the kernels (one submission per image, no waits in between).
+  void copy(const Buffer& src, VkDeviceSize src_offset, const Buffer& dst, VkDeviceSize dst_offset,
+            VkDeviceSize bytes, const std::string& label = {});
+  // An explicit full memory barrier between compute and transfer work.
   void barrier();
   // Ends recording (on the first call) and submits; resubmitting a recorded list is allowed
   // once the previous submission was waited for.
@@ -112,6 +117,7 @@ class CommandList {
   };
   void begin_if_needed();
   void record_barrier();
+  void track(const std::vector<Span>& spans, const std::vector<Access>& access);
   VkDescriptorSet allocate_set(VkDescriptorSetLayout layout);
   void write_timestamp(uint32_t query_index);
 

@@ -46,6 +46,9 @@ struct VulkanOptions {
   // Fp16 on a device without 16-bit storage is a dlsd::Error(Device). Error bound of fp16 against
   // fp32 on the shipped model: docs/vknet.md "fp16 storage".
   Precision precision = Precision::Auto;
+  // Device buffers stay unmapped even on unified memory, so the input and output go through the
+  // persistent staging buffers as on a discrete GPU (tests that path on lavapipe).
+  bool force_staging = false;
   Tuning tuning = Tuning::Auto;
   // Directory of the tuning cache (one file per device and precision); "" = no file, tuned
   // choices live as long as the backend. The CLI passes $XDG_CACHE_HOME/deeplsd-vk (default
