@@ -1,4 +1,4 @@
-# Benchmarks (never run by ctest). Each bench/<module>/CMakeLists.txt defines its own targets.
+# Benchmarks (ctest runs only bench/gpu_check.sh as a dry run). Each bench/<module>/CMakeLists.txt defines its own targets.
 find_package(benchmark QUIET)
 file(GLOB _dlsd_bench_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(d ${_dlsd_bench_dirs})

@@ -6,6 +6,10 @@
 //               [--torch] [--layers] [--memory] [--conv-variant N]
 //   --conv-variant N runs every conv layer with shader variant N (default: chosen per layer).
 //   --memory prints the planned device memory per size instead of running.
+//   --precision auto|fp32|fp16 storage of activations and weights (VulkanOptions::precision).
+//   --tune off|auto|cached|retune [--cache DIR] the per-device conv choice (VulkanOptions::tuning).
+//   --staging: device buffers unmapped, uploads/downloads through staging copies in the list.
+//   --torch-device cpu|cuda|auto: where --torch runs PyTorch (auto: CUDA when importable).
 //   --conv CIN:COUT:WxH,... times single 3x3 conv layers instead (GPU timestamps, best of
 //   --repeats, every shader variant of --variants 0,1,.. interleaved in each repeat so they
 //   share the machine's load; run with LP_NUM_THREADS=1 on a busy machine).
@@ -53,15 +57,20 @@ double thread_cpu_seconds() {
          static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
 }
 
-double torch_seconds(const std::string& widths, int w, int h, int reps) {
-  const std::string cmd = std::string("/usr/bin/python3 ") + DLSD_BENCH_TORCH_SCRIPT + " " + widths + " " +
-                          std::to_string(w) + " " + std::to_string(h) + " " + std::to_string(reps) +
-                          " 2>/dev/null";
+// Best PyTorch forward in seconds (-1 when torch is missing) and the device it ran on.
+double torch_seconds(const std::string& widths, int w, int h, int reps, const std::string& device,
+                     std::string* ran_on) {
+  const std::string cmd = std::string("python3 ") + DLSD_BENCH_TORCH_SCRIPT + " " + widths + " " +
+                          std::to_string(w) + " " + std::to_string(h) + " " + std::to_string(reps) + " " +
+                          device + " 2>/dev/null";
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return -1;
   double s = -1;
-  if (std::fscanf(p, "%lf", &s) != 1) s = -1;
+  char where[32] = "cpu";
+  const int got = std::fscanf(p, "%lf %31s", &s, where);
+  if (got < 1) s = -1;
   pclose(p);
+  *ran_on = where;
   return s;
 }
 
@@ -126,6 +135,10 @@ int run(int argc, char** argv) {
   std::vector<std::string> convs;
   std::vector<int> variants;
   int conv_variant = -1;
+  bool staging = false;
+  std::string torch_device = "cpu", cache;
+  vknet::Precision precision = vknet::Precision::Auto;
+  vknet::Tuning tuning = vknet::Tuning::Off;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -150,6 +163,28 @@ int run(int argc, char** argv) {
       conv_variant = std::atoi(next().c_str());
     else if (a == "--conv")
       convs = split(next());
+    else if (a == "--precision") {
+      const std::string v = next();
+      if (v != "auto" && v != "fp32" && v != "fp16") fail(ErrorKind::Usage, "--precision auto|fp32|fp16");
+      precision = v == "fp16" ? vknet::Precision::Fp16 : v == "fp32" ? vknet::Precision::Fp32 : vknet::Precision::Auto;
+    } else if (a == "--tune") {
+      const std::string v = next();
+      if (v == "off")
+        tuning = vknet::Tuning::Off;
+      else if (v == "auto")
+        tuning = vknet::Tuning::Auto;
+      else if (v == "cached")
+        tuning = vknet::Tuning::Cached;
+      else if (v == "retune")
+        tuning = vknet::Tuning::Retune;
+      else
+        fail(ErrorKind::Usage, "--tune off|auto|cached|retune");
+    } else if (a == "--cache")
+      cache = next();
+    else if (a == "--staging")
+      staging = true;
+    else if (a == "--torch-device")
+      torch_device = next();
     else if (a == "--variants")
       for (const auto& v : split(next())) variants.push_back(std::atoi(v.c_str()));
     else
@@ -175,15 +210,20 @@ int run(int argc, char** argv) {
       }
     return 0;
   }
-  std::printf("%-5s %-8s %10s %9s %10s %12s %10s %8s %9s\n", "net", "size", "vulkan_ms", "GFLOP/s", "cpu_s",
-              "GFLOP/cpu_s", "torch_ms", "ratio", "act_MiB");
+  std::printf("%-5s %-8s %10s %9s %10s %12s %10s %8s %9s %5s %s\n", "net", "size", "vulkan_ms", "GFLOP/s",
+              "cpu_s", "GFLOP/cpu_s", "torch_ms", "ratio", "act_MiB", "prec", "torch_dev");
   for (const auto& wname : widths) {
     const net::NetConfig cfg = wname == "tiny" ? net::NetConfig::tiny() : net::NetConfig::full();
     const net::Weights wts = net::random_weights(cfg, 1);
     vknet::VulkanOptions vo;
     vo.device = device;
     vo.conv_variant = conv_variant;
+    vo.precision = precision;
+    vo.tuning = tuning;
+    vo.tuning_cache = cache;
+    vo.force_staging = staging;
     auto be = vknet::make_vulkan_backend(wts, vo);
+    const bool fp16 = be->name().find("fp16") != std::string::npos;
     for (const auto& sz : sizes) {
       int w = 0, h = 0;
       if (std::sscanf(sz.c_str(), "%dx%d", &w, &h) != 2) fail(ErrorKind::Usage, "bad size " + sz);
@@ -203,13 +243,18 @@ int run(int argc, char** argv) {
       const auto flops = vknet::layer_flops(cfg, w, h);
       double total = 0;
       for (const auto& [n, f] : flops) total += f;
-      const double ts = torch ? torch_seconds(wname, w, h, repeats) : -1;
+      std::string torch_on = "-";
+      const double ts = torch ? torch_seconds(wname, w, h, repeats, torch_device, &torch_on) : -1;
       const auto mem = vknet::plan_memory(cfg, w, h);
-      std::printf("%-5s %-8s %10.0f %9.1f %10.2f %12.1f %10s %8s %9.1f\n", wname.c_str(), sz.c_str(),
-                  best * 1e3, total / best * 1e-9, best_cpu, total / best_cpu * 1e-9,
-                  ts > 0 ? std::to_string(static_cast<int>(ts * 1e3)).c_str() : "-",
-                  ts > 0 ? (std::to_string(ts / best).substr(0, 5) + "x").c_str() : "-",
-                  static_cast<double>(mem.activations) / (1 << 20));
+      char tms[32] = "-", ratio[32] = "-";
+      if (ts > 0) {
+        std::snprintf(tms, sizeof tms, "%.1f", ts * 1e3);
+        std::snprintf(ratio, sizeof ratio, "%.3fx", ts / best);
+      }
+      std::printf("%-5s %-8s %10.1f %9.1f %10.2f %12.1f %10s %8s %9.1f %5s %s\n", wname.c_str(), sz.c_str(),
+                  best * 1e3, total / best * 1e-9, best_cpu, total / best_cpu * 1e-9, tms, ratio,
+                  static_cast<double>(mem.activations) / (1 << 20), fp16 ? "fp16" : "fp32",
+                  ts > 0 ? torch_on.c_str() : "-");
       if (layers) {
         std::map<std::string, double> fl(flops.begin(), flops.end());
         // A layer may be several dispatches (conv outputs split over storage bindings): one

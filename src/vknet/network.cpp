@@ -185,7 +185,7 @@ class VulkanBackend final : public net::Backend {
     heads_seg_ = weights_.add(pack_heads(w.at("df_head.6.weight"), w.at("df_head.6.bias"),
                                          w.at("angle_head.6.weight"), w.at("angle_head.6.bias")));
     weights_.upload(*ctx_, arena_alignment(info));
-    name_ = "vulkan:" + info.name;
+    name_ = "vulkan:" + info.name + (fp16_ ? " (fp16)" : "");
   }
 
   std::string name() const override { return name_; }

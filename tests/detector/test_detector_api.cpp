@@ -129,6 +129,9 @@ TEST(Detector, BadOptionsAreUsageErrors) {
   o.max_side = 0;
   o.min_length = -1;
   EXPECT_EQ(error_kind([&] { dlsd::Detector d(o); }), dlsd::ErrorKind::Usage);
+  o.min_length = 0;
+  o.precision = "fp8";
+  EXPECT_EQ(error_kind([&] { dlsd::Detector d(o); }), dlsd::ErrorKind::Usage);
 }
 
 TEST(Detector, EmptyImageIsInputError) {
