@@ -57,7 +57,8 @@ void CommandList::begin_if_needed() {
                      VK_ACCESS_TRANSFER_WRITE_BIT;  // (copy() too)
   vkCmdPipelineBarrier(
       cb_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_HOST_BIT,
-      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
+      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &mb, 0, nullptr, 0,
+      nullptr);
 }
 
 void CommandList::record_barrier() {

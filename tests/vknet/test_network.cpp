@@ -41,11 +41,16 @@ double max_abs(const std::vector<float>& a, const std::vector<float>& b) {
   return m;
 }
 
-std::unique_ptr<net::Backend> backend(const net::Weights& w, const std::shared_ptr<rt::ValidationLog>& log) {
+// Options with the validation layers on (when wanted), messages into `log`.
+vknet::VulkanOptions validated(const std::shared_ptr<rt::ValidationLog>& log) {
   vknet::VulkanOptions o;
   o.validation = validation_wanted();
   o.validation_log = log;
-  return vknet::make_vulkan_backend(w, o);
+  return o;
+}
+
+std::unique_ptr<net::Backend> backend(const net::Weights& w, const std::shared_ptr<rt::ValidationLog>& log) {
+  return vknet::make_vulkan_backend(w, validated(log));
 }
 
 TEST(VkNet, ForwardMatchesPyTorchFixtures) {
@@ -117,9 +122,7 @@ TEST(VkNet, StagedUploadsAndDownloadsInTheForwardsCommandList) {
   const net::Weights w = net::random_weights(cfg, 3, net::InitKind::Fixture);
   auto log = std::make_shared<rt::ValidationLog>();
   auto mapped = backend(w, log);
-  vknet::VulkanOptions o;
-  o.validation = validation_wanted();
-  o.validation_log = log;
+  vknet::VulkanOptions o = validated(log);
   o.force_staging = true;
   auto staged = vknet::make_vulkan_backend(w, o);
   std::mt19937 rng(9);
@@ -173,9 +176,7 @@ TEST(VkNet, TiledForwardOnASmallHeapEqualsUntiled) {
   const net::Weights w = net::random_weights(cfg, 13, net::InitKind::Fixture);
   auto log = std::make_shared<rt::ValidationLog>();
   auto whole_be = backend(w, log);
-  vknet::VulkanOptions o;
-  o.validation = validation_wanted();
-  o.validation_log = log;
+  vknet::VulkanOptions o = validated(log);
   o.heap_limit = whole_be->memory_need(256, 256) + (uint64_t(4) << 20);  // + the packed weights
   auto small_be = vknet::make_vulkan_backend(w, o);
   std::mt19937 rng(5);
