@@ -52,11 +52,16 @@ ErrorKind thrown_kind(const std::function<void()>& f) {
   return ErrorKind::Internal;
 }
 
-std::unique_ptr<net::Backend> backend(const net::Weights& w, const std::shared_ptr<rt::ValidationLog>& log) {
+// Options with the validation layers on (when wanted), messages into `log`.
+vknet::VulkanOptions validated(const std::shared_ptr<rt::ValidationLog>& log) {
   vknet::VulkanOptions o;
   o.validation = validation_wanted();
   o.validation_log = log;
-  return vknet::make_vulkan_backend(w, o);
+  return o;
+}
+
+std::unique_ptr<net::Backend> backend(const net::Weights& w, const std::shared_ptr<rt::ValidationLog>& log) {
+  return vknet::make_vulkan_backend(w, validated(log));
 }
 
 TEST(VkNet, ForwardMatchesPyTorchFixtures) {
@@ -119,6 +124,38 @@ TEST(VkNet, SizesChangeAndRepeatAndMatchReference) {
   EXPECT_EQ(thrown_kind([&] { be->forward(bad.view()); }), ErrorKind::Input);  // a NaN pixel
 }
 
+// Discrete-GPU path on lavapipe (force_staging: device buffers unmapped): the input and the
+// fields go through persistent staging buffers copied inside the forward's command list. Same
+// fields bit for bit as the mapped path, one list with "upload" first and "download" last, over
+// size changes and repeats.
+TEST(VkNet, StagedUploadsAndDownloadsInTheForwardsCommandList) {
+  const net::NetConfig cfg{{4, 12, 8, 20}, 5.0f};
+  const net::Weights w = net::random_weights(cfg, 3, net::InitKind::Fixture);
+  auto log = std::make_shared<rt::ValidationLog>();
+  auto mapped = backend(w, log);
+  vknet::VulkanOptions o = validated(log);
+  o.force_staging = true;
+  auto staged = vknet::make_vulkan_backend(w, o);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(0, 1);
+  for (auto [wd, h] : std::vector<std::pair<int, int>>{{19, 23}, {19, 23}, {40, 9}, {8, 8}}) {
+    Image<float> img(wd, h);
+    for (auto& v : img.vec()) v = u(rng);
+    const net::Fields a = mapped->forward(img.view()), b = staged->forward(img.view());
+    EXPECT_EQ(a.df.vec(), b.df.vec()) << wd << "x" << h;
+    EXPECT_EQ(a.af.vec(), b.af.vec()) << wd << "x" << h;
+    const auto t = staged->last_timings();
+    ASSERT_FALSE(t.empty());
+    EXPECT_EQ(t.front().name, "upload");
+    EXPECT_EQ(t.back().name, "download");
+    EXPECT_NE(mapped->last_timings().front().name, "upload");  // unified memory: no copies
+    bool copies = false;
+    for (const auto& s : staged->last_stages()) copies |= s.name == "copies-gpu";
+    EXPECT_TRUE(copies);
+  }
+  EXPECT_TRUE(log->empty()) << joined(*log);
+}
+
 // Photo-sized inputs: the fixtures above are small, and a bug that appeared only above about
 // 420 x 310 pixels (linear_index() of dlsd_tensor.glsl: every grid row after the first wrote
 // over the first, so DF/AF were wrong nearly everywhere) went unnoticed. A 32-wide first block
@@ -150,9 +187,7 @@ TEST(VkNet, TiledForwardOnASmallHeapEqualsUntiled) {
   const net::Weights w = net::random_weights(cfg, 13, net::InitKind::Fixture);
   auto log = std::make_shared<rt::ValidationLog>();
   auto whole_be = backend(w, log);
-  vknet::VulkanOptions o;
-  o.validation = validation_wanted();
-  o.validation_log = log;
+  vknet::VulkanOptions o = validated(log);
   o.heap_limit = whole_be->memory_need(256, 256) + (uint64_t(4) << 20);  // + the packed weights
   auto small_be = vknet::make_vulkan_backend(w, o);
   std::mt19937 rng(5);
