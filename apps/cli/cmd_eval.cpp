@@ -51,6 +51,7 @@ std::vector<std::string> split(const std::string& s) {
 struct DeepLsdVariant {
   const char *name, *help;
   bool refine = false, df_fit = true, multiscale = false, grad_fit = true, grad_nfa = true;
+  bool filter_image_angle = detector::LineOptions{}.filter_image_angle;
   double nfa_sigma = detector::LineOptions{}.nfa_sigma;
   double grad_thresh = detector::LineOptions{}.grad_thresh;
 };
@@ -60,6 +61,7 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, const DeepLsdVariant& 
   o.lines.grad_nfa = v.grad_nfa;
   o.lines.nfa_sigma = v.nfa_sigma;
   o.lines.grad_thresh = v.grad_thresh;
+  o.lines.filter_image_angle = v.filter_image_angle;
   o.df_fit = v.df_fit;
   o.grad_fit = v.grad_fit;
   o.multiscale = v.multiscale;
@@ -124,6 +126,9 @@ eval::DetectorRegistry make_registry(const EvalArgs& a) {
        .help = "DeepLSD --no-grad-nfa --refine",
        .refine = true,
        .grad_nfa = false},
+      {.name = "deeplsd-affilter",
+       .help = "DeepLSD with the reference's DF/AF filter (the AF alone tests directions)",
+       .filter_image_angle = false},
   };
   for (const auto& v : variants)
     reg.add(v.name, v.help, [a, v] {
@@ -217,14 +222,19 @@ int run(const EvalArgs& a) {
   js["seed"] = a.seed;
   std::vector<std::string> pngs;
   for (const std::string& input : a.inputs) {
-    if (!fs::is_directory(input)) fail(ErrorKind::Input, "eval input must be a folder: " + input);
-    const std::string dataset = fs::path(input).lexically_normal().filename().string().empty()
+    // A list file (one image path a line, relative to its folder: bench/dev/run.sh) is a
+    // synthetic-pairs dataset named after the file's stem.
+    const bool list = fs::is_regular_file(input) && !is_image_path(input);
+    if (!list && !fs::is_directory(input))
+      fail(ErrorKind::Input, "eval input must be a folder or an image list file: " + input);
+    const std::string dataset = list ? fs::path(input).stem().string()
+                                : fs::path(input).lexically_normal().filename().string().empty()
                                     ? fs::path(input).lexically_normal().parent_path().filename().string()
                                     : fs::path(input).lexically_normal().filename().string();
     const bool york =
-        a.protocol == "york-urban" || (a.protocol == "auto" && eval::is_york_urban_layout(input));
-    const bool hp =
-        !york && (a.protocol == "hpatches" || (a.protocol == "auto" && eval::is_hpatches_layout(input)));
+        !list && (a.protocol == "york-urban" || (a.protocol == "auto" && eval::is_york_urban_layout(input)));
+    const bool hp = !list && !york &&
+                    (a.protocol == "hpatches" || (a.protocol == "auto" && eval::is_hpatches_layout(input)));
     std::vector<std::vector<eval::PairSpec>> groups;
     if (hp) {
       auto pairs = eval::hpatches_pairs(input, a.hpatches_max_side);
@@ -232,7 +242,7 @@ int run(const EvalArgs& a) {
         pairs.resize(std::size_t(a.max_images));
       groups.push_back(pairs);
     } else {
-      auto images = eval::list_images(york ? input + "/images" : input);
+      auto images = list ? expand_inputs({input}) : eval::list_images(york ? input + "/images" : input);
       if (a.max_images > 0 && images.size() > std::size_t(a.max_images))
         images.resize(std::size_t(a.max_images));
       if (images.empty()) fail(ErrorKind::Input, "no images in " + input);
@@ -297,7 +307,8 @@ const Register reg{
     "eval", "paper metrics (repeatability, localization, H estimation, VPs) for detectors side by side",
     [](CLI::App& app) -> Runner {
       auto a = std::make_shared<EvalArgs>();
-      app.add_option("inputs", a->inputs, "image folders (York Urban / HPatches layouts detected)")
+      app.add_option("inputs", a->inputs,
+                     "image folders (York Urban / HPatches layouts detected) or image list files")
           ->required();
       app.add_option("-o,--output,--out", a->out,
                      "output folder: eval.md, eval.json, PNG plots (--out: the old name)");

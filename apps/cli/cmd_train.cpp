@@ -16,6 +16,9 @@ Register reg{
       app.add_option("--val-gt", c->val_gt, "validation GT folder (default: --gt)");
       app.add_option("-o,--output", c->out, "output model (.dlsd); checkpoint in OUT.ckpt, log OUT.log.csv")
           ->required();
+      app.add_option("--exclude", c->exclude,
+                     "image list (paths relative to --images) kept out of training: the development "
+                     "split bench/dev/split.txt");
       app.add_option("--init", c->init, "initial weights (.dlsd) instead of a random initialisation");
       app.add_flag("--resume", c->resume, "continue from OUT.ckpt");
       app.add_flag("--overwrite", c->overwrite, "start over even if OUT exists");

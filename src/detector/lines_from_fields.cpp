@@ -42,6 +42,23 @@ double angle_distance(double a, double b) {
   return std::min(d, 2 * kPi - d);
 }
 
+// Whether the image itself shows an edge along direction `dir` at (x, y): its 2 x 2 gradient
+// around the point (the four pixels whose centres surround it: a step between rows or columns
+// lies between two pixel centres) is above LSD's threshold rho = q / sin(22.5 deg) (IPOL 2012
+// section 3.2: larger than quantization can produce) and its level line is within `tol` of `dir`
+// (mod pi). This is the alignment test of LSD's NFA, on the image that validated the segment.
+bool image_confirms_direction(ImageView<const float> img, double x, double y, double dir, double tol) {
+  const int x0 = std::clamp(int(std::floor(x)), 0, img.width - 2),
+            y0 = std::clamp(int(std::floor(y)), 0, img.height - 2);
+  const double a = img(x0, y0), b = img(x0 + 1, y0), c = img(x0, y0 + 1), d = img(x0 + 1, y0 + 1);
+  const double gx = 0.5 * ((b - a) + (d - c)), gy = 0.5 * ((c - a) + (d - b));
+  const double rho = lsd::Options{}.quant / std::sin(kPi / 8);
+  if (std::hypot(gx, gy) <= rho) return false;
+  // The level line is perpendicular to the gradient; compare directions modulo pi.
+  double e = std::fmod(std::fabs(std::atan2(gx, -gy) - dir), kPi);
+  return std::min(e, kPi - e) < tol;
+}
+
 // LSD in DeepLSD mode (facts 3.2 step 4): pytlsd's variant on the fields at scale 1.
 lsd::Options field_lsd_options(const LineOptions& opt) {
   lsd::Options lo;
@@ -114,18 +131,20 @@ SurrogateGradient surrogate_gradient(ImageView<const std::uint8_t> gray, ImageVi
 }
 
 double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<const float> oriented,
-                       Filtering mode) {
+                       Filtering mode, ImageView<const float> image) {
   if (mode == Filtering::Off) return 1.0;
   const double df_th = mode == Filtering::Strict ? 1.0 : 1.5;
   const double ang_th = mode == Filtering::Strict ? kPi / 12 : kPi / 9;
   const double ori = fields::line_orientation(s, oriented);
+  const double dir = std::atan2(s.y2 - s.y1, s.x2 - s.x1);
   constexpr int kSamples = 50;
   int inliers = 0;
   for (int i = 0; i < kSamples; ++i) {
     const double t = double(i) / (kSamples - 1);
     const double x = s.x1 + t * (s.x2 - s.x1), y = s.y1 + t * (s.y2 - s.y1);
     const bool ok_df = read_bilinear(df, x, y) < df_th;
-    const bool ok_ang = angle_distance(fields::read_nearest(oriented, x, y), ori) < ang_th;
+    const bool ok_ang = angle_distance(fields::read_nearest(oriented, x, y), ori) < ang_th ||
+                        (!image.empty() && image_confirms_direction(image, x, y, dir, ang_th));
     inliers += ok_df && ok_ang;
   }
   return double(inliers) / kSamples;
@@ -156,8 +175,12 @@ FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const
   out.ms_lsd = ms(t0);
   t0 = Clock::now();
   out.lsd_count = int(res.lines.size());
+  // With grad_nfa the image validated the segments, so its own gradient may confirm their
+  // direction where the AF disagrees (LineOptions::filter_image_angle).
+  ImageView<const float> confirm;
+  if (opt.grad_nfa && opt.filter_image_angle) confirm = out.nfa_image.view();
   for (const auto& d : res.lines) {
-    const double f = inlier_fraction(d.seg, df, out.oriented.view(), opt.filtering);
+    const double f = inlier_fraction(d.seg, df, out.oriented.view(), opt.filtering, confirm);
     if (opt.filtering != Filtering::Off && !(f > 0.5)) continue;  // strictly more than half
     out.lines.push_back(d.seg);
     out.nfa.push_back(d.log_nfa);

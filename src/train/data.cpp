@@ -1,7 +1,10 @@
 #include "data.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <filesystem>
+#include <fstream>
+#include <set>
 
 #include "dlsd/error.hpp"
 #include "dlsd/gt/gt_io.hpp"
@@ -52,6 +55,33 @@ std::vector<Pair> list_pairs(const std::string& images, const std::string& gt) {
     fail(ErrorKind::Input, "no image under '" + images + "' (" + std::to_string(seen) + " images) has a GT file under '" +
                                gt + "'; run `deeplsd gt` first");
   return out;
+}
+
+std::vector<std::string> read_image_list(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) fail(ErrorKind::Input, "image list '" + path + "' cannot be read");
+  std::vector<std::string> out;
+  for (std::string line; std::getline(in, line);) {
+    while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    out.push_back(fs::path(line).lexically_normal().generic_string());
+  }
+  return out;
+}
+
+std::size_t exclude_pairs(std::vector<Pair>& pairs, const std::string& images_root,
+                          const std::vector<std::string>& list, const std::string& list_name) {
+  const std::set<std::string> drop(list.begin(), list.end());
+  const std::size_t before = pairs.size();
+  std::erase_if(pairs, [&](const Pair& p) {
+    return drop.count(fs::relative(p.image, images_root).lexically_normal().generic_string()) > 0;
+  });
+  const std::size_t dropped = before - pairs.size();
+  if (!list.empty() && dropped == 0)
+    fail(ErrorKind::Input, "none of the " + std::to_string(list.size()) + " images of '" + list_name +
+                               "' is a training image under '" + images_root +
+                               "' (its paths are relative to the training pool root)");
+  return dropped;
 }
 
 Example load_pair(const Pair& p) {

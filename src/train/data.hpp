@@ -18,6 +18,16 @@ struct Pair {
 // Throws Error(Input) when none has one.
 std::vector<Pair> list_pairs(const std::string& images, const std::string& gt);
 
+// An image list file: one path a line, '#' comments and blank lines ignored (bench/dev/split.txt).
+// Throws Error(Input) naming the file when it cannot be read.
+std::vector<std::string> read_image_list(const std::string& path);
+
+// Drops the pairs whose image path relative to `images_root` is in `list` (entries relative to
+// the same root) and returns how many were dropped. Throws Error(Input) when the list is not
+// empty but none of its entries is among the pairs' images: the list belongs to another folder.
+std::size_t exclude_pairs(std::vector<Pair>& pairs, const std::string& images_root,
+                          const std::vector<std::string>& list, const std::string& list_name);
+
 // A batch in the layout cpu::Trainer wants, owning its arrays.
 struct Batch {
   int n = 0, h = 0, w = 0;

@@ -96,6 +96,11 @@ int64_t run_training(const TrainConfig& cfg) {
     fail(ErrorKind::Usage,
          "'" + cfg.out + "' or its checkpoint exists: pass --resume to continue or --overwrite");
   std::vector<Pair> pairs = list_pairs(cfg.images, cfg.gt), val_pairs;
+  if (!cfg.exclude.empty()) {
+    const std::size_t n = exclude_pairs(pairs, cfg.images, read_image_list(cfg.exclude), cfg.exclude);
+    std::cerr << "train: " << n << " images of " << cfg.exclude << " excluded\n";
+    if (pairs.empty()) fail(ErrorKind::Input, "no training image is left after excluding " + cfg.exclude);
+  }
   if (!cfg.val_images.empty()) {
     val_pairs = list_pairs(cfg.val_images, cfg.val_gt.empty() ? cfg.gt : cfg.val_gt);
   } else if (pairs.size() >= 2) {  // hold out every 20th image (at least one)

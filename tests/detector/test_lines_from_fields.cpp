@@ -133,6 +133,40 @@ TEST(FieldsToLines, FilterDropsLinesTheFieldsContradict) {
             0.5);
 }
 
+// Issue 23: a strong, clean edge whose AF is off by 35 degrees (what the bundled model gives on
+// some long or horizontal edges) passes LSD on the image gradient and must pass the filter: the
+// image's own gradient confirms the direction. The reference's filter (filter_image_angle off)
+// drops it; without grad_nfa the AF alone decides, as in the reference. On a flat image the same
+// wrong AF still fails the filter.
+TEST(FieldsToLines, ImageGradientConfirmsDirectionWhereTheAfIsOff) {
+  const int w = 160, h = 64;
+  dlsd::Image<std::uint8_t> img(w, h, 30);
+  for (int y = 32; y < h; ++y)
+    for (int x = 0; x < w; ++x) img(x, y) = 200;
+  const Segments truth{{4, 31.5, 155, 31.5}};
+  dlsd::gt::RasterOptions ro;
+  ro.max_dist = 5;
+  auto field = dlsd::gt::rasterize(truth, w, h, ro);
+  for (std::size_t i = 0; i < field.af.size(); ++i)
+    field.af.data()[i] = float(std::fmod(field.af.data()[i] + 35 * std::numbers::pi / 180, std::numbers::pi));
+  dlsd::detector::LineOptions opt;
+  const auto kept = dlsd::detector::lines_from_fields(img.view(), field.df.view(), field.af.view(), opt);
+  ASSERT_EQ(kept.lines.size(), 1u);
+  EXPECT_GT(kept.lines[0].length(), 140);
+  opt.filter_image_angle = false;
+  const auto ref = dlsd::detector::lines_from_fields(img.view(), field.df.view(), field.af.view(), opt);
+  EXPECT_EQ(ref.lsd_count, kept.lsd_count);
+  EXPECT_EQ(ref.lines.size(), 0u);
+  const auto& oriented = kept.oriented;
+  const dlsd::Image<float> flat(w, h, 30.0f);
+  EXPECT_LT(dlsd::detector::inlier_fraction(kept.lines[0], field.df.view(), oriented.view(),
+                                            dlsd::detector::Filtering::Normal, flat.view()),
+            0.5);
+  EXPECT_GT(dlsd::detector::inlier_fraction(kept.lines[0], field.df.view(), oriented.view(),
+                                            dlsd::detector::Filtering::Normal, kept.nfa_image.view()),
+            0.9);
+}
+
 // A faint step edge (contrast `step`) under Gaussian pixel noise, with exact fields of the edge:
 // the length of the detected segments within 1.5 px and 5 deg of it, as a fraction of its length.
 static double found_fraction(double step, double noise_sigma, double nfa_sigma, unsigned seed) {

@@ -16,6 +16,7 @@
 #include "dlsd/net/weights_io.hpp"
 #include "dlsd/train/augment.hpp"
 #include "dlsd/train/train.hpp"
+#include "train/data.hpp"
 
 namespace fs = std::filesystem;
 
@@ -231,4 +232,33 @@ TEST(Train, ResumeWithLearningRateOverride) {
   EXPECT_DOUBLE_EQ(rates[1], 1e-3);
   EXPECT_DOUBLE_EQ(rates[2], 1e-4);
   EXPECT_DOUBLE_EQ(rates[3], 1e-4);
+}
+
+// --exclude (the development split): listed images are neither trained nor validated on, and
+// a list that names no training image (paths relative to another root) is an input error.
+TEST(Train, ExcludeKeepsTheListOutOfTraining) {
+  auto c = small_config(tmpdir("exclude"));
+  const fs::path list = fs::path(c.out).parent_path() / "dev.txt";
+  std::ofstream(list) << "# development split\n\nimg1.png\n./img4.png  \nnot_here.png\n";
+  EXPECT_EQ(dlsd::train::read_image_list(list.string()),
+            (std::vector<std::string>{"img1.png", "img4.png", "not_here.png"}));
+  std::vector<dlsd::train::Pair> pairs = dlsd::train::list_pairs(c.images, c.gt);
+  ASSERT_EQ(pairs.size(), 6u);
+  EXPECT_EQ(
+      dlsd::train::exclude_pairs(pairs, c.images, dlsd::train::read_image_list(list.string()), "dev.txt"),
+      2u);
+  ASSERT_EQ(pairs.size(), 4u);
+  for (const auto& p : pairs) {
+    EXPECT_EQ(p.image.find("img1.png"), std::string::npos);
+    EXPECT_EQ(p.image.find("img4.png"), std::string::npos);
+  }
+  std::vector<dlsd::train::Pair> all = dlsd::train::list_pairs(c.images, c.gt);
+  EXPECT_THROW(dlsd::train::exclude_pairs(all, c.images, {"images/img1.png"}, "x"), dlsd::Error);
+  // Through the trainer: a run excluding all six images has nothing left to train on.
+  std::ofstream(list) << "img0.png\nimg1.png\nimg2.png\nimg3.png\nimg4.png\nimg5.png\n";
+  c.exclude = list.string();
+  c.max_steps = 1;
+  EXPECT_THROW(dlsd::train::run_training(c), dlsd::Error);
+  c.exclude = (fs::path(c.out).parent_path() / "missing.txt").string();
+  EXPECT_THROW(dlsd::train::run_training(c), dlsd::Error);
 }

@@ -34,6 +34,13 @@ struct LineOptions {
   // has the measurements that chose it.
   double nfa_sigma = 0.8;
   Filtering filtering = Filtering::Normal;
+  // With grad_nfa, a filter sample whose AF disagrees with the segment still counts as an angle
+  // inlier when the validating image's own gradient there is significant and perpendicular to it
+  // (docs/detect.md "Filter"). The DF test stays. The AF is the network's estimate of a direction
+  // the image measures directly on such pixels; on long clean edges, and on horizontal ones where
+  // the sigmoid AF must reach its ends (0 or pi), it is off by 20-40 deg and the reference filter
+  // drops the strongest edges of the image (issue 23). false = the reference's filter.
+  bool filter_image_angle = true;
   double r = 5.0;  // line neighbourhood: the DF saturation of the model (5 px)
   // Throws dlsd::Error(Usage) for NaN or out-of-range values.
   void validate() const;

@@ -41,9 +41,12 @@ SurrogateGradient surrogate_gradient(ImageView<const float> df, ImageView<const 
                                      const LineOptions& opt);
 
 // Fraction of the 50 samples of `s` that are DF/AF inliers (facts 3.2 step 5), given the
-// oriented field O (no mask) in [0, 2 pi).
+// oriented field O (no mask) in [0, 2 pi). With `image` (the image whose gradient validated the
+// segment) a sample's angle test also passes where that image's gradient is above LSD's
+// threshold and its level line lies within the angle tolerance of the segment (not in the
+// reference; LineOptions::filter_image_angle).
 double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<const float> oriented,
-                       Filtering mode);
+                       Filtering mode, ImageView<const float> image = {});
 
 // The score of segments moved after detection (fits, refinement): -log10(NFA) of each one's
 // rectangle (the width and precision LSD gave line i of `fl`; segs[i] replaces fl.lines[i], in

@@ -21,6 +21,7 @@ struct TrainConfig {
   std::string val_images, val_gt;  // validation set (same layout); empty = hold out 5 % of train
   std::string out;                 // output model path (.dlsd)
   std::string init;                // optional initial weights (.dlsd); default random (seeded)
+  std::string exclude;             // image list (relative to `images`) kept out: bench/dev/split.txt
   bool resume = false;             // continue from OUT.ckpt
   bool overwrite = false;          // allow replacing an existing OUT when not resuming
   net::NetConfig net = net::NetConfig::tiny();

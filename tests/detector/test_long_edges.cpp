@@ -1,0 +1,259 @@
+// Long clean edges (issue 23): every edge of rendered rectangles and convex polygons, 64 to 4000 px
+// long, contrast 10 to 220, at sub-pixel positions, must come out of the bundled model's default
+// pipeline, natively and with --max-side 1000. The oracle is the polygon itself: each of its edges
+// must be covered, over at least kCoverage of its length, by detected segments lying within
+// `tol` px of it (both endpoints) and within 2 degrees of its direction.
+//
+// The default suite runs the scenes up to 1600 px (a few seconds each on the CPU engine); the
+// 4000x3000 scenes of the issue and a 4000 px side are in test_long_edges_slow (label slow).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "dlsd/detector/detector.hpp"
+#include "support/test_paths.hpp"
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kCoverage = 0.9;  // of each edge's length
+
+struct Point {
+  double x, y;
+};
+
+// A convex polygon (counter-clockwise or clockwise) filled with `fg` on the scene's background.
+struct Polygon {
+  std::vector<Point> v;
+  int fg;
+};
+
+Polygon rectangle(double x0, double y0, double x1, double y1, int fg) {
+  return {{{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}, fg};
+}
+
+// Regular n-gon of circumradius r around (cx, cy), first vertex at angle a0.
+Polygon ngon(double cx, double cy, double r, int n, double a0, int fg) {
+  Polygon p{{}, fg};
+  for (int i = 0; i < n; ++i) {
+    const double a = a0 + 2 * kPi * i / n;
+    p.v.push_back({cx + r * std::cos(a), cy + r * std::sin(a)});
+  }
+  return p;
+}
+
+// Signed distance of (x, y) to the convex polygon's boundary: negative inside.
+double signed_distance(const Polygon& p, double x, double y) {
+  const std::size_t n = p.v.size();
+  double area2 = 0;  // orientation
+  for (std::size_t i = 0; i < n; ++i) {
+    const Point &a = p.v[i], &b = p.v[(i + 1) % n];
+    area2 += a.x * b.y - b.x * a.y;
+  }
+  const double s = area2 > 0 ? 1 : -1;
+  double d = -1e30;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Point &a = p.v[i], &b = p.v[(i + 1) % n];
+    const double ex = b.x - a.x, ey = b.y - a.y, len = std::hypot(ex, ey);
+    // Outward normal distance of the half-plane of edge i (inside: negative).
+    d = std::max(d, -s * (ex * (y - a.y) - ey * (x - a.x)) / len);
+  }
+  return d;
+}
+
+// Area coverage of each pixel (pixel (i, j) is the square of side 1 centred on (i, j)), by 16 x 16
+// supersampling where the boundary passes within a pixel, exact 0/1 elsewhere; value rounded.
+dlsd::Image<std::uint8_t> render(int w, int h, int bg, const std::vector<Polygon>& polys) {
+  dlsd::Image<std::uint8_t> img(w, h, std::uint8_t(bg));
+  for (const Polygon& p : polys) {
+    double minx = 1e30, maxx = -1e30, miny = 1e30, maxy = -1e30;
+    for (const Point& q : p.v)
+      minx = std::min(minx, q.x), maxx = std::max(maxx, q.x), miny = std::min(miny, q.y),
+      maxy = std::max(maxy, q.y);
+    const int x0 = std::max(0, int(std::floor(minx)) - 1), x1 = std::min(w - 1, int(std::ceil(maxx)) + 1);
+    const int y0 = std::max(0, int(std::floor(miny)) - 1), y1 = std::min(h - 1, int(std::ceil(maxy)) + 1);
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) {
+        const double d = signed_distance(p, x, y);
+        double cov;
+        if (d > 0.75) continue;
+        if (d < -0.75) {
+          cov = 1;
+        } else {
+          constexpr int kS = 16;
+          int in = 0;
+          for (int sy = 0; sy < kS; ++sy)
+            for (int sx = 0; sx < kS; ++sx)
+              in += signed_distance(p, x - 0.5 + (sx + 0.5) / kS, y - 0.5 + (sy + 0.5) / kS) < 0;
+          cov = double(in) / (kS * kS);
+        }
+        const double v = img(x, y) * (1 - cov) + p.fg * cov;
+        img(x, y) = std::uint8_t(std::lround(v));
+      }
+  }
+  return img;
+}
+
+// Fraction of the edge a -> b covered by the projections of the segments that lie along it.
+double coverage(const Point& a, const Point& b, const dlsd::Segments& lines, double tol) {
+  const double ex = b.x - a.x, ey = b.y - a.y, len = std::hypot(ex, ey);
+  const double ux = ex / len, uy = ey / len;
+  std::vector<std::pair<double, double>> spans;
+  for (const auto& s : lines) {
+    auto dist = [&](double x, double y) { return std::fabs(ux * (y - a.y) - uy * (x - a.x)); };
+    if (dist(s.x1, s.y1) > tol || dist(s.x2, s.y2) > tol) continue;
+    const double sa = std::atan2(s.y2 - s.y1, s.x2 - s.x1), ea = std::atan2(ey, ex);
+    double da = std::fmod(std::fabs(sa - ea), kPi);
+    da = std::min(da, kPi - da);
+    if (da > 2 * kPi / 180) continue;
+    double t1 = (s.x1 - a.x) * ux + (s.y1 - a.y) * uy, t2 = (s.x2 - a.x) * ux + (s.y2 - a.y) * uy;
+    if (t1 > t2) std::swap(t1, t2);
+    spans.emplace_back(std::max(t1, 0.0), std::min(t2, len));
+  }
+  std::sort(spans.begin(), spans.end());
+  double covered = 0, end = 0;
+  for (auto [t1, t2] : spans) {
+    t1 = std::max(t1, end);
+    if (t2 > t1) covered += t2 - t1, end = t2;
+  }
+  return covered / len;
+}
+
+// Median over the edge's inner 80 % of the DF and of the AF's distance (mod pi) to the edge's
+// direction, read at the nearest processing pixel: what the network says about a missed edge.
+std::pair<double, double> fields_along(const dlsd::DetectResult& r, const Point& a, const Point& b) {
+  std::vector<double> df, da;
+  const double dir = std::atan2(b.y - a.y, b.x - a.x);
+  for (int i = 0; i <= 100; ++i) {
+    const double t = 0.1 + 0.8 * i / 100.0;
+    const double x = (a.x + t * (b.x - a.x) + 0.5) * r.scale - 0.5,
+                 y = (a.y + t * (b.y - a.y) + 0.5) * r.scale - 0.5;
+    const int xi = std::clamp(int(std::lround(x)), 0, r.fields.df.width() - 1);
+    const int yi = std::clamp(int(std::lround(y)), 0, r.fields.df.height() - 1);
+    df.push_back(r.fields.df(xi, yi));
+    double d = std::fmod(std::fabs(r.fields.af(xi, yi) - dir), kPi);
+    da.push_back(std::min(d, kPi - d));
+  }
+  std::nth_element(df.begin(), df.begin() + 50, df.end());
+  std::nth_element(da.begin(), da.begin() + 50, da.end());
+  return {df[50], da[50]};
+}
+
+struct Scene {
+  std::string name;
+  int w, h, bg;
+  std::vector<Polygon> polys;
+};
+
+bool have_model() {
+  return std::filesystem::exists(dlsd::test::source_dir() + "/models/deeplsd.dlsd");
+}
+
+// Runs the default pipeline (max_side as given) and checks every edge of every polygon.
+void expect_every_edge(const Scene& sc, int max_side) {
+  dlsd::DetectorOptions o;
+  o.weights = dlsd::test::source_dir() + "/models/deeplsd.dlsd";
+  o.device = "cpu";
+  o.max_side = max_side;
+  dlsd::Detector det(o);
+  const auto img = render(sc.w, sc.h, sc.bg, sc.polys);
+  const dlsd::DetectResult r = det.detect(img.view());
+  // The same fields without the DF/AF filter, to tell a filtered edge from one LSD never found.
+  dlsd::DetectorOptions unfiltered = o;
+  unfiltered.lines.filtering = dlsd::detector::Filtering::Off;
+  dlsd::DetectResult r_off;
+  r_off.width = r.width, r_off.height = r.height, r_off.scale = r.scale, r_off.fields = r.fields;
+  dlsd::Detector(unfiltered, det.model()).lines(img.view(), r_off);
+  // A processing pixel is 1 / scale input pixels: the tolerance grows with the downscale.
+  const double tol = std::max(1.0, 0.75 / r.scale);
+  int missed = 0, total = 0;
+  for (std::size_t k = 0; k < sc.polys.size(); ++k) {
+    const Polygon& p = sc.polys[k];
+    for (std::size_t i = 0; i < p.v.size(); ++i) {
+      const Point &a = p.v[i], &b = p.v[(i + 1) % p.v.size()];
+      const double c = coverage(a, b, r.lines, tol);
+      ++total;
+      if (c < kCoverage) {
+        ++missed;
+        ADD_FAILURE() << sc.name << " max_side " << max_side << ": polygon " << k << " (grey " << p.fg
+                      << " on " << sc.bg << ") edge " << i << " (" << a.x << ", " << a.y << ") -> (" << b.x
+                      << ", " << b.y << "), length " << std::hypot(b.x - a.x, b.y - a.y) << ": covered " << c
+                      << " (without the filter " << coverage(a, b, r_off.lines, tol) << "; median DF "
+                      << fields_along(r, a, b).first << " px, AF off by " << fields_along(r, a, b).second
+                      << " rad)";
+      }
+    }
+  }
+  std::printf("%s max_side %d: %d of %d edges found, %zu segments, tol %.2f px\n", sc.name.c_str(), max_side,
+              total - missed, total, r.lines.size(), tol);
+}
+
+// Rectangles of 64-400 px and contrasts 10-220 at sub-pixel offsets, on a dark and a bright
+// background, and rotated polygons; corners are 0.37 px off the pixel grid in x and 0.71 in y.
+Scene rectangles_small() {
+  Scene s{"rectangles 64-400", 1024, 768, 30, {}};
+  s.polys.push_back(rectangle(40.37, 40.71, 104.37, 104.71, 50));  // 64 px, contrast 20
+  s.polys.push_back(rectangle(160.5, 40.25, 288.5, 200.25, 80));   // 128-160 px, 50
+  s.polys.push_back(rectangle(340.13, 40.9, 740.13, 340.9, 250));  // 400 x 300, 220
+  s.polys.push_back(rectangle(40.62, 260.4, 290.62, 560.4, 130));  // 250 x 300, 100
+  s.polys.push_back(ngon(560.3, 560.8, 170, 6, 0.21, 200));        // hexagon, sides 170, 170
+  s.polys.push_back(ngon(880.55, 560.15, 110, 3, -kPi / 2, 60));   // triangle, sides 190, 30
+  return s;
+}
+
+Scene rectangles_bright() {
+  Scene s{"dark on bright", 1024, 768, 230, {}};
+  s.polys.push_back(rectangle(60.25, 60.75, 560.25, 700.75, 10));  // 500 x 640, contrast 220
+  s.polys.push_back(rectangle(620.9, 80.1, 980.9, 300.1, 210));    // contrast 20
+  s.polys.push_back(ngon(800.4, 540.6, 190, 5, 0.05, 120));        // pentagon, sides 223, 110
+  return s;
+}
+
+// The issue's case at the default-suite scale: a 1000 x 750 px rectangle, 30 -> 200, and the same
+// scene 1600 x 1200 through max_side 1000 (a downscale by 1.6, not a power of two).
+Scene big_rectangle(int w, int h, double side) {
+  Scene s{"rectangle " + std::to_string(int(side)), w, h, 30, {}};
+  const double x0 = (w - side) / 2 + 0.3, y0 = (h - side * 0.75) / 2 + 0.6;
+  s.polys.push_back(rectangle(x0, y0, x0 + side, y0 + side * 0.75, 200));
+  return s;
+}
+
+}  // namespace
+
+TEST(LongEdges, SmallPolygonsEveryContrast) {
+  if (!have_model()) GTEST_SKIP() << "no bundled model";
+  expect_every_edge(rectangles_small(), 0);
+  expect_every_edge(rectangles_bright(), 0);
+}
+
+TEST(LongEdges, LongRectangleNativeAndDownscaled) {
+  if (!have_model()) GTEST_SKIP() << "no bundled model";
+  expect_every_edge(big_rectangle(1280, 960, 1000), 0);
+  expect_every_edge(big_rectangle(1600, 1200, 1300), 1000);
+}
+
+// The issue's scene: 4000 x 3000, a 2000 px rectangle, 30 -> 200; and a 4000 px side.
+TEST(LongEdgesSlow, IssueSceneNativeAndMaxSide1000) {
+  if (!have_model()) GTEST_SKIP() << "no bundled model";
+  Scene s{"issue 4000x3000", 4000, 3000, 30, {rectangle(999.5, 499.5, 2999.5, 2499.5, 200)}};
+  expect_every_edge(s, 0);
+  expect_every_edge(s, 1000);
+  Scene off = s;
+  off.name = "issue, sub-pixel";
+  off.polys = {rectangle(1000.3, 500.8, 3000.3, 2500.8, 200)};
+  expect_every_edge(off, 1000);
+}
+
+TEST(LongEdgesSlow, FourThousandPixelSide) {
+  if (!have_model()) GTEST_SKIP() << "no bundled model";
+  Scene s{"side 4000", 4400, 3300, 30, {rectangle(200.4, 200.7, 4200.4, 3100.7, 200)}};
+  s.polys.push_back(ngon(2200.2, 1650.6, 900, 6, 0.3, 120));  // inside it: sides 900, contrast 80
+  expect_every_edge(s, 1000);
+  expect_every_edge(s, 0);
+}
