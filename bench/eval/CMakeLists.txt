@@ -3,3 +3,7 @@
 add_executable(bench_eval bench_eval.cpp)
 target_link_libraries(bench_eval PRIVATE dlsd_eval)
 dlsd_enable_warnings(bench_eval)
+# bench_make_manhattan: synthetic Manhattan scenes with exact VPs, York Urban layout (issue 23).
+add_executable(bench_make_manhattan make_manhattan.cpp)
+target_link_libraries(bench_make_manhattan PRIVATE dlsd_eval)
+dlsd_enable_warnings(bench_make_manhattan)
