@@ -19,6 +19,10 @@ Register reg{
       app.add_option("--exclude", c->exclude,
                      "image list (paths relative to --images) kept out of training: the development "
                      "split bench/dev/split.txt");
+      app.add_option("--synthetic", c->synthetic,
+                     "fraction of the examples drawn from exactly labelled synthetic scenes (polygons, "
+                     "stripes, checkerboards; docs/train.md)")
+          ->capture_default_str();
       app.add_option("--init", c->init, "initial weights (.dlsd) instead of a random initialisation");
       app.add_flag("--resume", c->resume, "continue from OUT.ckpt");
       app.add_flag("--overwrite", c->overwrite, "start over even if OUT exists");

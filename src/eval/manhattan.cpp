@@ -11,28 +11,13 @@
 #include <random>
 
 #include "dlsd/error.hpp"
+#include "dlsd/gt/paint.hpp"
 #include "dlsd/io/image_io.hpp"
 
 namespace dlsd::eval {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-
-// Signed distance of (x, y) to the boundary of the convex polygon p: negative inside.
-double signed_distance(const ConvexPolygon& p, double x, double y) {
-  const std::size_t n = p.v.size();
-  double area2 = 0;
-  for (std::size_t i = 0; i < n; ++i) area2 += p.v[i].x * p.v[(i + 1) % n].y - p.v[(i + 1) % n].x * p.v[i].y;
-  const double s = area2 > 0 ? 1 : -1;
-  double d = -1e300;
-  for (std::size_t i = 0; i < n; ++i) {
-    const Point2 &a = p.v[i], &b = p.v[(i + 1) % n];
-    const double ex = b.x - a.x, ey = b.y - a.y, len = std::hypot(ex, ey);
-    if (!(len > 0)) continue;
-    d = std::max(d, -s * (ex * (y - a.y) - ey * (x - a.x)) / len);
-  }
-  return d;
-}
 
 using Mat3 = Eigen::Matrix3d;
 
@@ -62,9 +47,9 @@ struct Quad {
 
 // Projects a quad: its polygon and its 4 edges with their direction labels (1 + axis).
 bool project_quad(const Camera& cam, const Quad& q, double value, ManhattanScene& sc,
-                  std::vector<ConvexPolygon>& polys) {
+                  std::vector<gt::ConvexPolygon>& polys) {
   const std::array<Vec3, 4> w{q.o, q.o + q.ea, q.o + q.ea + q.eb, q.o + q.eb};
-  ConvexPolygon p{{}, value};
+  gt::ConvexPolygon p{{}, value};
   for (const Vec3& c : w) {
     Point2 px;
     if (!cam.project(c, px)) return false;
@@ -85,36 +70,6 @@ Intrinsics manhattan_intrinsics(int w, int h) {
 }
 
 }  // namespace
-
-void paint_convex_polygons(Image<float>& img, const std::vector<ConvexPolygon>& polys) {
-  for (const ConvexPolygon& p : polys) {
-    if (p.v.size() < 3) continue;
-    double minx = 1e300, maxx = -1e300, miny = 1e300, maxy = -1e300;
-    for (const Point2& q : p.v) {
-      minx = std::min(minx, q.x), maxx = std::max(maxx, q.x);
-      miny = std::min(miny, q.y), maxy = std::max(maxy, q.y);
-    }
-    const int x0 = std::max(0, int(std::floor(minx)) - 1),
-              x1 = std::min(img.width() - 1, int(std::ceil(maxx)) + 1);
-    const int y0 = std::max(0, int(std::floor(miny)) - 1),
-              y1 = std::min(img.height() - 1, int(std::ceil(maxy)) + 1);
-    for (int y = y0; y <= y1; ++y)
-      for (int x = x0; x <= x1; ++x) {
-        const double d = signed_distance(p, x, y);
-        if (d > 0.75) continue;  // a pixel's farthest point is sqrt(2) / 2 from its centre
-        double cov = 1;
-        if (d > -0.75) {
-          constexpr int kS = 16;
-          int in = 0;
-          for (int sy = 0; sy < kS; ++sy)
-            for (int sx = 0; sx < kS; ++sx)
-              in += signed_distance(p, x - 0.5 + (sx + 0.5) / kS, y - 0.5 + (sy + 0.5) / kS) < 0;
-          cov = double(in) / (kS * kS);
-        }
-        img(x, y) = float(img(x, y) * (1 - cov) + p.value * cov);
-      }
-  }
-}
 
 ManhattanScene make_manhattan_scene(int w, int h, std::uint64_t seed) {
   if (w < 64 || h < 64) fail(ErrorKind::Usage, "make_manhattan_scene: at least 64 x 64 pixels");
@@ -144,7 +99,7 @@ ManhattanScene make_manhattan_scene(int w, int h, std::uint64_t seed) {
   std::sort(boxes.begin(), boxes.end(), [](const Box& a, const Box& b) {
     return (a.lo + a.size / 2).norm() > (b.lo + b.size / 2).norm();
   });
-  std::vector<ConvexPolygon> polys;
+  std::vector<gt::ConvexPolygon> polys;
   const std::array<double, 3> shade{0.78, 1.12, 1.0};  // faces normal to X, Y, Z
   for (const Box& b : boxes) {
     for (int axis = 0; axis < 3; ++axis)
@@ -173,7 +128,7 @@ ManhattanScene make_manhattan_scene(int w, int h, std::uint64_t seed) {
   // Clutter in front (foliage, signs, people): random quadrilaterals whose edges point at no VP.
   for (int k = 0; k < 30; ++k) {
     const double cx = U(0, w), cy = U(0.3 * h, h), r = U(4, 0.06 * w), a0 = U(0, 2 * kPi);
-    ConvexPolygon q{{}, U(20, 235)};
+    gt::ConvexPolygon q{{}, U(20, 235)};
     for (int i = 0; i < 4; ++i) {
       const double a = a0 + i * kPi / 2 + U(-0.4, 0.4);
       q.v.push_back({cx + r * std::cos(a), cy + r * std::sin(a)});
@@ -183,7 +138,7 @@ ManhattanScene make_manhattan_scene(int w, int h, std::uint64_t seed) {
   Image<float> f(w, h, 0.0f);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) f(x, y) = float(150 + 40.0 * (h - y) / h);  // smooth sky
-  paint_convex_polygons(f, polys);
+  gt::paint_convex_polygons(f, polys);
   cv::Mat m(h, w, CV_32FC1, f.data()), blurred;
   cv::GaussianBlur(m, blurred, cv::Size(0, 0), 0.6);
   std::normal_distribution<double> noise(0, 3.0);

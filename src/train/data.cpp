@@ -9,6 +9,7 @@
 #include "dlsd/error.hpp"
 #include "dlsd/gt/gt_io.hpp"
 #include "dlsd/io/image_io.hpp"
+#include "dlsd/train/synthetic.hpp"
 
 namespace fs = std::filesystem;
 
@@ -96,11 +97,15 @@ Example load_pair(const Pair& p) {
   return ex;
 }
 
-Batch random_batch(const std::vector<Pair>& pairs, int n, const AugmentOptions& opt, std::mt19937_64& rng) {
+Batch random_batch(const std::vector<Pair>& pairs, int n, const AugmentOptions& opt, std::mt19937_64& rng,
+                   double synthetic) {
   Batch b;
   while (b.n < n) {
-    const Pair& p = pairs[rng() % pairs.size()];
-    const Example raw = load_pair(p);
+    // Without the fraction the draws are those of a trainer without synthetic data (resume).
+    const bool synth = synthetic > 0 && std::uniform_real_distribution<double>(0, 1)(rng) < synthetic;
+    const Example raw =
+        synth ? synthetic_scene(int(std::ceil(opt.crop * opt.max_upscale)), opt.max_dist, rng).example
+              : load_pair(pairs[rng() % pairs.size()]);
     append(b, make_example(raw.image.view(), raw.df.view(), raw.af.view(), opt, rng));
   }
   return b;

@@ -38,8 +38,10 @@ struct Batch {
 // Loads one pair: the gray image and its GT DF/AF (throws Error(Input) on a bad file).
 Example load_pair(const Pair& p);
 
-// `n` random examples from `pairs`, augmented.
-Batch random_batch(const std::vector<Pair>& pairs, int n, const AugmentOptions& opt, std::mt19937_64& rng);
+// `n` random examples, augmented: from `pairs`, or with probability `synthetic` an exactly
+// labelled synthetic scene (synthetic.hpp) of side crop * max_upscale.
+Batch random_batch(const std::vector<Pair>& pairs, int n, const AugmentOptions& opt, std::mt19937_64& rng,
+                   double synthetic = 0);
 
 // Deterministic validation batches: centre crops without augmentation, `per_batch` each.
 std::vector<Batch> validation_batches(const std::vector<Pair>& pairs, int crop, int per_batch);

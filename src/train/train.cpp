@@ -84,6 +84,7 @@ void TrainConfig::validate() const {
   if (batch < 1 || batch > 256) fail(ErrorKind::Usage, "batch must be in [1, 256]");
   if (aug.crop < 32 || aug.crop > 2048) fail(ErrorKind::Usage, "crop must be in [32, 2048]");
   if (!(lr > 0 && lr < 1)) fail(ErrorKind::Usage, "lr must be in (0, 1)");
+  if (!(synthetic >= 0 && synthetic <= 1)) fail(ErrorKind::Usage, "synthetic must be a fraction in [0, 1]");
   if (max_steps < 1 || val_every < 1 || patience < 0 || log_every < 1)
     fail(ErrorKind::Usage, "bad step counts");
   if (!(checkpoint_minutes > 0) || !(max_hours >= 0)) fail(ErrorKind::Usage, "bad time limits");
@@ -114,6 +115,7 @@ int64_t run_training(const TrainConfig& cfg) {
   }
   if (int(val_pairs.size()) > cfg.val_max) val_pairs.resize(std::size_t(cfg.val_max));
   const std::vector<Batch> val = validation_batches(val_pairs, cfg.aug.crop, cfg.batch);
+  if (cfg.synthetic > 0) std::cerr << "train: " << cfg.synthetic * 100 << " % of the examples synthetic\n";
   std::cerr << "train: " << pairs.size() << " training images, " << val_pairs.size() << " validation, width "
             << (cfg.net.is_tiny() ? "tiny" : "full") << ", crop " << cfg.aug.crop << ", batch " << cfg.batch
             << "\n";
@@ -159,7 +161,7 @@ int64_t run_training(const TrainConfig& cfg) {
     rng_before_pending = rng_state(rng);
     return std::async(std::launch::async, [&, seed = rng()] {
       std::mt19937_64 r(seed);
-      return random_batch(pairs, cfg.batch, cfg.aug, r);
+      return random_batch(pairs, cfg.batch, cfg.aug, r, cfg.synthetic);
     });
   };
   auto next = prefetch();

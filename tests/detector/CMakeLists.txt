@@ -17,7 +17,7 @@ endif()
 # are the slow part (ctest -L slow -R long_edges).
 if(EXISTS ${PROJECT_SOURCE_DIR}/models/deeplsd.dlsd)
   add_executable(test_long_edges test_long_edges.cpp)
-  target_link_libraries(test_long_edges PRIVATE dlsd_test_support GTest::gtest_main dlsd)
+  target_link_libraries(test_long_edges PRIVATE dlsd_test_support GTest::gtest_main dlsd dlsd_gt)
   dlsd_enable_warnings(test_long_edges)
   add_test(NAME test_long_edges COMMAND test_long_edges --gtest_color=no --gtest_filter=-LongEdgesSlow.*)
   add_test(NAME test_long_edges_slow COMMAND test_long_edges --gtest_color=no --gtest_filter=LongEdgesSlow.*)

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "dlsd/detector/detector.hpp"
+#include "dlsd/gt/paint.hpp"
 #include "support/test_paths.hpp"
 
 namespace {
@@ -48,55 +49,18 @@ Polygon ngon(double cx, double cy, double r, int n, double a0, int fg) {
   return p;
 }
 
-// Signed distance of (x, y) to the convex polygon's boundary: negative inside.
-double signed_distance(const Polygon& p, double x, double y) {
-  const std::size_t n = p.v.size();
-  double area2 = 0;  // orientation
-  for (std::size_t i = 0; i < n; ++i) {
-    const Point &a = p.v[i], &b = p.v[(i + 1) % n];
-    area2 += a.x * b.y - b.x * a.y;
-  }
-  const double s = area2 > 0 ? 1 : -1;
-  double d = -1e30;
-  for (std::size_t i = 0; i < n; ++i) {
-    const Point &a = p.v[i], &b = p.v[(i + 1) % n];
-    const double ex = b.x - a.x, ey = b.y - a.y, len = std::hypot(ex, ey);
-    // Outward normal distance of the half-plane of edge i (inside: negative).
-    d = std::max(d, -s * (ex * (y - a.y) - ey * (x - a.x)) / len);
-  }
-  return d;
-}
-
-// Area coverage of each pixel (pixel (i, j) is the square of side 1 centred on (i, j)), by 16 x 16
-// supersampling where the boundary passes within a pixel, exact 0/1 elsewhere; value rounded.
+// The polygons painted over the background with area-coverage anti-aliasing, rounded to 8 bits.
 dlsd::Image<std::uint8_t> render(int w, int h, int bg, const std::vector<Polygon>& polys) {
-  dlsd::Image<std::uint8_t> img(w, h, std::uint8_t(bg));
+  dlsd::Image<float> f(w, h, float(bg));
+  std::vector<dlsd::gt::ConvexPolygon> cp;
   for (const Polygon& p : polys) {
-    double minx = 1e30, maxx = -1e30, miny = 1e30, maxy = -1e30;
-    for (const Point& q : p.v)
-      minx = std::min(minx, q.x), maxx = std::max(maxx, q.x), miny = std::min(miny, q.y),
-      maxy = std::max(maxy, q.y);
-    const int x0 = std::max(0, int(std::floor(minx)) - 1), x1 = std::min(w - 1, int(std::ceil(maxx)) + 1);
-    const int y0 = std::max(0, int(std::floor(miny)) - 1), y1 = std::min(h - 1, int(std::ceil(maxy)) + 1);
-    for (int y = y0; y <= y1; ++y)
-      for (int x = x0; x <= x1; ++x) {
-        const double d = signed_distance(p, x, y);
-        double cov;
-        if (d > 0.75) continue;
-        if (d < -0.75) {
-          cov = 1;
-        } else {
-          constexpr int kS = 16;
-          int in = 0;
-          for (int sy = 0; sy < kS; ++sy)
-            for (int sx = 0; sx < kS; ++sx)
-              in += signed_distance(p, x - 0.5 + (sx + 0.5) / kS, y - 0.5 + (sy + 0.5) / kS) < 0;
-          cov = double(in) / (kS * kS);
-        }
-        const double v = img(x, y) * (1 - cov) + p.fg * cov;
-        img(x, y) = std::uint8_t(std::lround(v));
-      }
+    cp.push_back({{}, double(p.fg)});
+    for (const Point& q : p.v) cp.back().v.push_back({q.x, q.y});
   }
+  dlsd::gt::paint_convex_polygons(f, cp);
+  dlsd::Image<std::uint8_t> img(w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) img(x, y) = std::uint8_t(std::lround(f(x, y)));
   return img;
 }
 

@@ -2,10 +2,12 @@
 // synthetic dataset; an interrupted + resumed run equals an uninterrupted one bit for bit.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <random>
 #include <sstream>
 
@@ -15,6 +17,7 @@
 #include "dlsd/io/image_io.hpp"
 #include "dlsd/net/weights_io.hpp"
 #include "dlsd/train/augment.hpp"
+#include "dlsd/train/synthetic.hpp"
 #include "dlsd/train/train.hpp"
 #include "train/data.hpp"
 
@@ -260,5 +263,46 @@ TEST(Train, ExcludeKeepsTheListOutOfTraining) {
   c.max_steps = 1;
   EXPECT_THROW(dlsd::train::run_training(c), dlsd::Error);
   c.exclude = (fs::path(c.out).parent_path() / "missing.txt").string();
+  EXPECT_THROW(dlsd::train::run_training(c), dlsd::Error);
+}
+
+// Synthetic scenes (issue 23): the DF is 0 on the drawn edges and the image's own gradient there
+// is perpendicular to the AF (the labels are exact, whatever the blur and noise drawn); all three
+// kinds come up; the trainer mixes them in (and rejects a fraction outside [0, 1]).
+TEST(Train, SyntheticScenesAreExactlyLabelled) {
+  std::mt19937_64 rng(5);
+  std::array<int, 3> kinds{};
+  for (int k = 0; k < 12; ++k) {
+    const auto sc = dlsd::train::synthetic_scene(128, 16.0f, rng);
+    ++kinds[std::size_t(sc.kind)];
+    ASSERT_FALSE(sc.edges.empty());
+    const auto& ex = sc.example;
+    ASSERT_EQ(ex.image.width(), 128);
+    // Energy of the Sobel gradient along the AF's edge direction (noise alone for exact labels)
+    // against across it, over strong edge pixels (Sobel of the noise: about 28 per component).
+    double along = 0, across = 0;
+    int used = 0;
+    for (int y = 2; y < 126; ++y)
+      for (int x = 2; x < 126; ++x) {
+        if (ex.df(x, y) > 0.3f) continue;
+        auto I = [&](int dx, int dy) { return double(ex.image(x + dx, y + dy)); };
+        const double gx = I(1, -1) + 2 * I(1, 0) + I(1, 1) - I(-1, -1) - 2 * I(-1, 0) - I(-1, 1);
+        const double gy = I(-1, 1) + 2 * I(0, 1) + I(1, 1) - I(-1, -1) - 2 * I(0, -1) - I(1, -1);
+        if (std::hypot(gx, gy) < 120) continue;  // a weak edge (noise-dominated) or a corner
+        const double tx = std::cos(ex.af(x, y)), ty = std::sin(ex.af(x, y));
+        along += (gx * tx + gy * ty) * (gx * tx + gy * ty);
+        across += (gx * ty - gy * tx) * (gx * ty - gy * tx);
+        ++used;
+      }
+    ASSERT_GT(used, 20) << "scene " << k;
+    EXPECT_LT(along, 0.1 * across) << "scene " << k << " kind " << int(sc.kind);
+  }
+  for (int n : kinds) EXPECT_GT(n, 0);
+  auto c = small_config(tmpdir("synthetic"));
+  c.max_steps = 2;
+  c.synthetic = 0.5;
+  EXPECT_EQ(dlsd::train::run_training(c), 2);
+  c.synthetic = 1.5;
+  c.overwrite = true;
   EXPECT_THROW(dlsd::train::run_training(c), dlsd::Error);
 }

@@ -15,17 +15,6 @@
 
 namespace dlsd::eval {
 
-// A convex polygon (either orientation) of grey level `value`, in pixel-centre coordinates.
-struct ConvexPolygon {
-  std::vector<Point2> v;
-  double value = 0;
-};
-
-// Paints the polygons in order (later ones cover earlier ones) on `img`: each pixel (the unit
-// square around its centre) takes value * coverage + old * (1 - coverage), the coverage by
-// 16 x 16 supersampling where an edge passes within the pixel, exact elsewhere.
-void paint_convex_polygons(Image<float>& img, const std::vector<ConvexPolygon>& polys);
-
 struct ManhattanScene {
   Image<std::uint8_t> image;
   Intrinsics K;

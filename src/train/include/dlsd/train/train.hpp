@@ -26,6 +26,7 @@ struct TrainConfig {
   bool overwrite = false;          // allow replacing an existing OUT when not resuming
   net::NetConfig net = net::NetConfig::tiny();
   int batch = 4;
+  double synthetic = 0;  // fraction of examples from synthetic.hpp's exactly labelled scenes
   double lr = 1e-3;
   bool lr_override = false;  // with resume: use lr instead of the checkpoint's (manual decay)
   int64_t max_steps = 200000;
