@@ -200,8 +200,10 @@ std::string safe(std::string s) {
 int run(const EvalArgs& a) {
   const std::vector<eval::NamedDetector> dets = make_detectors(a);
   std::vector<eval::Photometric> variants;
-  for (const std::string& v : split(a.variants)) variants.push_back(eval::parse_photometric(v));
-  if (variants.empty()) fail(ErrorKind::Usage, "--variants is empty");
+  // "none": no synthetic pairs, only the VP metrics of York Urban layouts.
+  if (a.variants != "none")
+    for (const std::string& v : split(a.variants)) variants.push_back(eval::parse_photometric(v));
+  if (variants.empty() && a.variants != "none") fail(ErrorKind::Usage, "--variants is empty");
   if (a.protocol != "auto" && a.protocol != "synthetic" && a.protocol != "hpatches" &&
       a.protocol != "york-urban")
     fail(ErrorKind::Usage,
@@ -326,7 +328,8 @@ const Register reg{
                      "(pixel-centre coordinates; see --export-pairs)");
       app.add_option("--protocol", a->protocol, "auto | synthetic | hpatches | york-urban")
           ->capture_default_str();
-      app.add_option("--variants", a->variants, "photometric variants of synthetic pairs")
+      app.add_option("--variants", a->variants,
+                     "photometric variants of synthetic pairs (none: only the VP metrics)")
           ->capture_default_str();
       app.add_option("--seed", a->seed, "seed of homographies, photometric draws and RANSAC")
           ->capture_default_str();
