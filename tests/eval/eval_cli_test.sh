@@ -27,4 +27,13 @@ rc=$?
 if [ "$rc" != 1 ] || ! grep -qF "deeplsd-nope" <<<"$out"; then
   bad "unknown detector gave $rc: $out"
 fi
+# An image list file is a dataset named after its stem (bench/dev/run.sh); lsd is enough here.
+echo "images/building.jpg" >"$T/dev.txt"
+"$BIN" eval "$T/dev.txt" --detectors lsd --variants clean --hest none -q >"$T/list.md" 2>&1 ||
+  bad "eval on a list file exited $?: $(cat "$T/list.md")"
+grep -qF "dev / clean (1 pairs)" "$T/list.md" || grep -qF "### dev / clean" "$T/list.md" ||
+  bad "no 'dev / clean' table for the list file: $(head -5 "$T/list.md")"
+# --variants none on a folder that is not York Urban prints no pair table.
+"$BIN" eval "$T/images" --detectors lsd --variants none -q >"$T/none.md" 2>&1 || bad "--variants none exited $?"
+! grep -q "Orth-LE" "$T/none.md" || bad "--variants none still ran synthetic pairs"
 exit $fail
