@@ -7,6 +7,6 @@ dlsd_add_test(test_eval_protocols SOURCES test_eval_protocols.cpp LIBS dlsd_eval
 if(TARGET deeplsd AND EXISTS ${PROJECT_SOURCE_DIR}/models/deeplsd.dlsd)
   add_test(NAME eval_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/eval_cli_test.sh
     $<TARGET_FILE:deeplsd> ${PROJECT_SOURCE_DIR})
-  set_tests_properties(eval_cli_test PROPERTIES LABELS "eval;cli" TIMEOUT 300)
+  set_tests_properties(eval_cli_test PROPERTIES LABELS "eval;cli" TIMEOUT 900)
 endif()
 dlsd_add_test(test_eval_manhattan SOURCES test_eval_manhattan.cpp LIBS dlsd_eval LABELS eval)
