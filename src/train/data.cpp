@@ -1,11 +1,15 @@
 #include "data.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <filesystem>
+#include <fstream>
+#include <set>
 
 #include "dlsd/error.hpp"
 #include "dlsd/gt/gt_io.hpp"
 #include "dlsd/io/image_io.hpp"
+#include "dlsd/train/synthetic.hpp"
 
 namespace fs = std::filesystem;
 
@@ -54,6 +58,33 @@ std::vector<Pair> list_pairs(const std::string& images, const std::string& gt) {
   return out;
 }
 
+std::vector<std::string> read_image_list(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) fail(ErrorKind::Input, "image list '" + path + "' cannot be read");
+  std::vector<std::string> out;
+  for (std::string line; std::getline(in, line);) {
+    while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    out.push_back(fs::path(line).lexically_normal().generic_string());
+  }
+  return out;
+}
+
+std::size_t exclude_pairs(std::vector<Pair>& pairs, const std::string& images_root,
+                          const std::vector<std::string>& list, const std::string& list_name) {
+  const std::set<std::string> drop(list.begin(), list.end());
+  const std::size_t before = pairs.size();
+  std::erase_if(pairs, [&](const Pair& p) {
+    return drop.count(fs::relative(p.image, images_root).lexically_normal().generic_string()) > 0;
+  });
+  const std::size_t dropped = before - pairs.size();
+  if (!list.empty() && dropped == 0)
+    fail(ErrorKind::Input, "none of the " + std::to_string(list.size()) + " images of '" + list_name +
+                               "' is a training image under '" + images_root +
+                               "' (its paths are relative to the training pool root)");
+  return dropped;
+}
+
 Example load_pair(const Pair& p) {
   Example ex;
   ex.image = io::load_gray(p.image);
@@ -66,11 +97,15 @@ Example load_pair(const Pair& p) {
   return ex;
 }
 
-Batch random_batch(const std::vector<Pair>& pairs, int n, const AugmentOptions& opt, std::mt19937_64& rng) {
+Batch random_batch(const std::vector<Pair>& pairs, int n, const AugmentOptions& opt, std::mt19937_64& rng,
+                   double synthetic) {
   Batch b;
   while (b.n < n) {
-    const Pair& p = pairs[rng() % pairs.size()];
-    const Example raw = load_pair(p);
+    // Without the fraction the draws are those of a trainer without synthetic data (resume).
+    const bool synth = synthetic > 0 && std::uniform_real_distribution<double>(0, 1)(rng) < synthetic;
+    const Example raw =
+        synth ? synthetic_scene(int(std::ceil(opt.crop * opt.max_upscale)), opt.max_dist, rng).example
+              : load_pair(pairs[rng() % pairs.size()]);
     append(b, make_example(raw.image.view(), raw.df.view(), raw.af.view(), opt, rng));
   }
   return b;

@@ -84,6 +84,7 @@ void TrainConfig::validate() const {
   if (batch < 1 || batch > 256) fail(ErrorKind::Usage, "batch must be in [1, 256]");
   if (aug.crop < 32 || aug.crop > 2048) fail(ErrorKind::Usage, "crop must be in [32, 2048]");
   if (!(lr > 0 && lr < 1)) fail(ErrorKind::Usage, "lr must be in (0, 1)");
+  if (!(synthetic >= 0 && synthetic <= 1)) fail(ErrorKind::Usage, "synthetic must be a fraction in [0, 1]");
   if (max_steps < 1 || val_every < 1 || patience < 0 || log_every < 1)
     fail(ErrorKind::Usage, "bad step counts");
   if (!(checkpoint_minutes > 0) || !(max_hours >= 0)) fail(ErrorKind::Usage, "bad time limits");
@@ -97,6 +98,11 @@ int64_t run_training(const TrainConfig& cfg) {
                                "' or its checkpoint exists: resume must be set to continue it, or overwrite "
                                "must be set to start over");
   std::vector<Pair> pairs = list_pairs(cfg.images, cfg.gt), val_pairs;
+  if (!cfg.exclude.empty()) {
+    const std::size_t n = exclude_pairs(pairs, cfg.images, read_image_list(cfg.exclude), cfg.exclude);
+    log_parts(LogLevel::Info, "train: ", n, " images of ", cfg.exclude, " excluded");
+    if (pairs.empty()) fail(ErrorKind::Input, "no training image is left after excluding " + cfg.exclude);
+  }
   if (!cfg.val_images.empty()) {
     val_pairs = list_pairs(cfg.val_images, cfg.val_gt.empty() ? cfg.gt : cfg.val_gt);
   } else if (pairs.size() >= 2) {  // hold out every 20th image (at least one)
@@ -110,6 +116,7 @@ int64_t run_training(const TrainConfig& cfg) {
   }
   if (int(val_pairs.size()) > cfg.val_max) val_pairs.resize(std::size_t(cfg.val_max));
   const std::vector<Batch> val = validation_batches(val_pairs, cfg.aug.crop, cfg.batch);
+  if (cfg.synthetic > 0) log_parts(LogLevel::Info, "train: ", cfg.synthetic * 100, " % of the examples synthetic");
   log_parts(LogLevel::Info, "train: ", pairs.size(), " training images, ", val_pairs.size(),
             " validation, width ", (cfg.net.is_tiny() ? "tiny" : "full"), ", crop ", cfg.aug.crop, ", batch ",
             cfg.batch);
@@ -154,7 +161,7 @@ int64_t run_training(const TrainConfig& cfg) {
     rng_before_pending = rng_state(rng);
     return std::async(std::launch::async, [&, seed = rng()] {
       std::mt19937_64 r(seed);
-      return random_batch(pairs, cfg.batch, cfg.aug, r);
+      return random_batch(pairs, cfg.batch, cfg.aug, r, cfg.synthetic);
     });
   };
   auto next = prefetch();

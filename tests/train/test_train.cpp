@@ -2,11 +2,13 @@
 // synthetic dataset; an interrupted + resumed run equals an uninterrupted one bit for bit.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <random>
 #include <sstream>
 
@@ -16,7 +18,9 @@
 #include "dlsd/io/image_io.hpp"
 #include "dlsd/net/weights_io.hpp"
 #include "dlsd/train/augment.hpp"
+#include "dlsd/train/synthetic.hpp"
 #include "dlsd/train/train.hpp"
+#include "train/data.hpp"
 
 namespace fs = std::filesystem;
 
@@ -274,4 +278,74 @@ TEST(Train, ResumeWithLearningRateOverride) {
   EXPECT_DOUBLE_EQ(rates[1], 1e-3);
   EXPECT_DOUBLE_EQ(rates[2], 1e-4);
   EXPECT_DOUBLE_EQ(rates[3], 1e-4);
+}
+
+// --exclude (the development split): listed images are neither trained nor validated on, and
+// a list that names no training image (paths relative to another root) is an input error.
+TEST(Train, ExcludeKeepsTheListOutOfTraining) {
+  auto c = small_config(tmpdir("exclude"));
+  const fs::path list = fs::path(c.out).parent_path() / "dev.txt";
+  std::ofstream(list) << "# development split\n\nimg1.png\n./img4.png  \nnot_here.png\n";
+  EXPECT_EQ(dlsd::train::read_image_list(list.string()),
+            (std::vector<std::string>{"img1.png", "img4.png", "not_here.png"}));
+  std::vector<dlsd::train::Pair> pairs = dlsd::train::list_pairs(c.images, c.gt);
+  ASSERT_EQ(pairs.size(), 6u);
+  EXPECT_EQ(
+      dlsd::train::exclude_pairs(pairs, c.images, dlsd::train::read_image_list(list.string()), "dev.txt"),
+      2u);
+  ASSERT_EQ(pairs.size(), 4u);
+  for (const auto& p : pairs) {
+    EXPECT_EQ(p.image.find("img1.png"), std::string::npos);
+    EXPECT_EQ(p.image.find("img4.png"), std::string::npos);
+  }
+  std::vector<dlsd::train::Pair> all = dlsd::train::list_pairs(c.images, c.gt);
+  EXPECT_THROW(dlsd::train::exclude_pairs(all, c.images, {"images/img1.png"}, "x"), dlsd::Error);
+  // Through the trainer: a run excluding all six images has nothing left to train on.
+  std::ofstream(list) << "img0.png\nimg1.png\nimg2.png\nimg3.png\nimg4.png\nimg5.png\n";
+  c.exclude = list.string();
+  c.max_steps = 1;
+  EXPECT_THROW(dlsd::train::run_training(c), dlsd::Error);
+  c.exclude = (fs::path(c.out).parent_path() / "missing.txt").string();
+  EXPECT_THROW(dlsd::train::run_training(c), dlsd::Error);
+}
+
+// Synthetic scenes (issue 23): the DF is 0 on the drawn edges and the image's own gradient there
+// is perpendicular to the AF (the labels are exact, whatever the blur and noise drawn); all three
+// kinds come up; the trainer mixes them in (and rejects a fraction outside [0, 1]).
+TEST(Train, SyntheticScenesAreExactlyLabelled) {
+  std::mt19937_64 rng(5);
+  std::array<int, 3> kinds{};
+  for (int k = 0; k < 12; ++k) {
+    const auto sc = dlsd::train::synthetic_scene(128, 16.0f, rng);
+    ++kinds[std::size_t(sc.kind)];
+    ASSERT_FALSE(sc.edges.empty());
+    const auto& ex = sc.example;
+    ASSERT_EQ(ex.image.width(), 128);
+    // Energy of the Sobel gradient along the AF's edge direction (noise alone for exact labels)
+    // against across it, over strong edge pixels (Sobel of the noise: about 28 per component).
+    double along = 0, across = 0;
+    int used = 0;
+    for (int y = 2; y < 126; ++y)
+      for (int x = 2; x < 126; ++x) {
+        if (ex.df(x, y) > 0.3f) continue;
+        auto I = [&](int dx, int dy) { return double(ex.image(x + dx, y + dy)); };
+        const double gx = I(1, -1) + 2 * I(1, 0) + I(1, 1) - I(-1, -1) - 2 * I(-1, 0) - I(-1, 1);
+        const double gy = I(-1, 1) + 2 * I(0, 1) + I(1, 1) - I(-1, -1) - 2 * I(0, -1) - I(1, -1);
+        if (std::hypot(gx, gy) < 120) continue;  // a weak edge (noise-dominated) or a corner
+        const double tx = std::cos(ex.af(x, y)), ty = std::sin(ex.af(x, y));
+        along += (gx * tx + gy * ty) * (gx * tx + gy * ty);
+        across += (gx * ty - gy * tx) * (gx * ty - gy * tx);
+        ++used;
+      }
+    ASSERT_GT(used, 20) << "scene " << k;
+    EXPECT_LT(along, 0.1 * across) << "scene " << k << " kind " << int(sc.kind);
+  }
+  for (int n : kinds) EXPECT_GT(n, 0);
+  auto c = small_config(tmpdir("synthetic"));
+  c.max_steps = 2;
+  c.synthetic = 0.5;
+  EXPECT_EQ(dlsd::train::run_training(c), 2);
+  c.synthetic = 1.5;
+  c.overwrite = true;
+  EXPECT_THROW(dlsd::train::run_training(c), dlsd::Error);
 }
