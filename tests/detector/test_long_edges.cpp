@@ -131,8 +131,7 @@ void expect_every_edge(const Scene& sc, int max_side) {
   // The same fields without the DF/AF filter, to tell a filtered edge from one LSD never found.
   dlsd::DetectorOptions unfiltered = o;
   unfiltered.lines.filtering = dlsd::detector::Filtering::Off;
-  dlsd::DetectResult r_off;
-  r_off.width = r.width, r_off.height = r.height, r_off.scale = r.scale, r_off.fields = r.fields;
+  dlsd::DetectResult r_off = r;  // the fields and the processing-size image fields() made
   dlsd::Detector(unfiltered, det.model()).lines(img.view(), r_off);
   // A processing pixel is 1 / scale input pixels: the tolerance grows with the downscale.
   const double tol = std::max(1.0, 0.75 / r.scale);
