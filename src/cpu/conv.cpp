@@ -25,6 +25,10 @@ int band_rows(int cin, int h, int w) {
   return int(std::clamp<std::size_t>(kBandFloats / std::max<std::size_t>(per_row, 1), 1, h));
 }
 
+// The engine parallelizes itself (parallel.hpp). OpenBLAS's own pool, once a call has woken it,
+// spins in sched_yield for a while after every call and takes a core from our threads: with the
+// direct 3x3 kernel the only sgemm calls left in inference are the 1x1 heads, and one 2-thread
+// sgemm there cost a 640x480 image 0.5-1 s of system time in batches. Every sgemm caller sets it.
 void single_threaded_blas() {
   openblas_set_num_threads(1);
 }
@@ -250,6 +254,7 @@ void conv3x3_backward(const float* x, Shape xs, const float* w, int cout, const 
 }
 
 void conv1x1_forward(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y) {
+  single_threaded_blas();
   const std::size_t hw = xs.plane();
   for (int n = 0; n < xs.n; ++n) {
     float* yn = y + std::size_t(n) * cout * hw;
@@ -261,6 +266,7 @@ void conv1x1_forward(const float* x, Shape xs, const float* w, const float* bias
 
 void conv1x1_backward(const float* x, Shape xs, const float* w, int cout, const float* dy, float* dx,
                       float* dw, float* db) {
+  single_threaded_blas();
   const std::size_t hw = xs.plane();
   if (db) sum_planes(dy, {xs.n, cout, xs.h, xs.w}, db, 1);
   for (int n = 0; n < xs.n; ++n) {

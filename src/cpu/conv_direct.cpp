@@ -139,17 +139,23 @@ void run(TileFn fn, int L, int NV, int CB, const float* x, Shape xs, const float
   // The padded copy covers a band of output rows at a time (~4 MB), not the whole input: a copy
   // of the largest input (96 channels at full size) would add ~400 bytes per pixel of memory.
   const int band = std::clamp(int((std::size_t(4) << 20) / (g.row_stride * sizeof(float))) - 2, 4, xs.h);
-  ws.xpad.resize(std::size_t(band + 2) * g.row_stride);
   const std::size_t hw = xs.plane();
-  // Per output row, each span of pixels runs a group of channel blocks while the span's 3 x Cin
-  // input lines are in L1/L2: a row-sized window (3 x 96 channels x 640 px = 0.75 MB at the
-  // full-size layers) read once per channel block did not fit L2 (perf: 40 % of the cycles on
-  // one load). A group's packed weights stay within ~128 KB (L2), so the deep layers (2.4 MB
-  // of weights) do not stream all their weights for every span.
+  // Loop order, from perf and bench_cpu_conv on a Zen 2 EPYC (512 KB of L2 per core):
+  // - a group of channel blocks whose packed weights fit ~128 KB runs over each span while the
+  //   span's 3 x Cin input lines are in L1/L2 (all weights per span streamed the deep layers'
+  //   2.4 MB from L3);
+  // - a column chunk of the row keeps the 3 x Cin input lines of an output row within ~160 KB, so
+  //   the next output row of the chunk finds 2 of its 3 lines in L2. Without it a row of a wide
+  //   deep layer (256 channels x 192 px: 0.6 MB) left L2 before the next row: 82 -> 50 GFLOP/s
+  //   from 64 to 192 px wide, and every image above ~1000 px paid it.
+  // The order changes no sum: a tile computes its pixels' full sums in one call.
   const std::size_t per_cb = std::size_t(xs.c) * 9 * CB * sizeof(float);
   const int group = int(std::clamp<std::size_t>((std::size_t(128) << 10) / per_cb, 1, std::size_t(ncob)));
+  const std::size_t lines_per_span = std::size_t(3) * xs.c * span * sizeof(float);
+  const int chunk = span * int(std::clamp<std::size_t>((std::size_t(160) << 10) / lines_per_span, 1,
+                                                       std::size_t((xs.w + span - 1) / span)));
   const std::size_t cost = std::size_t(xs.c) * 9 * std::size_t(ncob) * CB * std::size_t(wp);
-  float* xp = ws.xpad.data();
+  float* xp = ws.xpad.reserve(std::size_t(band + 2) * g.row_stride * sizeof(float));
   for (int n = 0; n < xs.n; ++n) {
     const float* xn = x + std::size_t(n) * xs.c * hw;
     float* yn = y + std::size_t(n) * cout * hw;
@@ -157,17 +163,18 @@ void run(TileFn fn, int L, int NV, int CB, const float* x, Shape xs, const float
       const int rows = std::min(band, xs.h - r0);
       pad_rows(xn, xs.c, xs.h, xs.w, r0, rows, xp, wp, ws.threads);
       parallel_for(ws.threads, std::size_t(rows), cost, [&](std::size_t b, std::size_t e) {
-        for (std::size_t i = b; i < e; ++i) {
-          const std::size_t r = std::size_t(r0) + i;
+        for (int c0 = 0; c0 < xs.w; c0 += chunk)
           for (int cb0 = 0; cb0 < ncob; cb0 += group)
-            for (int x0 = 0; x0 < xs.w; x0 += span)
-              for (int cb = cb0; cb < std::min(ncob, cb0 + group); ++cb) {
-                const int co0 = cb * CB, ncb = std::min(CB, cout - co0);
-                const float* wk = packed.data() + std::size_t(cb) * xs.c * 9 * CB;
-                fn(xp + i * g.row_stride + x0, g, wk, bpk + std::size_t(co0), co0, ncb,
-                   yn + std::size_t(co0) * hw + r * xs.w + x0, hw, x0, ep);
-              }
-        }
+            for (std::size_t i = b; i < e; ++i) {
+              const std::size_t r = std::size_t(r0) + i;
+              for (int x0 = c0; x0 < std::min(xs.w, c0 + chunk); x0 += span)
+                for (int cb = cb0; cb < std::min(ncob, cb0 + group); ++cb) {
+                  const int co0 = cb * CB, ncb = std::min(CB, cout - co0);
+                  const float* wk = packed.data() + std::size_t(cb) * xs.c * 9 * CB;
+                  fn(xp + i * g.row_stride + x0, g, wk, bpk + std::size_t(co0), co0, ncb,
+                     yn + std::size_t(co0) * hw + r * xs.w + x0, hw, x0, ep);
+                }
+            }
       });
     }
   }

@@ -1,4 +1,4 @@
-#include "host_arena.hpp"
+#include "dlsd/cpu/host_arena.hpp"
 
 #include <sys/mman.h>
 

@@ -263,6 +263,7 @@ void UNet::release() {
   fresh.threads = ws_.threads;
   fresh.winograd_min_pixels = ws_.winograd_min_pixels;
   fresh.force_gemm = ws_.force_gemm;
+  fresh.max_isa = ws_.max_isa;
   ws_ = std::move(fresh);
   arena_.release();
 }

@@ -10,7 +10,7 @@
 #include "dlsd/cpu/backend.hpp"
 #include "dlsd/cpu/kernels.hpp"
 #include "dlsd/net/architecture.hpp"
-#include "host_arena.hpp"
+#include "dlsd/cpu/host_arena.hpp"
 
 namespace dlsd::cpu {
 

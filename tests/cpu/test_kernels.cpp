@@ -217,6 +217,25 @@ TEST(CpuKernels, Conv1x1ForwardBackward) {
   check_fd(b, db, loss, 1e-2f, 2e-3, g, b.size());
 }
 
+// OpenBLAS's pthread pool spins in sched_yield after a multi-threaded call and takes a core from
+// the engine's own threads (conv.cpp, single_threaded_blas): every sgemm caller must leave it at
+// one thread. With the direct 3x3 kernel the 1x1 heads were the only caller in inference, and
+// they did not, which cost a 640x480 image 0.5-1 s of system time in a batch.
+extern "C" void openblas_set_num_threads(int);
+extern "C" int openblas_get_num_threads(void);
+TEST(CpuKernels, Conv1x1LeavesOpenBlasSingleThreaded) {
+  const Shape s{1, 8, 64, 64};
+  const int cout = 3;
+  std::vector<float> x(s.numel(), 0.5f), w(std::size_t(cout) * s.c, 0.25f), y(std::size_t(cout) * s.plane());
+  openblas_set_num_threads(2);  // what a fresh process has on a machine with 2 or more cores
+  conv1x1_forward(x.data(), s, w.data(), nullptr, cout, y.data());
+  EXPECT_EQ(openblas_get_num_threads(), 1);
+  openblas_set_num_threads(2);
+  std::vector<float> dx(x.size()), dw(w.size(), 0.f);
+  conv1x1_backward(x.data(), s, w.data(), cout, y.data(), dx.data(), dw.data(), nullptr);
+  EXPECT_EQ(openblas_get_num_threads(), 1);
+}
+
 TEST(CpuKernels, ReluBatchNormTrainForwardAndBackward) {
   std::mt19937 g(4);
   const Shape s{3, 4, 5, 3};

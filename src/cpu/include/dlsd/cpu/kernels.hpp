@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "dlsd/cpu/host_arena.hpp"
 #include "dlsd/net/tiling.hpp"
 
 namespace dlsd::cpu {
@@ -34,7 +35,11 @@ struct Workspace {
   // (N * H * W; 0 = never); smaller ones (few tiles per weight) use the direct kernel. Measured
   // crossover, docs/cpu.md. AVX-512 CPUs only.
   std::size_t winograd_min_pixels = 64 * 64;
-  std::vector<float> wt, xpad;
+  std::vector<float> wt;
+  // The direct kernel's padded input band. Huge pages matter here: the kernel reads 3 x Cin
+  // short lines a row apart, on as many 4 KiB pages (TLB misses); with 2 MiB pages the tiny
+  // network's 512x512 forward took 2.2 s instead of 3.0 s on one Zen 2 core (bench_cpu).
+  HostArena xpad;
   // Weights rearranged for a kernel (the direct kernel's channel blocks and bias, Winograd's
   // G w G^T), one entry per (weight tensor, layout). With keep_prepared (inference: the weights
   // are fixed) an entry is made once and reused by every later call, tile and image; otherwise
