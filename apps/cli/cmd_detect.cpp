@@ -9,16 +9,16 @@
 #include <optional>
 #include <system_error>
 
-#include "memory_option.hpp"
 #include "batch.hpp"
 #include "command.hpp"
-#include "vulkan_options.hpp"
 #include "dlsd/detector/detector.hpp"
 #include "dlsd/detector/viz.hpp"
 #include "dlsd/error.hpp"
 #include "dlsd/io/image_io.hpp"
 #include "dlsd/io/lines_io.hpp"
+#include "memory_option.hpp"
 #include "output.hpp"
+#include "vulkan_options.hpp"
 
 namespace fs = std::filesystem;
 
@@ -123,7 +123,8 @@ int run_batch(DetectArgs& a, std::vector<std::string> files) {
   ensure_writable_dir("-o " + a.out, a.out, true);
   const auto outs = output_paths(files, a.out, "." + a.plan.format);
   const auto draws = a.draw.empty() ? std::vector<std::string>() : output_paths(files, a.draw, ".png");
-  const auto fviz = a.fields.empty() ? std::vector<std::string>() : output_paths(files, a.fields, "_fields.png");
+  const auto fviz =
+      a.fields.empty() ? std::vector<std::string>() : output_paths(files, a.fields, "_fields.png");
   if (!a.draw.empty()) ensure_writable_dir("--draw " + a.draw, a.draw, true);
   if (!a.fields.empty()) ensure_writable_dir("--fields " + a.fields, a.fields, true);
   Detector det(a.opt);
@@ -176,75 +177,103 @@ int run_batch(DetectArgs& a, std::vector<std::string> files) {
   return 0;
 }
 
-Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with overlays", [](CLI::App& app) -> Runner {
-  auto a = std::make_shared<DetectArgs>();
-  a->opt.max_side = 4096;  // the processing size; memory is bounded by tiling (--memory-limit) at any size
-  app.add_option("inputs", a->inputs, "images (PNG, JPEG, PGM/PPM, PFM), folders, glob patterns or list files")->required();
-  app.add_option("-o,--output", a->out,
-                 "one image: a segment file (.json .csv .txt .npy) or - (standard output); several: a folder")
-      ->required();
-  app.add_option("--weights", a->opt.weights, "model weights (.dlsd); default: the bundled model");
-  app.add_option("--device", a->opt.device, "auto | cpu | reference | vulkan | vulkan:<index|name>")->capture_default_str();
-  add_precision_option(app, a->opt.precision);
-  a->opt.tuning_cache = tuning_cache_dir();
-  app.add_option("--filtering", a->filtering, "DF/AF inlier filter: normal | strict | off")->capture_default_str();
-  app.add_flag("--no-grad-nfa", a->no_grad_nfa, "validate segments on the fields only (night, fog, blur)");
-  app.add_option("--nfa-sigma", a->opt.lines.nfa_sigma,
-                 "blur (px) of the image whose gradient validates segments (0 = raw image, as the reference)")
-      ->capture_default_str();
-  app.add_option("--grad-thresh", a->opt.lines.grad_thresh, "surrogate gradient threshold (DF > r - t is undefined)")->capture_default_str();
-  app.add_flag("--multiscale", a->opt.multiscale, "fuse the fields of scales 1 and 1.5");
-  app.add_option("--max-side", a->opt.max_side, "downscale images whose longer side exceeds this (0 = native, any size)")->capture_default_str();
-  app.add_option("--min-length", a->opt.min_length, "drop shorter segments (input pixels)")->capture_default_str();
-  app.add_option("--max-lines", a->opt.max_lines, "keep N segments (0 = all): the best by --rank")
-      ->capture_default_str();
-  app.add_option("--rank", a->rank,
-                 "--max-lines keeps the highest scores (score) or the longest (length, as LIMAP)")
-      ->capture_default_str();
-  app.add_option("--threads", a->opt.threads, "CPU threads (0 = all)")->capture_default_str();
-  add_memory_limit(app, a->opt.memory_limit);
-  app.add_flag("--refine", a->opt.refine, "refine segments against DF/AF and vanishing points (docs/refine.md)");
-  app.add_flag("--no-vp", [a](int64_t) { a->opt.refine_vps = false; }, "refine without vanishing points");
-  app.add_flag("--no-df-fit", [a](int64_t) { a->opt.df_fit = false; },
-               "skip the sub-pixel fit of each segment to the DF (with --no-grad-fit --nfa-sigma 0 --grad-thresh 3: the reference)");
-  app.add_flag("--no-grad-fit", [a](int64_t) { a->opt.grad_fit = false; },
-               "skip the sub-pixel fit of each segment to the image gradient (docs/refine.md)");
-  app.add_option(
-      "--format", a->format,
-      "json | csv | txt | npy (default json) of a batch's files or of -o -; must match a file's extension");
-  app.add_option("--draw", a->draw, "overlay PNG (a folder in batch mode)");
-  app.add_option("--fields", a->fields, "DF/AF picture PNG (a folder in batch mode)");
-  add_image_options(app, a->image);
-  add_output_options(app, a->plan);
-  app.add_option("--frame", a->frame, kFrameHelp)->capture_default_str();
-  app.add_flag("--timings", a->timings, "print per-stage times");
-  app.add_flag("--overwrite", a->overwrite, "replace existing outputs (batch: otherwise finished images are skipped)");
-  app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8; auto = from a Slurm array or Kubernetes Indexed Job (docs/scale-out.md)")->capture_default_str();
-  app.add_flag("-r,--recursive", a->recursive, "descend into sub-folders");
-  app.add_flag("-q,--quiet", a->quiet, "no progress or information lines on stderr (errors stay)");
-  app.footer(
-      "Scores: each segment's -log10(NFA) (higher = more significant): LSD's rectangle of its detection, "
-      "measured again at the final segment (after the fits and --refine) on the gradient that validated it "
-      "(the image blurred by --nfa-sigma; the fields with --no-grad-nfa). Written as \"scores\" (json), "
-      "the score column (csv, txt) and the 5th column of an N x 5 .npy (--plain-npy: N x 2 x 2).");
-  return [a]() {
-    a->opt.lines.filtering = detector::parse_filtering(a->filtering);
-    a->opt.lines.grad_nfa = !a->no_grad_nfa;
-    a->opt.verbose = !a->quiet;
-    a->opt.rank = detector::parse_rank(a->rank);
-    (void)a->image.load();  // a bad --pixel-range or --frame is a usage error before any work
-    (void)frame_offset(a->frame);
-    auto files = expand_inputs(a->inputs, a->recursive);
-    // One image named directly: a segment file, standard output, or an existing folder; anything
-    // else: a batch into the folder -o (output.hpp).
-    const bool single_input = a->inputs.size() == 1 && files.size() == 1 && files[0] == a->inputs[0];
-    a->plan = plan_output(a->plan, a->out, a->format, single_input, files.size());
-    check_picture_path("--draw", a->draw, !a->plan.single);
-    check_picture_path("--fields", a->fields, !a->plan.single);
-    if (a->plan.single) return run_single(*a, files[0]);
-    return run_batch(*a, std::move(files));
-  };
-}};
+Register reg{
+    "detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with overlays",
+    [](CLI::App& app) -> Runner {
+      auto a = std::make_shared<DetectArgs>();
+      a->opt.max_side =
+          4096;  // the processing size; memory is bounded by tiling (--memory-limit) at any size
+      app.add_option("inputs", a->inputs,
+                     "images (PNG, JPEG, PGM/PPM, PFM), folders, glob patterns or list files")
+          ->required();
+      app.add_option(
+             "-o,--output", a->out,
+             "one image: a segment file (.json .csv .txt .npy) or - (standard output); several: a folder")
+          ->required();
+      app.add_option("--weights", a->opt.weights, "model weights (.dlsd); default: the bundled model");
+      app.add_option("--device", a->opt.device, "auto | cpu | reference | vulkan | vulkan:<index|name>")
+          ->capture_default_str();
+      add_precision_option(app, a->opt.precision);
+      a->opt.tuning_cache = tuning_cache_dir();
+      app.add_option("--filtering", a->filtering, "DF/AF inlier filter: normal | strict | off")
+          ->capture_default_str();
+      app.add_flag("--no-grad-nfa", a->no_grad_nfa,
+                   "validate segments on the fields only (night, fog, blur)");
+      app.add_option(
+             "--nfa-sigma", a->opt.lines.nfa_sigma,
+             "blur (px) of the image whose gradient validates segments (0 = raw image, as the reference)")
+          ->capture_default_str();
+      app.add_option("--grad-thresh", a->opt.lines.grad_thresh,
+                     "surrogate gradient threshold (DF > r - t is undefined)")
+          ->capture_default_str();
+      app.add_flag("--multiscale", a->opt.multiscale, "fuse the fields of scales 1 and 1.5");
+      app.add_option("--max-side", a->opt.max_side,
+                     "downscale images whose longer side exceeds this (0 = native, any size)")
+          ->capture_default_str();
+      app.add_option("--min-length", a->opt.min_length, "drop shorter segments (input pixels)")
+          ->capture_default_str();
+      app.add_option("--max-lines", a->opt.max_lines, "keep N segments (0 = all): the best by --rank")
+          ->capture_default_str();
+      app.add_option("--rank", a->rank,
+                     "--max-lines keeps the highest scores (score) or the longest (length, as LIMAP)")
+          ->capture_default_str();
+      app.add_option("--threads", a->opt.threads, "CPU threads (0 = all)")->capture_default_str();
+      add_memory_limit(app, a->opt.memory_limit);
+      app.add_flag("--refine", a->opt.refine,
+                   "refine segments against DF/AF and vanishing points (docs/refine.md)");
+      app.add_flag(
+          "--no-vp", [a](int64_t) { a->opt.refine_vps = false; }, "refine without vanishing points");
+      app.add_flag(
+          "--no-df-fit", [a](int64_t) { a->opt.df_fit = false; },
+          "skip the sub-pixel fit of each segment to the DF (with --no-grad-fit --nfa-sigma 0 --grad-thresh "
+          "3: the reference)");
+      app.add_flag(
+          "--no-grad-fit", [a](int64_t) { a->opt.grad_fit = false; },
+          "skip the sub-pixel fit of each segment to the image gradient (docs/refine.md)");
+      app.add_option("--grad-fit-sigma", a->opt.grad_fit_sigma,
+                     "blur (px) of the image whose gradient the fit reads (equal to --nfa-sigma: one blur)")
+          ->capture_default_str();
+      app.add_option("--format", a->format,
+                     "json | csv | txt | npy (default json) of a batch's files or of -o -; must match a "
+                     "file's extension");
+      app.add_option("--draw", a->draw, "overlay PNG (a folder in batch mode)");
+      app.add_option("--fields", a->fields, "DF/AF picture PNG (a folder in batch mode)");
+      add_image_options(app, a->image);
+      add_output_options(app, a->plan);
+      app.add_option("--frame", a->frame, kFrameHelp)->capture_default_str();
+      app.add_flag("--timings", a->timings, "print per-stage times");
+      app.add_flag("--overwrite", a->overwrite,
+                   "replace existing outputs (batch: otherwise finished images are skipped)");
+      app.add_option("--shard", a->shard,
+                     "process the I-th of N deterministic parts, e.g. 3/8; auto = from a Slurm array or "
+                     "Kubernetes Indexed Job (docs/scale-out.md)")
+          ->capture_default_str();
+      app.add_flag("-r,--recursive", a->recursive, "descend into sub-folders");
+      app.add_flag("-q,--quiet", a->quiet, "no progress or information lines on stderr (errors stay)");
+      app.footer(
+          "Scores: each segment's -log10(NFA) (higher = more significant): LSD's rectangle of its detection, "
+          "measured again at the final segment (after the fits and --refine) on the gradient that validated "
+          "it "
+          "(the image blurred by --nfa-sigma; the fields with --no-grad-nfa). Written as \"scores\" (json), "
+          "the score column (csv, txt) and the 5th column of an N x 5 .npy (--plain-npy: N x 2 x 2).");
+      return [a]() {
+        a->opt.lines.filtering = detector::parse_filtering(a->filtering);
+        a->opt.lines.grad_nfa = !a->no_grad_nfa;
+        a->opt.verbose = !a->quiet;
+        a->opt.rank = detector::parse_rank(a->rank);
+        (void)a->image.load();  // a bad --pixel-range or --frame is a usage error before any work
+        (void)frame_offset(a->frame);
+        auto files = expand_inputs(a->inputs, a->recursive);
+        // One image named directly: a segment file, standard output, or an existing folder; anything
+        // else: a batch into the folder -o (output.hpp).
+        const bool single_input = a->inputs.size() == 1 && files.size() == 1 && files[0] == a->inputs[0];
+        a->plan = plan_output(a->plan, a->out, a->format, single_input, files.size());
+        check_picture_path("--draw", a->draw, !a->plan.single);
+        check_picture_path("--fields", a->fields, !a->plan.single);
+        if (a->plan.single) return run_single(*a, files[0]);
+        return run_batch(*a, std::move(files));
+      };
+    }};
 
 }  // namespace
 }  // namespace dlsd::cli

@@ -4,6 +4,7 @@
 //   - HPatches layout (<seq>/1.ppm, <seq>/H_1_k): real pairs (1, k);
 //   - any other folder of images: synthetic pairs (seeded random homography + photometric variant).
 // Output: Markdown tables (stdout and OUT/eval.md), OUT/eval.json, OUT/*.png plots.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -14,11 +15,11 @@
 #include "batch.hpp"
 #include "command.hpp"
 #include "dlsd/detector/detector.hpp"
-#include "vulkan_options.hpp"
 #include "dlsd/error.hpp"
 #include "dlsd/eval/report.hpp"
 #include "dlsd/eval/runner.hpp"
 #include "dlsd/io/image_io.hpp"
+#include "vulkan_options.hpp"
 
 namespace fs = std::filesystem;
 
@@ -51,6 +52,40 @@ struct DeepLsdVariant {
   bool filter_image_angle = detector::LineOptions{}.filter_image_angle;
   double nfa_sigma = detector::LineOptions{}.nfa_sigma;
   double grad_thresh = detector::LineOptions{}.grad_thresh;
+  double grad_fit_sigma = DetectorOptions{}.grad_fit_sigma;
+};
+
+// The network's fields of the latest images, shared by the DeepLSD variants: they differ only
+// after the network (lines, fits, refinement), and the runner asks every detector for a pair's
+// two images before moving on, so each image runs the network once, not once per variant.
+// Fields depend on the pixels and on multiscale (device, weights and precision are the same for
+// every variant of one run); an entry is reused only for the very same pixels.
+class SharedFields {
+ public:
+  DetectResult fields(Detector& det, ImageView<const std::uint8_t> g, bool multiscale) {
+    for (const Entry& e : entries_)
+      if (e.multiscale == multiscale && same_pixels(e.image.view(), g)) return e.r;
+    Image<std::uint8_t> copy(g.width, g.height);
+    for (int y = 0; y < g.height; ++y) std::copy_n(g.row(y), g.width, copy.data() + std::size_t(y) * g.width);
+    if (entries_.size() == kKeep) entries_.erase(entries_.begin());
+    entries_.push_back({multiscale, std::move(copy), det.fields(g)});
+    return entries_.back().r;
+  }
+
+ private:
+  static constexpr std::size_t kKeep = 4;  // a pair's two images, with and without multiscale
+  struct Entry {
+    bool multiscale;
+    Image<std::uint8_t> image;
+    DetectResult r;
+  };
+  static bool same_pixels(ImageView<const std::uint8_t> a, ImageView<const std::uint8_t> b) {
+    if (a.width != b.width || a.height != b.height) return false;
+    for (int y = 0; y < a.height; ++y)
+      if (!std::equal(a.row(y), a.row(y) + a.width, b.row(y))) return false;
+    return true;
+  }
+  std::vector<Entry> entries_;
 };
 
 std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, const DeepLsdVariant& v) {
@@ -61,6 +96,7 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, const DeepLsdVariant& 
   o.lines.filter_image_angle = v.filter_image_angle;
   o.df_fit = v.df_fit;
   o.grad_fit = v.grad_fit;
+  o.grad_fit_sigma = v.grad_fit_sigma;
   o.multiscale = v.multiscale;
   o.device = a.device;
   o.precision = a.precision;
@@ -126,13 +162,25 @@ eval::DetectorRegistry make_registry(const EvalArgs& a) {
       {.name = "deeplsd-affilter",
        .help = "DeepLSD with the reference's DF/AF filter (the AF alone tests directions)",
        .filter_image_angle = false},
+      // One blur per image instead of two (issue 22): the gradient fit on the validation's blur,
+      // or the validation on the fit's.
+      {.name = "deeplsd-fit08",
+       .help = "DeepLSD with the gradient fit on the 0.8 px validation blur (--grad-fit-sigma 0.8)",
+       .grad_fit_sigma = detector::LineOptions{}.nfa_sigma},
+      {.name = "deeplsd-nfa07",
+       .help = "DeepLSD validating on the 0.7 px fit blur (--nfa-sigma 0.7)",
+       .nfa_sigma = DetectorOptions{}.grad_fit_sigma},
   };
+  auto shared = std::make_shared<SharedFields>();
   for (const auto& v : variants)
-    reg.add(v.name, v.help, [a, v] {
+    reg.add(v.name, v.help, [a, v, shared] {
       auto det = make_deeplsd(a, v);
-      return eval::NamedDetector{v.name, [det](ImageView<const std::uint8_t> g, const std::string&) {
-                                   return det->detect(g).lines;
-                                 }};
+      return eval::NamedDetector{
+          v.name, [det, shared, ms = v.multiscale](ImageView<const std::uint8_t> g, const std::string&) {
+            DetectResult r = shared->fields(*det, g, ms);
+            det->lines(g, r);
+            return r.lines;
+          }};
     });
   return reg;
 }

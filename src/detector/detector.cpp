@@ -64,6 +64,8 @@ void DetectorOptions::validate() const {
     fail(ErrorKind::Usage, "max_side must be 0 (native) or >= 16, got " + std::to_string(max_side));
   if (!std::isfinite(min_length) || min_length < 0) fail(ErrorKind::Usage, "min_length must be >= 0");
   if (max_lines < 0) fail(ErrorKind::Usage, "max_lines must be >= 0");
+  if (!std::isfinite(grad_fit_sigma) || grad_fit_sigma < 0 || grad_fit_sigma > 10)
+    fail(ErrorKind::Usage, "grad_fit_sigma must be in [0, 10] px, got " + std::to_string(grad_fit_sigma));
   if (threads < 0 || threads > 1024) fail(ErrorKind::Usage, "threads must be in [0, 1024]");
   if (precision != "auto" && precision != "fp32" && precision != "fp16")
     fail(ErrorKind::Usage, "precision must be auto, fp32 or fp16, got '" + precision + "'");
@@ -208,7 +210,7 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
     fail(ErrorKind::Internal, "Detector::lines: fields do not match the image");
   // Every plane of this image, made once; each stage below takes what it needs and the planes
   // are dropped as soon as no later stage reads them.
-  const double fit_sigma = opt.grad_fit ? refine::GradFitOptions{}.sigma : -1.0;
+  const double fit_sigma = opt.grad_fit ? opt.grad_fit_sigma : -1.0;
   detector::Frame frame =
       detector::make_frame(img, r.fields.df.view(), r.fields.af.view(), opt.lines, fit_sigma, opt.plane_log);
   r.timings.push_back({"gradient", ms_since(t0)});
@@ -290,7 +292,9 @@ void Detector::fit_lines(DetectResult& r, Segments& segs) const {
 
 void Detector::grad_fit_lines(ImageView<const float> fit_image, DetectResult& r, Segments& segs) const {
   const auto t0 = Clock::now();
-  segs = refine::fit_to_blurred_image(fit_image, segs).lines;
+  refine::GradFitOptions fo;
+  fo.sigma = impl_->opt.grad_fit_sigma;  // the blur fit_image was made with (make_frame)
+  segs = refine::fit_to_blurred_image(fit_image, segs, fo).lines;
   r.timings.push_back({"grad-fit", ms_since(t0)});
 }
 

@@ -17,6 +17,7 @@
 #include "dlsd/gt/rasterize.hpp"
 #include "dlsd/net/architecture.hpp"
 #include "dlsd/net/weights_io.hpp"
+#include "dlsd/refine/grad_fit.hpp"
 #include "support/test_paths.hpp"
 
 namespace fs = std::filesystem;
@@ -365,6 +366,29 @@ TEST(Detector, EachPlaneOfAnImageIsMadeOnce) {
     if (grad_fit) want["fit_blur"] = 1;
     EXPECT_EQ(made, want) << "grad_fit " << grad_fit;
   }
+  // The fit on the validation's blur (grad_fit_sigma = nfa_sigma): one blur serves both, and
+  // the fit still runs (it moves the lines).
+  std::map<std::string, int> made;
+  dlsd::DetectorOptions o;
+  o.grad_fit_sigma = o.lines.nfa_sigma;
+  o.plane_log = [&](const char* name, std::size_t) { ++made[name]; };
+  const dlsd::DetectResult one = lines_on_fields(o, img, f);
+  ASSERT_EQ(one.lines.size(), 4u);
+  const std::map<std::string, int> want{
+      {"angle", 1}, {"blur", 1}, {"magnitude", 1}, {"nfa_angle", 1}, {"oriented", 1}};
+  EXPECT_EQ(made, want);
+  dlsd::DetectorOptions nofit;
+  nofit.grad_fit = false;
+  EXPECT_FALSE(same_lines(one.lines, lines_on_fields(nofit, img, f).lines));
+}
+
+TEST(Detector, GradFitSigmaDefaultIsTheFitsOwn) {
+  EXPECT_EQ(dlsd::DetectorOptions{}.grad_fit_sigma, dlsd::refine::GradFitOptions{}.sigma);
+  dlsd::DetectorOptions o;
+  o.weights = tiny_weights();
+  o.device = "cpu";
+  o.grad_fit_sigma = -1;
+  EXPECT_EQ(error_kind([&] { dlsd::Detector d(o); }), dlsd::ErrorKind::Usage);
 }
 
 TEST(Detector, ProcessingImageIsMadeOnceByFields) {

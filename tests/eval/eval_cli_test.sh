@@ -3,17 +3,20 @@
 # of the bundled image). Oracles: the gradient fit moves segments but never adds or drops any, so
 # deeplsd and deeplsd-dfonly report the same lines/image and different orthogonal LE; the
 # reference's gradient threshold (deeplsd-gt3) and pipeline (deeplsd-nofit) reach the detector,
-# so they report other line counts than the default. Usage: eval_cli_test.sh DEEPLSD SOURCE_DIR
+# so they report other line counts than the default; the gradient fit on the validation's blur
+# (deeplsd-fit08) keeps the default's lines and moves them differently. The variants share each
+# image's network fields (cmd_eval.cpp, SharedFields): a variant run alone reports the very
+# numbers it reports after another variant. Usage: eval_cli_test.sh DEEPLSD SOURCE_DIR
 source "$(dirname "$0")/../cli_common.sh"
 mkdir -p "$T/images"
 cp "$SRC/assets/building.jpg" "$T/images/"
-"$BIN" eval "$T/images" --detectors deeplsd,deeplsd-dfonly,deeplsd-gt3,deeplsd-nofit,deeplsd-nognfa \
+"$BIN" eval "$T/images" --detectors deeplsd,deeplsd-dfonly,deeplsd-gt3,deeplsd-nofit,deeplsd-nognfa,deeplsd-fit08 \
   --variants clean --device cpu --seed 0 -o "$T/out" --quiet >"$T/log" 2>&1 || {
   echo "FAIL: eval exited $?"; cat "$T/log"; exit 1; }
 md=$T/out/eval.md
 row() { grep -F "| $1 " "$md" | head -1; }
 echo "$(row metric)"; echo "$(row 'lines/image')"; echo "$(row 'Orth-LE@50')"
-[ "$(row metric)" = "| metric | deeplsd | deeplsd-dfonly | deeplsd-gt3 | deeplsd-nofit | deeplsd-nognfa |" ] ||
+[ "$(row metric)" = "| metric | deeplsd | deeplsd-dfonly | deeplsd-gt3 | deeplsd-nofit | deeplsd-nognfa | deeplsd-fit08 |" ] ||
   bad "header"
 row 'lines/image' | awk -F'|' '{ if (!($3 == $4 && $3 + 0 > 0 && $5 + 0 > 0 && $6 + 0 > 0 && $7 + 0 > 0)) exit 1 }' ||
   bad "lines/image should agree for deeplsd and deeplsd-dfonly and be > 0"
@@ -21,6 +24,16 @@ row 'lines/image' | awk -F'|' '{ if ($3 == $5 || $3 == $6) exit 1 }' ||
   bad "the reference's threshold / pipeline gave the default's line count"
 row 'Orth-LE@50' | awk -F'|' '{ if ($3 == $4) exit 1 }' ||
   bad "the gradient fit did not change the localization error"
+row 'lines/image' | awk -F'|' '{ if ($3 != $8) exit 1 }' || bad "deeplsd-fit08 changed the line count"
+row 'Orth-LE@50' | awk -F'|' '{ if ($3 == $8) exit 1 }' || bad "deeplsd-fit08 moved no line"
+# Shared fields: deeplsd-dfonly and deeplsd-fit08 alone report what they reported after deeplsd.
+"$BIN" eval "$T/images" --detectors deeplsd-dfonly,deeplsd-fit08 --variants clean --device cpu --seed 0 \
+  -o "$T/alone" --quiet >"$T/log2" 2>&1 || { echo "FAIL: eval exited $?"; cat "$T/log2"; exit 1; }
+for m in 'lines/image' 'Orth-LE@50' 'Orth-Rep@3' 'Struct-Rep@3'; do
+  both=$(row "$m" | awk -F'|' '{ print $4, $8 }')
+  alone=$(grep -F "| $m " "$T/alone/eval.md" | head -1 | awk -F'|' '{ print $3, $4 }')
+  [ -n "$both" ] && [ "$both" = "$alone" ] || bad "$m: after deeplsd '$both', alone '$alone'"
+done
 # An unknown variant is a usage error (exit 1) naming it.
 out=$("$BIN" eval "$T/images" --detectors deeplsd-nope -o "$T/out2" 2>&1)
 rc=$?

@@ -53,6 +53,9 @@ struct DetectorOptions {
   // Then a sub-pixel fit to the image's own gradient, fused with the line by its uncertainty
   // (dlsd/refine/grad_fit.hpp; our addition): moves lines on clean images, barely on noisy ones.
   bool grad_fit = true;
+  // Blur (px) of the image whose gradient the fit reads (refine::GradFitOptions::sigma). Equal to
+  // lines.nfa_sigma, the validation's blur serves both (one blur per image instead of two).
+  double grad_fit_sigma = 0.7;   // = refine::GradFitOptions{}.sigma (test_detector_api checks)
   bool verbose = false;          // say on stderr which device/backend was chosen and why
   detector::PlaneLog plane_log;  // optional: told of each full-size plane lines() makes
   void validate() const;         // throws dlsd::Error(Usage)
