@@ -188,15 +188,21 @@ Isa kernel_isa(const Workspace& ws) {
 
 }  // namespace
 
+bool conv3x3_takes_direct(const Workspace& ws, std::size_t whole_pixels) {
+  const Isa isa = kernel_isa(ws);
+  if (isa == Isa::none) return false;
+  return !(isa == Isa::avx512 && ws.winograd_min_pixels > 0 && whole_pixels >= ws.winograd_min_pixels);
+}
+
 void conv3x3_forward(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
                      Workspace& ws, const Epilogue& ep) {
   ws.threads = std::max(1, ws.threads);
   const Isa isa = kernel_isa(ws);
   const std::size_t pixels = std::size_t(xs.n) * (ws.whole_pixels ? ws.whole_pixels : xs.plane());
-  if (isa == Isa::avx512 && ws.winograd_min_pixels > 0 && pixels >= ws.winograd_min_pixels)
-    detail::conv3x3_winograd(x, xs, w, bias, cout, y, ep, ws);
-  else if (isa != Isa::none)
+  if (conv3x3_takes_direct(ws, pixels))
     detail::conv3x3_direct(x, xs, w, bias, cout, y, ep, ws, isa);
+  else if (isa != Isa::none)
+    detail::conv3x3_winograd(x, xs, w, bias, cout, y, ep, ws);
   else
     conv3x3_gemm(x, xs, w, bias, cout, y, ws, ep);
 }

@@ -155,19 +155,26 @@ void run(TileFn fn, int L, int NV, int CB, const float* x, Shape xs, const float
   const int chunk = span * int(std::clamp<std::size_t>((std::size_t(160) << 10) / lines_per_span, 1,
                                                        std::size_t((xs.w + span - 1) / span)));
   const std::size_t cost = std::size_t(xs.c) * 9 * std::size_t(ncob) * CB * std::size_t(wp);
+  // The output window (Workspace::window): rows as asked, columns from the span grid's start at
+  // or before it, so loads stay within the padded row of wp floats.
+  const auto& win = ws.window;
+  const bool all = win.x1 <= 0;
+  const int wy0 = all ? 0 : std::clamp(win.y0, 0, xs.h), wy1 = all ? xs.h : std::clamp(win.y1, wy0, xs.h);
+  const int wx0 = all ? 0 : std::clamp(win.x0, 0, xs.w) / span * span;
+  const int wx1 = all ? xs.w : std::clamp(win.x1, wx0, xs.w);
   float* xp = ws.xpad.reserve(std::size_t(band + 2) * g.row_stride * sizeof(float));
   for (int n = 0; n < xs.n; ++n) {
     const float* xn = x + std::size_t(n) * xs.c * hw;
     float* yn = y + std::size_t(n) * cout * hw;
-    for (int r0 = 0; r0 < xs.h; r0 += band) {
-      const int rows = std::min(band, xs.h - r0);
+    for (int r0 = wy0; r0 < wy1; r0 += band) {
+      const int rows = std::min(band, wy1 - r0);
       pad_rows(xn, xs.c, xs.h, xs.w, r0, rows, xp, wp, ws.threads);
       parallel_for(ws.threads, std::size_t(rows), cost, [&](std::size_t b, std::size_t e) {
-        for (int c0 = 0; c0 < xs.w; c0 += chunk)
+        for (int c0 = wx0; c0 < wx1; c0 += chunk)
           for (int cb0 = 0; cb0 < ncob; cb0 += group)
             for (std::size_t i = b; i < e; ++i) {
               const std::size_t r = std::size_t(r0) + i;
-              for (int x0 = c0; x0 < std::min(xs.w, c0 + chunk); x0 += span)
+              for (int x0 = c0; x0 < std::min(wx1, c0 + chunk); x0 += span)
                 for (int cb = cb0; cb < std::min(ncob, cb0 + group); ++cb) {
                   const int co0 = cb * CB, ncb = std::min(CB, cout - co0);
                   const float* wk = packed.data() + std::size_t(cb) * xs.c * 9 * CB;

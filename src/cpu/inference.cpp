@@ -33,6 +33,10 @@ struct UNet::InferProgram {
     int in = -1, in2 = -1, out = -1;
     int level = 0;              // UpCat: the output's pyramid level
     const char* lap = nullptr;  // the block this step completes (Backend::last_timings)
+    // Conv steps of the full-size tail (after the last upsampling to level 0): the 3x3 convs
+    // between this output and the fields, heads included. A tile's kept core depends on this
+    // output within that many pixels of it.
+    int tail_depth = -1;
   };
   std::vector<Shape> tensors;  // id 0 = the input x (not in the arena)
   std::vector<Step> steps;
@@ -76,6 +80,18 @@ UNet::InferProgram UNet::infer_program(int h, int w) const {
     out[i] = conv(B.b, conv(B.a, in, spec.level), spec.level);
     prog.steps.back().lap = spec.name.c_str();
   }
+  // The full-size tail: each conv after the last UpCat to level 0 sees the rest of the tail and
+  // a head's two 3x3 convs after it.
+  int last_up = -1;
+  for (int i = 0; i < int(prog.steps.size()); ++i)
+    if (prog.steps[std::size_t(i)].op == InferProgram::Op::UpCat && prog.steps[std::size_t(i)].level == 0)
+      last_up = i;
+  if (last_up >= 0) {
+    int depth = 2;  // a head: conv a, conv b (then the 1x1)
+    for (int i = int(prog.steps.size()) - 1; i > last_up; --i)
+      if (prog.steps[std::size_t(i)].op == InferProgram::Op::Conv)
+        prog.steps[std::size_t(i)].tail_depth = depth++;
+  }
   // Band scratch of the heads, plus the 1x1's output.
   const int band_rows = std::min(h, kHeadBand + 2 * kHeadHalo), scratch = int(prog.tensors.size());
   prog.tensors.push_back({1, band_c + 1, band_rows, w});
@@ -117,14 +133,16 @@ void UNet::infer_conv(const ConvBn& L, const float* x, Shape xs, float* y, int o
 }
 
 void UNet::head_bands(const Block& hd, const float* feat, Shape fs, float* scratch,
-                      const net::TileGeometry& where, float* out, bool df) {
+                      const net::TileGeometry& where, const Workspace::Window& keep, float* out, bool df) {
   const int H = fs.h, W = fs.w, cb = fs.c, ca = hd.a.cout, cbo = hd.b.cout;
   const std::size_t plane = std::size_t(H) * W;
   constexpr float kPi = std::numbers::pi_v<float>;
+  const bool windowed = keep.x1 > 0;
   // Bands start on global multiples of kHeadBand, so a tile and the whole image cut alike.
   const int g0 = where.y0, first = g0 / kHeadBand * kHeadBand;
   for (int b0 = first; b0 < g0 + H; b0 += kHeadBand) {
     const int r0 = std::max(0, b0 - g0), r1 = std::min(H, b0 + kHeadBand - g0);
+    if (windowed && (r1 <= keep.y0 || r0 >= keep.y1)) continue;  // no kept row in this band
     const int a0 = std::max(0, r0 - kHeadHalo), a1 = std::min(H, r1 + kHeadHalo), n = a1 - a0;
     const std::size_t bp = std::size_t(n) * W;
     float* in = scratch;
@@ -134,8 +152,12 @@ void UNet::head_bands(const Block& hd, const float* feat, Shape fs, float* scrat
     for (int c = 0; c < cb; ++c) std::copy_n(feat + c * plane + std::size_t(a0) * W, bp, in + c * bp);
     // Rows of the band next to a band edge (not an image edge) see zero padding: they are the
     // halo, and only rows [r0, r1) are kept.
+    // Within a kept window: conv a where conv b's kept columns read it, conv b on them.
+    if (windowed) ws_.window = {keep.x0 - 1, 0, keep.x1 + 1, n};
     infer_conv(hd.a, in, {1, cb, n, W}, mid, where.x0, g0 + a0);
+    if (windowed) ws_.window = {keep.x0, 0, keep.x1, n};
     infer_conv(hd.b, mid, {1, ca, n, W}, hb, where.x0, g0 + a0);
+    ws_.window = {};
     conv1x1_forward(hb, {1, cbo, n, W}, p(hd.w1), p(hd.b1), 1, z);
     float* dst = out + std::size_t(r0) * W;
     const float* src = z + std::size_t(r0 - a0) * W;
@@ -161,13 +183,25 @@ void UNet::infer(const float* x, int h, int w, const net::TileGeometry& where, f
     return id == 0 ? const_cast<float*>(x) : reinterpret_cast<float*>(base + prog.plan.offset(id - 1));
   };
   timings_.clear();
+  // A tile whose caller keeps only its core (forward_tiled): the full-size tail runs only where
+  // the core depends on it, tail_depth pixels around it (the direct kernel's window; a tile of
+  // 1525x942 around a 1333x750 core skips ~30 % of the tail, about half the network's work).
+  // The heads' full-size convs must all take the direct kernel: the others ignore windows and
+  // would read the unspecified pixels outside them.
+  const std::size_t full_pixels = std::size_t(where.full_w) * std::size_t(where.full_h);
+  const bool windowed = where.keep_w > 0 && where.keep_h > 0 && conv3x3_takes_direct(ws_, full_pixels);
+  const Workspace::Window keep{where.keep_x0, where.keep_y0, where.keep_x0 + where.keep_w,
+                               where.keep_y0 + where.keep_h};
+  auto around = [&](int d) { return Workspace::Window{keep.x0 - d, keep.y0 - d, keep.x1 + d, keep.y1 + d}; };
   auto t0 = std::chrono::steady_clock::now();
   for (const auto& st : prog.steps) {
     const Shape& is = prog.tensors[std::size_t(st.in)];
     switch (st.op) {
       case InferProgram::Op::Conv:
         ws_.whole_pixels = std::size_t(where.full_w >> st.level) * std::size_t(where.full_h >> st.level);
+        if (windowed && st.tail_depth >= 0) ws_.window = around(st.tail_depth);
         infer_conv(*st.conv, ptr(st.in), is, ptr(st.out), where.x0 >> st.level, where.y0 >> st.level);
+        ws_.window = {};
         break;
       case InferProgram::Op::Pool:
         avgpool2_forward(ptr(st.in), is, ptr(st.out), threads_);
@@ -183,8 +217,8 @@ void UNet::infer(const float* x, int h, int w, const net::TileGeometry& where, f
       }
       case InferProgram::Op::Head:
         ws_.whole_pixels = std::size_t(where.full_w) * std::size_t(where.full_h);
-        head_bands(*st.head, ptr(st.in), is, ptr(st.in2), where, st.out == -1 ? df_norm : line_level,
-                   st.out == -1);
+        head_bands(*st.head, ptr(st.in), is, ptr(st.in2), where, windowed ? keep : Workspace::Window{},
+                   st.out == -1 ? df_norm : line_level, st.out == -1);
         break;
     }
     if (st.lap) {  // per-block wall time; pooling and upsampling count in the block reading them

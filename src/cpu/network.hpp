@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "dlsd/cpu/backend.hpp"
+#include "dlsd/cpu/host_arena.hpp"
 #include "dlsd/cpu/kernels.hpp"
 #include "dlsd/net/architecture.hpp"
-#include "dlsd/cpu/host_arena.hpp"
 
 namespace dlsd::cpu {
 
@@ -90,8 +90,9 @@ class UNet {
   // One eval-mode conv + ReLU + BN of infer(); origin: the tensor's (0, 0) in the whole image.
   void infer_conv(const ConvBn& L, const float* x, Shape xs, float* y, int origin_x, int origin_y);
   // A head over bands of rows of the backbone output `feat` (scratch: the band buffers).
+  // keep (x1 > 0): only the kept rows and columns of the output are needed.
   void head_bands(const Block& hd, const float* feat, Shape fs, float* scratch,
-                  const net::TileGeometry& where, float* out, bool df);
+                  const net::TileGeometry& where, const Workspace::Window& keep, float* out, bool df);
 
   net::Weights& w_;
   bool last_train_ = false;

@@ -136,7 +136,8 @@ Fields forward_tiled(Backend& backend, ImageView<const float> image01, const Til
     input = Image<float>(t.w, t.h);
     for (int y = 0; y < t.h; ++y)
       std::copy_n(image01.row(t.y0 + y) + t.x0, t.w, input.data() + std::size_t(y) * t.w);
-    const Fields f = backend.forward_tile(input.view(), {W, H, t.x0, t.y0});
+    const Fields f = backend.forward_tile(
+        input.view(), {W, H, t.x0, t.y0, t.core_x0 - t.x0, t.core_y0 - t.y0, t.core_w, t.core_h});
     for (int y = 0; y < t.core_h; ++y) {
       const std::size_t src = std::size_t(t.core_y0 - t.y0 + y) * t.w + std::size_t(t.core_x0 - t.x0);
       const std::size_t dst = std::size_t(t.core_y0 + y) * W + std::size_t(t.core_x0);

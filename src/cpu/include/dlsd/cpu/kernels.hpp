@@ -62,6 +62,12 @@ struct Workspace {
   // choice between Winograd and the direct kernel (which round differently) is made on it, so a
   // tile or a band of rows takes the kernel the whole image takes.
   std::size_t whole_pixels = 0;
+  // Output pixels the caller needs, [x0, x1) x [y0, y1) of the tensor (x1 = 0: all). The direct
+  // kernel computes only those (each pixel's sum is the same wherever its tile starts); the
+  // other paths compute everything. Outside the window the output is unspecified.
+  struct Window {
+    int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  } window;
 };
 
 // What a convolution applies to each output before storing it: optional ReLU, then an optional
@@ -78,6 +84,11 @@ struct Epilogue {
 // w is PyTorch's [Cout, Cin, 3, 3]; bias may be null. y has shape {N, Cout, H, W}.
 void conv3x3_forward(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
                      Workspace& ws, const Epilogue& ep = {});
+// Whether conv3x3_forward of a layer whose whole image has `whole_pixels` pixels takes the direct
+// kernel, the one path that honours Workspace::window (and whose output pixels depend on their
+// 3x3 neighbourhood alone: Winograd's transforms mix a 6x6 patch, so an unspecified pixel
+// outside a window could reach a kept one through rounding, or as a NaN).
+bool conv3x3_takes_direct(const Workspace& ws, std::size_t whole_pixels);
 // Backward of conv3x3_forward given dy {N, Cout, H, W}: dw (+=, [Cout,Cin,3,3]), db (+=, [Cout]),
 // dx (overwritten, may be null when the input needs no gradient). dx is the 3x3 convolution of dy
 // with the transposed, spatially flipped kernel.

@@ -24,13 +24,16 @@
 
 namespace dlsd::net {
 
-
 class Backend;
 
 // Where a network input lies in the whole image.
 struct TileGeometry {
   int full_w = 0, full_h = 0;  // the whole image
   int x0 = 0, y0 = 0;          // the tile's origin in it (multiples of kTileAlign)
+  // The part of the tile's output the caller keeps, in tile pixels (keep_w = 0: all of it). A
+  // backend may leave the rest of the output unspecified: the CPU engine computes its full-size
+  // decoder layers and heads only where the kept part depends on them.
+  int keep_x0 = 0, keep_y0 = 0, keep_w = 0, keep_h = 0;
   static TileGeometry whole(int w, int h) { return {w, h, 0, 0}; }
   bool operator==(const TileGeometry&) const = default;
 };
