@@ -112,6 +112,7 @@ int run_single(DetectArgs& a, const std::string& input) {
   const Image<std::uint8_t> img = io::load_gray(input, a.image.load());
   Detector det(a.opt);
   DetectResult r = det.fields(img.view());
+  det.release_network_memory();  // one image: the CPU stage need not sit on top of the activations
   finish_one(det, img, std::move(r), a.out, a.plan, frame_offset(a.frame), a.draw, a.fields, a.timings,
              input);
   if (!a.quiet) std::cerr << "deeplsd: " << input << " -> " << a.out << " (" << det.backend_name() << ")\n";

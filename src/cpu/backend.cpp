@@ -50,6 +50,10 @@ class CpuBackend final : public net::Backend {
     return net_.infer_bytes(h, w) + uint64_t(w) * uint64_t(h) * 3 * sizeof(float);
   }
   uint64_t default_memory_budget() const override { return default_cpu_budget(); }
+  void release_memory() override {
+    net_.release();
+    std::vector<float>().swap(in_);
+  }
   std::vector<net::LayerTime> last_timings() const override { return timings_; }
 
  private:

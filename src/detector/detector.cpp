@@ -166,6 +166,10 @@ Detector::Detector(const DetectorOptions& options, std::shared_ptr<const Model> 
 
 Detector::~Detector() = default;
 
+void Detector::release_network_memory() {
+  impl_->backend->release_memory();
+}
+
 const std::string& Detector::backend_name() const {
   return impl_->name;
 }

@@ -152,6 +152,27 @@ TEST(Detector, BadOptionsAreUsageErrors) {
   EXPECT_EQ(error_kind([&] { dlsd::Detector d(o); }), dlsd::ErrorKind::Usage);
 }
 
+// Releasing the network's memory between images changes nothing but where the activations live:
+// the next image obtains them again and gets the same fields and lines.
+TEST(Detector, ReleasedNetworkMemoryIsObtainedAgain) {
+  dlsd::DetectorOptions o;
+  o.weights = tiny_weights();
+  o.device = "cpu";
+  dlsd::Detector d(o);
+  dlsd::Image<std::uint8_t> img(96, 80, 30);
+  for (int y = 20; y < 60; ++y)
+    for (int x = 15; x < 70; ++x) img(x, y) = 220;
+  const dlsd::DetectResult first = d.detect(img.view());
+  d.release_network_memory();
+  dlsd::DetectResult again = d.fields(img.view());
+  d.release_network_memory();  // between fields() and lines(), as deeplsd detect does
+  d.lines(img.view(), again);
+  EXPECT_TRUE(std::equal(first.fields.df.data(), first.fields.df.data() + 96 * 80, again.fields.df.data()));
+  EXPECT_TRUE(std::equal(first.fields.af.data(), first.fields.af.data() + 96 * 80, again.fields.af.data()));
+  ASSERT_EQ(first.lines.size(), again.lines.size());
+  for (std::size_t i = 0; i < first.lines.size(); ++i) EXPECT_EQ(first.lines[i].x1, again.lines[i].x1);
+}
+
 TEST(Detector, EmptyImageIsInputError) {
   dlsd::DetectorOptions o;
   o.weights = tiny_weights();

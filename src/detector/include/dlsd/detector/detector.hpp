@@ -127,6 +127,10 @@ class Detector {
   DetectResult fields(ImageView<const std::uint8_t> gray);
   // ... and the CPU stage, which completes `r` (const, thread-safe).
   void lines(ImageView<const std::uint8_t> gray, DetectResult& r) const;
+  // Returns the network stage's memory to the system (a later fields() obtains it again, at the
+  // cost of fresh pages): after the last image's fields(), before its lines(), so that the CPU
+  // stage's planes do not add to the network's activations (one 12 MP photo per process).
+  void release_network_memory();
 
   const std::string& backend_name() const;
   const DetectorOptions& options() const;

@@ -98,6 +98,10 @@ class Backend {
   // The budget when the user sets none: the device's largest heap left after the weights for
   // Vulkan, a share of physical memory for the CPU engine (0 = unlimited).
   virtual uint64_t default_memory_budget() const = 0;
+  // Gives the memory a forward keeps for the next one (activations, workspaces) back to the
+  // system; the next forward obtains it again. For a caller with no next image (one image per
+  // process), so that what runs after the network does not add to it.
+  virtual void release_memory() {}
   // Timings of the last forward (may be empty).
   virtual std::vector<LayerTime> last_timings() const { return {}; }
   // Stage split of the last forward for throughput reports, e.g. "upload", "unet", "download"
