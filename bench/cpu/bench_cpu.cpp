@@ -7,6 +7,7 @@
 //
 // Usage: bench_cpu [--widths full,tiny] [--sizes 256,512] [--batches 1,4] [--modes fwd,train]
 //                  [--repeats 3] [--threads 2] [--torch] [--gemm] [--winograd-min PIXELS] [--big]
+//        bench_cpu --widths full --write-model FILE.dlsd   (the benchmark's random weights as a file)
 // cpu_s is the process CPU time of the best run: on a machine shared with other jobs it, not the
 // wall time, shows the engine's cost (wall ~ cpu_s / threads when the cores are free).
 #include <chrono>
@@ -22,6 +23,7 @@
 #include "dlsd/cpu/kernels.hpp"
 #include "dlsd/cpu/trainer.hpp"
 #include "dlsd/net/architecture.hpp"
+#include "dlsd/net/weights_io.hpp"
 
 namespace {
 
@@ -68,6 +70,7 @@ int main(int argc, char** argv) {
   std::vector<int> sizes{256, 512}, batches{1, 4};
   int reps = 3, threads = 2;
   bool torch = false, gemm = false, big = false;
+  std::string write_model;
   std::size_t winograd_min = dlsd::cpu::CpuOptions{}.winograd_min_pixels;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -94,10 +97,20 @@ int main(int argc, char** argv) {
       big = true;
     else if (a == "--winograd-min")
       winograd_min = std::stoul(next());
+    else if (a == "--write-model")  // the random weights of --widths' first width, as a .dlsd
+      write_model = next();
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 1;
     }
+  }
+  if (!write_model.empty()) {
+    // For whole-process runs of the same network (`deeplsd fields --weights FILE`, README).
+    const auto cfg = widths.front() == "full" ? dlsd::net::NetConfig::full() : dlsd::net::NetConfig::tiny();
+    dlsd::net::save_weights(write_model, dlsd::net::random_weights(cfg, 1), dlsd::net::WeightDtype::F32,
+                            true);
+    std::printf("wrote %s (%s, random seed 1)\n", write_model.c_str(), widths.front().c_str());
+    return 0;
   }
   std::printf("%-5s %5s %5s %-6s %10s %9s %9s %22s %22s\n", "width", "size", "batch", "mode", "seconds",
               "cpu_s", "GFLOP/s", "torch_nchw(wall ratio/cpu ratio)", "torch_channels_last");
