@@ -1,5 +1,9 @@
 #include "dlsd/runtime/command.hpp"
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
 #include "core.hpp"
 #include "dlsd/error.hpp"
 #include "dlsd/runtime/vk_check.hpp"
@@ -12,6 +16,34 @@ constexpr uint32_t kQueriesPerPool = 512;  // 2 per dispatch
 
 [[noreturn]] void bad_dispatch(const Kernel& k, const std::string& why) {
   fail(ErrorKind::Internal, "dispatch of kernel '" + k.desc().name + "': " + why);
+}
+
+int64_t host_now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+int64_t ticks_to_ns(uint64_t ticks, double period_ns) {
+  return period_ns == 1.0 ? static_cast<int64_t>(ticks)
+                          : std::llround(static_cast<double>(ticks) * period_ns);
+}
+
+// Host steady-clock ns minus device timestamp ns (see DispatchTime): calibrated where the device
+// can, else the largest lower bound "submitted <= first timestamp + offset" seen on this device.
+int64_t clock_offset(detail::DeviceCore& c, double period_ns, uint64_t first_tick, int64_t submitted_ns) {
+  if (c.calibrate) {
+    VkCalibratedTimestampInfoEXT info[2];
+    for (auto& i : info)
+      i = vk_struct<VkCalibratedTimestampInfoEXT>(VK_STRUCTURE_TYPE_CALIBRATED_TIMESTAMP_INFO_EXT);
+    info[0].timeDomain = VK_TIME_DOMAIN_DEVICE_EXT;
+    info[1].timeDomain = VK_TIME_DOMAIN_CLOCK_MONOTONIC_EXT;
+    uint64_t ts[2] = {0, 0}, deviation = 0;
+    if (c.calibrate(c.dev.device, 2, info, ts, &deviation) == VK_SUCCESS)
+      return static_cast<int64_t>(ts[1]) - ticks_to_ns(ts[0], period_ns);
+  }
+  c.clock_offset_ns = std::max(c.clock_offset_ns, submitted_ns - ticks_to_ns(first_tick, period_ns));
+  return c.clock_offset_ns;
 }
 }  // namespace
 
@@ -263,6 +295,7 @@ void CommandList::submit() {
   auto si = vk_struct<VkSubmitInfo>(VK_STRUCTURE_TYPE_SUBMIT_INFO);
   si.commandBufferCount = 1;
   si.pCommandBuffers = &cb_;
+  submitted_ns_ = host_now_ns();
   check(vkQueueSubmit(core_->queue, 1, &si, f), "vkQueueSubmit");
   pending_ = true;
 }
@@ -284,8 +317,13 @@ void CommandList::wait() {
                                 VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
           "vkGetQueryPoolResults");
   }
+  if (ticks.empty()) return;
+  const double period_ns = core_->info.limits.timestamp_period_ns;
+  const int64_t offset = clock_offset(*core_, period_ns, ticks.front(), submitted_ns_);
   for (size_t i = 0; i < labels_.size(); ++i)
-    timings_.push_back({labels_[i], static_cast<double>(ticks[2 * i + 1] - ticks[2 * i]) * period_ms});
+    timings_.push_back({labels_[i], static_cast<double>(ticks[2 * i + 1] - ticks[2 * i]) * period_ms,
+                        ticks_to_ns(ticks[2 * i], period_ns) + offset,
+                        ticks_to_ns(ticks[2 * i + 1], period_ns) + offset});
 }
 
 void CommandList::reset() {

@@ -63,6 +63,31 @@ VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT
   return VK_FALSE;
 }
 
+// VK_EXT_calibrated_timestamps with both the device's and CLOCK_MONOTONIC's time domains
+// (std::chrono::steady_clock reads CLOCK_MONOTONIC on Linux).
+bool has_monotonic_calibration(VkInstance instance, VkPhysicalDevice pd) {
+  uint32_t n = 0;
+  if (vkEnumerateDeviceExtensionProperties(pd, nullptr, &n, nullptr) != VK_SUCCESS) return false;
+  std::vector<VkExtensionProperties> ext(n);
+  if (vkEnumerateDeviceExtensionProperties(pd, nullptr, &n, ext.data()) != VK_SUCCESS) return false;
+  bool found = false;
+  for (const auto& e : ext)
+    found = found || std::strcmp(e.extensionName, VK_EXT_CALIBRATED_TIMESTAMPS_EXTENSION_NAME) == 0;
+  auto domains_of = reinterpret_cast<PFN_vkGetPhysicalDeviceCalibrateableTimeDomainsEXT>(
+      vkGetInstanceProcAddr(instance, "vkGetPhysicalDeviceCalibrateableTimeDomainsEXT"));
+  if (!found || !domains_of) return false;
+  uint32_t nd = 0;
+  if (domains_of(pd, &nd, nullptr) != VK_SUCCESS) return false;
+  std::vector<VkTimeDomainEXT> domains(nd);
+  if (domains_of(pd, &nd, domains.data()) != VK_SUCCESS) return false;
+  bool device = false, monotonic = false;
+  for (auto d : domains) {
+    device = device || d == VK_TIME_DOMAIN_DEVICE_EXT;
+    monotonic = monotonic || d == VK_TIME_DOMAIN_CLOCK_MONOTONIC_EXT;
+  }
+  return device && monotonic;
+}
+
 bool has_layer(const char* name) {
   uint32_t n = 0;
   if (vkEnumerateInstanceLayerProperties(&n, nullptr) != VK_SUCCESS) return false;
@@ -184,8 +209,19 @@ Context::Context(const ContextOptions& options) : core_(std::make_shared<detail:
   auto dci = vk_struct<VkDeviceCreateInfo>(VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO);
   dci.queueCreateInfoCount = 1;
   dci.pQueueCreateInfos = &qci;
+  const char* calibration = VK_EXT_CALIBRATED_TIMESTAMPS_EXTENSION_NAME;
+  c.info.calibrated_timestamps =
+      c.info.limits.timestamp_period_ns > 0 && detail::has_monotonic_calibration(c.inst.instance, c.physical);
+  if (c.info.calibrated_timestamps) {
+    dci.enabledExtensionCount = 1;
+    dci.ppEnabledExtensionNames = &calibration;
+  }
   check(vkCreateDevice(c.physical, &dci, nullptr, &c.dev.device), "vkCreateDevice");
   vkGetDeviceQueue(c.dev.device, c.queue_family, 0, &c.queue);
+  if (c.info.calibrated_timestamps)
+    c.calibrate = reinterpret_cast<PFN_vkGetCalibratedTimestampsEXT>(
+        vkGetDeviceProcAddr(c.dev.device, "vkGetCalibratedTimestampsEXT"));
+  c.info.calibrated_timestamps = c.calibrate != nullptr;
 
   auto pci = vk_struct<VkCommandPoolCreateInfo>(VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO);
   pci.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;

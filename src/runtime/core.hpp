@@ -3,6 +3,7 @@
 
 #include <vulkan/vulkan.h>
 
+#include <cstdint>
 #include <memory>
 
 #include "dlsd/runtime/context.hpp"
@@ -41,6 +42,10 @@ struct DeviceCore {
   uint32_t queue_family = 0;
   bool validation = false;
   bool force_staging = false;
+  // Host/device clock correlation of GPU timestamps (CommandList::timings): the calibration
+  // entry point where enabled, else the estimate host ns - device ns (INT64_MIN: none yet).
+  PFN_vkGetCalibratedTimestampsEXT calibrate = nullptr;
+  int64_t clock_offset_ns = INT64_MIN;
   UniqueCommandPool one_shot_pool;  // declared after dev: destroyed before the device
   UniqueFence one_shot_fence;
 };

@@ -59,9 +59,15 @@ struct CommandListOptions {
   bool timestamps = true;
 };
 
+// One dispatch or copy of a waited submission: its GPU time, and where it ran on the host's
+// std::chrono::steady_clock (ns): the device timestamps mapped through vkGetCalibratedTimestampsEXT
+// where the device offers it (DeviceInfo::calibrated_timestamps), else through the estimate
+// "the first timestamp of a submission is not earlier than its vkQueueSubmit" (the largest such
+// bound over the device's submissions; exact to the queue's start latency on an idle queue).
 struct DispatchTime {
   std::string label;
   double ms = 0;
+  int64_t begin_ns = 0, end_ns = 0;
 };
 
 class CommandList {
@@ -131,6 +137,7 @@ class CommandList {
   VkCommandBuffer cb_ = VK_NULL_HANDLE;
   bool recording_ = false, ended_ = false, pending_ = false;
   bool timestamps_ = false;
+  int64_t submitted_ns_ = 0;  // host steady clock at the last vkQueueSubmit
   std::vector<std::string> labels_;
   std::vector<Span> written_, read_;
   size_t barriers_ = 0;

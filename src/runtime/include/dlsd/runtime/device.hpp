@@ -45,6 +45,9 @@ struct DeviceInfo {
   std::vector<MemoryHeapInfo> heaps;
   bool unified_memory = false;  // every device-local heap is also host visible
   bool has_compute_queue = false;
+  // VK_EXT_calibrated_timestamps with the device and CLOCK_MONOTONIC domains, enabled by Context
+  // (GPU timestamps are then placed exactly on the host clock; set by Context only).
+  bool calibrated_timestamps = false;
   DeviceLimits limits;
 
   // A software (CPU) implementation such as lavapipe/llvmpipe or SwiftShader.
