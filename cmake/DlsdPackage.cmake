@@ -12,6 +12,7 @@ endif()
 # The facade's public headers: no engine, Vulkan, OpenCV or Ceres types in them.
 set(DLSD_PUBLIC_HEADERS
   include/dlsd/error.hpp include/dlsd/fields.hpp include/dlsd/image.hpp include/dlsd/log.hpp include/dlsd/segment.hpp
+  include/dlsd/timeline.hpp
   src/detector/include/dlsd/detector/detector.hpp src/detector/include/dlsd/detector/line_options.hpp
   src/core/include/dlsd/io/image_io.hpp)
 

@@ -2,6 +2,7 @@
 # reference forward and the PyTorch checkpoint converter. No Vulkan.
 add_library(dlsd_net STATIC
   architecture.cpp
+  backend.cpp
   pickle.cpp
   torch_checkpoint.cpp
   zip_reader.cpp

@@ -1,10 +1,12 @@
-// VulkanBackend: weights packed once, and per input size a planned arena, texel views and a
-// recorded command list that is resubmitted for every image of that size.
+// VulkanBackend: weights packed once, and two slots, each with per input size a planned arena,
+// texel views and a recorded command list that is resubmitted for every image of that size;
+// forwards run synchronously (forward_tile) or two at a time (submit_tile / collect).
 #include <algorithm>
-#include <chrono>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <deque>
 #include <optional>
 
 #include "dlsd/error.hpp"
@@ -19,11 +21,6 @@
 namespace dlsd::vknet {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
 
 uint64_t align_up(uint64_t v, uint64_t a) {
   return (v + a - 1) / a * a;
@@ -135,6 +132,36 @@ struct SizedPass {
   std::optional<rt::CommandList> cl;
 };
 
+// The buffers and the recorded pass of one forward in flight. With two, the host writes image
+// k+1 into one slot and reads image k-1's fields from the other while image k runs.
+struct Slot {
+  std::optional<rt::Buffer> arena, image, output;  // device: activations, input, DF/AF
+  std::optional<rt::Buffer> stage_in, stage_out;   // persistent staging (non-unified memory)
+  std::unique_ptr<SizedPass> pass;                 // views into arena: released first
+  bool busy = false;                               // submitted, not yet finished
+  int64_t upload_ns[2] = {0, 0};                   // host steady clock, the latest forward
+  // The device bytes memory_need counts: arena, input and output buffers.
+  uint64_t held() const {
+    return (arena ? arena->size() : 0) + (image ? image->size() : 0) + (output ? output->size() : 0);
+  }
+  void release() {
+    pass.reset();
+    stage_in.reset();
+    stage_out.reset();
+    image.reset();
+    output.reset();
+    arena.reset();
+  }
+};
+
+// A submitted forward: its slot while it runs, its result once finished before collect().
+struct Job {
+  int slot = -1;
+  std::optional<net::ForwardResult> done;
+};
+
+constexpr int kSlots = 2;
+
 class VulkanBackend final : public net::Backend {
  public:
   VulkanBackend(const net::Weights& w, const VulkanOptions& o)
@@ -148,6 +175,7 @@ class VulkanBackend final : public net::Backend {
     rt::ContextOptions co;
     co.device = o.device;
     co.validation = o.validation;
+    co.sync_validation = o.sync_validation;
     co.validation_log = o.validation_log;
     co.force_staging = o.force_staging;
     ctx_.emplace(co);
@@ -192,40 +220,24 @@ class VulkanBackend final : public net::Backend {
   const net::NetConfig& config() const override { return config_; }
 
   net::Fields forward_tile(ImageView<const float> img, const net::TileGeometry& where) override {
-    if (img.empty()) fail(ErrorKind::Usage, "network input image is empty");
-    // Sized first: an input too large for the device fails before its pixels are read.
-    if (!pass_ || pass_->w != img.width || pass_->h != img.height) prepare(img.width, img.height);
-    if (!pass_->cl || pass_->where != where) record(where);
-    for (int y = 0; y < img.height; ++y)
-      for (int x = 0; x < img.width; ++x)
-        if (!std::isfinite(img(x, y)))
-          fail(ErrorKind::Input,
-               "network input pixel (" + std::to_string(x) + ", " + std::to_string(y) + ") is not finite");
-    SizedPass& p = *pass_;
-    const size_t n = static_cast<size_t>(p.w) * static_cast<size_t>(p.h);
-    // Pixels go straight into mapped memory: the input buffer itself on unified memory, else the
-    // persistent staging buffer that the recorded list copies from first (one submission, no
-    // per-image allocations or waits).
-    auto t0 = Clock::now();
-    auto* in = reinterpret_cast<float*>((stage_in_ ? *stage_in_ : *image_).data());
-    for (int y = 0; y < p.h; ++y)
-      std::copy(img.row(y), img.row(y) + p.w, in + static_cast<std::ptrdiff_t>(y) * p.w);
-    stages_.assign({{"upload", ms_since(t0)}});
-    t0 = Clock::now();
-    p.cl->run();
-    stages_.push_back({"unet", ms_since(t0)});
-    double gpu_ms = 0, copy_ms = 0;
-    for (const auto& t : p.cl->timings())
-      (t.label == "upload" || t.label == "download" ? copy_ms : gpu_ms) += t.ms;
-    if (!p.cl->timings().empty()) stages_.push_back({"unet-gpu", gpu_ms});
-    if (stage_in_ && !p.cl->timings().empty()) stages_.push_back({"copies-gpu", copy_ms});
-    t0 = Clock::now();
-    net::Fields f{Image<float>(p.w, p.h), Image<float>(p.w, p.h)};
-    const auto* out = reinterpret_cast<const float*>((stage_out_ ? *stage_out_ : *output_).data());
-    std::copy(out, out + n, f.df.data());
-    std::copy(out + n, out + 2 * n, f.af.data());
-    stages_.push_back({"download", ms_since(t0)});
-    return f;
+    return finish(start(img, where)).fields;
+  }
+  void submit_tile(ImageView<const float> img, const net::TileGeometry& where) override {
+    jobs_.push_back({start(img, where), std::nullopt});
+  }
+  net::ForwardResult collect() override {
+    if (jobs_.empty()) fail(ErrorKind::Internal, "vulkan backend: collect() without a submitted forward");
+    Job j = std::move(jobs_.front());
+    jobs_.pop_front();
+    return j.done ? std::move(*j.done) : finish(j.slot);
+  }
+  std::size_t pending() const override { return jobs_.size(); }
+  int max_in_flight() const override { return kSlots; }
+  void set_memory_budget(uint64_t bytes) override { budget_ = bytes; }
+  uint64_t memory_held() const override {
+    uint64_t sum = 0;
+    for (const Slot& s : slots_) sum += s.held();
+    return sum;
   }
 
   uint64_t memory_need(int w, int h) const override {
@@ -238,50 +250,158 @@ class VulkanBackend final : public net::Backend {
   }
 
   std::vector<net::LayerTime> last_stages() const override { return stages_; }
-
-  std::vector<net::LayerTime> last_timings() const override {
-    std::vector<net::LayerTime> out;
-    if (pass_ && pass_->cl)
-      for (const auto& t : pass_->cl->timings()) out.push_back({t.label, t.ms});
-    return out;
-  }
+  std::vector<net::LayerTime> last_timings() const override { return timings_; }
 
  private:
-  // Tensors for a w x h input in the arena, which only grows (memory is obtained once for a
-  // batch of one size, and for every tile of a tiled image).
-  void prepare(int w, int h) {
-    pass_.reset();
+  // Starts a forward in a free slot: pixels go straight into mapped memory (the slot's input
+  // buffer on unified memory, else its staging buffer, which the recorded list copies from
+  // first), then one submission: no per-image allocation or wait.
+  int start(ImageView<const float> img, const net::TileGeometry& where) {
+    if (img.empty()) fail(ErrorKind::Usage, "network input image is empty");
+    // Sized first: an input too large for the device fails before its pixels are read.
+    const PassNeed need = check_fits(img.width, img.height);
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x)
+        if (!std::isfinite(img(x, y)))
+          fail(ErrorKind::Input,
+               "network input pixel (" + std::to_string(x) + ", " + std::to_string(y) + ") is not finite");
+    const int s = acquire(img.width, img.height, need);
+    Slot& sl = slots_[static_cast<size_t>(s)];
+    if (!sl.pass || sl.pass->w != img.width || sl.pass->h != img.height) prepare(sl, img.width, img.height);
+    if (!sl.pass->cl || sl.pass->where != where) record(sl, where);
+    sl.upload_ns[0] = steady_now_ns();
+    auto* in = reinterpret_cast<float*>((sl.stage_in ? *sl.stage_in : *sl.image).data());
+    for (int y = 0; y < img.height; ++y)
+      std::copy(img.row(y), img.row(y) + img.width, in + static_cast<std::ptrdiff_t>(y) * img.width);
+    sl.upload_ns[1] = steady_now_ns();
+    sl.pass->cl->submit();
+    sl.busy = true;
+    return s;
+  }
+
+  // Waits for slot s and reads its fields from mapped memory (the output buffer, or the staging
+  // buffer the list copied it to); the timeline places the GPU timestamps on the host clock.
+  net::ForwardResult finish(int s) {
+    Slot& sl = slots_[static_cast<size_t>(s)];
+    SizedPass& p = *sl.pass;
+    const int64_t t_wait = steady_now_ns();
+    sl.busy = false;
+    p.cl->wait();
+    const int64_t t_done = steady_now_ns();
+    net::ForwardResult r;
+    const size_t n = static_cast<size_t>(p.w) * static_cast<size_t>(p.h);
+    r.fields = {Image<float>(p.w, p.h), Image<float>(p.w, p.h)};
+    const auto* out = reinterpret_cast<const float*>((sl.stage_out ? *sl.stage_out : *sl.output).data());
+    std::copy(out, out + n, r.fields.df.data());
+    std::copy(out + n, out + 2 * n, r.fields.af.data());
+    const int64_t t_read = steady_now_ns();
+    auto ms = [](int64_t a, int64_t b) { return static_cast<double>(b - a) * 1e-6; };
+    r.stages = {{"upload", ms(sl.upload_ns[0], sl.upload_ns[1])}, {"unet", ms(sl.upload_ns[1], t_done)}};
+    r.timeline = {{"upload", sl.upload_ns[0], sl.upload_ns[1]}, {"wait", t_wait, t_done}};
+    double gpu_ms = 0, copy_ms = 0;
+    int64_t begin = INT64_MAX, end = INT64_MIN;
+    timings_.clear();
+    for (const auto& t : p.cl->timings()) {
+      timings_.push_back({t.label, t.ms});
+      if (t.label == "upload" || t.label == "download") {
+        copy_ms += t.ms;
+        r.timeline.push_back({"gpu:" + t.label, t.begin_ns, t.end_ns});
+        continue;
+      }
+      gpu_ms += t.ms;
+      begin = std::min(begin, t.begin_ns);
+      end = std::max(end, t.end_ns);
+    }
+    if (begin <= end) {
+      r.stages.push_back({"unet-gpu", gpu_ms});
+      r.timeline.push_back({"gpu:unet", begin, end});
+    }
+    if (sl.stage_in && begin <= end) r.stages.push_back({"copies-gpu", copy_ms});
+    r.stages.push_back({"download", ms(t_done, t_read)});
+    r.timeline.push_back({"download", t_done, t_read});
+    stages_ = r.stages;
+    return r;
+  }
+
+  // The device bytes of a w x h forward; throws Error(Device) when the device cannot hold it.
+  PassNeed check_fits(int w, int h) const {
     const uint64_t budget = default_memory_budget();
     const PassNeed need = pass_need(config_, ctx_->info(), w, h, fp16_);
-    if (!need.texels_ok || (budget > 0 && need.bytes > budget)) {
-      std::string msg = "vulkan: a " + std::to_string(w) + "x" + std::to_string(h) + " input needs " +
-                        gib(need.bytes) + " of device memory (" + gib(need.activations) + " of activations)";
-      if (budget > 0 && need.bytes > budget)
-        msg += ", more than the " + gib(budget) + " left in the largest heap of " + ctx_->info().name;
-      if (!need.texels_ok)
-        msg += std::string(need.bytes > budget ? " and" : ",") +
-               " a tensor larger than the device's maxTexelBufferElements = " +
-               std::to_string(ctx_->info().limits.max_texel_buffer_elements);
-      fail(ErrorKind::Device, msg + "; run it in tiles (net::plan_tiles)");
+    if (need.texels_ok && (budget == 0 || need.bytes <= budget)) return need;
+    std::string msg = "vulkan: a " + std::to_string(w) + "x" + std::to_string(h) + " input needs " +
+                      gib(need.bytes) + " of device memory (" + gib(need.activations) + " of activations)";
+    if (budget > 0 && need.bytes > budget)
+      msg += ", more than the " + gib(budget) + " left in the largest heap of " + ctx_->info().name;
+    if (!need.texels_ok)
+      msg += std::string(need.bytes > budget ? " and" : ",") +
+             " a tensor larger than the device's maxTexelBufferElements = " +
+             std::to_string(ctx_->info().limits.max_texel_buffer_elements);
+    fail(ErrorKind::Device, msg + "; run it in tiles (net::plan_tiles)");
+  }
+
+  // A free slot for a w x h forward, preferring one already planned for that size, then one
+  // whose buffers hold it; when every slot is busy the oldest job finishes first (its fields wait
+  // for collect()). The memory budget covers all slots together: when this forward's buffers and
+  // the other slots' do not fit it, the others finish and free their buffers, and this forward
+  // runs alone (no overlap, but never more memory than the tile planner was given).
+  int acquire(int w, int h, const PassNeed& need) {
+    bool all_busy = true;
+    for (const Slot& s : slots_) all_busy = all_busy && s.busy;
+    if (all_busy)
+      for (Job& j : jobs_)
+        if (!j.done) {
+          j.done = finish(j.slot);
+          break;
+        }
+    int best = -1, best_rank = -1;
+    for (int i = 0; i < kSlots; ++i) {
+      const Slot& s = slots_[static_cast<size_t>(i)];
+      if (s.busy) continue;
+      const int rank = s.pass && s.pass->w == w && s.pass->h == h ? 2 : s.held() >= need.bytes ? 1 : 0;
+      if (rank > best_rank) best = i, best_rank = rank;
     }
+    const Slot& chosen = slots_[static_cast<size_t>(best)];
+    const uint64_t io = static_cast<uint64_t>(w) * static_cast<uint64_t>(h) * 4;
+    auto size_of = [](const std::optional<rt::Buffer>& b) -> uint64_t { return b ? b->size() : 0; };
+    // The chosen slot's buffers only grow (prepare): what it holds once sized for this forward.
+    const uint64_t after = std::max(size_of(chosen.arena), need.activations) +
+                           std::max(size_of(chosen.image), io) + std::max(size_of(chosen.output), 2 * io);
+    uint64_t others = 0;
+    for (int i = 0; i < kSlots; ++i)
+      if (i != best) others += slots_[static_cast<size_t>(i)].held();
+    const uint64_t budget = budget_ ? budget_ : default_memory_budget();
+    if (others > 0 && budget > 0 && after + others > budget)
+      for (int i = 0; i < kSlots; ++i) {
+        if (i == best) continue;
+        for (Job& j : jobs_)
+          if (!j.done && j.slot == i) j.done = finish(i);
+        slots_[static_cast<size_t>(i)].release();
+      }
+    return best;
+  }
+
+  // Tensors for a w x h input in the slot's arena, which only grows (memory is obtained once for
+  // a batch of one size, and for every tile of a tiled image).
+  void prepare(Slot& sl, int w, int h) {
+    sl.pass.reset();
     const Program prog = build_program(config_, w, h);
     const MemoryPlan plan = plan_arena(prog, arena_alignment(ctx_->info()), kernels_->texel_bytes());
     const uint64_t io = static_cast<uint64_t>(w) * static_cast<uint64_t>(h) * 4;
-    if (!arena_ || arena_->size() < plan.peak()) {
-      arena_.reset();
-      arena_.emplace(*ctx_, plan.peak(), rt::BufferKind::Device, "unet-activations");
+    if (!sl.arena || sl.arena->size() < plan.peak()) {
+      sl.arena.reset();
+      sl.arena.emplace(*ctx_, plan.peak(), rt::BufferKind::Device, "unet-activations");
     }
-    if (!image_ || image_->size() < io) {
-      stage_in_.reset();
-      stage_out_.reset();
-      image_.reset();
-      output_.reset();
-      image_.emplace(*ctx_, io, rt::BufferKind::Device, "unet-input");
-      output_.emplace(*ctx_, io * 2, rt::BufferKind::Device, "unet-output");
+    if (!sl.image || sl.image->size() < io) {
+      sl.stage_in.reset();
+      sl.stage_out.reset();
+      sl.image.reset();
+      sl.output.reset();
+      sl.image.emplace(*ctx_, io, rt::BufferKind::Device, "unet-input");
+      sl.output.emplace(*ctx_, io * 2, rt::BufferKind::Device, "unet-output");
       // Not host-visible (discrete GPUs): persistent staging buffers, copied within the list.
-      if (!image_->mapped() || !output_->mapped()) {
-        stage_in_.emplace(*ctx_, io, rt::BufferKind::Staging, "unet-input-staging");
-        stage_out_.emplace(*ctx_, io * 2, rt::BufferKind::Staging, "unet-output-staging");
+      if (!sl.image->mapped() || !sl.output->mapped()) {
+        sl.stage_in.emplace(*ctx_, io, rt::BufferKind::Staging, "unet-input-staging");
+        sl.stage_out.emplace(*ctx_, io * 2, rt::BufferKind::Staging, "unet-output-staging");
       }
     }
     auto p = std::make_unique<SizedPass>();
@@ -290,10 +410,10 @@ class VulkanBackend final : public net::Backend {
     for (size_t t = 0; t < prog.tensors.size(); ++t) {
       const auto& ts = prog.tensors[t];
       p->tensors.push_back(
-          make_tensor(*ctx_, *arena_, plan.offset(static_cast<int>(t)), ts.c4, ts.w, ts.h, fp16_));
+          make_tensor(*ctx_, *sl.arena, plan.offset(static_cast<int>(t)), ts.c4, ts.w, ts.h, fp16_));
     }
     choose_variants(*p, prog);
-    pass_ = std::move(p);
+    sl.pass = std::move(p);
   }
 
   ConvParams conv_params(const Step& s, ConvVariant v) const {
@@ -338,9 +458,9 @@ class VulkanBackend final : public net::Backend {
     if (changed) tuning_cache_->save();
   }
 
-  // The command list of the current size for the tile `where` (only the upcats depend on it).
-  void record(const net::TileGeometry& where) {
-    SizedPass& p = *pass_;
+  // The slot's command list for its size and the tile `where` (only the upcats depend on it).
+  void record(Slot& sl, const net::TileGeometry& where) {
+    SizedPass& p = *sl.pass;
     p.cl.reset();
     p.cl.emplace(*ctx_);
     p.where = where;
@@ -348,12 +468,12 @@ class VulkanBackend final : public net::Backend {
     const Kernels& k = *kernels_;
     auto T = [&](int id) -> const DevTensor& { return p.tensors[static_cast<size_t>(id)]; };
     const uint64_t io = static_cast<uint64_t>(p.w) * static_cast<uint64_t>(p.h) * 4;
-    if (stage_in_) p.cl->copy(*stage_in_, 0, *image_, 0, io, "upload");
+    if (sl.stage_in) p.cl->copy(*sl.stage_in, 0, *sl.image, 0, io, "upload");
     for (size_t si = 0; si < prog.steps.size(); ++si) {
       const Step& s = prog.steps[si];
       switch (s.kind) {
         case StepKind::Input:
-          record_input(*p.cl, k, *image_, T(s.out));
+          record_input(*p.cl, k, *sl.image, T(s.out));
           break;
         case StepKind::Conv:
           record_conv(*p.cl, k, T(s.in[0]), T(s.out), conv_params(s, p.conv_variant[si]), s.label);
@@ -366,11 +486,11 @@ class VulkanBackend final : public net::Backend {
                        s.label);
           break;
         case StepKind::Heads:
-          record_heads(*p.cl, k, T(s.in[0]), T(s.in[1]), weights_.view(heads_seg_), *output_, config_.r);
+          record_heads(*p.cl, k, T(s.in[0]), T(s.in[1]), weights_.view(heads_seg_), *sl.output, config_.r);
           break;
       }
     }
-    if (stage_out_) p.cl->copy(*output_, 0, *stage_out_, 0, 2 * io, "download");
+    if (sl.stage_out) p.cl->copy(*sl.output, 0, *sl.stage_out, 0, 2 * io, "download");
   }
 
   net::NetConfig config_;
@@ -388,11 +508,11 @@ class VulkanBackend final : public net::Backend {
   Tuning tuning_;
   bool verbose_ = false;
   std::optional<TuningCache> tuning_cache_;
-  std::vector<ConvShape> retuned_;                    // shapes timed by this backend
-  std::optional<rt::Buffer> arena_, image_, output_;  // after ctx_: released before it
-  std::optional<rt::Buffer> stage_in_, stage_out_;    // persistent staging (non-unified memory)
-  std::unique_ptr<SizedPass> pass_;                   // views into arena_: released first
-  std::vector<net::LayerTime> stages_;                // of the last forward (last_stages)
+  std::vector<ConvShape> retuned_;                // shapes timed by this backend
+  std::array<Slot, kSlots> slots_;                // after ctx_: released before it
+  std::deque<Job> jobs_;                          // submitted, not collected (oldest first)
+  uint64_t budget_ = 0;                           // set_memory_budget (0 = the default)
+  std::vector<net::LayerTime> stages_, timings_;  // of the last finished forward
 };
 
 }  // namespace

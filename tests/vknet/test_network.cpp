@@ -7,6 +7,7 @@
 #include <cstring>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <random>
 
@@ -152,6 +153,105 @@ TEST(VkNet, StagedUploadsAndDownloadsInTheForwardsCommandList) {
     bool copies = false;
     for (const auto& s : staged->last_stages()) copies |= s.name == "copies-gpu";
     EXPECT_TRUE(copies);
+  }
+  EXPECT_TRUE(log->empty()) << joined(*log);
+}
+
+// Double buffering (issue 24): forwards submitted two at a time (submit / collect) give the
+// fields of synchronous forwards bit for bit and in submission order, over size changes, with a
+// synchronous forward while one is in flight and a third submission while both slots are busy,
+// on the mapped and the staged (discrete-GPU) paths, under synchronization validation. Each
+// forward's GPU timestamps lie, on the host clock, between the end of its upload and the end of
+// its wait.
+TEST(VkNet, TwoForwardsInFlightEqualSynchronousOnes) {
+  const net::NetConfig cfg{{4, 12, 8, 20}, 5.0f};
+  const net::Weights w = net::random_weights(cfg, 3, net::InitKind::Fixture);
+  auto log = std::make_shared<rt::ValidationLog>();
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<float> u(0, 1);
+  std::vector<Image<float>> imgs;
+  for (auto [wd, h] :
+       std::vector<std::pair<int, int>>{{19, 23}, {40, 9}, {19, 23}, {8, 8}, {40, 9}, {33, 17}}) {
+    imgs.emplace_back(wd, h);
+    for (auto& v : imgs.back().vec()) v = u(rng);
+  }
+  for (bool staged : {false, true}) {
+    vknet::VulkanOptions o = validated(log);
+    o.sync_validation = true;
+    o.force_staging = staged;
+    auto be = vknet::make_vulkan_backend(w, o);
+    EXPECT_EQ(be->max_in_flight(), 2);
+    std::vector<net::Fields> want;
+    for (const auto& im : imgs) want.push_back(be->forward(im.view()));
+    std::vector<net::ForwardResult> got(imgs.size());
+    be->submit(imgs[0].view());
+    be->submit(imgs[1].view());
+    EXPECT_EQ(be->pending(), 2u);
+    got[0] = be->collect();
+    be->submit(imgs[2].view());
+    got[1] = be->collect();
+    got[3].fields = be->forward(imgs[3].view());  // synchronous, beside image 2 in flight
+    be->submit(imgs[4].view());
+    be->submit(imgs[5].view());  // both slots busy: image 2 finishes first, kept for collect()
+    EXPECT_EQ(be->pending(), 3u);
+    got[2] = be->collect();
+    got[4] = be->collect();
+    got[5] = be->collect();
+    EXPECT_EQ(be->pending(), 0u);
+    for (size_t i = 0; i < imgs.size(); ++i) {
+      EXPECT_EQ(got[i].fields.df.vec(), want[i].df.vec()) << "image " << i << (staged ? " staged" : "");
+      EXPECT_EQ(got[i].fields.af.vec(), want[i].af.vec()) << "image " << i << (staged ? " staged" : "");
+      if (i == 3) continue;
+      std::map<std::string, TimeSpan> span;
+      for (const auto& t : got[i].timeline) span[t.name] = t;
+      ASSERT_TRUE(span.count("upload") && span.count("wait") && span.count("download") &&
+                  span.count("gpu:unet"));
+      EXPECT_EQ(span.count("gpu:upload") + span.count("gpu:download"), staged ? 2u : 0u);
+      const int64_t tol = 1000000;  // 1 ms for the clock correlation
+      EXPECT_LE(span["upload"].end_ns, span["gpu:unet"].begin_ns + tol) << "image " << i;
+      EXPECT_LT(span["gpu:unet"].begin_ns, span["gpu:unet"].end_ns) << "image " << i;
+      EXPECT_LE(span["gpu:unet"].end_ns, span["wait"].end_ns + tol) << "image " << i;
+      if (i == 0 || i == 4) continue;  // one queue: a forward's kernels start after the previous one's
+      for (const auto& t : got[i - 1].timeline)
+        if (t.name == "gpu:unet") {
+          EXPECT_GE(span["gpu:unet"].begin_ns + tol, t.end_ns) << "image " << i;
+        }
+    }
+    EXPECT_EQ(thrown_kind([&] { be->collect(); }), ErrorKind::Internal);  // nothing submitted
+  }
+  EXPECT_TRUE(log->empty()) << joined(*log);
+}
+
+// The memory budget (Backend::set_memory_budget, the detector's memory_limit) covers every
+// forward in flight: two slots hold their buffers only while both fit; below that the second
+// forward waits for the first and takes its place, and the fields do not change.
+TEST(VkNet, ForwardsInFlightShareTheMemoryBudget) {
+  const net::NetConfig cfg{{4, 12, 8, 20}, 5.0f};
+  const net::Weights w = net::random_weights(cfg, 3, net::InitKind::Fixture);
+  auto log = std::make_shared<rt::ValidationLog>();
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<float> u(0, 1);
+  Image<float> a(48, 40), b(24, 20);
+  for (auto& v : a.vec()) v = u(rng);
+  for (auto& v : b.vec()) v = u(rng);
+  auto be = backend(w, log);
+  const net::Fields fa = be->forward(a.view()), fb = be->forward(b.view());
+  const uint64_t na = be->memory_need(a.width(), a.height()), nb = be->memory_need(b.width(), b.height());
+  for (uint64_t budget : {uint64_t(0), na + nb, na + nb - 1}) {
+    auto fresh = backend(w, log);
+    fresh->set_memory_budget(budget);
+    fresh->submit(a.view());
+    EXPECT_EQ(fresh->memory_held(), na);
+    fresh->submit(b.view());
+    if (budget == 0 || budget == na + nb)
+      EXPECT_EQ(fresh->memory_held(), na + nb) << "budget " << budget << ": both slots";
+    else
+      EXPECT_EQ(fresh->memory_held(), nb) << "budget " << budget << ": the first slot freed";
+    EXPECT_EQ(fresh->pending(), 2u);
+    const net::ForwardResult ra = fresh->collect(), rb = fresh->collect();
+    EXPECT_EQ(ra.fields.df.vec(), fa.df.vec());
+    EXPECT_EQ(rb.fields.df.vec(), fb.df.vec());
+    EXPECT_EQ(rb.fields.af.vec(), fb.af.vec());
   }
   EXPECT_TRUE(log->empty()) << joined(*log);
 }

@@ -5,7 +5,9 @@
 // backend; the CPU engine (src/cpu) implements a fast CPU backend of the same interface.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <string>
 #include <vector>
@@ -13,6 +15,7 @@
 #include "dlsd/fields.hpp"
 #include "dlsd/image.hpp"
 #include "dlsd/net/tiling.hpp"
+#include "dlsd/timeline.hpp"
 
 namespace dlsd::net {
 
@@ -77,6 +80,16 @@ struct LayerTime {
   double ms = 0;
 };
 
+// One forward collected from Backend::collect(): the fields, the stage split of last_stages(), and
+// its timeline on the host's steady clock: host work ("upload", "wait", "download"; "unet" for a
+// backend that computes on the host) and device work mapped from GPU timestamps ("gpu:upload",
+// "gpu:unet", "gpu:download").
+struct ForwardResult {
+  Fields fields;
+  std::vector<LayerTime> stages;
+  std::vector<TimeSpan> timeline;
+};
+
 // Inference backend. Input: grayscale in [0, 1] (uint8 / 255), any H x W >= 8 (not only multiples
 // of 8; below 8 the three floor-pools leave an empty tensor, as in PyTorch: reject with Error(Input)).
 // A Backend is NOT thread-safe: use one per thread (they may share nothing mutable).
@@ -103,6 +116,31 @@ class Backend {
   // Stage split of the last forward for throughput reports, e.g. "upload", "unet", "download"
   // (host timers) and "unet-gpu" (the sum of GPU timestamps); may be empty.
   virtual std::vector<LayerTime> last_stages() const { return {}; }
+
+  // Asynchronous forwards, for batches (double buffering). submit_tile() starts the forward of
+  // one input (its pixels are copied before it returns) and collect() returns the oldest forward
+  // submitted and not yet collected, waiting for it: results come in submission order, and
+  // forward_tile() may run in between without touching that queue. A device backend keeps up to
+  // max_in_flight() forwards on the device, so the host can upload the next input and use the
+  // previous fields while one runs; it finishes the oldest itself (keeping its fields for
+  // collect()) when no slot is free or when memory is short. The defaults (CPU engines) run the
+  // forward inside submit_tile().
+  virtual void submit_tile(ImageView<const float> input01, const TileGeometry& where);
+  void submit(ImageView<const float> image01) {
+    submit_tile(image01, TileGeometry::whole(image01.width, image01.height));
+  }
+  virtual ForwardResult collect();
+  virtual std::size_t pending() const { return done_.size(); }  // submitted, not collected
+  virtual int max_in_flight() const { return 1; }
+  // The device memory that all forwards in flight may hold together, in bytes (0 = the default
+  // budget): the same budget the tile planner gives one forward, so a second forward runs beside
+  // the first only while both fit. The detector passes its memory_limit.
+  virtual void set_memory_budget(uint64_t bytes) { (void)bytes; }
+  // Bytes that the forwards' buffers hold now besides the weights (all in-flight slots).
+  virtual uint64_t memory_held() const { return 0; }
+
+ private:
+  std::deque<ForwardResult> done_;  // the default submit_tile's results
 };
 
 }  // namespace dlsd::net

@@ -34,6 +34,7 @@ struct VulkanOptions {
   bool verbose = false;
   // Validation layers (tests); messages go to `validation_log` when set.
   bool validation = false;
+  bool sync_validation = false;  // and the layer's synchronization validation (missing barriers)
   std::shared_ptr<rt::ValidationLog> validation_log;
   // 3x3 conv shader for every layer: -1 = chosen per layer by shape (the default), else a
   // variant index as in LayerRunner::set_conv_variant (benchmarks compare them).
