@@ -4,7 +4,6 @@
 #include <cerrno>
 #include <filesystem>
 #include <fstream>
-#include <future>
 #include <iostream>
 #include <optional>
 #include <system_error>
@@ -29,7 +28,8 @@ struct DetectArgs {
   std::vector<std::string> inputs;
   std::string out, draw, fields, format, shard = "0/1", filtering = "normal", frame = "center",
                                          rank = "score";
-  bool overwrite = false, recursive = false, timings = false, no_grad_nfa = false, quiet = false;
+  bool overwrite = false, recursive = false, timings = false, no_grad_nfa = false, quiet = false,
+       no_pipeline = false;
   DetectorOptions opt;
   ImageArgs image;
   OutputPlan plan;
@@ -83,13 +83,12 @@ void print_timings(const std::string& name, const DetectResult& r) {
   std::cerr << " (" << r.lines.size() << " lines)\n";
 }
 
-// The CPU half (lines, files, pictures) of one image; runs beside the next image's network stage.
-void finish_one(const Detector& det, const Image<std::uint8_t>& img, DetectResult r, const std::string& out,
-                const OutputPlan& plan, double frame, const std::string& draw, const std::string& fields,
-                bool timings, const std::string& name) {
-  det.lines(img.view(), r);
+// The outputs (files, pictures) of one detected image.
+void write_outputs(const Detector& det, ImageView<const std::uint8_t> img, const DetectResult& r,
+                   const std::string& out, const OutputPlan& plan, double frame, const std::string& draw,
+                   const std::string& fields, bool timings, const std::string& name) {
   // The pictures first: the segment file marks the image as finished for a resumed batch.
-  if (!draw.empty()) viz::save_overlay(draw, img.view(), r.lines, /*corner_origin=*/false);
+  if (!draw.empty()) viz::save_overlay(draw, img, r.lines, /*corner_origin=*/false);
   if (!fields.empty())
     viz::save_fields(fields, r.fields.df.view(), r.fields.af.view(), float(det.options().lines.r));
   write_segments(segment_file(r, frame), out, plan);
@@ -111,9 +110,8 @@ int run_single(DetectArgs& a, const std::string& input) {
   }
   const Image<std::uint8_t> img = io::load_gray(input, a.image.load());
   Detector det(a.opt);
-  DetectResult r = det.fields(img.view());
-  finish_one(det, img, std::move(r), a.out, a.plan, frame_offset(a.frame), a.draw, a.fields, a.timings,
-             input);
+  const DetectResult r = det.detect(img.view());
+  write_outputs(det, img.view(), r, a.out, a.plan, frame_offset(a.frame), a.draw, a.fields, a.timings, input);
   if (!a.quiet) std::cerr << "deeplsd: " << input << " -> " << a.out << " (" << det.backend_name() << ")\n";
   return 0;
 }
@@ -131,43 +129,44 @@ int run_batch(DetectArgs& a, std::vector<std::string> files) {
     std::cerr << "deeplsd: " << files.size() << " images -> folder " << a.out << ", backend "
               << det.backend_name() << "\n";
   Progress progress("detect", files.size(), a.quiet);
-  std::future<void> pending;
+  std::vector<std::size_t> todo;  // resumable: finished images are skipped
+  for (std::size_t i = 0; i < files.size(); ++i)
+    if (!a.overwrite && fs::exists(outs[i]))
+      progress.tick();
+    else
+      todo.push_back(i);
   std::size_t failed = 0;
-  auto wait_pending = [&] {
-    if (!pending.valid()) return;
-    try {
-      pending.get();
-      progress.tick();
-    } catch (const std::exception& e) {
-      std::cerr << (a.quiet ? "" : "\n") << "deeplsd: error: " << e.what() << "\n";
-      ++failed;
-      progress.tick(1, true);
-    }
+  auto report = [&](const std::string& what, const std::string& file, const std::string& why) {
+    std::cerr << (a.quiet ? "" : "\n") << "deeplsd: " << what << file << ": " << why << "\n";
+    ++failed;
+    progress.tick(1, true);
   };
-  for (std::size_t i = 0; i < files.size(); ++i) {
-    if (!a.overwrite && fs::exists(outs[i])) {  // resumable: finished images are skipped
-      progress.tick();
-      continue;
-    }
-    try {
-      auto img = std::make_shared<Image<std::uint8_t>>(io::load_gray(files[i], a.image.load()));
-      DetectResult r = det.fields(img->view());  // network stage of image i ...
-      wait_pending();                            // ... overlapped with the CPU stage of i - 1
-      const std::string d = draws.empty() ? "" : draws[i], f = fviz.empty() ? "" : fviz[i];
-      pending = std::async(std::launch::async,
-                           [&det, &plan = a.plan, fr = frame_offset(a.frame), img, r = std::move(r),
-                            o = outs[i], d, f, t = a.timings, n = files[i]]() mutable {
-                             finish_one(det, *img, std::move(r), o, plan, fr, d, f, t, n);
-                           });
-    } catch (const Error& e) {
-      if (e.kind() == ErrorKind::Device || e.kind() == ErrorKind::Usage) throw;
-      wait_pending();
-      std::cerr << (a.quiet ? "" : "\n") << "deeplsd: skipping " << files[i] << ": " << e.what() << "\n";
-      ++failed;
-      progress.tick(1, true);
-    }
-  }
-  wait_pending();
+  // The network of image k runs while image k-1's CPU stages and outputs are made and image k+1
+  // is read (Detector::detect_batch); --no-pipeline: one image after the other.
+  det.detect_batch(
+      todo.size(), [&](std::size_t k) { return io::load_gray(files[todo[k]], a.image.load()); },
+      [&](std::size_t k, ImageView<const std::uint8_t> img, DetectResult* r, std::exception_ptr error) {
+        const std::size_t i = todo[k];
+        if (error) {
+          try {
+            std::rethrow_exception(error);
+          } catch (const Error& e) {
+            if (e.kind() == ErrorKind::Device || e.kind() == ErrorKind::Usage) throw;  // ends the batch
+            report("skipping ", files[i], e.what());
+          } catch (const std::exception& e) {
+            report("skipping ", files[i], e.what());
+          }
+          return;
+        }
+        try {
+          write_outputs(det, img, *r, outs[i], a.plan, frame_offset(a.frame), draws.empty() ? "" : draws[i],
+                        fviz.empty() ? "" : fviz[i], a.timings, files[i]);
+          progress.tick();
+        } catch (const std::exception& e) {
+          report("error: ", files[i], e.what());
+        }
+      },
+      !a.no_pipeline);
   progress.finish();
   if (failed) {
     std::cerr << "deeplsd: " << failed << " of " << files.size() << " images failed\n";
@@ -218,6 +217,9 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   add_output_options(app, a->plan);
   app.add_option("--frame", a->frame, kFrameHelp)->capture_default_str();
   app.add_flag("--timings", a->timings, "print per-stage times");
+  app.add_flag("--no-pipeline", a->no_pipeline,
+               "batch: one image after the other (default: image k's network runs while image k-1's CPU "
+               "stages and outputs are made and image k+1 is read and uploaded)");
   app.add_flag("--overwrite", a->overwrite, "replace existing outputs (batch: otherwise finished images are skipped)");
   app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8; auto = from a Slurm array or Kubernetes Indexed Job (docs/scale-out.md)")->capture_default_str();
   app.add_flag("-r,--recursive", a->recursive, "descend into sub-folders");

@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <iostream>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <utility>
 
 #include "backends.hpp"
@@ -22,6 +24,9 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+double ns_to_ms(int64_t ns) {
+  return double(ns) * 1e-6;
 }
 
 cv::Mat as_mat(ImageView<const std::uint8_t> g) {
@@ -85,12 +90,17 @@ struct Detector::Impl {
   // trained on pytlsd's lines (the official checkpoints, net::LineFrame), else 0.
   double frame_offset = 0;
 
-  // One forward, in tiles when the image needs more memory than the budget (dlsd/net/tiling.hpp).
-  net::Fields run(ImageView<const float> x) {
+  // The tiling of one forward under the memory budget (dlsd/net/tiling.hpp): one tile when it fits.
+  net::TilePlan plan_for(ImageView<const float> x) const {
     uint64_t budget = opt.memory_limit ? opt.memory_limit : backend->default_memory_budget();
     if (budget == 0) budget = UINT64_MAX;
-    const net::TilePlan plan =
-        net::plan_tiles(x.width, x.height, budget, [&](int w, int h) { return backend->memory_need(w, h); });
+    return net::plan_tiles(x.width, x.height, budget,
+                           [&](int w, int h) { return backend->memory_need(w, h); });
+  }
+
+  // One forward, in tiles when the image needs more memory than the budget.
+  net::Fields run(ImageView<const float> x) {
+    const net::TilePlan plan = plan_for(x);
     tiles = int(plan.tiles.size());
     return net::forward_tiled(*backend, x, plan);
   }
@@ -108,9 +118,9 @@ struct Detector::Impl {
     return {from_mat(df), from_mat(af)};
   }
 
-  net::Fields forward(ImageView<const std::uint8_t> img) {
+  // The fused fields of every scale (opt.multiscale).
+  net::Fields forward_multiscale(ImageView<const std::uint8_t> img) {
     const cv::Mat u8 = as_mat(img);
-    if (!opt.multiscale) return forward_at(u8, 1.0);
     std::vector<net::Fields> all;
     for (double s : opt.scales) all.push_back(forward_at(u8, s));
     // DF = mean over scales; AF = torch.median over scales, i.e. the lower middle value
@@ -129,6 +139,77 @@ struct Detector::Impl {
     }
     return out;
   }
+
+  // The network stage of one image, begun and not yet ended: an image that is one forward is
+  // submitted to the backend (collected by end(), so that the host is free meanwhile); tiled and
+  // multiscale images run at once.
+  struct Begun {
+    DetectResult r;
+    bool submitted = false;
+    int64_t net_begin = 0, net_end = 0;  // steady clock; net_end only when not submitted
+  };
+
+  Begun begin(ImageView<const std::uint8_t> gray) {
+    if (gray.empty()) fail(ErrorKind::Input, "detect: empty image");
+    // Three 2x2 poolings need at least 8 x 8 pixels (PyTorch fails below that too).
+    if (gray.width < 8 || gray.height < 8)
+      fail(ErrorKind::Input, "detect: image " + std::to_string(gray.width) + "x" +
+                                 std::to_string(gray.height) + " is smaller than the network's 8x8 minimum");
+    Begun b;
+    DetectResult& r = b.r;
+    r.width = gray.width;
+    r.height = gray.height;
+    const int64_t t0 = steady_now_ns();
+    r.processed = reduced_image(gray, opt.max_side);
+    const ImageView<const std::uint8_t> img = r.processed.empty() ? gray : std::as_const(r.processed).view();
+    r.scale = double(img.width) / gray.width;
+    b.net_begin = steady_now_ns();
+    r.timings.push_back({"resize", ns_to_ms(b.net_begin - t0)});
+    r.timeline.push_back({"resize", t0, b.net_begin});
+    if (opt.multiscale) {
+      r.fields = forward_multiscale(img);
+      r.tiles = tiles;
+    } else {
+      const Image<float> x = to_unit(as_mat(img));
+      const net::TilePlan plan = plan_for(x.view());
+      r.tiles = int(plan.tiles.size());
+      if (plan.tiles.size() == 1) {
+        backend->submit(x.view());
+        b.submitted = true;
+        return b;
+      }
+      r.fields = net::forward_tiled(*backend, x.view(), plan);
+    }
+    b.net_end = steady_now_ns();
+    return b;
+  }
+
+  DetectResult end(Begun& b) {
+    DetectResult r = std::move(b.r);
+    if (!b.submitted) {
+      r.timings.push_back({"network", ns_to_ms(b.net_end - b.net_begin)});
+      r.timeline.push_back({"network", b.net_begin, b.net_end});
+      return r;
+    }
+    net::ForwardResult f = backend->collect();
+    r.fields = std::move(f.fields);
+    r.timings.push_back({"network", ns_to_ms(steady_now_ns() - b.net_begin)});
+    // The backend's split of the network stage (upload / unet / download, GPU timestamps),
+    // reported as "network.<stage>".
+    for (const auto& s : f.stages) r.timings.push_back({"network." + s.name, s.ms});
+    r.timeline.insert(r.timeline.end(), f.timeline.begin(), f.timeline.end());
+    return r;
+  }
+
+  // One image of a batch on its way through the pipeline (detect_batch).
+  struct BatchItem {
+    std::size_t index = 0;
+    Image<std::uint8_t> img;
+    TimeSpan load;
+    std::optional<Begun> begun;  // the network stage, from begin() to end()
+    DetectResult r;              // after end()
+    std::exception_ptr error;
+  };
 };
 
 Model::Model(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -159,6 +240,7 @@ Detector::Detector(const DetectorOptions& options, std::shared_ptr<const Model> 
   impl_->frame_offset = w.frame == net::LineFrame::Pytlsd ? 0.5 : 0.0;
   impl_->backend = make_backend(w, options.device, options.threads, options.verbose, options.precision,
                                 options.tuning_cache);
+  impl_->backend->set_memory_budget(options.memory_limit);
   impl_->name = impl_->backend->name();
 }
 
@@ -175,32 +257,13 @@ std::shared_ptr<const Model> Detector::model() const {
 }
 
 DetectResult Detector::fields(ImageView<const std::uint8_t> gray) {
-  if (gray.empty()) fail(ErrorKind::Input, "detect: empty image");
-  // Three 2x2 poolings need at least 8 x 8 pixels (PyTorch fails below that too).
-  if (gray.width < 8 || gray.height < 8)
-    fail(ErrorKind::Input, "detect: image " + std::to_string(gray.width) + "x" + std::to_string(gray.height) +
-                               " is smaller than the network's 8x8 minimum");
-  DetectResult r;
-  r.width = gray.width;
-  r.height = gray.height;
-  auto t0 = Clock::now();
-  r.processed = reduced_image(gray, impl_->opt.max_side);
-  const ImageView<const std::uint8_t> img = r.processed.empty() ? gray : std::as_const(r.processed).view();
-  r.scale = double(img.width) / gray.width;
-  r.timings.push_back({"resize", ms_since(t0)});
-  t0 = Clock::now();
-  r.fields = impl_->forward(img);
-  r.timings.push_back({"network", ms_since(t0)});
-  // The backend's own split of the network stage (upload / unet / download, GPU timestamps),
-  // reported as "network.<stage>"; one forward only, so not with multiscale.
-  if (!impl_->opt.multiscale && impl_->tiles == 1)
-    for (const auto& s : impl_->backend->last_stages()) r.timings.push_back({"network." + s.name, s.ms});
-  r.tiles = impl_->tiles;
-  return r;
+  Impl::Begun b = impl_->begin(gray);
+  return impl_->end(b);
 }
 
 void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const {
   const auto& opt = impl_->opt;
+  const int64_t begin_ns = steady_now_ns();
   auto t0 = Clock::now();
   // The processing-size image fields() made (or the input itself): never resized again.
   const ImageView<const std::uint8_t> img = r.processed.empty() ? gray : std::as_const(r.processed).view();
@@ -267,6 +330,7 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   // A homogeneous VP (x, y, w) maps with the same centre-convention affine map.
   for (auto& v : r.vps)
     v = {(v[0] + 0.5 * v[2]) * sx - 0.5 * v[2], (v[1] + 0.5 * v[2]) * sy - 0.5 * v[2], v[2]};
+  r.timeline.push_back({"cpu-stages", begin_ns, steady_now_ns()});
 }
 
 void Detector::refine_lines(ImageView<const float> oriented, DetectResult& r, Segments& segs) const {
@@ -298,6 +362,80 @@ DetectResult Detector::detect(ImageView<const std::uint8_t> gray) {
   DetectResult r = fields(gray);
   lines(gray, r);
   return r;
+}
+
+void Detector::detect_batch(std::size_t count, const BatchLoad& load, const BatchDone& done, bool pipeline) {
+  Impl& im = *impl_;
+  using BatchItem = Impl::BatchItem;
+  auto begin_item = [&](std::size_t i) {  // load, then start the network (calling thread)
+    BatchItem it;
+    it.index = i;
+    try {
+      it.load.name = "load";
+      it.load.begin_ns = steady_now_ns();
+      it.img = load(i);
+      it.load.end_ns = steady_now_ns();
+      it.begun = im.begin(std::as_const(it.img).view());
+    } catch (...) {
+      it.error = std::current_exception();
+    }
+    return it;
+  };
+  auto end_item = [&](BatchItem& it) {  // collect the network's fields (calling thread)
+    if (it.error) return;
+    try {
+      it.r = im.end(*it.begun);
+      it.r.timeline.insert(it.r.timeline.begin(), it.load);
+    } catch (...) {
+      it.error = std::current_exception();
+    }
+    it.begun.reset();
+  };
+  auto cpu_item = [this, &done](BatchItem it) {  // the CPU stages, then done()
+    if (!it.error) try {
+        lines(std::as_const(it.img).view(), it.r);
+      } catch (...) {
+        it.error = std::current_exception();
+      }
+    const ImageView<const std::uint8_t> img = std::as_const(it.img).view();
+    if (it.error)
+      done(it.index, img, nullptr, it.error);
+    else
+      done(it.index, img, &it.r, nullptr);
+  };
+  if (!pipeline) {
+    for (std::size_t i = 0; i < count; ++i) {
+      BatchItem it = begin_item(i);
+      end_item(it);
+      cpu_item(std::move(it));
+    }
+    return;
+  }
+  // Image i is loaded and submitted while the device still runs image i - 1; then image i - 1's
+  // fields are collected (the device goes on with image i) and handed to the worker, which runs
+  // its CPU stages while the device runs image i and the next iteration loads image i + 1.
+  std::optional<BatchItem> in_flight;
+  std::future<void> worker;
+  for (std::size_t i = 0; i < count; ++i) {
+    BatchItem next = begin_item(i);
+    if (in_flight) {
+      end_item(*in_flight);
+      try {
+        if (worker.valid()) worker.get();
+      } catch (...) {
+        try {  // leave the backend's queue empty
+          if (next.begun && next.begun->submitted) im.backend->collect();
+        } catch (...) {
+        }
+        throw;
+      }
+      worker = std::async(std::launch::async, cpu_item, std::move(*in_flight));
+    }
+    in_flight = std::move(next);
+  }
+  if (in_flight) end_item(*in_flight);
+  if (worker.valid()) worker.get();
+  if (in_flight) cpu_item(std::move(*in_flight));
 }
 
 }  // namespace dlsd

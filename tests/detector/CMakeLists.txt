@@ -1,7 +1,7 @@
 if(NOT TARGET dlsd OR NOT TARGET dlsd_gt)
   return()
 endif()
-dlsd_add_test(test_detector SOURCES test_lines_from_fields.cpp test_detector_api.cpp
+dlsd_add_test(test_detector SOURCES test_lines_from_fields.cpp test_detector_api.cpp test_batch.cpp
   LIBS dlsd dlsd_gt dlsd_net dlsd_fields dlsd_lsd LABELS detector)
 dlsd_add_test(test_soak SOURCES test_soak.cpp LIBS dlsd dlsd_gt dlsd_net LABELS detector)
 # The 1000-detection soak of issue 11 (slow): ctest --test-dir build -L slow

@@ -48,4 +48,30 @@ if [ "$n_def" -ge 50 ] && [ "$n_b10" -le $((n_def / 10)) ]; then echo "ok: --nfa
 else bad "--nfa-sigma 10 gave $n_b10 segments, the default $n_def"; fi
 compare "$T/fit.csv" "$T/dfonly.csv"
 compare "$T/dfonly.csv" "$T/nofit.csv"
+# Issue 24: the pipelined batch (the default) writes the same files, byte for byte, as
+# --no-pipeline, over images of several sizes with a corrupt one among them, on the CPU engine
+# and (when the machine has a Vulkan device, e.g. lavapipe) on Vulkan.
+mkdir -p "$T/pbatch"
+cp "$IMG" "$T/pbatch/a.jpg"
+cp "$T/corrupt.jpg" "$T/pbatch/b.jpg"
+for wh in "97 61" "130 88" "97 61"; do
+  f="$T/pbatch/n${wh% *}x${wh#* }_$RANDOM.pgm"
+  printf 'P5\n%s\n255\n' "$wh" > "$f"
+  head -c $((${wh% *} * ${wh#* })) /dev/urandom >> "$f"
+done
+devices=cpu
+"$BIN" devices >/dev/null 2>&1 && devices="cpu vulkan"
+for dev in $devices; do
+  for mode in pipe seq; do
+    flag=$([ $mode = seq ] && echo --no-pipeline)
+    expect 2 "1 of 5 images failed" -- "$BIN" detect "$T/pbatch" -o "$T/p_${dev}_$mode" --device $dev \
+      --max-side 200 --format csv --draw "$T/d_${dev}_$mode" $flag
+  done
+  if diff -r "$T/p_${dev}_pipe" "$T/p_${dev}_seq" >/dev/null && diff -r "$T/d_${dev}_pipe" "$T/d_${dev}_seq" >/dev/null &&
+    [ "$(ls "$T/p_${dev}_pipe" | wc -l)" = 4 ]; then
+    echo "ok: $dev: the pipelined batch wrote the files of --no-pipeline"
+  else
+    bad "$dev: the pipelined batch and --no-pipeline differ: $(ls "$T/p_${dev}_pipe" "$T/p_${dev}_seq")"
+  fi
+done
 exit $fail

@@ -8,11 +8,15 @@
 // Threading contract: a Detector owns one network backend and is NOT safe to call from several
 // threads at once; make one per thread. They may share one loaded Model (immutable, so the
 // weights file is read once). lines() is const and thread-safe, so a pipeline may run fields()
-// of image k+1 on one thread while another runs lines() of image k.
+// of image k+1 on one thread while another runs lines() of image k; detect_batch() is such a
+// pipeline, with the network of one image on the device while the host works on its neighbours.
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
+#include <exception>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -21,6 +25,7 @@
 #include "dlsd/fields.hpp"
 #include "dlsd/image.hpp"
 #include "dlsd/segment.hpp"
+#include "dlsd/timeline.hpp"
 
 namespace dlsd {
 
@@ -79,7 +84,19 @@ struct DetectResult {
   double scale = 1.0;  // processing size / input size
   int tiles = 1;       // network tiles of the (last) forward
   std::vector<StageTime> timings;
+  // Where the work on this image ran, on the host's steady clock: "load" (detect_batch's load
+  // callback), "resize", the network backend's spans (host "upload", "wait", "download"; device
+  // "gpu:upload", "gpu:unet", "gpu:download" from GPU timestamps; "unet" on a CPU engine;
+  // "network" for tiled and multiscale forwards) and "cpu-stages" (the whole of lines()).
+  std::vector<TimeSpan> timeline;
 };
+
+// detect_batch's callbacks: `load(i)` returns image i; `done(i, image, result, error)` gets image
+// i (empty when its load failed) and its result, or (result = nullptr) the exception that its
+// load, network or CPU stages threw.
+using BatchLoad = std::function<Image<std::uint8_t>(std::size_t index)>;
+using BatchDone = std::function<void(std::size_t index, ImageView<const std::uint8_t> image,
+                                     DetectResult* result, std::exception_ptr error)>;
 
 // Where the bundled default model lives: $DLSD_MODEL, else share/deeplsd-vk/deeplsd.dlsd
 // relative to the binary that holds this library (the executable or libdeeplsd-vk.so):
@@ -124,6 +141,16 @@ class Detector {
   DetectResult fields(ImageView<const std::uint8_t> gray);
   // ... and the CPU stage, which completes `r` (const, thread-safe).
   void lines(ImageView<const std::uint8_t> gray, DetectResult& r) const;
+
+  // A batch of `count` images, results identical to detect() on each. load(i) is called in
+  // order on the calling thread; done(i, ...) in order, one call at a time, from the calling
+  // thread or the pipeline's worker thread. An error of one image goes to done() and the batch
+  // goes on; an exception that done() throws ends the batch: detect_batch rethrows it once the
+  // work in flight has finished. With `pipeline`, image k's network runs (on the device, two
+  // forwards in flight where the backend has them: Vulkan) while a worker thread runs image
+  // k-1's CPU stages and done(), and the calling thread loads and uploads image k+1; without it,
+  // one image after the other on the calling thread (the baseline).
+  void detect_batch(std::size_t count, const BatchLoad& load, const BatchDone& done, bool pipeline = true);
 
   const std::string& backend_name() const;
   const DetectorOptions& options() const;
