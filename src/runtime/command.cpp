@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 
 #include "core.hpp"
 #include "dlsd/error.hpp"
@@ -276,10 +277,29 @@ void CommandList::copy(const Buffer& src, VkDeviceSize src_offset, const Buffer&
   labels_.push_back(label.empty() ? "copy" : label);
 }
 
+// The timestamps go to a mapped buffer inside the command buffer (vkCmdCopyQueryPoolResults, after
+// every query is available), so that wait() reads them from memory: vkGetQueryPoolResults may
+// wait for more than this submission (lavapipe's waits for the device to idle, i.e. for the
+// next image's forward too, which would undo double buffering).
+void CommandList::record_timestamp_copy() {
+  const size_t n = labels_.size() * 2;
+  const VkDeviceSize bytes = n * sizeof(uint64_t);
+  if (!ticks_ || ticks_->size() < bytes)
+    ticks_.emplace(Context(core_), bytes, BufferKind::Staging, "timestamps");
+  for (size_t p = 0; p * kQueriesPerPool < n; ++p) {
+    const size_t first = p * kQueriesPerPool;
+    const auto count = static_cast<uint32_t>(std::min<size_t>(kQueriesPerPool, n - first));
+    vkCmdCopyQueryPoolResults(cb_, query_pools_[p].get(), 0, count, ticks_->handle(),
+                              first * sizeof(uint64_t), sizeof(uint64_t),
+                              VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT);
+  }
+}
+
 void CommandList::submit() {
   if (pending_) fail(ErrorKind::Internal, "CommandList::submit: the previous submission was not waited for");
   if (!ended_) {
     begin_if_needed();
+    if (timestamps_ && !labels_.empty()) record_timestamp_copy();
     // Device writes (shaders, copies) become visible to the host after the fence wait.
     auto mb = vk_struct<VkMemoryBarrier>(VK_STRUCTURE_TYPE_MEMORY_BARRIER);
     mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
@@ -309,14 +329,7 @@ void CommandList::wait() {
   if (!timestamps_) return;
   const double period_ms = core_->info.limits.timestamp_period_ns * 1e-6;
   std::vector<uint64_t> ticks(labels_.size() * 2);
-  for (size_t p = 0; p * kQueriesPerPool < ticks.size(); ++p) {
-    const size_t first = p * kQueriesPerPool;
-    const auto count = static_cast<uint32_t>(std::min<size_t>(kQueriesPerPool, ticks.size() - first));
-    check(vkGetQueryPoolResults(core_->dev.device, query_pools_[p].get(), 0, count, count * sizeof(uint64_t),
-                                ticks.data() + first, sizeof(uint64_t),
-                                VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
-          "vkGetQueryPoolResults");
-  }
+  if (!ticks.empty()) std::memcpy(ticks.data(), ticks_->data(), ticks.size() * sizeof(uint64_t));
   if (ticks.empty()) return;
   const double period_ns = core_->info.limits.timestamp_period_ns;
   const int64_t offset = clock_offset(*core_, period_ns, ticks.front(), submitted_ns_);

@@ -222,6 +222,38 @@ TEST(VkNet, TwoForwardsInFlightEqualSynchronousOnes) {
   EXPECT_TRUE(log->empty()) << joined(*log);
 }
 
+// Collecting a forward waits for that forward only, not for the one submitted after it (the
+// runtime reads the timestamps from memory the device wrote them to: lavapipe's
+// vkGetQueryPoolResults waits for the whole device to idle): image A's wait ends while image B
+// still runs, so the host can work on A's fields beside B's network. One in three tries must
+// show it (B runs 0.1-0.5 s; a loaded machine may delay the waiting thread).
+TEST(VkNet, CollectingAForwardDoesNotWaitForTheNext) {
+  const net::NetConfig cfg{{8, 8, 8, 8}, 5.0f};
+  const net::Weights w = net::random_weights(cfg, 5, net::InitKind::Fixture);
+  auto log = std::make_shared<rt::ValidationLog>();
+  auto be = backend(w, log);
+  Image<float> a(32, 32, 0.5f), b(160, 120, 0.25f);
+  be->forward(b.view());  // both sizes planned and recorded in both slots first
+  be->submit(a.view());
+  be->submit(b.view());
+  be->collect();
+  be->collect();
+  double margin_ms = -1e9;
+  for (int trial = 0; trial < 3 && margin_ms <= 0; ++trial) {
+    be->submit(a.view());
+    be->submit(b.view());
+    const net::ForwardResult ra = be->collect(), rb = be->collect();
+    int64_t a_wait_end = 0, b_gpu_end = 0;
+    for (const auto& t : ra.timeline)
+      if (t.name == "wait") a_wait_end = t.end_ns;
+    for (const auto& t : rb.timeline)
+      if (t.name == "gpu:unet") b_gpu_end = t.end_ns;
+    margin_ms = static_cast<double>(b_gpu_end - a_wait_end) * 1e-6;
+  }
+  EXPECT_GT(margin_ms, 0.0) << "collecting A waited until B's kernels ended";
+  EXPECT_TRUE(log->empty()) << joined(*log);
+}
+
 // The memory budget (Backend::set_memory_budget, the detector's memory_limit) covers every
 // forward in flight: two slots hold their buffers only while both fit; below that the second
 // forward waits for the first and takes its place, and the fields do not change.

@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <initializer_list>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -126,6 +127,7 @@ class CommandList {
   void track(const std::vector<Span>& spans, const std::vector<Access>& access);
   VkDescriptorSet allocate_set(VkDescriptorSetLayout layout);
   void write_timestamp(uint32_t query_index);
+  void record_timestamp_copy();
 
   std::shared_ptr<detail::DeviceCore> core_;
   CommandListOptions options_;
@@ -134,6 +136,7 @@ class CommandList {
   std::vector<UniqueDescriptorPool> descriptor_pools_;
   size_t pool_cursor_ = 0, set_count_in_pool_ = 0;
   std::vector<UniqueQueryPool> query_pools_;
+  std::optional<Buffer> ticks_;  // the timestamps of the last submission, copied by the device
   VkCommandBuffer cb_ = VK_NULL_HANDLE;
   bool recording_ = false, ended_ = false, pending_ = false;
   bool timestamps_ = false;
