@@ -4,7 +4,6 @@
 #include <cerrno>
 #include <filesystem>
 #include <fstream>
-#include <future>
 #include <iostream>
 #include <optional>
 #include <system_error>
@@ -29,7 +28,8 @@ struct DetectArgs {
   std::vector<std::string> inputs;
   std::string out, draw, fields, format, shard = "0/1", filtering = "normal", frame = "center",
                                          rank = "score";
-  bool overwrite = false, recursive = false, timings = false, no_grad_nfa = false, quiet = false;
+  bool overwrite = false, recursive = false, timings = false, no_grad_nfa = false, quiet = false,
+       no_pipeline = false;
   DetectorOptions opt;
   ImageArgs image;
   OutputPlan plan;
@@ -83,13 +83,12 @@ void print_timings(const std::string& name, const DetectResult& r) {
   std::cerr << " (" << r.lines.size() << " lines)\n";
 }
 
-// The CPU half (lines, files, pictures) of one image; runs beside the next image's network stage.
-void finish_one(const Detector& det, const Image<std::uint8_t>& img, DetectResult r, const std::string& out,
-                const OutputPlan& plan, double frame, const std::string& draw, const std::string& fields,
-                bool timings, const std::string& name) {
-  det.lines(img.view(), r);
+// The outputs (files, pictures) of one detected image.
+void write_outputs(const Detector& det, ImageView<const std::uint8_t> img, const DetectResult& r,
+                   const std::string& out, const OutputPlan& plan, double frame, const std::string& draw,
+                   const std::string& fields, bool timings, const std::string& name) {
   // The pictures first: the segment file marks the image as finished for a resumed batch.
-  if (!draw.empty()) viz::save_overlay(draw, img.view(), r.lines, /*corner_origin=*/false);
+  if (!draw.empty()) viz::save_overlay(draw, img, r.lines, /*corner_origin=*/false);
   if (!fields.empty())
     viz::save_fields(fields, r.fields.df.view(), r.fields.af.view(), float(det.options().lines.r));
   write_segments(segment_file(r, frame), out, plan);
@@ -113,8 +112,8 @@ int run_single(DetectArgs& a, const std::string& input) {
   Detector det(a.opt);
   DetectResult r = det.fields(img.view());
   det.release_network_memory();  // one image: the CPU stage need not sit on top of the activations
-  finish_one(det, img, std::move(r), a.out, a.plan, frame_offset(a.frame), a.draw, a.fields, a.timings,
-             input);
+  det.lines(img.view(), r);
+  write_outputs(det, img.view(), r, a.out, a.plan, frame_offset(a.frame), a.draw, a.fields, a.timings, input);
   if (!a.quiet) std::cerr << "deeplsd: " << input << " -> " << a.out << " (" << det.backend_name() << ")\n";
   return 0;
 }
@@ -133,43 +132,44 @@ int run_batch(DetectArgs& a, std::vector<std::string> files) {
     std::cerr << "deeplsd: " << files.size() << " images -> folder " << a.out << ", backend "
               << det.backend_name() << "\n";
   Progress progress("detect", files.size(), a.quiet);
-  std::future<void> pending;
+  std::vector<std::size_t> todo;  // resumable: finished images are skipped
+  for (std::size_t i = 0; i < files.size(); ++i)
+    if (!a.overwrite && fs::exists(outs[i]))
+      progress.tick();
+    else
+      todo.push_back(i);
   std::size_t failed = 0;
-  auto wait_pending = [&] {
-    if (!pending.valid()) return;
-    try {
-      pending.get();
-      progress.tick();
-    } catch (const std::exception& e) {
-      std::cerr << (a.quiet ? "" : "\n") << "deeplsd: error: " << e.what() << "\n";
-      ++failed;
-      progress.tick(1, true);
-    }
+  auto report = [&](const std::string& what, const std::string& file, const std::string& why) {
+    std::cerr << (a.quiet ? "" : "\n") << "deeplsd: " << what << file << ": " << why << "\n";
+    ++failed;
+    progress.tick(1, true);
   };
-  for (std::size_t i = 0; i < files.size(); ++i) {
-    if (!a.overwrite && fs::exists(outs[i])) {  // resumable: finished images are skipped
-      progress.tick();
-      continue;
-    }
-    try {
-      auto img = std::make_shared<Image<std::uint8_t>>(io::load_gray(files[i], a.image.load()));
-      DetectResult r = det.fields(img->view());  // network stage of image i ...
-      wait_pending();                            // ... overlapped with the CPU stage of i - 1
-      const std::string d = draws.empty() ? "" : draws[i], f = fviz.empty() ? "" : fviz[i];
-      pending = std::async(std::launch::async,
-                           [&det, &plan = a.plan, fr = frame_offset(a.frame), img, r = std::move(r),
-                            o = outs[i], d, f, t = a.timings, n = files[i]]() mutable {
-                             finish_one(det, *img, std::move(r), o, plan, fr, d, f, t, n);
-                           });
-    } catch (const Error& e) {
-      if (e.kind() == ErrorKind::Device || e.kind() == ErrorKind::Usage) throw;
-      wait_pending();
-      std::cerr << (a.quiet ? "" : "\n") << "deeplsd: skipping " << files[i] << ": " << e.what() << "\n";
-      ++failed;
-      progress.tick(1, true);
-    }
-  }
-  wait_pending();
+  // The network of image k runs while image k-1's CPU stages and outputs are made and image k+1
+  // is read (Detector::detect_batch); --no-pipeline: one image after the other.
+  det.detect_batch(
+      todo.size(), [&](std::size_t k) { return io::load_gray(files[todo[k]], a.image.load()); },
+      [&](std::size_t k, ImageView<const std::uint8_t> img, DetectResult* r, std::exception_ptr error) {
+        const std::size_t i = todo[k];
+        if (error) {
+          try {
+            std::rethrow_exception(error);
+          } catch (const Error& e) {
+            if (e.kind() == ErrorKind::Device || e.kind() == ErrorKind::Usage) throw;  // ends the batch
+            report("skipping ", files[i], e.what());
+          } catch (const std::exception& e) {
+            report("skipping ", files[i], e.what());
+          }
+          return;
+        }
+        try {
+          write_outputs(det, img, *r, outs[i], a.plan, frame_offset(a.frame), draws.empty() ? "" : draws[i],
+                        fviz.empty() ? "" : fviz[i], a.timings, files[i]);
+          progress.tick();
+        } catch (const std::exception& e) {
+          report("error: ", files[i], e.what());
+        }
+      },
+      !a.no_pipeline);
   progress.finish();
   if (failed) {
     std::cerr << "deeplsd: " << failed << " of " << files.size() << " images failed\n";
@@ -178,103 +178,81 @@ int run_batch(DetectArgs& a, std::vector<std::string> files) {
   return 0;
 }
 
-Register reg{
-    "detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with overlays",
-    [](CLI::App& app) -> Runner {
-      auto a = std::make_shared<DetectArgs>();
-      a->opt.max_side =
-          4096;  // the processing size; memory is bounded by tiling (--memory-limit) at any size
-      app.add_option("inputs", a->inputs,
-                     "images (PNG, JPEG, PGM/PPM, PFM), folders, glob patterns or list files")
-          ->required();
-      app.add_option(
-             "-o,--output", a->out,
-             "one image: a segment file (.json .csv .txt .npy) or - (standard output); several: a folder")
-          ->required();
-      app.add_option("--weights", a->opt.weights, "model weights (.dlsd); default: the bundled model");
-      app.add_option("--device", a->opt.device, "auto | cpu | reference | vulkan | vulkan:<index|name>")
-          ->capture_default_str();
-      add_precision_option(app, a->opt.precision);
-      a->opt.tuning_cache = tuning_cache_dir();
-      app.add_option("--filtering", a->filtering, "DF/AF inlier filter: normal | strict | off")
-          ->capture_default_str();
-      app.add_flag("--no-grad-nfa", a->no_grad_nfa,
-                   "validate segments on the fields only (night, fog, blur)");
-      app.add_option(
-             "--nfa-sigma", a->opt.lines.nfa_sigma,
-             "blur (px) of the image whose gradient validates segments (0 = raw image, as the reference)")
-          ->capture_default_str();
-      app.add_option("--grad-thresh", a->opt.lines.grad_thresh,
-                     "surrogate gradient threshold (DF > r - t is undefined)")
-          ->capture_default_str();
-      app.add_flag("--multiscale", a->opt.multiscale, "fuse the fields of scales 1 and 1.5");
-      app.add_option("--max-side", a->opt.max_side,
-                     "downscale images whose longer side exceeds this (0 = native, any size)")
-          ->capture_default_str();
-      app.add_option("--min-length", a->opt.min_length, "drop shorter segments (input pixels)")
-          ->capture_default_str();
-      app.add_option("--max-lines", a->opt.max_lines, "keep N segments (0 = all): the best by --rank")
-          ->capture_default_str();
-      app.add_option("--rank", a->rank,
-                     "--max-lines keeps the highest scores (score) or the longest (length, as LIMAP)")
-          ->capture_default_str();
-      app.add_option("--threads", a->opt.threads, "CPU threads (0 = all)")->capture_default_str();
-      add_memory_limit(app, a->opt.memory_limit);
-      app.add_flag("--refine", a->opt.refine,
-                   "refine segments against DF/AF and vanishing points (docs/refine.md)");
-      app.add_flag(
-          "--no-vp", [a](int64_t) { a->opt.refine_vps = false; }, "refine without vanishing points");
-      app.add_flag(
-          "--no-df-fit", [a](int64_t) { a->opt.df_fit = false; },
-          "skip the sub-pixel fit of each segment to the DF (with --no-grad-fit --nfa-sigma 0 --grad-thresh "
-          "3: the reference)");
-      app.add_flag(
-          "--no-grad-fit", [a](int64_t) { a->opt.grad_fit = false; },
-          "skip the sub-pixel fit of each segment to the image gradient (docs/refine.md)");
-      app.add_option("--grad-fit-sigma", a->opt.grad_fit_sigma,
-                     "blur (px) of the image whose gradient the fit reads (equal to --nfa-sigma: one blur)")
-          ->capture_default_str();
-      app.add_option("--format", a->format,
-                     "json | csv | txt | npy (default json) of a batch's files or of -o -; must match a "
-                     "file's extension");
-      app.add_option("--draw", a->draw, "overlay PNG (a folder in batch mode)");
-      app.add_option("--fields", a->fields, "DF/AF picture PNG (a folder in batch mode)");
-      add_image_options(app, a->image);
-      add_output_options(app, a->plan);
-      app.add_option("--frame", a->frame, kFrameHelp)->capture_default_str();
-      app.add_flag("--timings", a->timings, "print per-stage times");
-      app.add_flag("--overwrite", a->overwrite,
-                   "replace existing outputs (batch: otherwise finished images are skipped)");
-      app.add_option("--shard", a->shard,
-                     "process the I-th of N deterministic parts, e.g. 3/8; auto = from a Slurm array or "
-                     "Kubernetes Indexed Job (docs/scale-out.md)")
-          ->capture_default_str();
-      app.add_flag("-r,--recursive", a->recursive, "descend into sub-folders");
-      app.add_flag("-q,--quiet", a->quiet, "no progress or information lines on stderr (errors stay)");
-      app.footer(
-          "Scores: each segment's -log10(NFA) (higher = more significant): LSD's rectangle of its detection, "
-          "measured again at the final segment (after the fits and --refine) on the gradient that validated "
-          "it "
-          "(the image blurred by --nfa-sigma; the fields with --no-grad-nfa). Written as \"scores\" (json), "
-          "the score column (csv, txt) and the 5th column of an N x 5 .npy (--plain-npy: N x 2 x 2).");
-      return [a]() {
-        a->opt.lines.filtering = detector::parse_filtering(a->filtering);
-        a->opt.lines.grad_nfa = !a->no_grad_nfa;
-        a->opt.verbose = !a->quiet;
-        a->opt.rank = detector::parse_rank(a->rank);
-        (void)a->image.load();  // a bad --pixel-range or --frame is a usage error before any work
-        (void)frame_offset(a->frame);
-        auto files = expand_inputs(a->inputs, a->recursive);
-        // One image named directly: a segment file, standard output, or an existing folder; anything
-        // else: a batch into the folder -o (output.hpp).
-        const bool single_input = a->inputs.size() == 1 && files.size() == 1 && files[0] == a->inputs[0];
-        a->plan = plan_output(a->plan, a->out, a->format, single_input, files.size());
-        check_picture_path("--draw", a->draw, !a->plan.single);
-        check_picture_path("--fields", a->fields, !a->plan.single);
-        if (a->plan.single) return run_single(*a, files[0]);
-        return run_batch(*a, std::move(files));
-      };
-    }};
+Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with overlays", [](CLI::App& app) -> Runner {
+  auto a = std::make_shared<DetectArgs>();
+  a->opt.max_side = 4096;  // the processing size; memory is bounded by tiling (--memory-limit) at any size
+  app.add_option("inputs", a->inputs, "images (PNG, JPEG, PGM/PPM, PFM), folders, glob patterns or list files")->required();
+  app.add_option("-o,--output", a->out,
+                 "one image: a segment file (.json .csv .txt .npy) or - (standard output); several: a folder")
+      ->required();
+  app.add_option("--weights", a->opt.weights, "model weights (.dlsd); default: the bundled model");
+  app.add_option("--device", a->opt.device, "auto | cpu | reference | vulkan | vulkan:<index|name>")->capture_default_str();
+  add_precision_option(app, a->opt.precision);
+  a->opt.tuning_cache = tuning_cache_dir();
+  app.add_option("--filtering", a->filtering, "DF/AF inlier filter: normal | strict | off")->capture_default_str();
+  app.add_flag("--no-grad-nfa", a->no_grad_nfa, "validate segments on the fields only (night, fog, blur)");
+  app.add_option("--nfa-sigma", a->opt.lines.nfa_sigma,
+                 "blur (px) of the image whose gradient validates segments (0 = raw image, as the reference)")
+      ->capture_default_str();
+  app.add_option("--grad-thresh", a->opt.lines.grad_thresh, "surrogate gradient threshold (DF > r - t is undefined)")->capture_default_str();
+  app.add_flag("--multiscale", a->opt.multiscale, "fuse the fields of scales 1 and 1.5");
+  app.add_option("--max-side", a->opt.max_side, "downscale images whose longer side exceeds this (0 = native, any size)")->capture_default_str();
+  app.add_option("--min-length", a->opt.min_length, "drop shorter segments (input pixels)")->capture_default_str();
+  app.add_option("--max-lines", a->opt.max_lines, "keep N segments (0 = all): the best by --rank")
+      ->capture_default_str();
+  app.add_option("--rank", a->rank,
+                 "--max-lines keeps the highest scores (score) or the longest (length, as LIMAP)")
+      ->capture_default_str();
+  app.add_option("--threads", a->opt.threads, "CPU threads (0 = all)")->capture_default_str();
+  add_memory_limit(app, a->opt.memory_limit);
+  app.add_flag("--refine", a->opt.refine, "refine segments against DF/AF and vanishing points (docs/refine.md)");
+  app.add_flag("--no-vp", [a](int64_t) { a->opt.refine_vps = false; }, "refine without vanishing points");
+  app.add_flag("--no-df-fit", [a](int64_t) { a->opt.df_fit = false; },
+               "skip the sub-pixel fit of each segment to the DF (with --no-grad-fit --nfa-sigma 0 --grad-thresh 3: the reference)");
+  app.add_flag("--no-grad-fit", [a](int64_t) { a->opt.grad_fit = false; },
+               "skip the sub-pixel fit of each segment to the image gradient (docs/refine.md)");
+  app.add_option("--grad-fit-sigma", a->opt.grad_fit_sigma,
+                 "blur (px) of the image whose gradient the fit reads (equal to --nfa-sigma: one blur)")
+      ->capture_default_str();
+  app.add_option(
+      "--format", a->format,
+      "json | csv | txt | npy (default json) of a batch's files or of -o -; must match a file's extension");
+  app.add_option("--draw", a->draw, "overlay PNG (a folder in batch mode)");
+  app.add_option("--fields", a->fields, "DF/AF picture PNG (a folder in batch mode)");
+  add_image_options(app, a->image);
+  add_output_options(app, a->plan);
+  app.add_option("--frame", a->frame, kFrameHelp)->capture_default_str();
+  app.add_flag("--timings", a->timings, "print per-stage times");
+  app.add_flag("--no-pipeline", a->no_pipeline,
+               "batch: one image after the other (default: image k's network runs while image k-1's CPU "
+               "stages and outputs are made and image k+1 is read and uploaded)");
+  app.add_flag("--overwrite", a->overwrite, "replace existing outputs (batch: otherwise finished images are skipped)");
+  app.add_option("--shard", a->shard, "process the I-th of N deterministic parts, e.g. 3/8; auto = from a Slurm array or Kubernetes Indexed Job (docs/scale-out.md)")->capture_default_str();
+  app.add_flag("-r,--recursive", a->recursive, "descend into sub-folders");
+  app.add_flag("-q,--quiet", a->quiet, "no progress or information lines on stderr (errors stay)");
+  app.footer(
+      "Scores: each segment's -log10(NFA) (higher = more significant): LSD's rectangle of its detection, "
+      "measured again at the final segment (after the fits and --refine) on the gradient that validated it "
+      "(the image blurred by --nfa-sigma; the fields with --no-grad-nfa). Written as \"scores\" (json), "
+      "the score column (csv, txt) and the 5th column of an N x 5 .npy (--plain-npy: N x 2 x 2).");
+  return [a]() {
+    a->opt.lines.filtering = detector::parse_filtering(a->filtering);
+    a->opt.lines.grad_nfa = !a->no_grad_nfa;
+    a->opt.verbose = !a->quiet;
+    a->opt.rank = detector::parse_rank(a->rank);
+    (void)a->image.load();  // a bad --pixel-range or --frame is a usage error before any work
+    (void)frame_offset(a->frame);
+    auto files = expand_inputs(a->inputs, a->recursive);
+    // One image named directly: a segment file, standard output, or an existing folder; anything
+    // else: a batch into the folder -o (output.hpp).
+    const bool single_input = a->inputs.size() == 1 && files.size() == 1 && files[0] == a->inputs[0];
+    a->plan = plan_output(a->plan, a->out, a->format, single_input, files.size());
+    check_picture_path("--draw", a->draw, !a->plan.single);
+    check_picture_path("--fields", a->fields, !a->plan.single);
+    if (a->plan.single) return run_single(*a, files[0]);
+    return run_batch(*a, std::move(files));
+  };
+}};
 
 }  // namespace
 }  // namespace dlsd::cli

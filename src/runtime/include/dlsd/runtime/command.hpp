@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <initializer_list>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -59,9 +60,15 @@ struct CommandListOptions {
   bool timestamps = true;
 };
 
+// One dispatch or copy of a waited submission: its GPU time, and where it ran on the host's
+// std::chrono::steady_clock (ns): the device timestamps mapped through vkGetCalibratedTimestampsEXT
+// where the device offers it (DeviceInfo::calibrated_timestamps), else through the estimate
+// "the first timestamp of a submission is not earlier than its vkQueueSubmit" (the largest such
+// bound over the device's submissions; exact to the queue's start latency on an idle queue).
 struct DispatchTime {
   std::string label;
   double ms = 0;
+  int64_t begin_ns = 0, end_ns = 0;
 };
 
 class CommandList {
@@ -120,6 +127,7 @@ class CommandList {
   void track(const std::vector<Span>& spans, const std::vector<Access>& access);
   VkDescriptorSet allocate_set(VkDescriptorSetLayout layout);
   void write_timestamp(uint32_t query_index);
+  void record_timestamp_copy();
 
   std::shared_ptr<detail::DeviceCore> core_;
   CommandListOptions options_;
@@ -128,9 +136,11 @@ class CommandList {
   std::vector<UniqueDescriptorPool> descriptor_pools_;
   size_t pool_cursor_ = 0, set_count_in_pool_ = 0;
   std::vector<UniqueQueryPool> query_pools_;
+  std::optional<Buffer> ticks_;  // the timestamps of the last submission, copied by the device
   VkCommandBuffer cb_ = VK_NULL_HANDLE;
   bool recording_ = false, ended_ = false, pending_ = false;
   bool timestamps_ = false;
+  int64_t submitted_ns_ = 0;  // host steady clock at the last vkQueueSubmit
   std::vector<std::string> labels_;
   std::vector<Span> written_, read_;
   size_t barriers_ = 0;
