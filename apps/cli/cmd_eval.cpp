@@ -31,6 +31,7 @@ struct EvalArgs {
                    protocol = "auto";
   std::string export_pairs, device = "auto", precision = "auto", weights, hest = "both";
   std::uint64_t seed = 0;
+  double vp_max_angle = eval::kVpMaxAngleDeg;
   int max_images = 0, hpatches_max_side = 1200;
   bool no_vp = false, overwrite = false, quiet = false, per_pair = true;
 };
@@ -264,7 +265,7 @@ int run(const EvalArgs& a) {
       }
     }
     if (york && !a.no_vp && a.export_pairs.empty()) {
-      const eval::VpEstimator est = eval::default_vp_estimator();
+      const eval::VpEstimator est = eval::default_vp_estimator(a.vp_max_angle, a.seed);
       if (!est) {
         std::cerr << "deeplsd eval: note: VP metrics need the refine module (not built); skipped\n";
         continue;
@@ -325,7 +326,8 @@ const Register reg{
       app.add_option("--variants", a->variants,
                      "photometric variants of synthetic pairs (none: only the VP metrics)")
           ->capture_default_str();
-      app.add_option("--seed", a->seed, "seed of homographies, photometric draws and RANSAC")
+      app.add_option("--seed", a->seed,
+                     "seed of homographies, photometric draws and RANSAC (homographies, VPs)")
           ->capture_default_str();
       app.add_option("--max-images", a->max_images, "use the first N images / pairs (0 = all)");
       app.add_option("--hpatches-max-side", a->hpatches_max_side, "HPatches longer-side cap")
@@ -340,6 +342,11 @@ const Register reg{
                      "(image-1 lines described on image 1), both, none")
           ->capture_default_str();
       app.add_flag("--no-vp", a->no_vp, "skip the VP metrics on York Urban folders");
+      app.add_option("--vp-max-angle", a->vp_max_angle,
+                     "VP search: no segment supports a VP more than this many degrees off its direction "
+                     "(0 = the reference's d_VP alone)")
+          ->check(CLI::Range(0.0, 89.0))
+          ->capture_default_str();
       app.add_flag("!--no-per-pair", a->per_pair, "leave per-pair results out of eval.json");
       app.add_flag("--overwrite", a->overwrite, "replace existing output files");
       app.add_flag("-q,--quiet", a->quiet, "no progress or summary lines on stderr");

@@ -5,11 +5,14 @@
 //   d_VP = (L / 2) |l . v| / |t|,   t = (v_x - v_w m_x, v_y - v_w m_y),
 // i.e. half the length times the sine of the angle between the segment and the direction from
 // its midpoint to the VP; it holds for finite VPs and for VPs at infinity (v_w = 0) alike.
+// With VpOptions::max_angle_deg = A the detection scores max(L / 2, threshold / sin A) times that
+// sine instead, so that no segment is an inlier beyond the angle A (vp.hpp).
 #include "dlsd/refine/vp.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <random>
 #include <string>
 
@@ -21,9 +24,10 @@ namespace {
 struct Prepared {
   Eigen::Vector3d l;  // unit line
   double mx, my, half_len, weight;
+  double scale;  // the detection's residual is scale * sin(angle): half_len, or more under an angle cap
 };
 
-std::vector<Prepared> prepare(const Segments& segs, const std::vector<int>* members) {
+std::vector<Prepared> prepare(const Segments& segs, const std::vector<int>* members, double min_scale = 0) {
   std::vector<Prepared> out;
   double lmax = 0;
   auto add = [&](const Segment& s) {
@@ -33,6 +37,7 @@ std::vector<Prepared> prepare(const Segments& segs, const std::vector<int>* memb
     p.mx = 0.5 * (s.x1 + s.x2);
     p.my = 0.5 * (s.y1 + s.y2);
     p.half_len = 0.5 * L;
+    p.scale = std::max(p.half_len, min_scale);
     lmax = std::max(lmax, L);
     out.push_back(p);
   };
@@ -44,13 +49,14 @@ std::vector<Prepared> prepare(const Segments& segs, const std::vector<int>* memb
   return out;
 }
 
-// Squared d_VP without square roots (the detection's inner loop).
+// Squared detection residual without square roots (the detection's inner loop): d_VP, or the
+// angle-capped residual (scale > half_len).
 inline double residual2(const Prepared& p, const Eigen::Vector3d& v) {
   const double a = p.l.dot(v);
   const double tx = v[0] - v[2] * p.mx, ty = v[1] - v[2] * p.my;
   const double t2 = tx * tx + ty * ty;
-  if (!(t2 > 0)) return p.half_len * p.half_len;
-  return p.half_len * p.half_len * a * a / t2;
+  if (!(t2 > 0)) return p.scale * p.scale;
+  return p.scale * p.scale * a * a / t2;
 }
 
 Vp canonical(Eigen::Vector3d v) {
@@ -95,6 +101,8 @@ void check_options(const VpOptions& o) {
   if (o.max_models < 0) bad("max_models must be >= 0, got " + std::to_string(o.max_models));
   if (o.max_proposals < 1) bad("max_proposals must be >= 1, got " + std::to_string(o.max_proposals));
   if (o.ransac_iterations < 1) bad("ransac_iterations must be >= 1");
+  if (!(o.max_angle_deg >= 0 && o.max_angle_deg < 90))
+    bad("max_angle_deg must be in [0, 90), got " + std::to_string(o.max_angle_deg));
   if (!(o.confidence > 0 && o.confidence < 1)) bad("confidence must be in (0, 1)");
 }
 
@@ -186,7 +194,10 @@ VpResult detect_vps(const Segments& segs, const VpOptions& opt) {
   VpResult res;
   res.assignment.assign(n, -1);
   if (n < std::size_t(opt.min_support)) return res;
-  const std::vector<Prepared> ps = prepare(segs, nullptr);
+  // The angle cap: a segment shorter than 2 threshold / sin(A) is scored as if it had that length.
+  const double min_scale =
+      opt.max_angle_deg > 0 ? opt.threshold / std::sin(opt.max_angle_deg * std::numbers::pi / 180) : 0.0;
+  const std::vector<Prepared> ps = prepare(segs, nullptr, min_scale);
   const double thr2 = opt.threshold * opt.threshold;
   std::mt19937_64 rng(opt.seed);
   std::vector<Eigen::Vector3d> models;
@@ -254,7 +265,8 @@ VpResult detect_vps(const Segments& segs, const VpOptions& opt) {
     }
   }
   for (const auto& m : models) res.vps.push_back(canonical(m));
-  res.assignment = assign_vps(segs, res.vps, opt.threshold);
+  // The assignment by the detection's own residual (assign_vps's d_VP when there is no cap).
+  res.assignment = opt.max_angle_deg > 0 ? label(ps, models, thr2) : assign_vps(segs, res.vps, opt.threshold);
   return res;
 }
 

@@ -10,3 +10,8 @@ if(TARGET deeplsd AND EXISTS ${PROJECT_SOURCE_DIR}/models/deeplsd.dlsd)
   set_tests_properties(eval_cli_test PROPERTIES LABELS "eval;cli" TIMEOUT 900)
 endif()
 dlsd_add_test(test_eval_manhattan SOURCES test_eval_manhattan.cpp LIBS dlsd_eval LABELS eval)
+# VPs from the bundled model's lines and LSD's on the synthetic Manhattan scenes (issue 23).
+if(TARGET dlsd AND TARGET dlsd_refine AND EXISTS ${PROJECT_SOURCE_DIR}/models/deeplsd.dlsd)
+  dlsd_add_test(test_vp_manhattan_lines SOURCES test_vp_manhattan_lines.cpp LIBS dlsd dlsd_eval dlsd_io
+    LABELS eval detector)
+endif()

@@ -130,6 +130,42 @@ TEST(VpFit, LengthWeightedFitRecoversExactVp) {
   EXPECT_THROW(fit_vp(s, {0}), Error);
 }
 
+// The angle cap (VpOptions::max_angle_deg): a 20 px segment 4 deg off a VP has d_VP = 0.7 px, an
+// inlier under 1.5 px; with a 1 deg cap it counts as 1.5 / sin(1 deg) * sin(4 deg) = 6 px and is
+// left out. The exact long segments that make the VP stay its members.
+TEST(VpDetection, AngleCapLeavesShortSegmentsFarOffTheVpOut) {
+  const Vp v{1000, 240, 1};
+  std::vector<int> lab;
+  Segments s = scene({v}, 20, 0.0, 0, 3, &lab);
+  const std::size_t n_exact = s.size();
+  for (int i = 0; i < 5; ++i) {
+    const double mx = 100 + 60 * i, my = 100 + 50 * i;
+    const double a = std::atan2(v[1] - my, v[0] - mx) + 4 * M_PI / 180;
+    s.push_back({mx - 10 * std::cos(a), my - 10 * std::sin(a), mx + 10 * std::cos(a), my + 10 * std::sin(a)});
+  }
+  VpOptions o;
+  o.threshold = 1.5;
+  o.min_support = 2;
+  for (const double cap : {0.0, 1.0}) {
+    o.max_angle_deg = cap;
+    const VpResult r = detect_vps(s, o);
+    ASSERT_FALSE(r.vps.empty()) << "cap " << cap;
+    int k = -1;
+    double best = 180;
+    for (std::size_t j = 0; j < r.vps.size(); ++j) {
+      const double e = test::vp_angle_deg(v, r.vps[j], kF, kPx, kPy);
+      if (e < best) best = e, k = int(j);
+    }
+    EXPECT_LT(best, 0.1) << "cap " << cap;
+    for (std::size_t j = 0; j < n_exact; ++j) EXPECT_EQ(r.assignment[j], k) << "cap " << cap;
+    for (std::size_t j = n_exact; j < s.size(); ++j)
+      if (cap > 0)
+        EXPECT_NE(r.assignment[j], k) << "short segment " << j;
+      else
+        EXPECT_EQ(r.assignment[j], k) << "short segment " << j;
+  }
+}
+
 TEST(VpDetection, RejectsBadOptions) {
   VpOptions o;
   o.threshold = -1;
@@ -139,6 +175,11 @@ TEST(VpDetection, RejectsBadOptions) {
   EXPECT_THROW(detect_vps({}, o), Error);
   o = {};
   o.min_support = 1;
+  EXPECT_THROW(detect_vps({}, o), Error);
+  o = {};
+  o.max_angle_deg = -1;
+  EXPECT_THROW(detect_vps({}, o), Error);
+  o.max_angle_deg = 90;
   EXPECT_THROW(detect_vps({}, o), Error);
 }
 

@@ -31,6 +31,13 @@ struct VpOptions {
   int ransac_iterations = 2000;  // upper bound per proposal (adaptive stop by `confidence`)
   double confidence = 0.99;
   std::uint64_t seed = 0;
+  // Angle cap A in degrees (0 = none, the reference's residual): the detection scores a segment
+  // by max(L / 2, threshold / sin A) * sin(angle to the VP) instead of d_VP = (L / 2) sin(angle),
+  // so no segment supports a VP more than A off its direction. Without it a 20 px segment is an
+  // inlier of any VP within 8.6 deg (1.5 px), and the intersections of clutter collect the short
+  // edges of a weak VP before it is proposed (issue 23, README). Long segments are unchanged; the
+  // VP refits stay d_VP. `deeplsd eval` uses 1 deg (eval::kVpMaxAngleDeg).
+  double max_angle_deg = 0;
 };
 
 struct VpResult {
@@ -51,7 +58,8 @@ std::vector<int> assign_vps(const Segments& segs, const std::vector<Vp>& vps, do
 // At least 2 members; throws Error(Usage) otherwise.
 Vp fit_vp(const Segments& segs, const std::vector<int>& members);
 
-// Detects an unknown number of VPs. Throws Error(Usage) for invalid options.
+// Detects an unknown number of VPs; the assignment is by the detection's residual (d_VP, or the
+// angle-capped one), under `threshold`. Throws Error(Usage) for invalid options.
 VpResult detect_vps(const Segments& segs, const VpOptions& opt = {});
 
 }  // namespace dlsd::refine
