@@ -31,7 +31,7 @@ struct EvalArgs {
                    protocol = "auto";
   std::string export_pairs, device = "auto", precision = "auto", weights, hest = "both";
   std::uint64_t seed = 0;
-  double vp_max_angle = eval::kVpMaxAngleDeg;
+  double vp_max_angle = 0;
   int max_images = 0, hpatches_max_side = 1200;
   bool no_vp = false, overwrite = false, quiet = false, per_pair = true;
 };
@@ -344,7 +344,7 @@ const Register reg{
       app.add_flag("--no-vp", a->no_vp, "skip the VP metrics on York Urban folders");
       app.add_option("--vp-max-angle", a->vp_max_angle,
                      "VP search: no segment supports a VP more than this many degrees off its direction "
-                     "(0 = the reference's d_VP alone)")
+                     "(0 = off: the reference's d_VP alone)")
           ->check(CLI::Range(0.0, 89.0))
           ->capture_default_str();
       app.add_flag("!--no-per-pair", a->per_pair, "leave per-pair results out of eval.json");

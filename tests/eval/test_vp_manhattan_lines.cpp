@@ -3,9 +3,10 @@
 // them), `deeplsd eval`'s VP estimator over RANSAC seeds 0, 1, 2, lines of the bundled model's
 // default pipeline and of our LSD.
 //
-// Before the angle cap (refine::VpOptions::max_angle_deg, eval::kVpMaxAngleDeg) the mean error
-// was 1.02 deg from DeepLSD's lines and 0.53 from LSD's (the intersections of clutter took the
-// short edges of the weakest VP, README "VPs"); with it 0.16 and 0.14. The bounds sit between.
+// Without the angle cap (refine::VpOptions::max_angle_deg; `deeplsd eval --vp-max-angle`) the
+// mean error is 1.02 deg from DeepLSD's lines and 0.53 from LSD's (the intersections of clutter
+// take the short edges of the weakest VP, README "VPs"); with a 1 deg cap 0.16 and 0.14. The
+// bounds sit between.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -23,6 +24,8 @@
 
 namespace dlsd::eval {
 namespace {
+
+constexpr double kCapDeg = 1.0;  // the cap chosen on these scenes (README "VPs")
 
 // Mean over images and seeds 0..2 of the per-image mean VP error (deg, as deeplsd eval).
 double mean_vp_error(const YorkUrbanSet& set, const std::vector<Segments>& lines, double cap) {
@@ -60,8 +63,7 @@ TEST(VpManhattanLines, DeepLsdAndLsdLinesFindTheVps) {
     theirs.push_back(lsd.detect(img.view(), im.id));
   }
   std::filesystem::remove_all(dir);
-  const double deeplsd = mean_vp_error(set, ours, kVpMaxAngleDeg),
-               ref = mean_vp_error(set, theirs, kVpMaxAngleDeg);
+  const double deeplsd = mean_vp_error(set, ours, kCapDeg), ref = mean_vp_error(set, theirs, kCapDeg);
   std::printf(
       "Manhattan (10 scenes, seeds 0-2): VP error deeplsd %.2f deg (without the cap %.2f), lsd %.2f (%.2f)\n",
       deeplsd, mean_vp_error(set, ours, 0.0), ref, mean_vp_error(set, theirs, 0.0));

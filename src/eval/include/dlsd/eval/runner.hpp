@@ -73,11 +73,10 @@ struct VpRun {
 // VP estimator: segments -> homogeneous VPs. Empty std::function = not available.
 using VpEstimator = std::function<std::vector<Vec3>(const Segments&)>;
 // The refine module's detector when it is built (threshold 1.5 px, min support 2: facts 8.6;
-// RANSAC seed `seed`), else an empty function. `max_angle_deg` is refine::VpOptions'
-// angle cap: kVpMaxAngleDeg by default, 0 for the reference's residual alone (issue 23:
-// docs/eval.md "Vanishing points").
-inline constexpr double kVpMaxAngleDeg = 1.0;
-VpEstimator default_vp_estimator(double max_angle_deg = kVpMaxAngleDeg, std::uint64_t seed = 0);
+// RANSAC seed `seed`), else an empty function. `max_angle_deg` is refine::VpOptions' angle cap:
+// 0 (the default) is the reference's residual alone; 1 deg helps on the synthetic Manhattan
+// scenes but not on York Urban (issue 23: docs/eval.md "Vanishing points", README "VPs").
+VpEstimator default_vp_estimator(double max_angle_deg = 0, std::uint64_t seed = 0);
 
 std::vector<VpRun> run_vp(const YorkUrbanSet& set, const std::vector<NamedDetector>& detectors,
                           const VpEstimator& estimate, const Tick& tick = {});

@@ -36,7 +36,8 @@ struct VpOptions {
   // so no segment supports a VP more than A off its direction. Without it a 20 px segment is an
   // inlier of any VP within 8.6 deg (1.5 px), and the intersections of clutter collect the short
   // edges of a weak VP before it is proposed (issue 23, README). Long segments are unchanged; the
-  // VP refits stay d_VP. `deeplsd eval` uses 1 deg (eval::kVpMaxAngleDeg).
+  // VP refits stay d_VP. `deeplsd eval --vp-max-angle` sets it (README "VPs": 1 deg helps on
+  // the synthetic Manhattan scenes, not on York Urban).
   double max_angle_deg = 0;
 };
 
