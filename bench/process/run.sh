@@ -42,8 +42,9 @@ measure() {  # bin out args...
 
 echo "# deeplsd detect, whole process; $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) threads, $(date -u '+%F %H:%M') UTC"
 echo "# args: ${ARGS[*]}; warm = (batch of $((COPIES + 1)) - batch of 1) / $COPIES; medians of $REPEAT run(s)"
-echo "# x_warm = wall / warm (issue 19: one image per process within start-up + 1.3x warm)"
-printf '%-10s %-5s %8s %8s %8s %9s %10s %9s %7s %9s\n' size bin wall_s user_s sys_s peak_MB minflt warm_s x_warm vs_base
+echo "# x_warm = wall / warm (issue 19: one image per process within start-up + 1.3x warm); batch_MB /"
+echo "# batch_flt: peak memory and minor faults of the whole batch process (in-process reuse)"
+printf '%-10s %-5s %8s %8s %8s %9s %10s %9s %7s %8s %9s %9s\n' size bin wall_s user_s sys_s peak_MB minflt warm_s x_warm batch_MB batch_flt vs_base
 for size in $SIZES; do
   w=${size%x*} h=${size#*x}
   img=$T/p$size.jpg
@@ -56,17 +57,18 @@ for size in $SIZES; do
     [ "$b" = base ] && bin=$BASE
     read -r wl us sy kb mf _ < <(measure "$bin" "$T/o.json" "$img" "${ARGS[@]}")
     # Warm: the batch of COPIES+1 minus the batch of one (same process start-up and model load).
-    warm=0
+    warm=0 bkb=0 bmf=-
     if [ "$COPIES" -gt 0 ]; then
       mkdir -p "$T/one$size" && cp "$img" "$T/one$size/c0.jpg"
       read -r w1 _ < <(measure "$bin" "$T/ob1" "$T/one$size" "${ARGS[@]}")
-      read -r wn _ < <(measure "$bin" "$T/obn" "$T/batch$size" "${ARGS[@]}")
+      read -r wn _ _ bkb bmf _ < <(measure "$bin" "$T/obn" "$T/batch$size" "${ARGS[@]}")
       warm=$(awk -v a="$wn" -v b="$w1" -v c="$COPIES" 'BEGIN { printf "%.3f", (a - b) / c }')
     fi
     wall[$b]=$wl
     ratio=""
     [ "$b" = new ] && [ -n "${BASE:-}" ] && ratio=$(awk -v n="$wl" -v o="${wall[base]}" 'BEGIN { printf "%.2fx", n / o }')
     xw=$(awk -v a="$wl" -v b="$warm" 'BEGIN { if (b > 0) printf "%.2f", a / b; else print "-" }')
-    printf '%-10s %-5s %8s %8s %8s %9d %10s %9s %7s %9s\n' "$size" "$b" "$wl" "$us" "$sy" $((kb / 1024)) "$mf" "$warm" "$xw" "$ratio"
+    printf '%-10s %-5s %8s %8s %8s %9d %10s %9s %7s %8d %9s %9s\n' "$size" "$b" "$wl" "$us" "$sy" $((kb / 1024)) "$mf" "$warm" \
+      "$xw" $((bkb / 1024)) "$bmf" "$ratio"
   done
 done
