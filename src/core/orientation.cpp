@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <vector>
@@ -79,6 +80,87 @@ double orient(double g, float dx, float dy, double n) {
   return keep_or_flip(g, std::atan2(dy * 0.5f, dx * 0.5f));
 }
 
+// One row, four pixels at a time with GCC vector extensions: the same IEEE operations in the
+// same order as the scalar functions above (the file is compiled without contraction, C++20
+// without GNU extensions, so no multiply-add is fused), hence the same bits. A group whose
+// pixels leave the common case (an AF outside [0, pi), a near-tie that needs the atan2) goes
+// through the scalar functions. Compiled twice: AVX2 (4 doubles a register) and the baseline.
+// The helpers taking and returning V4 are always inlined, in this file only: the ABI note of
+// -Wpsabi (AVX vectors returned without AVX enabled) does not apply.
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef double V4 __attribute__((vector_size(32)));
+typedef float F4 __attribute__((vector_size(16)));
+typedef long long M4 __attribute__((vector_size(32)));  // lane masks: -1 or 0
+
+[[gnu::always_inline]] inline V4 vabs(const V4& v) {
+  return v < 0.0 ? -v : v;
+}
+[[gnu::always_inline]] inline V4 vmin(const V4& a, const V4& b) {
+  return b < a ? b : a;  // std::min(a, b)
+}
+[[gnu::always_inline]] inline V4 vcirc(const V4& d) {
+  const V4 a = vabs(d);
+  return vmin(a, 2 * kPi - a);
+}
+[[gnu::always_inline]] inline V4 vselect(const M4& m, const V4& a, const V4& b) {
+  return m ? a : b;
+}
+
+// The scalar path of one pixel (the reference decision of the functions above).
+[[gnu::always_inline]] inline float orient_pixel(float a, float dx, float dy) {
+  const double g = pymod(float(a - kPi / 2), kPi);
+  return level_line(orient(g, dx, dy, dot_with_direction(g, dx, dy)));
+}
+
+[[gnu::always_inline]] inline void orient_row_body(const float* dx, const float* dy, const float* a, float* o,
+                                                   int W) {
+  int c = 0;
+  for (; c + 4 <= W; c += 4) {
+    F4 af, fx, fy;
+    std::memcpy(&af, a + c, sizeof af);
+    std::memcpy(&fx, dx + c, sizeof fx);
+    std::memcpy(&fy, dy + c, sizeof fy);
+    // g = pymod(float(a - pi/2), pi) where -pi < float(a - pi/2) < pi (the common case).
+    const V4 x = __builtin_convertvector(__builtin_convertvector(__builtin_convertvector(af, V4) - kPi / 2, F4), V4);
+    M4 slow = !((x >= 0.0 && x < kPi) || (x < 0.0 && x > -kPi));
+    V4 g = x < 0.0 ? x + kPi : x;
+    g = g >= kPi ? V4{} : g;
+    // n = dot_with_direction(g, dx, dy): sincos_poly(g - pi/2), Horner in the same order.
+    const V4 h = g - kPi / 2, x2 = h * h;
+    V4 ps = V4{} + 1 / 6227020800.0, pc = V4{} - 1 / 87178291200.0;
+    for (double k : {-1 / 39916800.0, 1 / 362880.0, -1 / 5040.0, 1 / 120.0, -1 / 6.0, 1.0}) ps = ps * x2 + k;
+    for (double k : {1 / 479001600.0, -1 / 3628800.0, 1 / 40320.0, -1 / 720.0, 1 / 24.0, -0.5, 1.0})
+      pc = pc * x2 + k;
+    const V4 sn = h * ps;
+    const V4 vx = __builtin_convertvector(fx, V4), vy = __builtin_convertvector(fy, V4);
+    const V4 n = -vx * sn + vy * pc;
+    // orient(): a zero gradient compares with t = 0; else the sign of n, unless near the tie.
+    const M4 zero = vx == 0.0 && vy == 0.0;
+    const V4 t0 = 0.0 - g;
+    const V4 keep0 = vselect(vcirc(t0) < vcirc(t0 + kPi), g, g - kPi);
+    const V4 bound = 4e-6 * __builtin_convertvector(__builtin_convertvector(vabs(vx) + vabs(vy), F4), V4);
+    slow |= !zero && !(vabs(n) > bound);
+    const V4 theta = vselect(zero, keep0, vselect(n > 0.0, g, g - kPi));
+    // level_line(): theta - pi/2 lies in (-2 pi, 2 pi) here, so pymod is the conditional add.
+    const V4 y = theta - kPi / 2;
+    V4 r = y < 0.0 ? y + 2 * kPi : y;
+    r = r >= 2 * kPi ? V4{} : r;
+    F4 v = __builtin_convertvector(r, F4);
+    v = v >= float(2 * kPi) ? F4{} : v;
+    std::memcpy(o + c, &v, sizeof v);
+    for (int j = 0; j < 4; ++j)
+      if (slow[j]) o[c + j] = orient_pixel(a[c + j], dx[c + j], dy[c + j]);
+  }
+  for (; c < W; ++c) o[c] = orient_pixel(a[c], dx[c], dy[c]);
+}
+
+[[gnu::target("avx2")]] void orient_row_avx2(const float* dx, const float* dy, const float* a, float* o, int W) {
+  orient_row_body(dx, dy, a, o, W);
+}
+void orient_row_base(const float* dx, const float* dy, const float* a, float* o, int W) {
+  orient_row_body(dx, dy, a, o, W);
+}
+
 }  // namespace
 
 Image<float> oriented_level_angle(ImageView<const float> af, ImageView<const std::uint8_t> gray, bool mask) {
@@ -90,20 +172,16 @@ Image<float> oriented_level_angle(ImageView<const float> af, ImageView<const std
   cv::Mat blur;  // the reference's compute_image_grad: 7x7, sigma 1, kept uint8 as OpenCV rounds it
   cv::GaussianBlur(src, blur, cv::Size(7, 7), 1.0, 1.0, cv::BORDER_REFLECT_101);
   Image<float> out(gray.width, gray.height);
-  // Row by row, in passes without branches where they can be vectorized.
+  // Row by row: the image gradient, then the vectorized decision (orient_row_body).
   const std::size_t W = std::size_t(gray.width);
-  std::vector<double> g(W), n(W);
   std::vector<float> dx(W), dy(W);
+  const auto orient_row = __builtin_cpu_supports("avx2") ? orient_row_avx2 : orient_row_base;
   for (int r = 0; r < gray.height; ++r) {
     const std::uint8_t* b = blur.ptr<std::uint8_t>(r);
     const std::uint8_t* bu = r > 0 ? blur.ptr<std::uint8_t>(r - 1) : nullptr;
-    const float* a = af.row(r);
-    float* o = &out(0, r);
     for (std::size_t c = 0; c < W; ++c) gradient_at(b, bu, int(c), dx[c], dy[c]);
     // The network AF is the line direction in [0, pi): the gradient direction is AF - pi/2.
-    for (std::size_t c = 0; c < W; ++c) g[c] = pymod(float(a[c] - kPi / 2), kPi);
-    for (std::size_t c = 0; c < W; ++c) n[c] = dot_with_direction(g[c], dx[c], dy[c]);
-    for (std::size_t c = 0; c < W; ++c) o[c] = level_line(orient(g[c], dx[c], dy[c], n[c]));
+    orient_row(dx.data(), dy.data(), af.row(r), &out(0, r), gray.width);
   }
   if (mask) {
     for (int x = 0; x < out.width(); ++x) out(x, 0) = -1024.0f;

@@ -51,18 +51,25 @@ bool step(ImageView<const float> df, Line& L, double half_len, const DfFitOption
     if (!slab(ux, uy * dy - ux * L.cx, T, lo_t, hi_t)) continue;
     const int xa = std::max({0, int(std::ceil(std::max(lo_s, lo_t)))});
     const int xb = std::min({df.width - 1, int(std::floor(std::min(hi_s, hi_t)))});
+    // Without branches (the sign of s and the Huber test are coin flips near a line): a pixel
+    // that does not take part (DF at or above df_max, or NaN) adds w = 0 and e = 0, which
+    // leaves every sum exactly as skipping it would (x + 0 and x + (-0) are x).
+    const float* row = df.row(y);
     for (int x = xa; x <= xb; ++x) {
-      const double D = df(x, y);
-      if (!(D < o.df_max)) continue;  // also skips NaN
+      const double D = row[x];
+      const bool in = D < o.df_max;  // false for NaN
       const double dx = x - L.cx, s = nx * dx + ny * dy - L.d, t = ux * dx + uy * dy;
-      const double sg = s < 0 ? -1.0 : 1.0, e = sg * s - D;
-      const double w = std::abs(e) <= o.huber ? 1.0 : o.huber / std::abs(e);
+      const bool neg = s < 0;
+      const double sg = neg ? -1.0 : 1.0, e = in ? sg * s - D : 0.0, ae = std::abs(e);
+      const double down = o.huber / std::max(ae, 1e-300);  // computed always: a select, not a branch
+      const double w = !in ? 0.0 : ae <= o.huber ? 1.0 : down;
       // Rows of J = -(sigma, sigma t); normal equations J^T W J delta = -J^T W e.
       a11 += w, a12 += w * t, a22 += w * t * t;
       b1 += w * sg * e, b2 += w * sg * t * e;
-      ++n;
-      (s < 0 ? sup.neg : sup.pos) += 1;
-      sup.mean_abs += std::abs(e);
+      n += in;
+      sup.neg += in && neg;
+      sup.pos += in && !neg;
+      sup.mean_abs += ae;
     }
   }
   sup.mean_abs /= std::max(n, 1);
