@@ -1,12 +1,10 @@
 // Separable Gaussian blur of an 8-bit image to float: the image whose gradient validates
 // segments in detection (LineOptions::nfa_sigma) and that the gradient fit of refinement reads
-// (GradFitOptions::sigma); the detector's frame makes it once per image. No dependencies.
+// (GradFitOptions::sigma); the detector's frame makes it once per image. No dependencies
+// (src/core/gaussian_blur.cpp, in dlsd_core).
 #pragma once
 
-#include <algorithm>
-#include <cmath>
 #include <cstdint>
-#include <vector>
 
 #include "dlsd/image.hpp"
 
@@ -16,46 +14,8 @@ namespace dlsd {
 // replicated; taps summed in increasing i (first along x, then along y). sigma <= 0 returns the
 // image converted to float, unchanged. The result is the only full-size plane: rows filtered
 // along x live in a ring of 2R + 1 rows, and each pass runs across a row (vectorizable) while
-// keeping every pixel's own order of additions.
-inline Image<float> gaussian_blur(ImageView<const std::uint8_t> gray, double sigma) {
-  const int W = gray.width, H = gray.height;
-  Image<float> out(W, H);
-  if (!(sigma > 0)) {
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) out(x, y) = float(gray(x, y));
-    return out;
-  }
-  const int R = std::max(1, int(std::ceil(3 * sigma)));
-  const int n = 2 * R + 1;
-  std::vector<float> k(static_cast<std::size_t>(n));
-  double sum = 0;
-  for (int i = -R; i <= R; ++i)
-    sum += k[std::size_t(i + R)] = float(std::exp(-0.5 * i * i / (sigma * sigma)));
-  for (float& v : k) v = float(v / sum);
-  std::vector<float> pad(std::size_t(W + 2 * R)), ring(std::size_t(n) * W);
-  std::vector<int> held(std::size_t(n), -1);  // the source row in each ring slot
-  // Row sy filtered along x, in slot sy mod n (the rows one output row reads are distinct mod n).
-  auto xrow = [&](int sy) {
-    float* o = ring.data() + std::size_t(sy % n) * W;
-    if (held[std::size_t(sy % n)] == sy) return o;
-    held[std::size_t(sy % n)] = sy;
-    const std::uint8_t* g = gray.row(sy);
-    for (int j = 0; j < W + 2 * R; ++j) pad[std::size_t(j)] = float(g[std::clamp(j - R, 0, W - 1)]);
-    std::fill(o, o + W, 0.0f);
-    for (int i = 0; i < n; ++i) {
-      const float ki = k[std::size_t(i)], *p = pad.data() + i;
-      for (int x = 0; x < W; ++x) o[x] += ki * p[x];
-    }
-    return o;
-  };
-  for (int y = 0; y < H; ++y) {
-    float* o = &out(0, y);
-    for (int i = 0; i < n; ++i) {
-      const float ki = k[std::size_t(i)], *t = xrow(std::clamp(y + i - R, 0, H - 1));
-      for (int x = 0; x < W; ++x) o[x] += ki * t[x];
-    }
-  }
-  return out;
-}
+// keeping every pixel's own order of additions. Compiled for AVX2 and for the baseline (the
+// same float multiplies and adds, never fused: the same bits), picked at load time.
+Image<float> gaussian_blur(ImageView<const std::uint8_t> gray, double sigma);
 
 }  // namespace dlsd

@@ -1,5 +1,6 @@
-# dlsd_core: dependency-free public headers (image, segment, error, log) and the log callback.
-add_library(dlsd_core STATIC log.cpp)
+# dlsd_core: dependency-free public headers (image, segment, error, log), the log callback and
+# the Gaussian blur of the frame.
+add_library(dlsd_core STATIC log.cpp gaussian_blur.cpp)
 target_include_directories(dlsd_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_compile_features(dlsd_core PUBLIC cxx_std_20)
 dlsd_enable_warnings(dlsd_core)

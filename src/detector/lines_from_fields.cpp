@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 #include "dlsd/error.hpp"
@@ -14,6 +15,13 @@ namespace dlsd::detector {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
+
+// Four lanes (GCC vector extensions) for surrogate_gradient. Inlined in this file only, so the
+// ABI note of -Wpsabi does not apply.
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef double V4 __attribute__((vector_size(32)));
+typedef float F4 __attribute__((vector_size(16)));
+typedef int I4 __attribute__((vector_size(16)));
 
 void check_same_size(ImageView<const std::uint8_t> gray, ImageView<const float> df,
                      ImageView<const float> af) {
@@ -102,21 +110,43 @@ void LineOptions::validate() const {
          "grad_thresh must be in (0, r = " + std::to_string(r) + "), got " + std::to_string(grad_thresh));
 }
 
-SurrogateGradient surrogate_gradient(ImageView<const float> df, ImageView<const float> oriented,
-                                     const LineOptions& opt) {
+// Built for AVX2 and the baseline (target_clones; no FMA, so the same bits), four pixels at a time.
+[[gnu::target_clones("avx2", "default")]] SurrogateGradient surrogate_gradient(ImageView<const float> df,
+                                                                               ImageView<const float> oriented,
+                                                                               const LineOptions& opt) {
   if (df.width != oriented.width || df.height != oriented.height)
     fail(ErrorKind::Internal, "surrogate_gradient: DF and oriented field sizes differ");
   SurrogateGradient g;
   g.magnitude = Image<float>(df.width, df.height);
   g.angle = Image<float>(df.width, df.height);
-  for (int y = 0; y < df.height; ++y)
-    for (int x = 0; x < df.width; ++x) {
-      const double m = std::max(opt.r - double(df(x, y)), 0.0);  // facts 3.2 step 1
-      g.magnitude(x, y) = float(m);
-      // Step 3, and the reference's mask of row 0 / column 0 (where its image gradient is partial).
-      const bool undefined = m < opt.grad_thresh || x == 0 || y == 0;
-      g.angle(x, y) = undefined ? float(lsd::kNotDef) : oriented(x, y);
+  const double r = opt.r, thresh = opt.grad_thresh;
+  const float not_def = float(lsd::kNotDef);
+  for (int y = 0; y < df.height; ++y) {
+    const float *d = df.row(y), *o = oriented.row(y);
+    float *mag = &g.magnitude(0, y), *ang = &g.angle(0, y);
+    // Step 3, and the reference's mask of row 0 / column 0 (where its image gradient is partial).
+    const bool masked_row = y == 0;
+    auto pixel = [&](int x) {
+      const double m = std::max(r - double(d[x]), 0.0);  // facts 3.2 step 1
+      mag[x] = float(m);
+      ang[x] = m < thresh || masked_row ? not_def : o[x];
+    };
+    int x = 0;
+    for (; x + 4 <= df.width; x += 4) {  // pixel() on four lanes: the same operations
+      F4 dv, ov;
+      std::memcpy(&dv, d + x, sizeof dv);
+      std::memcpy(&ov, o + x, sizeof ov);
+      V4 m = r - __builtin_convertvector(dv, V4);
+      m = m < 0.0 ? V4{} : m;  // std::max(m, 0.0), NaN kept
+      const F4 mf = __builtin_convertvector(m, F4);
+      const I4 undef = __builtin_convertvector(m < thresh, I4) | (I4{} - int(masked_row));
+      const F4 av = undef ? F4{} + not_def : ov;
+      std::memcpy(mag + x, &mf, sizeof mf);
+      std::memcpy(ang + x, &av, sizeof av);
     }
+    for (; x < df.width; ++x) pixel(x);
+    ang[0] = not_def;
+  }
   return g;
 }
 
