@@ -2,7 +2,7 @@
 # refinement together. It is the only module that sees both the network and the line code.
 add_library(dlsd_lines_from_fields STATIC lines_from_fields.cpp)
 target_include_directories(dlsd_lines_from_fields PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(dlsd_lines_from_fields PUBLIC dlsd_core PRIVATE dlsd_fields dlsd_lsd)
+target_link_libraries(dlsd_lines_from_fields PUBLIC dlsd_core dlsd_lsd PRIVATE dlsd_fields)
 dlsd_enable_warnings(dlsd_lines_from_fields)
 
 # The facade library `dlsd`.

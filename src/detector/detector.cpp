@@ -282,7 +282,7 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
       detector::make_frame(img, r.fields.df.view(), r.fields.af.view(), opt.lines, fit_sigma, opt.plane_log);
   r.timings.push_back({"gradient", ms_since(t0)});
   const detector::FieldLines fl = detector::lines_from_frame(frame, r.fields.df.view(), opt.lines);
-  if (opt.lines.grad_nfa) frame.magnitude = {}, frame.angle = {};  // rescoring reads nfa_angle
+  if (opt.lines.grad_nfa) frame.magnitude = {}, frame.angle = {};  // rescoring reads frame.nfa
   r.timings.push_back({"lsd", fl.ms_lsd});
   r.timings.push_back({"filter", fl.ms_filter});
   r.timings.push_back({"lines", ms_since(t0)});  // the whole CPU stage
@@ -298,7 +298,7 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   };
   shift(segs, -off);
   for (auto& v : r.vps) v = {v[0] - off * v[2], v[1] - off * v[2], v[2]};
-  if (opt.grad_fit) grad_fit_lines(frame.fit_image.view(), r, segs);
+  if (opt.grad_fit) grad_fit_lines(frame.fit_view(), r, segs);
   frame.fit_image = {};
   // The score of the final segment on the gradient that validated LSD's (docs/detect.md "Scores").
   std::vector<double> score = fl.nfa;

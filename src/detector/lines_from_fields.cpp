@@ -51,14 +51,14 @@ double angle_distance(double a, double b) {
 }
 
 // Whether the validating image itself shows an edge along direction `dir` at (x, y): LSD's 2 x 2
-// gradient of the pixel there (the frame's nfa_angle: the four pixels whose centres surround the
+// gradient of the pixel there (the frame's nfa gradient: the four pixels whose centres surround the
 // point, so a step between rows or columns lies inside the window) is above LSD's threshold
 // rho = q / sin(22.5 deg) (IPOL 2012 section 3.2; kNotDef below it) and its level line is within
 // `tol` of `dir` (mod pi): the alignment test of LSD's NFA, on the image that validated the segment.
-bool image_confirms_direction(ImageView<const double> nfa_angle, double x, double y, double dir, double tol) {
-  const int x0 = std::clamp(int(std::floor(x)), 0, nfa_angle.width - 1),
-            y0 = std::clamp(int(std::floor(y)), 0, nfa_angle.height - 1);
-  const double a = nfa_angle(x0, y0);
+bool image_confirms_direction(const lsd::NfaGradient& nfa, double x, double y, double dir, double tol) {
+  const int x0 = std::clamp(int(std::floor(x)), 0, nfa.width() - 1),
+            y0 = std::clamp(int(std::floor(y)), 0, nfa.height() - 1);
+  const double a = nfa.angle(x0, y0);
   if (a == double(lsd::kNotDef)) return false;
   const double e = std::fmod(std::fabs(a - dir), kPi);
   return std::min(e, kPi - e) < tol;
@@ -151,7 +151,7 @@ void LineOptions::validate() const {
 }
 
 double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<const float> oriented,
-                       Filtering mode, ImageView<const double> nfa_angle) {
+                       Filtering mode, const lsd::NfaGradient* nfa) {
   if (mode == Filtering::Off) return 1.0;
   const double df_th = mode == Filtering::Strict ? 1.0 : 1.5;
   const double ang_th = mode == Filtering::Strict ? kPi / 12 : kPi / 9;
@@ -164,7 +164,7 @@ double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<co
     const double x = s.x1 + t * (s.x2 - s.x1), y = s.y1 + t * (s.y2 - s.y1);
     const bool ok_df = read_bilinear(df, x, y) < df_th;
     const bool ok_ang = angle_distance(fields::read_nearest(oriented, x, y), ori) < ang_th ||
-                        (!nfa_angle.empty() && image_confirms_direction(nfa_angle, x, y, dir, ang_th));
+                        (nfa && !nfa->empty() && image_confirms_direction(*nfa, x, y, dir, ang_th));
     inliers += ok_df && ok_ang;
   }
   return double(inliers) / kSamples;
@@ -194,11 +194,11 @@ Frame make_frame(ImageView<const std::uint8_t> gray, ImageView<const float> df, 
     // Only the validation sees it: region growing and rectangles come from the fields.
     Image<float> blurred = gaussian_blur(gray, opt.nfa_sigma);
     made("blur", blurred);
-    f.nfa_angle = lsd::nfa_angles(blurred.view(), field_lsd_options(opt));
-    made("nfa_angle", f.nfa_angle);
-    if (fit && fit_sigma == opt.nfa_sigma) f.fit_image = std::move(blurred);
+    f.nfa = lsd::nfa_gradient(std::move(blurred), field_lsd_options(opt));
+    if (log) log("nfa_words", std::size_t(gray.width) * std::size_t(gray.height) * sizeof(std::uint16_t));
+    f.fit_reads_nfa_image = fit && fit_sigma == opt.nfa_sigma;
   }
-  if (fit && f.fit_image.empty()) {
+  if (fit && !f.fit_reads_nfa_image) {
     f.fit_image = gaussian_blur(gray, fit_sigma);
     made("fit_blur", f.fit_image);
   }
@@ -214,15 +214,14 @@ FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const
   auto t0 = Clock::now();
   FieldLines out;
   const lsd::Result res =
-      lsd::detect({}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), frame.nfa_angle.view()},
+      lsd::detect({}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), &frame.nfa},
                   field_lsd_options(opt));
   out.ms_lsd = ms(t0);
   t0 = Clock::now();
   out.lsd_count = int(res.lines.size());
   // With grad_nfa the image validated the segments, so its own gradient may confirm their
   // direction where the AF disagrees (LineOptions::filter_image_angle).
-  ImageView<const double> confirm;
-  if (opt.grad_nfa && opt.filter_image_angle) confirm = frame.nfa_angle.view();
+  const lsd::NfaGradient* confirm = opt.grad_nfa && opt.filter_image_angle ? &frame.nfa : nullptr;
   for (const auto& d : res.lines) {
     const double f = inlier_fraction(d.seg, df, frame.oriented.view(), opt.filtering, confirm);
     if (opt.filtering != Filtering::Off && !(f > 0.5)) continue;  // strictly more than half
@@ -257,7 +256,7 @@ std::vector<double> rescore(const Frame& frame, const FieldLines& fl, const Segm
   std::vector<double> out = fl.nfa;
   if (moved.empty()) return out;
   const std::vector<double> s =
-      lsd::rescore({}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), frame.nfa_angle.view()},
+      lsd::rescore({}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), &frame.nfa},
                    moved, field_lsd_options(opt));
   for (std::size_t k = 0; k < at.size(); ++k) out[at[k]] = s[k];
   return out;

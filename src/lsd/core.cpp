@@ -166,15 +166,28 @@ Field external_field(const FieldPlanes& p, bool units) {
   f.units_of_angles = units;
   return f;
 }
-// The field the NFA counts alignment in with grad_nfa: the real image's gradient angles at
-// scale 1 (facts 4.3), which lsd.cpp made or was given.
+// The field the NFA counts alignment in with grad_nfa: the real image's gradient at scale 1
+// (facts 4.3), which lsd.cpp made or was given: its words pre-test alignment (nfa.cpp) and
+// each angle the test needs exactly is computed from the image's window when read.
 Field nfa_field(const FieldPlanes& p) {
-  return Field{p.w, p.h, p.nfa_ang, nullptr};
+  Field f{p.w, p.h, nullptr, nullptr};
+  f.fimg = p.nfa_img;
+  f.code = p.nfa_words;
+  f.pytlsd = p.nfa_pytlsd;
+  return f;
 }
 }  // namespace
 
-void nfa_gradient(const float* img, int w, int h, const Options& opt, double* ang) {
-  gradient(img, w, h, opt.variant, grad_threshold(opt), ang, nullptr, nullptr, nullptr, thread_count(opt));
+double nfa_angle_at(const float* img, const std::uint16_t* words, int w, bool pytlsd, std::size_t k) {
+  Field f{w, 0, nullptr, nullptr};
+  f.fimg = img;
+  f.code = words;
+  f.pytlsd = pytlsd;
+  return f.angle_at(k);
+}
+
+void nfa_words(const float* img, int w, int h, const Options& opt, Buf<std::uint16_t>& words) {
+  gradient(img, w, h, opt.variant, grad_threshold(opt), nullptr, nullptr, nullptr, &words, thread_count(opt));
 }
 
 Result detect_field(Workspace& ws, const FieldPlanes& p, const Options& opt) {

@@ -27,6 +27,11 @@ inline constexpr double k3Pi2 = 4.71238898038;
 inline constexpr double k2Pi = 6.28318530718;
 inline constexpr double kPi = 3.14159265358979323846;
 
+// The `used` words' layout (region.cpp, below).
+inline constexpr int kAngleCodes = 4096;
+inline constexpr std::uint16_t kNotUsed = 0, kUsed = 1u << 12, kNoAngle = 1u << 13;
+inline constexpr std::uint16_t kStateMask = kUsed | kNoAngle, kCodeMask = kAngleCodes - 1;
+
 // A field of level-line angles (kNotDefD = undefined) and gradient magnitudes, row-major.
 struct Field {
   int w = 0, h = 0;
@@ -42,9 +47,11 @@ struct Field {
   // Optional `used` words (angle codes, kNoAngle; internal.hpp) of this field, for the NFA's
   // pre-test (nfa.cpp). Set only where the angles lie in [-pi, 2pi].
   const std::uint16_t* code = nullptr;
-  // Without stored angles: the image the gradient was computed on (w x h), the window
-  // (pytlsd: backward and negated) and the gradient threshold.
+  // Without stored angles: the image the gradient was computed on (w x h; fimg: float rows,
+  // the NFA gradient of an external field), the window (pytlsd: backward and negated) and the
+  // gradient threshold. Without mag, `code` marks NOTDEF (kNoAngle) instead of the threshold.
   const double* img = nullptr;
+  const float* fimg = nullptr;
   bool pytlsd = false;
   double threshold = 0;
   // An external field given as float planes (detect on a GradientField), read where it lies:
@@ -73,10 +80,11 @@ struct Field {
     if (ang) return ang[k];
     // gradient(): NOTDEF where |g| <= threshold, and on the rows / columns without a window
     // (magnitude 0 there, and threshold >= 0).
-    if (mag[k] <= threshold) return kNotDefD;
+    if (mag ? mag[k] <= threshold : (code[k] & kNoAngle) != 0) return kNotDefD;
     const std::size_t sw = std::size_t(w);
     const std::size_t k0 = pytlsd ? k - sw - 1 : k;  // upper-left pixel of the window
-    const double a = img[k0], b = img[k0 + 1], c = img[k0 + sw], d = img[k0 + sw + 1];
+    auto px = [&](std::size_t i) { return fimg ? double(fimg[i]) : img[i]; };
+    const double a = px(k0), b = px(k0 + 1), c = px(k0 + sw), d = px(k0 + sw + 1);
     const double com1 = d - a, com2 = b - c;  // as gradient.cpp's grad_px (no products)
     double gx = com1 + com2, gy = com1 - com2;
     if (pytlsd) gx = -gx, gy = -gy;
@@ -145,9 +153,7 @@ void pseudo_order(const Field& f, double max_grad, int n_bins, OrderBuffers& buf
 // to 4096 steps of the circle (kAngleCodes, region.cpp's pre-test), bit 12 used, bit 13 NOTDEF.
 // Region growing reads a candidate's state and approximate angle with one 2-byte load from an
 // image that mostly stays in the L2 cache.
-inline constexpr int kAngleCodes = 4096;
-inline constexpr std::uint16_t kNotUsed = 0, kUsed = 1u << 12, kNoAngle = 1u << 13;
-inline constexpr std::uint16_t kStateMask = kUsed | kNoAngle, kCodeMask = kAngleCodes - 1;
+// (kAngleCodes, kNotUsed, kUsed, kNoAngle, kStateMask, kCodeMask: above, before Field.)
 inline bool is_free(std::uint16_t c) {
   return (c & kStateMask) == 0;
 }
@@ -214,13 +220,16 @@ double rect_improve(Rect& rec, const Field& nf, double logNT, double log_eps, co
 Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const float* fin = nullptr,
                       std::ptrdiff_t fstride = 0);
 // External field p (lsd.cpp checked it), its unit vectors in ws.unit (empty: exact growing
-// only); with opt.grad_nfa the NFA counts alignment in p.nfa_ang.
+// only); with opt.grad_nfa the NFA counts alignment in the gradient of p.nfa_img.
 Result detect_field(Workspace& ws, const FieldPlanes& p, const Options& opt);
 // -log10(NFA) of each detection's rectangle, counted as detect_field validates (the field, or
-// with opt.grad_nfa p.nfa_ang); seg in the field's coordinates.
+// with opt.grad_nfa the gradient of p.nfa_img); seg in the field's coordinates.
 std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Options& opt,
                                   const std::vector<Detection>& dets);
-// The image gradient's angles of grad_nfa (lsd::nfa_angles) of float rows img (w x h) into ang.
-void nfa_gradient(const float* img, int w, int h, const Options& opt, double* ang);
+// The `used`-style words of grad_nfa's image gradient (lsd::nfa_gradient) of float rows img
+// (w x h): kNoAngle where NOTDEF, else the code of the angle (approximate atan2, gradient.cpp).
+void nfa_words(const float* img, int w, int h, const Options& opt, Buf<std::uint16_t>& words);
+// Pixel k's angle in that gradient (Field::angle_at on it): kNotDefD or the exact angle.
+double nfa_angle_at(const float* img, const std::uint16_t* words, int w, bool pytlsd, std::size_t k);
 
 }  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH

@@ -21,7 +21,8 @@ Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const flo
 Result detect_field(Workspace& ws, const FieldPlanes& p, const Options& opt);
 std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Options& opt,
                                   const std::vector<Detection>& d);
-void nfa_gradient(const float* img, int w, int h, const Options& opt, double* ang);
+void nfa_words(const float* img, int w, int h, const Options& opt, Buf<std::uint16_t>& words);
+double nfa_angle_at(const float* img, const std::uint16_t* words, int w, bool pytlsd, std::size_t k);
 }  // namespace generic
 #if DLSD_LSD_HAVE_FMA
 namespace fma {
@@ -30,7 +31,7 @@ Result detect_classic(Workspace& ws, int w, int h, const Options& opt, const flo
 Result detect_field(Workspace& ws, const FieldPlanes& p, const Options& opt);
 std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Options& opt,
                                   const std::vector<Detection>& d);
-void nfa_gradient(const float* img, int w, int h, const Options& opt, double* ang);
+void nfa_words(const float* img, int w, int h, const Options& opt, Buf<std::uint16_t>& words);
 }  // namespace fma
 #endif
 }  // namespace detail
@@ -56,11 +57,11 @@ Result classic(Workspace& ws, int w, int h, const Options& opt, const float* fin
   return detail::generic::detect_classic(ws, w, h, opt, fin, fstride);
 }
 
-void nfa_gradient(const float* img, int w, int h, const Options& opt, double* ang) {
+void nfa_words(const float* img, int w, int h, const Options& opt, detail::Buf<std::uint16_t>& words) {
 #if DLSD_LSD_HAVE_FMA
-  if (use_fma()) return detail::fma::nfa_gradient(img, w, h, opt, ang);
+  if (use_fma()) return detail::fma::nfa_words(img, w, h, opt, words);
 #endif
-  detail::generic::nfa_gradient(img, w, h, opt, ang);
+  detail::generic::nfa_words(img, w, h, opt, words);
 }
 
 void check(bool ok, const std::string& what) {
@@ -144,11 +145,16 @@ void check_same_size(int w, int h, int iw, int ih, const char* what) {
 // Rescoring on given NFA angles reads no field: then the field may be empty.
 detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, const GradientField& gf,
                                const Options& opt, bool rescoring = false) {
-  const bool given = opt.grad_nfa && !gf.nfa_angle.empty();
+  const bool given = opt.grad_nfa && gf.nfa && !gf.nfa->empty();
+  auto given_planes = [&](detail::FieldPlanes& p) {
+    p.nfa_img = gf.nfa->image().data;  // an Image's own rows: contiguous
+    p.nfa_words = gf.nfa->words();
+    p.nfa_pytlsd = gf.nfa->pytlsd_window();
+  };
   if (rescoring && given && gf.magnitude.empty() && gf.angle.empty()) {
     detail::FieldPlanes p;
-    p.w = gf.nfa_angle.width, p.h = gf.nfa_angle.height;
-    p.nfa_ang = contiguous(gf.nfa_angle, ws.nang);
+    p.w = gf.nfa->width(), p.h = gf.nfa->height();
+    given_planes(p);
     return p;
   }
   const int w = gf.magnitude.width, h = gf.magnitude.height;
@@ -157,7 +163,7 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
   if (gf.angle.width != w || gf.angle.height != h)
     fail(ErrorKind::Input, "lsd: detect(image, field): magnitude is " + size_str(w, h) + " but angle is " +
                                size_str(gf.angle.width, gf.angle.height));
-  if (given) check_same_size(w, h, gf.nfa_angle.width, gf.nfa_angle.height, "the NFA angles");
+  if (given) check_same_size(w, h, gf.nfa->width(), gf.nfa->height(), "the NFA gradient");
   if (opt.grad_nfa && !given) check_same_size(w, h, image.width, image.height, "the image");
   // One pass over both planes: finite values, no negative magnitude, and whether region growing
   // may use the unit vectors of the angles (region.cpp): its test equals the published one only
@@ -183,12 +189,13 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
   p.mag = contiguous(gf.magnitude, ws.fmag);
   p.ang = contiguous(gf.angle, ws.fang);
   if (given) {
-    p.nfa_ang = contiguous(gf.nfa_angle, ws.nang);
+    given_planes(p);
   } else if (opt.grad_nfa) {
     check_finite(image, "image");
-    ws.nang.resize(std::size_t(w) * h);
-    nfa_gradient(contiguous(image, ws.fimg), w, h, opt, ws.nang.data());
-    p.nfa_ang = ws.nang.data();
+    p.nfa_img = contiguous(image, ws.fimg);
+    nfa_words(p.nfa_img, w, h, opt, ws.nwords);
+    p.nfa_words = ws.nwords.data();
+    p.nfa_pytlsd = opt.variant == Variant::Pytlsd;
   }
   return p;
 }
@@ -279,14 +286,24 @@ std::vector<double> rescore(ImageView<const float> image, const GradientField& g
   return detail::generic::rescore_field(ws, p, opt, segments);
 }
 
-Image<double> nfa_angles(ImageView<const float> image, const Options& opt) {
+NfaGradient nfa_gradient(Image<float> image, const Options& opt) {
   validate(opt);
-  if (image.empty()) fail(ErrorKind::Input, "lsd: nfa_angles: empty image");
-  check_finite(image, "image");
-  Workspace& ws = local_workspace();
-  Image<double> out(image.width, image.height);
-  nfa_gradient(contiguous(image, ws.fimg), image.width, image.height, opt, out.data());
-  return out;
+  if (image.empty()) fail(ErrorKind::Input, "lsd: nfa_gradient: empty image");
+  check_finite(ImageView<const float>(image.view()), "image");
+  detail::Buf<std::uint16_t>& words = local_workspace().nwords;
+  nfa_words(image.data(), image.width(), image.height(), opt, words);
+  NfaGradient g;
+  g.words_.assign(words.begin(), words.end());
+  g.image_ = std::move(image);
+  g.pytlsd_ = opt.variant == Variant::Pytlsd;
+  return g;
+}
+
+double NfaGradient::angle(int x, int y) const {
+  // The angle LSD reads (internal.hpp Field::angle_at). It has no products, so both builds
+  // give the same value; the words came from the build this process uses.
+  const std::size_t k = std::size_t(y) * std::size_t(image_.width()) + std::size_t(x);
+  return detail::generic::nfa_angle_at(image_.data(), words_.data(), image_.width(), pytlsd_, k);
 }
 
 }  // namespace dlsd::lsd

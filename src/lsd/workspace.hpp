@@ -99,8 +99,11 @@ struct FieldPlanes {
   int w = 0, h = 0;
   const float* mag = nullptr;
   const float* ang = nullptr;
-  // The angles the NFA counts alignment in with grad_nfa (kNotDef = undefined); null without.
-  const double* nfa_ang = nullptr;
+  // With grad_nfa, the image whose gradient the NFA counts alignment in (w x h float rows) and
+  // its `used`-style words (kNoAngle, angle codes; lsd::NfaGradient); null without.
+  const float* nfa_img = nullptr;
+  const std::uint16_t* nfa_words = nullptr;
+  bool nfa_pytlsd = true;  // the window of that gradient
   // All defined angles lie in [-pi, 2pi]: region growing may use their unit vectors (region.cpp).
   bool units = false;
 };
@@ -110,7 +113,7 @@ struct Workspace {
   detail::Buf<double> img, aux, scaled;  // classic: input as double, x-filtered, sub-sampled
   detail::Buf<double> mag;               // classic: gradient magnitudes
   detail::Buf<double> unit;              // classic: level-line unit vectors (cos, sin)
-  detail::Buf<double> nang;              // external field: the image gradient's angles (grad_nfa)
+  detail::Buf<std::uint16_t> nwords;     // external field: the image gradient's words (grad_nfa)
   detail::Buf<float> fmag, fang, fimg;   // external field: copies of padded input views only
   detail::OrderBuffers order;
   detail::Buf<std::uint32_t> list;

@@ -163,12 +163,15 @@ TEST(FieldsToLines, ImageGradientConfirmsDirectionWhereTheAfIsOff) {
   EXPECT_EQ(ref.lsd_count, kept.lsd_count);
   EXPECT_EQ(ref.lines.size(), 0u);
   const auto frame = dlsd::detector::make_frame(img.view(), field.df.view(), field.af.view(), opt);
-  const dlsd::Image<double> flat(w, h, double(dlsd::lsd::kNotDef));  // a flat image's angles
+  dlsd::lsd::Options lo;
+  lo.variant = dlsd::lsd::Variant::Pytlsd;
+  const dlsd::lsd::NfaGradient flat = dlsd::lsd::nfa_gradient(dlsd::Image<float>(w, h, 128.0f), lo);  // all NOTDEF
+  EXPECT_EQ(flat.angle(w / 2, h / 2), double(dlsd::lsd::kNotDef));
   EXPECT_LT(dlsd::detector::inlier_fraction(kept.lines[0], field.df.view(), frame.oriented.view(),
-                                            dlsd::detector::Filtering::Normal, flat.view()),
+                                            dlsd::detector::Filtering::Normal, &flat),
             0.5);
   EXPECT_GT(dlsd::detector::inlier_fraction(kept.lines[0], field.df.view(), frame.oriented.view(),
-                                            dlsd::detector::Filtering::Normal, frame.nfa_angle.view()),
+                                            dlsd::detector::Filtering::Normal, &frame.nfa),
             0.9);
 }
 
@@ -329,16 +332,21 @@ TEST(Frame, EachPlaneIsMadeOnce) {
   // The detector's defaults: the validation blur and the grad fit's own 0.7 px blur.
   EXPECT_EQ(
       planes_made(s, opt, 0.7, &f),
-      (M{{"angle", 1}, {"blur", 1}, {"fit_blur", 1}, {"magnitude", 1}, {"nfa_angle", 1}, {"oriented", 1}}));
+      (M{{"angle", 1}, {"blur", 1}, {"fit_blur", 1}, {"magnitude", 1}, {"nfa_words", 1}, {"oriented", 1}}));
   EXPECT_FALSE(f.fit_image.empty());
+  EXPECT_FALSE(f.fit_reads_nfa_image);
   // One sigma for both: one blur, which the fit then reads.
   EXPECT_EQ(planes_made(s, opt, 0.8, &f),
-            (M{{"angle", 1}, {"blur", 1}, {"magnitude", 1}, {"nfa_angle", 1}, {"oriented", 1}}));
-  EXPECT_EQ(f.fit_image.vec(), dlsd::gaussian_blur(s.img.view(), 0.8).vec());
+            (M{{"angle", 1}, {"blur", 1}, {"magnitude", 1}, {"nfa_words", 1}, {"oriented", 1}}));
+  EXPECT_TRUE(f.fit_image.empty());
+  ASSERT_TRUE(f.fit_reads_nfa_image);
+  const dlsd::ImageView<const float> fit = f.fit_view();
+  EXPECT_EQ(std::vector<float>(fit.data, fit.data + dlsd::gaussian_blur(s.img.view(), 0.8).vec().size()),
+            dlsd::gaussian_blur(s.img.view(), 0.8).vec());
   // Without the fit and without grad_nfa: the fields' planes only.
   opt.grad_nfa = false;
   EXPECT_EQ(planes_made(s, opt, -1, &f), (M{{"angle", 1}, {"magnitude", 1}, {"oriented", 1}}));
-  EXPECT_TRUE(f.nfa_angle.empty());
+  EXPECT_TRUE(f.nfa.empty());
   EXPECT_TRUE(f.fit_image.empty());
 }
 

@@ -89,19 +89,22 @@ struct Padded {
 
 }  // namespace
 
-TEST(LsdFloatField, NfaAnglesEqualTheDoubleGradient) {
+TEST(LsdFloatField, NfaGradientEqualsTheDoubleGradient) {
   const Scene s = make_scene(120, 90, 1);
   const Image<double> want = nfa_angles_in_doubles(s.img);
-  const Image<double> got = nfa_angles(s.img.view(), pytlsd_options(true));
+  const NfaGradient got = nfa_gradient(s.img, pytlsd_options(true));
   ASSERT_EQ(got.width(), want.width());
   ASSERT_EQ(got.height(), want.height());
+  EXPECT_EQ(std::memcmp(got.image().data, s.img.data(), s.img.vec().size() * sizeof(float)), 0);
   std::size_t defined = 0;
   for (int y = 0; y < want.height(); ++y)
     for (int x = 0; x < want.width(); ++x) {
-      ASSERT_EQ(std::memcmp(&got(x, y), &want(x, y), sizeof(double)), 0) << x << "," << y;
+      const double a = got.angle(x, y);
+      ASSERT_EQ(std::memcmp(&a, &want(x, y), sizeof(double)), 0) << x << "," << y;
       defined += want(x, y) != double(kNotDef);
     }
   EXPECT_GT(defined, 500u);
+  EXPECT_THROW(nfa_gradient(Image<float>{}, pytlsd_options(true)), dlsd::Error);
 }
 
 TEST(LsdFloatField, GivenNfaAnglesEqualThoseOfTheImage) {
@@ -109,16 +112,15 @@ TEST(LsdFloatField, GivenNfaAnglesEqualThoseOfTheImage) {
     const Scene s = make_scene(160, 120, seed);
     const Options o = pytlsd_options(true);
     const Result from_image = detect(s.img.view(), GradientField{s.mag.view(), s.ang.view()}, o);
-    // Given, the angles replace the image, which is not even needed.
-    const Image<double> na = nfa_angles(s.img.view(), o);
-    const Result given =
-        detect(ImageView<const float>{}, GradientField{s.mag.view(), s.ang.view(), na.view()}, o);
+    // Given, the gradient replaces the image, which is not even needed.
+    const NfaGradient na = nfa_gradient(s.img, o);
+    const Result given = detect(ImageView<const float>{}, GradientField{s.mag.view(), s.ang.view(), &na}, o);
     expect_same(from_image, given, "given angles");
     // Rescoring moved segments: the same scores either way, and with the field left out.
     std::vector<Detection> moved = from_image.lines;
     for (Detection& d : moved) d.seg = {d.seg.x1 + 0.3, d.seg.y1 - 0.2, d.seg.x2 + 0.3, d.seg.y2 - 0.2};
     const std::vector<double> a = rescore(s.img.view(), GradientField{s.mag.view(), s.ang.view()}, moved, o);
-    const std::vector<double> b = rescore({}, GradientField{{}, {}, na.view()}, moved, o);
+    const std::vector<double> b = rescore({}, GradientField{{}, {}, &na}, moved, o);
     EXPECT_EQ(a, b);
   }
 }
@@ -137,8 +139,11 @@ TEST(LsdFloatField, PaddedViewsEqualContiguousPlanes) {
 TEST(LsdFloatField, BadPlanesAreStillRejected) {
   Scene s = make_scene(64, 48, 5);
   const Options o = pytlsd_options(true);
-  const Image<double> small(10, 10);
-  EXPECT_THROW(detect({}, GradientField{s.mag.view(), s.ang.view(), small.view()}, o), dlsd::Error);
+  const NfaGradient small = nfa_gradient(Image<float>(10, 10), o);
+  EXPECT_THROW(detect({}, GradientField{s.mag.view(), s.ang.view(), &small}, o), dlsd::Error);
+  Image<float> bad = s.img;
+  bad(5, 5) = NAN;
+  EXPECT_THROW(nfa_gradient(bad, o), dlsd::Error);
   EXPECT_THROW(detect({}, GradientField{s.mag.view(), s.ang.view()}, o), dlsd::Error);  // no image, no angles
   s.mag(3, 3) = -1;
   EXPECT_THROW(detect(s.img.view(), GradientField{s.mag.view(), s.ang.view()}, o), dlsd::Error);

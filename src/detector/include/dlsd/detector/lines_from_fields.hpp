@@ -9,6 +9,7 @@
 
 #include "dlsd/detector/line_options.hpp"
 #include "dlsd/image.hpp"
+#include "dlsd/lsd/lsd.hpp"
 #include "dlsd/segment.hpp"
 
 namespace dlsd::detector {
@@ -24,12 +25,15 @@ struct Frame {
   // field, kNotDef (-1024) where the magnitude is below grad_thresh and on row 0 / column 0.
   // LSD grows regions on it and, without grad_nfa, validates and rescores on it.
   Image<float> magnitude, angle;
-  // With grad_nfa: the angles of the gradient of the image blurred by nfa_sigma
-  // (lsd::nfa_angles), which validate detections and rescore moved segments.
-  Image<double> nfa_angle;
-  // The image blurred by the gradient fit's sigma (gaussian_blur), which the fit reads; when
-  // that sigma is nfa_sigma this is the very blur nfa_angle was made from. Empty without the fit.
+  // With grad_nfa: the gradient of the image blurred by nfa_sigma (lsd::NfaGradient, which
+  // keeps that blur), which validates detections and rescores moved segments.
+  lsd::NfaGradient nfa;
+  // The image blurred by the gradient fit's sigma (gaussian_blur), which the fit reads
+  // (fit_view). When that sigma is nfa_sigma the fit reads the very blur nfa keeps, and this
+  // stays empty. Empty without the fit.
   Image<float> fit_image;
+  bool fit_reads_nfa_image = false;
+  ImageView<const float> fit_view() const { return fit_reads_nfa_image ? nfa.image() : fit_image.view(); }
 };
 
 // Builds the frame: the 7x7 orientation of the AF, the surrogate gradient and, with grad_nfa,
@@ -56,17 +60,17 @@ SurrogateGradient surrogate_gradient(ImageView<const float> df, ImageView<const 
                                      const LineOptions& opt);
 
 // Fraction of the 50 samples of `s` that are DF/AF inliers (facts 3.2 step 5), given the
-// oriented field O (no mask) in [0, 2 pi). With `nfa_angle` (the frame's: the gradient angles of
-// the image that validated the segment, kNotDef below LSD's threshold) a sample's angle test also
+// oriented field O (no mask) in [0, 2 pi). With `nfa` (the frame's: the gradient of the image
+// that validated the segment, kNotDef below LSD's threshold) a sample's angle test also
 // passes where that gradient is defined and its level line lies within the angle tolerance of the
 // segment (not in the reference; LineOptions::filter_image_angle).
 double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<const float> oriented,
-                       Filtering mode, ImageView<const double> nfa_angle = {});
+                       Filtering mode, const lsd::NfaGradient* nfa = nullptr);
 
 // The score of segments moved after detection (fits, refinement): -log10(NFA) of each one's
 // rectangle (the width and precision LSD gave line i of `fl`; segs[i] replaces fl.lines[i], in
 // the fields' pixel coordinates), counted on the gradient that validated the detection (the
-// frame's nfa_angle with grad_nfa, else its surrogate): lsd::rescore. On fl.lines it returns
+// frame's nfa with grad_nfa, else its surrogate): lsd::rescore. On fl.lines it returns
 // fl.nfa.
 std::vector<double> rescore(const Frame& frame, const FieldLines& fl, const Segments& segs,
                             const LineOptions& opt);

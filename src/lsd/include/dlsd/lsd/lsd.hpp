@@ -70,21 +70,47 @@ struct Result {
 // External gradient field at the image's resolution. angle = level-line angle in radians in
 // pytlsd's convention (gradient angle - pi/2), kNotDef where undefined. The planes are read
 // where they lie (no copy; a view with padded rows is copied once).
+class NfaGradient;
 struct GradientField {
   ImageView<const float> magnitude;
   ImageView<const float> angle;
-  // Optional, for opt.grad_nfa: the image gradient's angles that the NFA counts alignment in,
-  // as nfa_angles(image, opt) made them. Given, detect and rescore use them and ignore the image
-  // (which may then be empty); otherwise each call computes them from the image.
-  ImageView<const double> nfa_angle = {};
+  // Optional, for opt.grad_nfa: the image gradient that the NFA counts alignment in, as
+  // nfa_gradient(image, opt) made it. Given, detect and rescore use it and ignore the image
+  // (which may then be empty); otherwise each call computes it from the image.
+  const NfaGradient* nfa = nullptr;
 };
 
 // The real image's gradient that validates detections on an external field with grad_nfa
-// (facts 4.3): the variant's 2x2 window on `image` at scale 1, level-line angles, kNotDef where
-// |g| <= quant / sin(ang_th) and on the rows / columns without a window. Doubles, as the
-// published program keeps them (an angle rounded to float would move the alignment tests). Made
-// once per image, it serves detect and rescore (GradientField::nfa_angle).
-Image<double> nfa_angles(ImageView<const float> image, const Options& opt);
+// (facts 4.3): the variant's 2x2 window on the image at scale 1, level-line angles in doubles
+// (as the published program keeps them: rounded to float they would move alignment tests),
+// kNotDef where |g| <= quant / sin(ang_th) and on the rows / columns without a window. Made once
+// per image (nfa_gradient), it serves detect, rescore (GradientField::nfa) and the caller
+// (angle). It keeps the image and one 16-bit word per pixel: NOTDEF, or the angle to 1e-6 rad.
+// The exact angle is computed where it is read, and LSD decides almost every alignment test on
+// the word (docs/lsd.md "Exactness"), so most of the atan2 of a full plane are never evaluated.
+class NfaGradient {
+ public:
+  NfaGradient() = default;
+  bool empty() const { return image_.empty(); }
+  int width() const { return image_.width(); }
+  int height() const { return image_.height(); }
+  ImageView<const float> image() const { return image_.view(); }
+  // The angle at pixel (x, y) (inside the image), or kNotDef: the value a stored plane of
+  // angles would hold there.
+  double angle(int x, int y) const;
+  // The implementation's per-pixel words (src/lsd/internal.hpp), row-major.
+  const std::uint16_t* words() const { return words_.data(); }
+  bool pytlsd_window() const { return pytlsd_; }
+
+ private:
+  friend NfaGradient nfa_gradient(Image<float> image, const Options& opt);
+  Image<float> image_;
+  std::vector<std::uint16_t> words_;
+  bool pytlsd_ = true;
+};
+// Takes the image (e.g. the blur the caller made for it) and returns its gradient; Input error
+// for an empty image or one with NaN or infinity.
+NfaGradient nfa_gradient(Image<float> image, const Options& opt);
 
 // Classic detection on a gray image (values 0..255 as in the references).
 Result detect(ImageView<const float> image, const Options& opt = {});
@@ -130,7 +156,7 @@ class Detector {
 // coordinates, i.e. PixelCenter), alignment counted in the field, or with opt.grad_nfa in the
 // image's gradient. On detect's own output it returns each log_nfa; on segments moved after
 // detection (sub-pixel fits, refinement) it says how well the gradient supports them there.
-// With opt.grad_nfa and field.nfa_angle given, the field's magnitude and angle may be empty
+// With opt.grad_nfa and field.nfa given, the field's magnitude and angle may be empty
 // (they are not read).
 std::vector<double> rescore(ImageView<const float> image, const GradientField& field,
                             const std::vector<Detection>& segments, const Options& opt);
