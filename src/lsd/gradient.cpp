@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <type_traits>
 #if defined(__AVX2__) && defined(__FMA__)
 #include <immintrin.h>
 #endif
@@ -87,10 +86,18 @@ void approx_codes(const double* ya, const double* xa, std::uint16_t* u, int n) {
 // without stored angles: the same operations lane by lane (the scalar build computes |g|^2 as
 // fma(gx, gx, gy * gy) * 0.25 too; sqrt and division are correctly rounded), so the same bits.
 // u is written for all four pixels (NOTDEF ones get values nobody reads).
-inline void grad4(const double* r0, const double* r1, int x, bool flip, double threshold, double* mr,
-                  double* ur, std::uint16_t* cr, double* ya, double* xa) {
-  const __m256d a = _mm256_loadu_pd(r0 + x), b = _mm256_loadu_pd(r0 + x + 1);
-  const __m256d c = _mm256_loadu_pd(r1 + x), d = _mm256_loadu_pd(r1 + x + 1);
+// Float rows are converted to double on load (exact), as the scalar path converts each pixel.
+inline __m256d load4(const double* p) {
+  return _mm256_loadu_pd(p);
+}
+inline __m256d load4(const float* p) {
+  return _mm256_cvtps_pd(_mm_loadu_ps(p));
+}
+template <class T>
+inline void grad4(const T* r0, const T* r1, int x, bool flip, double threshold, double* mr, double* ur,
+                  std::uint16_t* cr, double* ya, double* xa) {
+  const __m256d a = load4(r0 + x), b = load4(r0 + x + 1);
+  const __m256d c = load4(r1 + x), d = load4(r1 + x + 1);
   const __m256d com1 = _mm256_sub_pd(d, a), com2 = _mm256_sub_pd(b, c);
   __m256d gx = _mm256_add_pd(com1, com2), gy = _mm256_sub_pd(com1, com2);
   const __m256d n2 = _mm256_mul_pd(_mm256_fmadd_pd(gx, gx, _mm256_mul_pd(gy, gy)), _mm256_set1_pd(0.25));
@@ -169,11 +176,10 @@ double gradient_of(const T* img, int w, int h, Variant v, double threshold, doub
         const int off = pyt ? 1 : 0, xb = pyt ? 1 : 0, xe = pyt ? w : w - 1;
         int x = xb;
 #if defined(__AVX2__) && defined(__FMA__)
-        if constexpr (std::is_same_v<T, double>)
-          if (!ar && cr)
-            for (; x + 4 <= xe; x += 4)
-              grad4(r0, r1, x - off, pyt, threshold, mr + x, ur ? ur + 2 * x : nullptr, cr + x, ya.data() + x,
-                    xa.data() + x);
+        if (!ar && cr)
+          for (; x + 4 <= xe; x += 4)
+            grad4(r0, r1, x - off, pyt, threshold, mr + x, ur ? ur + 2 * x : nullptr, cr + x, ya.data() + x,
+                  xa.data() + x);
 #endif
         for (; x < xe; ++x)
           px(x, double(r0[x - off]), double(r0[x - off + 1]), double(r1[x - off]), double(r1[x - off + 1]));
