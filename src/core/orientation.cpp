@@ -179,7 +179,15 @@ Image<float> oriented_level_angle(ImageView<const float> af, ImageView<const std
   for (int r = 0; r < gray.height; ++r) {
     const std::uint8_t* b = blur.ptr<std::uint8_t>(r);
     const std::uint8_t* bu = r > 0 ? blur.ptr<std::uint8_t>(r - 1) : nullptr;
-    for (std::size_t c = 0; c < W; ++c) gradient_at(b, bu, int(c), dx[c], dy[c]);
+    gradient_at(b, bu, 0, dx[0], dy[0]);
+    if (bu) {  // the general case without branches (vectorized): the terms of gradient_at
+      for (std::size_t c = 1; c < W; ++c) {
+        dx[c] = float(b[c] - b[c - 1]) + float(bu[c] - bu[c - 1]);
+        dy[c] = float(b[c] - bu[c]) + float(b[c - 1] - bu[c - 1]);
+      }
+    } else {
+      for (std::size_t c = 1; c < W; ++c) gradient_at(b, bu, int(c), dx[c], dy[c]);
+    }
     // The network AF is the line direction in [0, pi): the gradient direction is AF - pi/2.
     orient_row(dx.data(), dy.data(), af.row(r), &out(0, r), gray.width);
   }
