@@ -164,6 +164,11 @@ void orient_row_base(const float* dx, const float* dy, const float* a, float* o,
 }  // namespace
 
 Image<float> oriented_level_angle(ImageView<const float> af, ImageView<const std::uint8_t> gray, bool mask) {
+  return oriented_level_angle(af, gray, mask, __builtin_cpu_supports("avx2"));
+}
+
+Image<float> oriented_level_angle(ImageView<const float> af, ImageView<const std::uint8_t> gray, bool mask,
+                                  bool avx2) {
   if (gray.empty()) fail(ErrorKind::Input, "oriented_level_angle: empty image");
   if (af.width != gray.width || af.height != gray.height)
     fail(ErrorKind::Internal, "oriented_level_angle: field and image sizes differ");
@@ -175,7 +180,7 @@ Image<float> oriented_level_angle(ImageView<const float> af, ImageView<const std
   // Row by row: the image gradient, then the vectorized decision (orient_row_body).
   const std::size_t W = std::size_t(gray.width);
   std::vector<float> dx(W), dy(W);
-  const auto orient_row = __builtin_cpu_supports("avx2") ? orient_row_avx2 : orient_row_base;
+  const auto orient_row = avx2 ? orient_row_avx2 : orient_row_base;
   for (int r = 0; r < gray.height; ++r) {
     const std::uint8_t* b = blur.ptr<std::uint8_t>(r);
     const std::uint8_t* bu = r > 0 ? blur.ptr<std::uint8_t>(r - 1) : nullptr;

@@ -9,6 +9,7 @@
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <random>
+#include <vector>
 
 #include "dlsd/fields/orientation.hpp"
 
@@ -145,6 +146,8 @@ TEST(Orientation, FastDecisionIsBitIdenticalToAtan2) {
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
         af(x, y) = ang(rng);
+        // Some values outside [0, pi) (the scalar path of the vectorized decision).
+        if ((x + 2 * y) % 17 == 0) af(x, y) = 3 * af(x, y) - 1.0f;
         if (x > 0 && y > 0 && (x + y) % 3 == 0) {
           // The line direction along the gradient: AF - pi/2 is then perpendicular to it.
           const float dx = float(b(x, y) - b(x - 1, y) + b(x, y - 1) - b(x - 1, y - 1));
@@ -157,11 +160,16 @@ TEST(Orientation, FastDecisionIsBitIdenticalToAtan2) {
         }
       }
     const auto want = oriented_with_atan2(af, b);
-    const auto got = dlsd::fields::oriented_level_angle(af.view(), img.view(), false);
-    for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x)
-        ASSERT_EQ(std::memcmp(&want(x, y), &got(x, y), sizeof(float)), 0)
-            << "trial " << trial << " at " << x << "," << y << ": " << want(x, y) << " vs " << got(x, y);
+    // The automatic choice, and both builds of the vectorized decision (AVX2 where the CPU has it).
+    std::vector<dlsd::Image<float>> builds{dlsd::fields::oriented_level_angle(af.view(), img.view(), false),
+                                           dlsd::fields::oriented_level_angle(af.view(), img.view(), false, false)};
+    if (__builtin_cpu_supports("avx2"))
+      builds.push_back(dlsd::fields::oriented_level_angle(af.view(), img.view(), false, true));
+    for (const auto& got : builds)
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+          ASSERT_EQ(std::memcmp(&want(x, y), &got(x, y), sizeof(float)), 0)
+              << "trial " << trial << " at " << x << "," << y << ": " << want(x, y) << " vs " << got(x, y);
   }
   EXPECT_GT(ties, 1000u);
 }

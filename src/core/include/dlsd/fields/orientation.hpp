@@ -22,6 +22,11 @@ namespace dlsd::fields {
 // kept when strictly closer to that angle than g - pi. One pass: the blur is the only plane
 // besides the result. With `mask`, row 0 and column 0 are set to -1024 (NOTDEF).
 Image<float> oriented_level_angle(ImageView<const float> af, ImageView<const std::uint8_t> gray, bool mask);
+// The same with the instruction set of the vectorized decision chosen by the caller (avx2: the
+// AVX2 build, which the CPU must have; else the baseline build). The function above picks AVX2
+// when the CPU has it; both give the same bits (test_orientation).
+Image<float> oriented_level_angle(ImageView<const float> af, ImageView<const std::uint8_t> gray, bool mask,
+                                  bool avx2);
 
 // get_line_orientation (facts 3.2 step 5): orientation in [-pi, pi) of a segment given the
 // oriented field O ([0, 2 pi)), from the circular mean of O at 10 nearest-neighbour samples.
