@@ -168,16 +168,42 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
   // One pass over both planes: finite values, no negative magnitude, and whether region growing
   // may use the unit vectors of the angles (region.cpp): its test equals the published one only
   // for angles in [-pi, 2pi] (the wrap of isaligned); any other value selects the exact path.
+  // Four pixels at a time without branches: v - v is 0 for finite v and NaN otherwise, so the
+  // sums stay 0 exactly when every value is finite; the other tests are OR-ed lane masks (the
+  // angle range in double, as a scalar test of the float would compare it).
+  typedef float F4 __attribute__((vector_size(16)));
+  typedef int I4 __attribute__((vector_size(16)));
+  typedef double D4 __attribute__((vector_size(32)));
+  typedef long long L4 __attribute__((vector_size(32)));
   bool mag_finite = true, ang_finite = true, negative = false, units = true;
+  constexpr double kLo = -3.14159265358979323846, kHi = 2 * 3.14159265358979323846;
+  auto outside = [](float f) { return !(double(f) == double(kNotDef) || (double(f) >= kLo && double(f) <= kHi)); };
   for (int y = 0; y < h; ++y) {
     const float *m = gf.magnitude.row(y), *a = gf.angle.row(y);
-    for (int x = 0; x < w; ++x) {
+    F4 fm{}, fa{};
+    I4 neg{};
+    L4 out{};
+    int x = 0;
+    for (; x + 4 <= w; x += 4) {
+      F4 mv, av;
+      std::memcpy(&mv, m + x, sizeof mv);
+      std::memcpy(&av, a + x, sizeof av);
+      fm += mv - mv, fa += av - av;
+      neg |= mv < 0.0f;
+      const D4 v = __builtin_convertvector(av, D4);
+      out |= !(v == double(kNotDef) || (v >= kLo && v <= kHi));
+    }
+    for (int j = 0; j < 4; ++j) {
+      mag_finite = mag_finite && fm[j] == 0.0f;
+      ang_finite = ang_finite && fa[j] == 0.0f;
+      negative = negative || neg[j] != 0;
+      units = units && out[j] == 0;
+    }
+    for (; x < w; ++x) {
       mag_finite = mag_finite && std::isfinite(m[x]);
       ang_finite = ang_finite && std::isfinite(a[x]);
       negative = negative || m[x] < 0;
-      const double v = a[x];
-      units = units &&
-              (v == double(kNotDef) || (v >= -3.14159265358979323846 && v <= 2 * 3.14159265358979323846));
+      units = units && !outside(a[x]);
     }
   }
   if (!mag_finite) fail(ErrorKind::Input, "lsd: gradient magnitude contains NaN or infinity");

@@ -150,4 +150,13 @@ TEST(LsdFloatField, BadPlanesAreStillRejected) {
   s.mag(3, 3) = 0;
   s.ang(4, 4) = NAN;
   EXPECT_THROW(detect(s.img.view(), GradientField{s.mag.view(), s.ang.view()}, o), dlsd::Error);
+  // The same in the last columns of a width that is not a multiple of four (the checks run four
+  // pixels at a time, then one by one).
+  Scene t = make_scene(66, 48, 6);
+  EXPECT_NO_THROW(detect(t.img.view(), GradientField{t.mag.view(), t.ang.view()}, o));
+  t.mag(65, 7) = -1;
+  EXPECT_THROW(detect(t.img.view(), GradientField{t.mag.view(), t.ang.view()}, o), dlsd::Error);
+  t.mag(65, 7) = 0;
+  t.ang(64, 9) = INFINITY;
+  EXPECT_THROW(detect(t.img.view(), GradientField{t.mag.view(), t.ang.view()}, o), dlsd::Error);
 }
