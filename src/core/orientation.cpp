@@ -121,7 +121,8 @@ typedef long long M4 __attribute__((vector_size(32)));  // lane masks: -1 or 0
     std::memcpy(&fx, dx + c, sizeof fx);
     std::memcpy(&fy, dy + c, sizeof fy);
     // g = pymod(float(a - pi/2), pi) where -pi < float(a - pi/2) < pi (the common case).
-    const V4 x = __builtin_convertvector(__builtin_convertvector(__builtin_convertvector(af, V4) - kPi / 2, F4), V4);
+    const V4 x =
+        __builtin_convertvector(__builtin_convertvector(__builtin_convertvector(af, V4) - kPi / 2, F4), V4);
     M4 slow = !((x >= 0.0 && x < kPi) || (x < 0.0 && x > -kPi));
     V4 g = x < 0.0 ? x + kPi : x;
     g = g >= kPi ? V4{} : g;
@@ -154,7 +155,8 @@ typedef long long M4 __attribute__((vector_size(32)));  // lane masks: -1 or 0
   for (; c < W; ++c) o[c] = orient_pixel(a[c], dx[c], dy[c]);
 }
 
-[[gnu::target("avx2")]] void orient_row_avx2(const float* dx, const float* dy, const float* a, float* o, int W) {
+[[gnu::target("avx2")]] void orient_row_avx2(const float* dx, const float* dy, const float* a, float* o,
+                                             int W) {
   orient_row_body(dx, dy, a, o, W);
 }
 void orient_row_base(const float* dx, const float* dy, const float* a, float* o, int W) {

@@ -111,9 +111,8 @@ void LineOptions::validate() const {
 }
 
 // Built for AVX2 and the baseline (target_clones; no FMA, so the same bits), four pixels at a time.
-[[gnu::target_clones("avx2", "default")]] SurrogateGradient surrogate_gradient(ImageView<const float> df,
-                                                                               ImageView<const float> oriented,
-                                                                               const LineOptions& opt) {
+[[gnu::target_clones("avx2", "default")]] SurrogateGradient surrogate_gradient(
+    ImageView<const float> df, ImageView<const float> oriented, const LineOptions& opt) {
   if (df.width != oriented.width || df.height != oriented.height)
     fail(ErrorKind::Internal, "surrogate_gradient: DF and oriented field sizes differ");
   SurrogateGradient g;
@@ -213,9 +212,8 @@ FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const
   };
   auto t0 = Clock::now();
   FieldLines out;
-  const lsd::Result res =
-      lsd::detect({}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), &frame.nfa},
-                  field_lsd_options(opt));
+  const lsd::Result res = lsd::detect(
+      {}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), &frame.nfa}, field_lsd_options(opt));
   out.ms_lsd = ms(t0);
   t0 = Clock::now();
   out.lsd_count = int(res.lines.size());
@@ -256,8 +254,8 @@ std::vector<double> rescore(const Frame& frame, const FieldLines& fl, const Segm
   std::vector<double> out = fl.nfa;
   if (moved.empty()) return out;
   const std::vector<double> s =
-      lsd::rescore({}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), &frame.nfa},
-                   moved, field_lsd_options(opt));
+      lsd::rescore({}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), &frame.nfa}, moved,
+                   field_lsd_options(opt));
   for (std::size_t k = 0; k < at.size(); ++k) out[at[k]] = s[k];
   return out;
 }

@@ -177,7 +177,9 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
   typedef long long L4 __attribute__((vector_size(32)));
   bool mag_finite = true, ang_finite = true, negative = false, units = true;
   constexpr double kLo = -3.14159265358979323846, kHi = 2 * 3.14159265358979323846;
-  auto outside = [](float f) { return !(double(f) == double(kNotDef) || (double(f) >= kLo && double(f) <= kHi)); };
+  auto outside = [](float f) {
+    return !(double(f) == double(kNotDef) || (double(f) >= kLo && double(f) <= kHi));
+  };
   for (int y = 0; y < h; ++y) {
     const float *m = gf.magnitude.row(y), *a = gf.angle.row(y);
     F4 fm{}, fa{};

@@ -165,7 +165,8 @@ TEST(FieldsToLines, ImageGradientConfirmsDirectionWhereTheAfIsOff) {
   const auto frame = dlsd::detector::make_frame(img.view(), field.df.view(), field.af.view(), opt);
   dlsd::lsd::Options lo;
   lo.variant = dlsd::lsd::Variant::Pytlsd;
-  const dlsd::lsd::NfaGradient flat = dlsd::lsd::nfa_gradient(dlsd::Image<float>(w, h, 128.0f), lo);  // all NOTDEF
+  const dlsd::lsd::NfaGradient flat =
+      dlsd::lsd::nfa_gradient(dlsd::Image<float>(w, h, 128.0f), lo);  // all NOTDEF
   EXPECT_EQ(flat.angle(w / 2, h / 2), double(dlsd::lsd::kNotDef));
   EXPECT_LT(dlsd::detector::inlier_fraction(kept.lines[0], field.df.view(), frame.oriented.view(),
                                             dlsd::detector::Filtering::Normal, &flat),

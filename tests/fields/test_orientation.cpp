@@ -161,8 +161,9 @@ TEST(Orientation, FastDecisionIsBitIdenticalToAtan2) {
       }
     const auto want = oriented_with_atan2(af, b);
     // The automatic choice, and both builds of the vectorized decision (AVX2 where the CPU has it).
-    std::vector<dlsd::Image<float>> builds{dlsd::fields::oriented_level_angle(af.view(), img.view(), false),
-                                           dlsd::fields::oriented_level_angle(af.view(), img.view(), false, false)};
+    std::vector<dlsd::Image<float>> builds{
+        dlsd::fields::oriented_level_angle(af.view(), img.view(), false),
+        dlsd::fields::oriented_level_angle(af.view(), img.view(), false, false)};
     if (__builtin_cpu_supports("avx2"))
       builds.push_back(dlsd::fields::oriented_level_angle(af.view(), img.view(), false, true));
     for (const auto& got : builds)
