@@ -63,6 +63,20 @@ struct Plan {
   std::size_t tiles;
 };
 
+// The 4x4 output tiles of a 3x3 convolution of input xs to cout channels, in blocks of kCB.
+Plan make_plan(Shape xs, int cout) {
+  Plan P{};
+  P.cin = xs.c;
+  P.cout = cout;
+  P.h = xs.h;
+  P.w = xs.w;
+  P.ty = (xs.h + 3) / 4;
+  P.tx = (xs.w + 3) / 4;
+  P.ncob = (cout + kCB - 1) / kCB;
+  P.tiles = std::size_t(P.ty) * P.tx;
+  return P;
+}
+
 // Floats per Winograd-domain matrix t in the V / M / D buffers: rows x ld plus one cache line,
 // so that the 36 stores (loads) of one tile's transform do not all fall into the same L1 set
 // (rows x ld x 4 bytes is a multiple of 4 KB for 32 or 64 channels: 12-way set conflicts).
@@ -391,15 +405,7 @@ void transform_weights(const Plan& P, const float* w, std::vector<float>& U, int
 
 void conv3x3_winograd(const float* x, Shape xs, const float* w, const float* bias, int cout, float* y,
                       const Epilogue& ep, Workspace& ws) {
-  Plan P{};
-  P.cin = xs.c;
-  P.cout = cout;
-  P.h = xs.h;
-  P.w = xs.w;
-  P.ty = (xs.h + 3) / 4;
-  P.tx = (xs.w + 3) / 4;
-  P.ncob = (cout + kCB - 1) / kCB;
-  P.tiles = std::size_t(P.ty) * P.tx;
+  const Plan P = make_plan(xs, cout);
   bool fresh = false;
   std::vector<float>& prepared = prepared_weights(ws, w, nullptr, kPreparedWinograd, fresh);
   if (fresh) transform_weights(P, w, prepared, ws.threads);
@@ -519,15 +525,7 @@ float* aligned64(std::vector<float>& v, std::size_t n) {
 }  // namespace
 
 void conv3x3_winograd_dweight(const float* x, Shape xs, int cout, const float* dy, float* dw, Workspace& ws) {
-  Plan P{};
-  P.cin = xs.c;
-  P.cout = cout;
-  P.h = xs.h;
-  P.w = xs.w;
-  P.ty = (xs.h + 3) / 4;
-  P.tx = (xs.w + 3) / 4;
-  P.ncob = (cout + kCB - 1) / kCB;
-  P.tiles = std::size_t(P.ty) * P.tx;
+  const Plan P = make_plan(xs, cout);
   const std::size_t hw = xs.plane();
   const std::size_t chunks = (P.tiles + kDwChunk - 1) / kDwChunk;
   const std::size_t vsize = 36 * tstride(P.cin, kDwChunk), dsize = 36 * tstride(P.cout, kDwChunk);

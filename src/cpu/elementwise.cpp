@@ -29,8 +29,9 @@ void relu_inplace(float* y, std::size_t n, int threads) {
 
 namespace {
 
-// sum += sum_j x[j], dot += sum_j x[j] * y[j], with 16 float lanes per block of 256 values.
-void lane_sums(const float* x, const float* y, std::size_t n, double& sum, double& dot) {
+// sum += sum_j x[j], dot += sum_j x[j] * g(j), with 16 float lanes per block of 256 values.
+template <class G>
+void lane_sums_of(const float* x, std::size_t n, double& sum, double& dot, G&& g) {
   constexpr std::size_t L = 16, B = 256;
   for (std::size_t j0 = 0; j0 < n; j0 += B) {
     const std::size_t j1 = std::min(n, j0 + B);
@@ -39,11 +40,11 @@ void lane_sums(const float* x, const float* y, std::size_t n, double& sum, doubl
     for (; j + L <= j1; j += L)
       for (std::size_t l = 0; l < L; ++l) {
         s[l] += x[j + l];
-        d[l] += x[j + l] * y[j + l];
+        d[l] += x[j + l] * g(j + l);
       }
     for (; j < j1; ++j) {
       s[0] += x[j];
-      d[0] += x[j] * y[j];
+      d[0] += x[j] * g(j);
     }
     for (std::size_t l = 0; l < L; ++l) {
       sum += s[l];
@@ -52,28 +53,15 @@ void lane_sums(const float* x, const float* y, std::size_t n, double& sum, doubl
   }
 }
 
-// sum += sum_j dy[j], dot += sum_j dy[j] * (a[j] - mu) * is (same blocking as lane_sums).
+// sum += sum_j x[j], dot += sum_j x[j] * y[j].
+void lane_sums(const float* x, const float* y, std::size_t n, double& sum, double& dot) {
+  lane_sums_of(x, n, sum, dot, [y](std::size_t j) { return y[j]; });
+}
+
+// sum += sum_j dy[j], dot += sum_j dy[j] * (a[j] - mu) * is.
 void lane_sums_xhat(const float* dy, const float* a, std::size_t n, float mu, float is, double& sum,
                     double& dot) {
-  constexpr std::size_t L = 16, B = 256;
-  for (std::size_t j0 = 0; j0 < n; j0 += B) {
-    const std::size_t j1 = std::min(n, j0 + B);
-    float s[L] = {}, d[L] = {};
-    std::size_t j = j0;
-    for (; j + L <= j1; j += L)
-      for (std::size_t l = 0; l < L; ++l) {
-        s[l] += dy[j + l];
-        d[l] += dy[j + l] * ((a[j + l] - mu) * is);
-      }
-    for (; j < j1; ++j) {
-      s[0] += dy[j];
-      d[0] += dy[j] * ((a[j] - mu) * is);
-    }
-    for (std::size_t l = 0; l < L; ++l) {
-      sum += s[l];
-      dot += d[l];
-    }
-  }
+  lane_sums_of(dy, n, sum, dot, [a, mu, is](std::size_t j) { return (a[j] - mu) * is; });
 }
 
 }  // namespace
