@@ -317,7 +317,9 @@ std::map<std::string, int> planes_made(const FrameScene& s, const dlsd::detector
       dlsd::detector::make_frame(s.img.view(), s.field.df.view(), s.field.af.view(), opt, fit_sigma,
                                  [&](const char* name, std::size_t bytes) {
                                    ++n[name];
-                                   EXPECT_GE(bytes, std::size_t(160 * 120 * 4)) << name;
+                                   // Full-size planes: float, or the NFA gradient's 16-bit words.
+                                   const std::size_t per_px = std::string(name) == "nfa_words" ? 2 : 4;
+                                   EXPECT_EQ(bytes, std::size_t(160 * 120) * per_px) << name;
                                  });
   if (out) *out = std::move(f);
   return n;
