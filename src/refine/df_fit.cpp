@@ -51,9 +51,9 @@ bool step(ImageView<const float> df, Line& L, double half_len, const DfFitOption
     if (!slab(ux, uy * dy - ux * L.cx, T, lo_t, hi_t)) continue;
     const int xa = std::max({0, int(std::ceil(std::max(lo_s, lo_t)))});
     const int xb = std::min({df.width - 1, int(std::floor(std::min(hi_s, hi_t)))});
-    // Without branches (the sign of s and the Huber test are coin flips near a line): a pixel
-    // that does not take part (DF at or above df_max, or NaN) adds w = 0 and e = 0, which
-    // leaves every sum exactly as skipping it would (x + 0 and x + (-0) are x).
+    // A pixel that does not take part (DF at or above df_max, or NaN) adds w = 0 and e = 0
+    // instead of a `continue`, which leaves every sum exactly as skipping it would (x + 0 and
+    // x + (-0) are x), and the side counts are added, not chosen by a branch on the sign of s.
     const float* row = df.row(y);
     for (int x = xa; x <= xb; ++x) {
       const double D = row[x];
@@ -61,8 +61,7 @@ bool step(ImageView<const float> df, Line& L, double half_len, const DfFitOption
       const double dx = x - L.cx, s = nx * dx + ny * dy - L.d, t = ux * dx + uy * dy;
       const bool neg = s < 0;
       const double sg = neg ? -1.0 : 1.0, e = in ? sg * s - D : 0.0, ae = std::abs(e);
-      const double down = o.huber / std::max(ae, 1e-300);  // computed always: a select, not a branch
-      const double w = !in ? 0.0 : ae <= o.huber ? 1.0 : down;
+      const double w = !in ? 0.0 : ae <= o.huber ? 1.0 : o.huber / ae;
       // Rows of J = -(sigma, sigma t); normal equations J^T W J delta = -J^T W e.
       a11 += w, a12 += w * t, a22 += w * t * t;
       b1 += w * sg * e, b2 += w * sg * t * e;
