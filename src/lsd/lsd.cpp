@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <string>
 
 #include "dlsd/error.hpp"
@@ -139,6 +140,16 @@ void check_same_size(int w, int h, int iw, int ih, const char* what) {
                                " at the field's size (" + size_str(w, h) + "), got " + size_str(iw, ih));
 }
 
+// The least float f with double(f) >= v, and the greatest with double(f) <= v.
+float float_at_least(double v) {
+  const float f = float(v);
+  return double(f) >= v ? f : std::nextafter(f, std::numeric_limits<float>::infinity());
+}
+float float_at_most(double v) {
+  const float f = float(v);
+  return double(f) <= v ? f : std::nextafter(f, -std::numeric_limits<float>::infinity());
+}
+
 // Checks the field (and the image or the given NFA angles with grad_nfa) and hands the planes
 // to the implementation where they lie: no double copy of any plane. The NFA angles are made
 // from the image only when they were not given.
@@ -169,22 +180,21 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
   // may use the unit vectors of the angles (region.cpp): its test equals the published one only
   // for angles in [-pi, 2pi] (the wrap of isaligned); any other value selects the exact path.
   // Four pixels at a time without branches: v - v is 0 for finite v and NaN otherwise, so the
-  // sums stay 0 exactly when every value is finite; the other tests are OR-ed lane masks (the
-  // angle range in double, as a scalar test of the float would compare it).
+  // sums stay 0 exactly when every value is finite; the other tests are OR-ed lane masks. The
+  // angle range [-pi, 2pi] is the double one (region.cpp) tested on the floats: float to
+  // double is exact and monotonic, so double(f) >= lo exactly when f >= the least float whose
+  // double is >= lo (and likewise for hi), and kNotDef (-1024) is a float.
   typedef float F4 __attribute__((vector_size(16)));
   typedef int I4 __attribute__((vector_size(16)));
-  typedef double D4 __attribute__((vector_size(32)));
-  typedef long long L4 __attribute__((vector_size(32)));
+  static const float lo = float_at_least(-3.14159265358979323846),
+                     hi = float_at_most(2 * 3.14159265358979323846);
+  const float not_def = float(kNotDef);
   bool mag_finite = true, ang_finite = true, negative = false, units = true;
-  constexpr double kLo = -3.14159265358979323846, kHi = 2 * 3.14159265358979323846;
-  auto outside = [](float f) {
-    return !(double(f) == double(kNotDef) || (double(f) >= kLo && double(f) <= kHi));
-  };
+  auto outside = [&](float f) { return !(f == not_def || (f >= lo && f <= hi)); };
   for (int y = 0; y < h; ++y) {
     const float *m = gf.magnitude.row(y), *a = gf.angle.row(y);
     F4 fm{}, fa{};
-    I4 neg{};
-    L4 out{};
+    I4 neg{}, out{};
     int x = 0;
     for (; x + 4 <= w; x += 4) {
       F4 mv, av;
@@ -192,8 +202,7 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
       std::memcpy(&av, a + x, sizeof av);
       fm += mv - mv, fa += av - av;
       neg |= mv < 0.0f;
-      const D4 v = __builtin_convertvector(av, D4);
-      out |= !(v == double(kNotDef) || (v >= kLo && v <= kHi));
+      out |= !(av == not_def || (av >= lo && av <= hi));
     }
     for (int j = 0; j < 4; ++j) {
       mag_finite = mag_finite && fm[j] == 0.0f;
