@@ -237,8 +237,13 @@ namespace {
 
 // The `used` words of one row of stored angles.
 template <class T>
-void codes_of(const T* ar, std::uint16_t* ur, int w) {
-  for (int x = 0; x < w; ++x) ur[x] = ar[x] == T(kNotDefD) ? kNoAngle : angle_code(double(ar[x]));
+void codes_of(const T* __restrict ar, std::uint16_t* __restrict ur, int w) {
+  // Both values computed and one selected (no branch), so that the loop vectorises.
+  for (int x = 0; x < w; ++x) {
+    const double a = double(ar[x]);
+    const std::uint16_t c = angle_code(a);
+    ur[x] = a == kNotDefD ? kNoAngle : c;
+  }
 }
 
 // Pseudo-order keys of the seed candidates x < w - 1 of one row: bins count from the top, and
@@ -311,15 +316,16 @@ void pseudo_order(const Field& f, double max_grad, int n_bins, OrderBuffers& b, 
     b.bin_start[k + 1] =
         b.bin_start[k] + b.hist[k + 1] + b.hist[nh + k + 1] + b.hist[2 * nh + k + 1] + b.hist[3 * nh + k + 1];
   // Pass 2: stable counting sort by key, column by column (inside a bin: increasing x, then y,
-  // the insertion order of the published program). Branch-free: the non-seeds go to the last
-  // bin, which the final resize drops.
+  // the insertion order of the published program). The non-seeds (key n_bins) are skipped:
+  // they come in long runs along a column (a branch predicted right), whereas storing them
+  // into one bin would chain every one of them on the same counter's store and load.
   const std::size_t total = b.bin_start[no_seed];
-  list.resize(std::size_t(w - 1) * sh);
+  list.resize(total);
   for (int x = 0; x + 1 < w; ++x) {
     const std::uint16_t* kc = b.key_t.data() + std::size_t(x) * sh;
-    for (int y = 0; y < sh; ++y) list[b.bin_start[kc[y]]++] = std::uint32_t(std::size_t(y) * w + x);
+    for (int y = 0; y < sh; ++y)
+      if (kc[y] != no_seed) list[b.bin_start[kc[y]]++] = std::uint32_t(std::size_t(y) * w + x);
   }
-  list.resize(total);
 }
 
 }  // namespace dlsd::lsd::detail::DLSD_LSD_ARCH
