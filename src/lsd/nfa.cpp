@@ -147,41 +147,57 @@ void rect_counts_exact(const Rect& r, const Field& nf, const double* precs, int&
 // The same counts, pre-tested on the angle codes (2-byte words, mostly cached; the angles
 // themselves are mostly not even computed, internal.hpp Field). In code units (step = 2pi /
 // 4096) a pixel's angle a is within 0.5 + 7e-4 of its code c (1e-6 rad: gradient.cpp's
-// approximate atan2), so the circular distance of c to theta is within that of a's; aligned_dist(a, theta)
-// equals the latter to 1e-11 rad when all precisions are below pi/2 (the published fold by
-// 6.28318530718 once above 3pi/2; theta in (-pi, 2pi], a in [-pi, 2pi]). Where the code's
-// distance is within 0.5 + 1e-3 of a precision, the exact test decides.
+// approximate atan2), so the circular distance of c to t = theta / step is within that of a's;
+// aligned_dist(a, theta) equals the latter to 1e-11 rad when all precisions are below pi/2 (the
+// published fold by 6.28318530718 once above 3pi/2; theta in (-pi, 2pi], a in [-pi, 2pi]). So a
+// code farther than kMargin = 0.5 + 1e-3 from either side of a precision's arc decides that
+// precision as the exact test would, and the codes within it go to the exact test.
+// The arcs are integer code intervals, found once per rectangle: the codes within X of t
+// (circularly) are lo, lo + 1, ..., lo + len - 1 (mod 4096) with lo = ceil(t - X), so a pixel's
+// test is one subtraction and one unsigned comparison per arc. The arcs are computed in real
+// arithmetic from the doubles t and X and widened by 1e-6 code units against their rounding,
+// which only sends a few more codes to the exact test.
+struct CodeArc {
+  std::uint32_t lo = 0, len = 0;  // lo taken mod 4096
+  bool has(std::uint32_t c) const { return ((c - lo) & std::uint32_t(kCodeMask)) < len; }
+};
+inline CodeArc arc_within(double t, double X) {
+  if (X < 0) return {};
+  const double lo = std::ceil(t - X), hi = std::floor(t + X);
+  return {std::uint32_t(std::int64_t(lo) & kCodeMask), std::uint32_t(std::max(0.0, hi - lo + 1))};
+}
+
 template <int M>
 void rect_counts(const Rect& r, const Field& nf, const double* precs, int& pts, int* alg) {
-  if (!nf.code || !(precs[0] < 1.5 && r.theta > -4.0 && r.theta < 7.0)) {
+  constexpr double kMargin = 0.5 + 1e-3, kWiden = 1e-6;
+  if (!nf.code || !(precs[0] < 1.5 && r.theta > -kPi && r.theta <= 2 * kPi)) {
     rect_counts_exact<M>(r, nf, precs, pts, alg);
     return;
   }
-  constexpr double kMargin = 0.5 + 1e-3;
-  constexpr double kCodes = double(kAngleCodes);
-  double pc[M];
-  for (int j = 0; j < M; ++j) pc[j] = precs[j] * kCodeScale;
   const double t = r.theta * kCodeScale;
+  CodeArc sure[M], maybe[M];  // sure: aligned for precision j; outside maybe: not aligned
+  for (int j = 0; j < M; ++j) {
+    const double pc = precs[j] * kCodeScale;
+    sure[j] = arc_within(t, pc - kMargin - kWiden);
+    maybe[j] = arc_within(t, pc + kMargin + kWiden);
+  }
   int n = 0, cnt[M] = {};
   const int w = nf.w, h = nf.h;
   for_rect_pixels(r, [&](int x, int y) {
     if (x < 0 || y < 0 || x >= w || y >= h) return;
     ++n;
     const std::size_t k = std::size_t(y) * w + x;
-    const std::uint16_t c = nf.code[k];
-    if (c & kNoAngle) return;
-    double dq = double(c & kCodeMask) - t;  // in [-4096, 6144)
-    dq = dq < 0 ? dq + kCodes : dq;
-    dq = dq >= kCodes ? dq - kCodes : dq;
-    const double circ = std::min(dq, kCodes - dq);
+    const std::uint16_t word = nf.code[k];
+    if (word & kNoAngle) return;
+    const std::uint32_t c = word & kCodeMask;
     bool near = false;
-    for (int j = 0; j < M; ++j) near |= std::fabs(circ - pc[j]) <= kMargin;
+    for (int j = 0; j < M; ++j) near |= maybe[j].has(c) && !sure[j].has(c);
     if (near) [[unlikely]] {
       const double d = aligned_dist(nf.angle_at(k), r.theta);
       for (int j = 0; j < M; ++j) cnt[j] += int(d <= precs[j]);
       return;
     }
-    for (int j = 0; j < M; ++j) cnt[j] += int(circ <= pc[j]);
+    for (int j = 0; j < M; ++j) cnt[j] += int(sure[j].has(c));
   });
   pts = n;
   for (int j = 0; j < M; ++j) alg[j] = cnt[j];
