@@ -78,9 +78,15 @@ std::size_t exclude_pairs(std::vector<Pair>& pairs, const std::string& images_ro
     return drop.count(fs::relative(p.image, images_root).lexically_normal().generic_string()) > 0;
   });
   const std::size_t dropped = before - pairs.size();
-  if (!list.empty() && dropped == 0)
+  // A list whose images exist under the root but have no GT (never made for them, as the
+  // development split's need not be) drops nothing and is fine; one naming no file there at
+  // all was written for another root.
+  const bool any_here = std::any_of(list.begin(), list.end(), [&](const std::string& rel) {
+    return fs::is_regular_file(fs::path(images_root) / rel);
+  });
+  if (!list.empty() && dropped == 0 && !any_here)
     fail(ErrorKind::Input, "none of the " + std::to_string(list.size()) + " images of '" + list_name +
-                               "' is a training image under '" + images_root +
+                               "' is an image under '" + images_root +
                                "' (its paths are relative to the training pool root)");
   return dropped;
 }

@@ -24,7 +24,8 @@ std::vector<std::string> read_image_list(const std::string& path);
 
 // Drops the pairs whose image path relative to `images_root` is in `list` (entries relative to
 // the same root) and returns how many were dropped. Throws Error(Input) when the list is not
-// empty but none of its entries is among the pairs' images: the list belongs to another folder.
+// empty but none of its entries is a file under images_root: the list belongs to another
+// folder. Listed images that exist but have no GT (so are no pair) are not an error.
 std::size_t exclude_pairs(std::vector<Pair>& pairs, const std::string& images_root,
                           const std::vector<std::string>& list, const std::string& list_name);
 

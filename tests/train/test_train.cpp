@@ -300,6 +300,13 @@ TEST(Train, ExcludeKeepsTheListOutOfTraining) {
   }
   std::vector<dlsd::train::Pair> all = dlsd::train::list_pairs(c.images, c.gt);
   EXPECT_THROW(dlsd::train::exclude_pairs(all, c.images, {"images/img1.png"}, "x"), dlsd::Error);
+  // Images that exist but have no GT drop nothing and are no error (the development split
+  // when `deeplsd gt` was run on the training part only).
+  fs::remove(fs::path(c.gt) / dlsd::gt::gt_relative_path("img1.png"));
+  std::vector<dlsd::train::Pair> no_gt = dlsd::train::list_pairs(c.images, c.gt);
+  ASSERT_EQ(no_gt.size(), 5u);
+  EXPECT_EQ(dlsd::train::exclude_pairs(no_gt, c.images, {"img1.png"}, "x"), 0u);
+  EXPECT_EQ(no_gt.size(), 5u);
   // Through the trainer: a run excluding all six images has nothing left to train on.
   std::ofstream(list) << "img0.png\nimg1.png\nimg2.png\nimg3.png\nimg4.png\nimg5.png\n";
   c.exclude = list.string();
