@@ -19,8 +19,8 @@ namespace {
 bool is_image(const fs::path& p) {
   std::string e = p.extension().string();
   std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-  return e == ".jpg" || e == ".jpeg" || e == ".png" || e == ".ppm" || e == ".pgm" || e == ".bmp" || e == ".tif" ||
-         e == ".tiff" || e == ".webp";
+  return e == ".jpg" || e == ".jpeg" || e == ".png" || e == ".ppm" || e == ".pgm" || e == ".bmp" ||
+         e == ".tif" || e == ".tiff" || e == ".webp";
 }
 
 void append(Batch& b, const Example& ex) {
@@ -53,8 +53,8 @@ std::vector<Pair> list_pairs(const std::string& images, const std::string& gt) {
   }
   std::sort(out.begin(), out.end(), [](const Pair& a, const Pair& b) { return a.image < b.image; });
   if (out.empty())
-    fail(ErrorKind::Input, "no image under '" + images + "' (" + std::to_string(seen) + " images) has a GT file under '" +
-                               gt + "'; run `deeplsd gt` first");
+    fail(ErrorKind::Input, "no image under '" + images + "' (" + std::to_string(seen) +
+                               " images) has a GT file under '" + gt + "'; run `deeplsd gt` first");
   return out;
 }
 
