@@ -52,15 +52,21 @@ float level_line(double theta) {
   return v >= float(2 * kPi) ? 0.0f : v;
 }
 
-// sin and cos of h in [-pi/2, pi/2] by their Taylor polynomials (error below 1e-9).
-void sincos_poly(double h, double& s, double& c) {
-  const double x2 = h * h;
-  double ps = 1 / 6227020800.0, pc = -1 / 87178291200.0;  // 1/13!, -1/14!
-  for (double k : {-1 / 39916800.0, 1 / 362880.0, -1 / 5040.0, 1 / 120.0, -1 / 6.0, 1.0}) ps = ps * x2 + k;
-  for (double k : {1 / 479001600.0, -1 / 3628800.0, 1 / 40320.0, -1 / 720.0, 1 / 24.0, -0.5, 1.0})
-    pc = pc * x2 + k;
-  s = h * ps;
-  c = pc;
+// sin and cos of h in [-pi/2, pi/2] by their Taylor polynomials to h^13 and h^14 (truncation
+// error below 1e-9; rounding adds about 1e-15), evaluated by Estrin's scheme in y = h^2: a
+// dependency chain of four multiply-add steps instead of Horner's seven, which bound the
+// vectorised loop below. T is double or a vector of doubles (the same operations per lane).
+template <class T>
+[[gnu::always_inline]] inline void sincos_poly(const T& h, T& s, T& c) {
+  const T y = h * h, y2 = y * y, y4 = y2 * y2;
+  // sin h / h = 1 - y/3! + y^2/5! - y^3/7! + y^4/9! - y^5/11! + y^6/13!
+  const T s01 = 1.0 - y * (1 / 6.0), s23 = 1 / 120.0 - y * (1 / 5040.0);
+  const T s45 = 1 / 362880.0 - y * (1 / 39916800.0);
+  s = h * ((s01 + y2 * s23) + y4 * (s45 + y2 * (1 / 6227020800.0)));
+  // cos h = 1 - y/2! + y^2/4! - y^3/6! + y^4/8! - y^5/10! + y^6/12! - y^7/14!
+  const T c01 = 1.0 - y * 0.5, c23 = 1 / 24.0 - y * (1 / 720.0);
+  const T c45 = 1 / 40320.0 - y * (1 / 3628800.0), c67 = 1 / 479001600.0 - y * (1 / 87178291200.0);
+  c = (c01 + y2 * c23) + y4 * (c45 + y2 * c67);
 }
 
 // keep_or_flip(g, atan2(dy, dx)) without the atan2 where the answer is clear. g is kept when
@@ -126,15 +132,11 @@ typedef long long M4 __attribute__((vector_size(32)));  // lane masks: -1 or 0
     M4 slow = !((x >= 0.0 && x < kPi) || (x < 0.0 && x > -kPi));
     V4 g = x < 0.0 ? x + kPi : x;
     g = g >= kPi ? V4{} : g;
-    // n = dot_with_direction(g, dx, dy): sincos_poly(g - pi/2), Horner in the same order.
-    const V4 h = g - kPi / 2, x2 = h * h;
-    V4 ps = V4{} + 1 / 6227020800.0, pc = V4{} - 1 / 87178291200.0;
-    for (double k : {-1 / 39916800.0, 1 / 362880.0, -1 / 5040.0, 1 / 120.0, -1 / 6.0, 1.0}) ps = ps * x2 + k;
-    for (double k : {1 / 479001600.0, -1 / 3628800.0, 1 / 40320.0, -1 / 720.0, 1 / 24.0, -0.5, 1.0})
-      pc = pc * x2 + k;
-    const V4 sn = h * ps;
+    // n = dot_with_direction(g, dx, dy), the same operations.
+    V4 sn, cs;
+    sincos_poly(V4(g - kPi / 2), sn, cs);
     const V4 vx = __builtin_convertvector(fx, V4), vy = __builtin_convertvector(fy, V4);
-    const V4 n = -vx * sn + vy * pc;
+    const V4 n = -vx * sn + vy * cs;
     // orient(): a zero gradient compares with t = 0; else the sign of n, unless near the tie.
     const M4 zero = vx == 0.0 && vy == 0.0;
     const V4 t0 = 0.0 - g;
