@@ -85,6 +85,7 @@ const std::map<std::string, OptionField>& option_fields() {
       {"grad_thresh", field(&DetectorOptions::lines, &detector::LineOptions::grad_thresh)},
       {"grad_nfa", field(&DetectorOptions::lines, &detector::LineOptions::grad_nfa)},
       {"nfa_sigma", field(&DetectorOptions::lines, &detector::LineOptions::nfa_sigma)},
+      {"faint_edges", field(&DetectorOptions::lines, &detector::LineOptions::faint_edges)},
       {"filtering",
        {[](DetectorOptions& o, py::handle v) {
           o.lines.filtering = detector::parse_filtering(v.cast<std::string>());

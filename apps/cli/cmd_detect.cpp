@@ -194,6 +194,9 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   app.add_option("--nfa-sigma", a->opt.lines.nfa_sigma,
                  "blur (px) of the image whose gradient validates segments (0 = raw image, as the reference)")
       ->capture_default_str();
+  app.add_flag("--faint-edges", a->opt.lines.faint_edges,
+               "validate edges down to 10 grey levels (threshold scaled by the blur; NFA on the gradient windows "
+               "along the line): more lines, lower repeatability (docs/detect.md \"Faint edges\")");
   app.add_option("--grad-thresh", a->opt.lines.grad_thresh, "surrogate gradient threshold (DF > r - t is undefined)")->capture_default_str();
   app.add_flag("--multiscale", a->opt.multiscale, "fuse the fields of scales 1 and 1.5");
   app.add_option("--max-side", a->opt.max_side, "downscale images whose longer side exceeds this (0 = native, any size)")->capture_default_str();

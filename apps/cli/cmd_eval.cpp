@@ -51,6 +51,7 @@ struct DeepLsdVariant {
   const char *name, *help;
   bool refine = false, df_fit = true, multiscale = false, grad_fit = true, grad_nfa = true;
   bool filter_image_angle = detector::LineOptions{}.filter_image_angle;
+  bool faint_edges = false;
   double nfa_sigma = detector::LineOptions{}.nfa_sigma;
   double grad_thresh = detector::LineOptions{}.grad_thresh;
   double grad_fit_sigma = DetectorOptions{}.grad_fit_sigma;
@@ -95,6 +96,7 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, const DeepLsdVariant& 
   o.lines.nfa_sigma = v.nfa_sigma;
   o.lines.grad_thresh = v.grad_thresh;
   o.lines.filter_image_angle = v.filter_image_angle;
+  o.lines.faint_edges = v.faint_edges;
   o.df_fit = v.df_fit;
   o.grad_fit = v.grad_fit;
   o.grad_fit_sigma = v.grad_fit_sigma;
@@ -160,6 +162,9 @@ eval::DetectorRegistry make_registry(const EvalArgs& a) {
        .help = "DeepLSD --no-grad-nfa --refine",
        .refine = true,
        .grad_nfa = false},
+      {.name = "deeplsd-faint",
+       .help = "DeepLSD validating faint edges (deeplsd detect --faint-edges)",
+       .faint_edges = true},
       {.name = "deeplsd-affilter",
        .help = "DeepLSD with the reference's DF/AF filter (the AF alone tests directions)",
        .filter_image_angle = false},

@@ -18,4 +18,9 @@ namespace dlsd {
 // same float multiplies and adds, never fused: the same bits), picked at load time.
 Image<float> gaussian_blur(ImageView<const std::uint8_t> gray, double sigma);
 
+// What gaussian_blur(., sigma) leaves of a unit step between two columns (or rows): the largest
+// difference of adjacent output pixels, which is the kernel's central tap (about 0.50 at sigma
+// 0.8); 1 for sigma <= 0. A 2x2 gradient on the blur is that fraction of the raw image's.
+double gaussian_step_gain(double sigma);
+
 }  // namespace dlsd

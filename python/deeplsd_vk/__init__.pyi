@@ -26,6 +26,7 @@ class Detector:
         grad_thresh: float = ...,
         grad_nfa: bool = ...,
         nfa_sigma: float = ...,
+        faint_edges: bool = ...,
         filtering: str = ...,
         multiscale: bool = ...,
         scales: Sequence[float] = ...,

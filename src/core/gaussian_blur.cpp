@@ -5,6 +5,26 @@
 #include <vector>
 
 namespace dlsd {
+namespace {
+
+// The taps exp(-i^2 / (2 sigma^2)), |i| <= max(1, ceil(3 sigma)), normalized to sum 1 (sigma > 0).
+std::vector<float> kernel(double sigma) {
+  const int R = std::max(1, int(std::ceil(3 * sigma)));
+  std::vector<float> k(std::size_t(2 * R + 1));
+  double sum = 0;
+  for (int i = -R; i <= R; ++i)
+    sum += k[std::size_t(i + R)] = float(std::exp(-0.5 * i * i / (sigma * sigma)));
+  for (float& v : k) v = float(v / sum);
+  return k;
+}
+
+}  // namespace
+
+double gaussian_step_gain(double sigma) {
+  if (!(sigma > 0)) return 1.0;
+  const std::vector<float> k = kernel(sigma);
+  return double(k[k.size() / 2]);
+}
 
 // target_clones: GCC and Clang build the function for AVX2 (8 floats a register) and for the
 // baseline and pick one when the program loads. No FMA is enabled, so products and sums round
@@ -18,13 +38,8 @@ namespace dlsd {
       for (int x = 0; x < W; ++x) out(x, y) = float(gray(x, y));
     return out;
   }
-  const int R = std::max(1, int(std::ceil(3 * sigma)));
-  const int n = 2 * R + 1;
-  std::vector<float> k(static_cast<std::size_t>(n));
-  double sum = 0;
-  for (int i = -R; i <= R; ++i)
-    sum += k[std::size_t(i + R)] = float(std::exp(-0.5 * i * i / (sigma * sigma)));
-  for (float& v : k) v = float(v / sum);
+  const std::vector<float> k = kernel(sigma);
+  const int n = int(k.size()), R = n / 2;
   std::vector<float> pad(std::size_t(W + 2 * R)), ring(std::size_t(n) * W);
   std::vector<int> held(std::size_t(n), -1);  // the source row in each ring slot
   // Row sy filtered along x, in slot sy mod n (the rows one output row reads are distinct mod n).

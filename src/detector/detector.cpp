@@ -88,9 +88,6 @@ struct Detector::Impl {
   std::unique_ptr<net::Backend> backend;
   std::string name;
   int tiles = 0;  // of the latest forward
-  // Where the model puts a line minus where it is, in pixels of the fields: 0.5 for weights
-  // trained on pytlsd's lines (the official checkpoints, net::LineFrame), else 0.
-  double frame_offset = 0;
 
   // The tiling of one forward under the memory budget (dlsd/net/tiling.hpp): one tile when it fits.
   net::TilePlan plan_for(ImageView<const float> x) const {
@@ -239,7 +236,7 @@ Detector::Detector(const DetectorOptions& options, std::shared_ptr<const Model> 
   impl_->model = model ? std::move(model) : Model::load(options.weights);
   const net::Weights& w = impl_->model->impl().weights;
   impl_->opt.lines.r = w.config.r;
-  impl_->frame_offset = w.frame == net::LineFrame::Pytlsd ? 0.5 : 0.0;
+  impl_->opt.lines.frame_offset = w.frame == net::LineFrame::Pytlsd ? 0.5 : 0.0;
   impl_->backend = make_backend(w, options.device, options.threads, options.verbose, options.precision,
                                 options.tuning_cache);
   impl_->backend->set_memory_budget(options.memory_limit);
@@ -292,7 +289,7 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   if (opt.df_fit) fit_lines(r, segs);
   // A model trained in pytlsd's frame puts lines 0.5 px right of and below where they are: into
   // pixel centres before the fit to the image's own gradient, which lives there.
-  const double off = impl_->frame_offset;
+  const double off = opt.lines.frame_offset;
   auto shift = [](Segments& v, double d) {
     for (Segment& s : v) s = {s.x1 + d, s.y1 + d, s.x2 + d, s.y2 + d};
   };

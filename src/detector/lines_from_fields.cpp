@@ -52,12 +52,17 @@ double angle_distance(double a, double b) {
 
 // Whether the validating image itself shows an edge along direction `dir` at (x, y): LSD's 2 x 2
 // gradient of the pixel there (the frame's nfa gradient: the four pixels whose centres surround the
-// point, so a step between rows or columns lies inside the window) is above LSD's threshold
-// rho = q / sin(22.5 deg) (IPOL 2012 section 3.2; kNotDef below it) and its level line is within
-// `tol` of `dir` (mod pi): the alignment test of LSD's NFA, on the image that validated the segment.
-bool image_confirms_direction(const lsd::NfaGradient& nfa, double x, double y, double dir, double tol) {
-  const int x0 = std::clamp(int(std::floor(x)), 0, nfa.width() - 1),
-            y0 = std::clamp(int(std::floor(y)), 0, nfa.height() - 1);
+// point, so a step between rows or columns lies inside the window) is above the validation
+// threshold (LSD's rho = q / sin(22.5 deg), IPOL 2012 section 3.2; with faint_edges scaled by the
+// blur's step gain, nfa_gradient_options; kNotDef below it) and its level line is within `tol`
+// of `dir` (mod pi): the alignment test of LSD's NFA, on the image that validated the segment.
+bool image_confirms_direction(const lsd::NfaGradient& nfa, double offset, double x, double y, double dir,
+                              double tol) {
+  // With an offset (faint_edges), the window centred nearest the point on the NFA's grid
+  // (LineOptions::nfa_offset); without, pixel floor(x, y) as before.
+  const double g = offset != 0 ? offset + 0.5 : 0.0;
+  const int x0 = std::clamp(int(std::floor(x + g)), 0, nfa.width() - 1),
+            y0 = std::clamp(int(std::floor(y + g)), 0, nfa.height() - 1);
   const double a = nfa.angle(x0, y0);
   if (a == double(lsd::kNotDef)) return false;
   const double e = std::fmod(std::fabs(a - dir), kPi);
@@ -74,6 +79,19 @@ lsd::Options field_lsd_options(const LineOptions& opt) {
 }
 
 }  // namespace
+
+lsd::Options nfa_gradient_options(const LineOptions& opt) {
+  lsd::Options o = field_lsd_options(opt);
+  // LSD's threshold rho = q / sin(22.5 deg) bounds the raw 2x2 gradient's quantization error.
+  // The blur scales a step's gradient by gaussian_step_gain (0.50 at 0.8 px): with faint_edges
+  // (LineOptions) rho scales with it, so a step the raw image's validation counts (10 levels:
+  // 10 > 5.2) is counted on the blur too (5.0 > 2.6); at nfa_sigma 0 the gain is 1. A blur wider than 1 px
+  // keeps the 1 px value (0.38): its gradients are correlated over more than a pixel, against
+  // the NFA's independent pixels, and a lower rho lets correlated noise through (test
+  // BlurredNfaImageStillRejectsPureNoise at 2 px).
+  if (opt.faint_edges) o.quant *= gaussian_step_gain(std::min(opt.nfa_sigma, 1.0));
+  return o;
+}
 
 Filtering parse_filtering(const std::string& s) {
   if (s == "off" || s == "none") return Filtering::Off;
@@ -150,7 +168,7 @@ void LineOptions::validate() const {
 }
 
 double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<const float> oriented,
-                       Filtering mode, const lsd::NfaGradient* nfa) {
+                       Filtering mode, const lsd::NfaGradient* nfa, double nfa_offset) {
   if (mode == Filtering::Off) return 1.0;
   const double df_th = mode == Filtering::Strict ? 1.0 : 1.5;
   const double ang_th = mode == Filtering::Strict ? kPi / 12 : kPi / 9;
@@ -162,8 +180,9 @@ double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<co
     const double t = double(i) / (kSamples - 1);
     const double x = s.x1 + t * (s.x2 - s.x1), y = s.y1 + t * (s.y2 - s.y1);
     const bool ok_df = read_bilinear(df, x, y) < df_th;
-    const bool ok_ang = angle_distance(fields::read_nearest(oriented, x, y), ori) < ang_th ||
-                        (nfa && !nfa->empty() && image_confirms_direction(*nfa, x, y, dir, ang_th));
+    const bool ok_ang =
+        angle_distance(fields::read_nearest(oriented, x, y), ori) < ang_th ||
+        (nfa && !nfa->empty() && image_confirms_direction(*nfa, nfa_offset, x, y, dir, ang_th));
     inliers += ok_df && ok_ang;
   }
   return double(inliers) / kSamples;
@@ -193,7 +212,7 @@ Frame make_frame(ImageView<const std::uint8_t> gray, ImageView<const float> df, 
     // Only the validation sees it: region growing and rectangles come from the fields.
     Image<float> blurred = gaussian_blur(gray, opt.nfa_sigma);
     made("blur", blurred);
-    f.nfa = lsd::nfa_gradient(std::move(blurred), field_lsd_options(opt));
+    f.nfa = lsd::nfa_gradient(std::move(blurred), nfa_gradient_options(opt));
     if (log) log("nfa_words", std::size_t(gray.width) * std::size_t(gray.height) * sizeof(std::uint16_t));
     f.fit_reads_nfa_image = fit && fit_sigma == opt.nfa_sigma;
   }
@@ -213,7 +232,8 @@ FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const
   auto t0 = Clock::now();
   FieldLines out;
   const lsd::Result res = lsd::detect(
-      {}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), &frame.nfa}, field_lsd_options(opt));
+      {}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), &frame.nfa, opt.nfa_offset()},
+      field_lsd_options(opt));
   out.ms_lsd = ms(t0);
   t0 = Clock::now();
   out.lsd_count = int(res.lines.size());
@@ -221,7 +241,8 @@ FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const
   // direction where the AF disagrees (LineOptions::filter_image_angle).
   const lsd::NfaGradient* confirm = opt.grad_nfa && opt.filter_image_angle ? &frame.nfa : nullptr;
   for (const auto& d : res.lines) {
-    const double f = inlier_fraction(d.seg, df, frame.oriented.view(), opt.filtering, confirm);
+    const double f =
+        inlier_fraction(d.seg, df, frame.oriented.view(), opt.filtering, confirm, opt.nfa_offset());
     if (opt.filtering != Filtering::Off && !(f > 0.5)) continue;  // strictly more than half
     out.lines.push_back(d.seg);
     out.nfa.push_back(d.log_nfa);
@@ -253,9 +274,9 @@ std::vector<double> rescore(const Frame& frame, const FieldLines& fl, const Segm
   }
   std::vector<double> out = fl.nfa;
   if (moved.empty()) return out;
-  const std::vector<double> s =
-      lsd::rescore({}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), &frame.nfa}, moved,
-                   field_lsd_options(opt));
+  const std::vector<double> s = lsd::rescore(
+      {}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), &frame.nfa, opt.nfa_offset()}, moved,
+      field_lsd_options(opt));
   for (std::size_t k = 0; k < at.size(); ++k) out[at[k]] = s[k];
   return out;
 }

@@ -174,6 +174,7 @@ Field nfa_field(const FieldPlanes& p) {
   f.fimg = p.nfa_img;
   f.code = p.nfa_words;
   f.pytlsd = p.nfa_pytlsd;
+  f.offset = p.nfa_offset;
   return f;
 }
 }  // namespace

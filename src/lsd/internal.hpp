@@ -63,6 +63,9 @@ struct Field {
   // angles instead, computed when read (the external field, whose angles all lie in [-pi, 2pi];
   // a region reads them for its own pixels only, so this costs fewer cos / sin than a plane).
   bool units_of_angles = false;
+  // The NFA field's pixel grid relative to the field whose rectangles it counts
+  // (GradientField::nfa_offset): rect_nfa counts the pixels of the rectangle moved by it.
+  double offset = 0;
 
   bool has_units() const { return u || units_of_angles; }
   void unit_at(std::size_t k, double& ux, double& uy) const {

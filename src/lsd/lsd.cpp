@@ -158,6 +158,7 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
                                const Options& opt, bool rescoring = false) {
   const bool given = opt.grad_nfa && gf.nfa && !gf.nfa->empty();
   auto given_planes = [&](detail::FieldPlanes& p) {
+    p.nfa_offset = gf.nfa_offset;
     p.nfa_img = gf.nfa->image().data;  // an Image's own rows: contiguous
     p.nfa_words = gf.nfa->words();
     p.nfa_pytlsd = gf.nfa->pytlsd_window();
@@ -233,6 +234,7 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
     nfa_words(p.nfa_img, w, h, opt, ws.nwords);
     p.nfa_words = ws.nwords.data();
     p.nfa_pytlsd = opt.variant == Variant::Pytlsd;
+    p.nfa_offset = gf.nfa_offset;
   }
   return p;
 }

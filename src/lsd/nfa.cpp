@@ -128,11 +128,18 @@ double nfa(int n, int k, double p, double logNT, const LogFactorials& lf) {
 
 // Pixels of r inside the image and, for each of the M precisions, how many are aligned with
 // r.theta: one enumeration serves several precision steps (same geometry, same tests).
+// The rectangle on the NFA field's grid (Field::offset): the same rectangle moved by offset.
+static Rect on_grid(const Rect& r, double offset) {
+  Rect m = r;
+  m.x1 += offset, m.y1 += offset, m.x2 += offset, m.y2 += offset, m.x += offset, m.y += offset;
+  return m;
+}
+
 template <int M>
 void rect_counts_exact(const Rect& r, const Field& nf, const double* precs, int& pts, int* alg) {
   int n = 0, cnt[M] = {};
   const int w = nf.w, h = nf.h;
-  for_rect_pixels(r, [&](int x, int y) {
+  for_rect_pixels(nf.offset != 0 ? on_grid(r, nf.offset) : r, [&](int x, int y) {
     if (x < 0 || y < 0 || x >= w || y >= h) return;
     ++n;
     const double a = nf.angle_at(std::size_t(y) * w + x);
@@ -183,7 +190,7 @@ void rect_counts(const Rect& r, const Field& nf, const double* precs, int& pts, 
   }
   int n = 0, cnt[M] = {};
   const int w = nf.w, h = nf.h;
-  for_rect_pixels(r, [&](int x, int y) {
+  for_rect_pixels(nf.offset != 0 ? on_grid(r, nf.offset) : r, [&](int x, int y) {
     if (x < 0 || y < 0 || x >= w || y >= h) return;
     ++n;
     const std::size_t k = std::size_t(y) * w + x;

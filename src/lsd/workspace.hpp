@@ -104,6 +104,7 @@ struct FieldPlanes {
   const float* nfa_img = nullptr;
   const std::uint16_t* nfa_words = nullptr;
   bool nfa_pytlsd = true;  // the window of that gradient
+  double nfa_offset = 0;   // GradientField::nfa_offset
   // All defined angles lie in [-pi, 2pi]: region growing may use their unit vectors (region.cpp).
   bool units = false;
 };

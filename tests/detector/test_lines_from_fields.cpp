@@ -178,7 +178,8 @@ TEST(FieldsToLines, ImageGradientConfirmsDirectionWhereTheAfIsOff) {
 
 // A faint step edge (contrast `step`) under Gaussian pixel noise, with exact fields of the edge:
 // the length of the detected segments within 1.5 px and 5 deg of it, as a fraction of its length.
-static double found_fraction(double step, double noise_sigma, double nfa_sigma, unsigned seed) {
+static double found_fraction(double step, double noise_sigma, double nfa_sigma, unsigned seed,
+                             bool faint_edges = false) {
   const int w = 128, h = 64;
   const Segment truth{8, 30.3, 120, 33.1};
   std::mt19937 rng(seed);
@@ -194,6 +195,7 @@ static double found_fraction(double step, double noise_sigma, double nfa_sigma, 
   const auto field = dlsd::gt::rasterize({truth}, w, h, ro);
   dlsd::detector::LineOptions opt;
   opt.nfa_sigma = nfa_sigma;
+  opt.faint_edges = faint_edges;
   double len = 0;
   for (const auto& d :
        dlsd::detector::lines_from_fields(img.view(), field.df.view(), field.af.view(), opt).lines)
@@ -206,9 +208,8 @@ static double found_fraction(double step, double noise_sigma, double nfa_sigma, 
 TEST(FieldsToLines, BlurredNfaImageValidatesFaintEdgesUnderNoise) {
   // The reference validates on the raw image: noise scatters the 2x2 gradient angles and a faint
   // true edge fails the NFA. With the default blur (nfa_sigma) it passes in almost every noise
-  // draw. (Measured, 30 draws, contrast 14, noise sigma 12: 8 raw, 29 blurred. The price: a
-  // noise-free edge under about 10 grey levels falls below LSD's gradient threshold rho after the
-  // blur; docs/detect.md.)
+  // draw. (Measured, 30 draws, contrast 14, noise sigma 12: 8 raw, 29 blurred. The threshold
+  // follows the blur with faint_edges, so noise-free faint edges pass: FaintStepBetweenPixels.)
   const double blur = dlsd::detector::LineOptions{}.nfa_sigma;
   int raw = 0, blurred = 0;
   for (unsigned seed = 0; seed < 30; ++seed) {
@@ -225,11 +226,68 @@ TEST(FieldsToLines, BlurredNfaImageValidatesFaintEdgesUnderNoise) {
 TEST(FieldsToLines, BlurredNfaImageStillRejectsPureNoise) {
   // Blurring correlates neighbouring gradient angles, which the a-contrario count assumes
   // independent: the fields of a line over pure noise must still be rejected, at every blur
-  // the option allows in practice.
-  for (double s : {0.0, 0.8, 1.2, 2.0})
-    for (unsigned seed = 0; seed < 10; ++seed)
-      for (double n : {2.0, 6.0, 20.0})
-        EXPECT_EQ(found_fraction(0, n, s, seed), 0.0) << s << " " << seed << " " << n;
+  // the option allows in practice, and with the threshold scaled by the blur (faint_edges; at 2 px
+  // without its 1 px floor on the gain, noise 20 seeds 5 and 7 pass).
+  for (const bool faint : {false, true})
+    for (double s : {0.0, 0.8, 1.2, 2.0})
+      for (unsigned seed = 0; seed < 10; ++seed)
+        for (double n : {2.0, 6.0, 20.0})
+          EXPECT_EQ(found_fraction(0, n, s, seed, faint), 0.0)
+              << s << " " << seed << " " << n << " " << faint;
+}
+
+// A noise-free step of 10 (15, 40) grey levels exactly between columns 40 and 41, with exact
+// fields of it in the pixel-centre frame (the line at x = 40.5). The 0.8 px blur leaves its
+// gradient gaussian_step_gain = 0.50 of the raw one: 5.0 for 10 levels, under LSD's rho = 5.2,
+// so by default the 10-level step is lost (as LSD at scale 0.8 loses it); with faint_edges rho
+// follows the blur (2.6) and it is found over its length. (faint_edges' other half, the move of
+// the rectangles onto the gradient windows, is tested in lsd_float_field and by the 10-level
+// rectangles of test_long_edges, where the model's 1 px rectangles need it.)
+TEST(FieldsToLines, FaintStepBetweenPixels) {
+  const int w = 96, h = 80;
+  for (const int contrast : {10, 15, 40}) {
+    dlsd::Image<std::uint8_t> img(w, h, 100);
+    for (int y = 0; y < h; ++y)
+      for (int x = 41; x < w; ++x) img(x, y) = std::uint8_t(100 + contrast);
+    const Segments truth{{40.5, 6, 40.5, 73}};
+    dlsd::gt::RasterOptions ro;
+    ro.max_dist = 5;
+    const auto field = dlsd::gt::rasterize(truth, w, h, ro);
+    auto found = [&](const dlsd::detector::LineOptions& opt) {
+      double len = 0;
+      for (const auto& d :
+           dlsd::detector::lines_from_fields(img.view(), field.df.view(), field.af.view(), opt).lines)
+        if (std::fabs(d.x1 - 40.5) < 1 && std::fabs(d.x2 - 40.5) < 1) len += d.length();
+      return len / truth[0].length();
+    };
+    dlsd::detector::LineOptions opt;
+    if (contrast == 10)
+      EXPECT_EQ(found(opt), 0.0);
+    else
+      EXPECT_GT(found(opt), 0.9) << contrast;
+    opt.faint_edges = true;
+    EXPECT_GT(found(opt), 0.9) << contrast;
+  }
+  // The move onto the windows: half a pixel for pixel-centre fields, none for fields in pytlsd's
+  // frame (the line on column 41's window already), none by default.
+  dlsd::detector::LineOptions opt;
+  EXPECT_EQ(opt.nfa_offset(), 0.0);
+  opt.faint_edges = true;
+  EXPECT_EQ(opt.nfa_offset(), 0.5);
+  opt.frame_offset = 0.5;
+  EXPECT_EQ(opt.nfa_offset(), 0.0);
+  // The gain is what the blur does to a unit step: the largest difference of adjacent pixels.
+  dlsd::Image<std::uint8_t> step(16, 4, 0);
+  for (int y = 0; y < 4; ++y)
+    for (int x = 8; x < 16; ++x) step(x, y) = 200;
+  for (const double s : {0.5, 0.8, 2.0}) {
+    const auto b = dlsd::gaussian_blur(step.view(), s);
+    double m = 0;
+    for (int x = 1; x < 16; ++x) m = std::max(m, double(b(x, 2) - b(x - 1, 2)));
+    EXPECT_NEAR(m / 200, dlsd::gaussian_step_gain(s), 1e-6) << s;
+  }
+  EXPECT_NEAR(dlsd::gaussian_step_gain(0.8), 0.4987, 1e-4);
+  EXPECT_EQ(dlsd::gaussian_step_gain(0), 1.0);
 }
 
 TEST(FieldsToLines, RejectsAbsurdOptions) {
@@ -357,15 +415,18 @@ TEST(Frame, GivesWhatEachStageComputedOnItsOwn) {
   // The stages as they ran before the frame: each made its own orientation, and LSD computed the
   // validation gradient from the blurred image itself. The frame must not change a bit.
   const FrameScene s = frame_scene();
-  // The defaults, the -nofit reference variant (raw-image validation, threshold 3) and no
-  // image validation.
+  // The defaults, the -nofit reference variant (raw-image validation, threshold 3), no image
+  // validation, and faint_edges.
   struct Variant {
     bool gnfa;
     double sigma, thresh;
+    bool faint;
   };
-  for (const Variant v : {Variant{true, 0.8, 3.75}, Variant{true, 0.0, 3.0}, Variant{false, 0.8, 3.75}}) {
+  for (const Variant v : {Variant{true, 0.8, 3.75, false}, Variant{true, 0.0, 3.0, false},
+                          Variant{false, 0.8, 3.75, false}, Variant{true, 0.8, 3.75, true}}) {
     const bool gnfa = v.gnfa;
     dlsd::detector::LineOptions opt;
+    opt.faint_edges = v.faint;
     opt.grad_nfa = gnfa;
     opt.nfa_sigma = v.sigma;
     opt.grad_thresh = v.thresh;
@@ -380,8 +441,11 @@ TEST(Frame, GivesWhatEachStageComputedOnItsOwn) {
     lo.variant = dlsd::lsd::Variant::Pytlsd;
     lo.scale = 1.0;
     lo.grad_nfa = gnfa;
-    const dlsd::lsd::Result want =
-        dlsd::lsd::detect(blurred.view(), {g.magnitude.view(), g.angle.view()}, lo);
+    // With faint_edges the validation threshold follows the blur (nfa_gradient_options) and the
+    // rectangles move onto the windows (LineOptions::nfa_offset).
+    if (gnfa && v.faint) lo.quant *= dlsd::gaussian_step_gain(opt.nfa_sigma);
+    const dlsd::lsd::GradientField gf{g.magnitude.view(), g.angle.view(), nullptr, opt.nfa_offset()};
+    const dlsd::lsd::Result want = dlsd::lsd::detect(blurred.view(), gf, lo);
     ASSERT_GT(got.lsd_count, 3);
     ASSERT_EQ(std::size_t(got.lsd_count), want.lines.size());
     std::size_t k = 0;
@@ -400,7 +464,6 @@ TEST(Frame, GivesWhatEachStageComputedOnItsOwn) {
     std::vector<dlsd::lsd::Detection> dets;
     for (std::size_t i = 0; i < moved.size(); ++i)
       dets.push_back({moved[i], got.widths[i], got.precisions[i], 0});
-    EXPECT_EQ(dlsd::detector::rescore(f, got, moved, opt),
-              dlsd::lsd::rescore(blurred.view(), {g.magnitude.view(), g.angle.view()}, dets, lo));
+    EXPECT_EQ(dlsd::detector::rescore(f, got, moved, opt), dlsd::lsd::rescore(blurred.view(), gf, dets, lo));
   }
 }

@@ -1,8 +1,12 @@
 // Long clean edges (issue 23): every edge of rendered rectangles and convex polygons, 64 to 4000 px
-// long, contrast 10 to 220, at sub-pixel positions, must come out of the bundled model's default
-// pipeline, natively and with --max-side 1000. The oracle is the polygon itself: each of its edges
-// must be covered, over at least kCoverage of its length, by detected segments lying within
-// `tol` px of it (both endpoints) and within 2 degrees of its direction.
+// long, contrast 20 to 220 (10 with faint_edges), at sub-pixel positions, must come out of the
+// bundled model's pipeline, natively and with --max-side 1000. The oracle is the polygon itself: each of its
+// edges must be covered, over at least kCoverage of its length, by detected segments lying within `tol` px of
+// it (both endpoints) and within 2 degrees of its direction.
+//
+// Contrasts of 10 and 15 grey levels need LineOptions::faint_edges (the validation threshold
+// follows the 0.8 px blur, and the NFA counts the image gradient's windows that lie on the edge);
+// docs/detect.md "Faint edges".
 //
 // The default suite runs the scenes up to 1600 px (a few seconds each on the CPU engine); the
 // 4000x3000 scenes of the issue and a 4000 px side are in test_long_edges_slow (label slow).
@@ -120,8 +124,9 @@ bool have_model() {
 }
 
 // Runs the default pipeline (max_side as given) and checks every edge of every polygon.
-void expect_every_edge(const Scene& sc, int max_side) {
+void expect_every_edge(const Scene& sc, int max_side, bool faint_edges = false) {
   dlsd::DetectorOptions o;
+  o.lines.faint_edges = faint_edges;
   o.weights = dlsd::test::source_dir() + "/models/deeplsd.dlsd";
   o.device = "cpu";
   o.max_side = max_side;
@@ -144,20 +149,20 @@ void expect_every_edge(const Scene& sc, int max_side) {
       ++total;
       if (c < kCoverage) {
         ++missed;
-        ADD_FAILURE() << sc.name << " max_side " << max_side << ": polygon " << k << " (grey " << p.fg
-                      << " on " << sc.bg << ") edge " << i << " (" << a.x << ", " << a.y << ") -> (" << b.x
-                      << ", " << b.y << "), length " << std::hypot(b.x - a.x, b.y - a.y) << ": covered " << c
-                      << " (without the filter " << coverage(a, b, r_off.lines, tol) << "; median DF "
-                      << fields_along(r, a, b).first << " px, AF off by " << fields_along(r, a, b).second
-                      << " rad)";
+        ADD_FAILURE() << sc.name << " max_side " << max_side << (faint_edges ? " faint_edges" : "")
+                      << ": polygon " << k << " (grey " << p.fg << " on " << sc.bg << ") edge " << i << " ("
+                      << a.x << ", " << a.y << ") -> (" << b.x << ", " << b.y << "), length "
+                      << std::hypot(b.x - a.x, b.y - a.y) << ": covered " << c << " (without the filter "
+                      << coverage(a, b, r_off.lines, tol) << "; median DF " << fields_along(r, a, b).first
+                      << " px, AF off by " << fields_along(r, a, b).second << " rad)";
       }
     }
   }
-  std::printf("%s max_side %d: %d of %d edges found, %zu segments, tol %.2f px\n", sc.name.c_str(), max_side,
-              total - missed, total, r.lines.size(), tol);
+  std::printf("%s max_side %d%s: %d of %d edges found, %zu segments, tol %.2f px\n", sc.name.c_str(),
+              max_side, faint_edges ? " faint_edges" : "", total - missed, total, r.lines.size(), tol);
 }
 
-// Rectangles of 64-400 px and contrasts 10-220 at sub-pixel offsets, on a dark and a bright
+// Rectangles of 64-400 px and contrasts 20-220 at sub-pixel offsets, on a dark and a bright
 // background, and rotated polygons; corners are 0.37 px off the pixel grid in x and 0.71 in y.
 Scene rectangles_small() {
   Scene s{"rectangles 64-400", 1024, 768, 30, {}};
@@ -178,6 +183,33 @@ Scene rectangles_bright() {
   return s;
 }
 
+// Contrasts of 10 and 15 grey levels (the issue's lower end) on a mid-grey and a dark background:
+// rectangles and rotated polygons with corners off the pixel grid, `k` times the size (k = 1:
+// 1024 x 768). Without `with10` the 10-level polygons are left out.
+Scene low_contrast(double k, bool with10) {
+  Scene s{"contrast " + std::string(with10 ? "10-15" : "15") + " x" + std::to_string(k).substr(0, 4),
+          int(std::lround(1024 * k)),
+          int(std::lround(768 * k)),
+          100,
+          {}};
+  auto scaled = [k](Polygon p) {
+    for (Point& q : p.v) q = {q.x * k, q.y * k};
+    return p;
+  };
+  if (with10) s.polys.push_back(scaled(rectangle(40.37, 40.71, 440.37, 340.71, 110)));  // 400 x 300
+  s.polys.push_back(scaled(rectangle(520.62, 60.4, 980.62, 330.4, 85)));                // 460 x 270, 15
+  if (with10) s.polys.push_back(scaled(ngon(250.3, 560.8, 170, 6, 0.21, 90)));          // sides 170
+  s.polys.push_back(scaled(ngon(720.55, 570.15, 150, 5, 0.05, 115)));                   // sides 176, 15
+  return s;
+}
+
+Scene low_contrast_dark() {
+  Scene s{"contrast 10-15, dark", 1024, 768, 20, {}};
+  s.polys.push_back(rectangle(60.25, 60.75, 560.25, 700.75, 30));  // 500 x 640, contrast 10
+  s.polys.push_back(ngon(800.4, 400.6, 180, 3, -kPi / 2, 35));     // triangle, sides 312, 15
+  return s;
+}
+
 // The issue's case at the default-suite scale: a 1000 x 750 px rectangle, 30 -> 200, and the same
 // scene 1600 x 1200 through max_side 1000 (a downscale by 1.6, not a power of two).
 Scene big_rectangle(int w, int h, double side) {
@@ -193,6 +225,17 @@ TEST(LongEdges, SmallPolygonsEveryContrast) {
   if (!have_model()) GTEST_SKIP() << "no bundled model";
   expect_every_edge(rectangles_small(), 0);
   expect_every_edge(rectangles_bright(), 0);
+}
+
+// 10 and 15 grey levels with faint_edges. By default the 10-level edges are lost, and so is the
+// top edge of the 15-level rectangle (y = 60.4) in the scene without the 10-level polygons: a
+// 1 px rectangle on the column beside the step's gradient window (docs/detect.md "Faint edges").
+TEST(LongEdges, LowContrast) {
+  if (!have_model()) GTEST_SKIP() << "no bundled model";
+  expect_every_edge(low_contrast(1, false), 0, true);
+  expect_every_edge(low_contrast(1, true), 0, true);
+  expect_every_edge(low_contrast_dark(), 0, true);
+  expect_every_edge(low_contrast(1.5625, true), 1000, true);  // 1600 x 1200 through max_side 1000
 }
 
 TEST(LongEdges, LongRectangleNativeAndDownscaled) {

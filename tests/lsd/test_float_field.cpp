@@ -125,6 +125,34 @@ TEST(LsdFloatField, GivenNfaAnglesEqualThoseOfTheImage) {
   }
 }
 
+// GradientField::nfa_offset moves the rectangle onto the NFA gradient's grid. A vertical step
+// between columns 20 and 21: pytlsd's backward window defines only column 21 (pixels 20 and 21).
+// A 1 px wide segment at x = 20.4 covers column 20 of the field, where the window holds no
+// gradient; moved by 0.5 it covers column 21, every pixel aligned. Offset 0 is the rectangle's own
+// pixels (what detect and rescore did before the offset existed).
+TEST(LsdFloatField, NfaOffsetCountsTheWindowsInTheMovedRectangle) {
+  const int w = 48, h = 64;
+  Image<float> img(w, h, 50.0f);
+  for (int y = 0; y < h; ++y)
+    for (int x = 21; x < w; ++x) img(x, y) = 150.0f;
+  const Options o = pytlsd_options(true);
+  const NfaGradient na = nfa_gradient(img, o);
+  EXPECT_NE(na.angle(21, 30), double(kNotDef));
+  EXPECT_EQ(na.angle(20, 30), double(kNotDef));
+  EXPECT_EQ(na.angle(22, 30), double(kNotDef));
+  // Level-line direction of the step (dark on the left): upwards in pytlsd's negated window.
+  const double theta = na.angle(21, 30);
+  const Detection d{{20.4, theta < 0 ? 55.0 : 5.0, 20.4, theta < 0 ? 5.0 : 55.0}, 1.0, 0.125, 0.0};
+  GradientField gf{{}, {}, &na};
+  const double own = rescore({}, gf, {d}, o)[0];
+  gf.nfa_offset = 0.5;
+  const double moved = rescore({}, gf, {d}, o)[0];
+  EXPECT_LT(own, 0.0) << "no aligned pixel on column 20";
+  EXPECT_GT(moved, 30.0) << "51 of 51 pixels aligned on column 21";
+  gf.nfa_offset = -0.5;  // column 19: nothing
+  EXPECT_LT(rescore({}, gf, {d}, o)[0], 0.0);
+}
+
 TEST(LsdFloatField, PaddedViewsEqualContiguousPlanes) {
   const Scene s = make_scene(150, 100, 4);
   for (const bool gnfa : {false, true}) {

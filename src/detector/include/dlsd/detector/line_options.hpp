@@ -49,8 +49,27 @@ struct LineOptions {
   // drops the strongest edges of the image (issue 23). false = the reference's filter.
   bool filter_image_angle = true;
   double r = 5.0;  // line neighbourhood: the DF saturation of the model (5 px)
+  // Where the fields put a line minus where it is, in pixels of the fields: 0.5 for models
+  // trained on pytlsd's lines (the official checkpoints, net::LineFrame), 0 for the pixel-centre
+  // frame (the bundled model). The Detector sets it from the weights, as r.
+  double frame_offset = 0;
+  // Faint edges (docs/detect.md "Faint edges"), with grad_nfa. Off (the default): the
+  // validation as in the reference, on the blur. On, two changes that let a 10-level step pass:
+  // 1. LSD's gradient threshold rho = 5.2 scaled by the blur's gain on a step
+  //    (gaussian_step_gain: 0.50 at 0.8 px; a blur over 1 px keeps the 1 px value), so that a
+  //    step counts as the raw image's validation counts it;
+  // 2. the NFA counts the image-gradient windows that lie in a segment's rectangle. pytlsd's
+  //    backward 2x2 window measures pixel (x, y)'s gradient at (x - 0.5, y - 0.5) (pixel
+  //    centres), where fields in pytlsd's frame (the reference's) put pixel (x, y); fields in the
+  //    pixel-centre frame put a step's line between two pixels, where a 1 px rectangle reads the
+  //    window beside the step. Rectangles move by 0.5 - frame_offset onto the windows.
+  // It finds edges down to 10 grey levels, and more faint texture: on the development benchmark
+  // 18 % more lines, better LE, lower repeatability, so it is not the default.
+  bool faint_edges = false;
   // Throws dlsd::Error(Usage) for NaN or out-of-range values.
   void validate() const;
+  // The move of a rectangle onto the NFA gradient's grid (lsd::GradientField::nfa_offset).
+  double nfa_offset() const { return grad_nfa && faint_edges ? 0.5 - frame_offset : 0.0; }
 };
 
 }  // namespace dlsd::detector

@@ -36,6 +36,10 @@ struct Frame {
   ImageView<const float> fit_view() const { return fit_reads_nfa_image ? nfa.image() : fit_image.view(); }
 };
 
+// The options of the frame's NFA gradient (lsd::nfa_gradient): LSD in DeepLSD mode, with
+// faint_edges its threshold scaled by the blur's step gain.
+lsd::Options nfa_gradient_options(const LineOptions& opt);
+
 // Builds the frame: the 7x7 orientation of the AF, the surrogate gradient and, with grad_nfa,
 // the validation blur and its gradient angles; `fit_sigma` >= 0 also keeps the image blurred by
 // it (one blur when it equals nfa_sigma). Each plane is reported to `log` when made.
@@ -63,9 +67,10 @@ SurrogateGradient surrogate_gradient(ImageView<const float> df, ImageView<const 
 // oriented field O (no mask) in [0, 2 pi). With `nfa` (the frame's: the gradient of the image
 // that validated the segment, kNotDef below LSD's threshold) a sample's angle test also
 // passes where that gradient is defined and its level line lies within the angle tolerance of the
-// segment (not in the reference; LineOptions::filter_image_angle).
+// segment (not in the reference; LineOptions::filter_image_angle), read on the windows of the
+// NFA's grid when `nfa_offset` (LineOptions::nfa_offset) is not 0.
 double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<const float> oriented,
-                       Filtering mode, const lsd::NfaGradient* nfa = nullptr);
+                       Filtering mode, const lsd::NfaGradient* nfa = nullptr, double nfa_offset = 0);
 
 // The score of segments moved after detection (fits, refinement): -log10(NFA) of each one's
 // rectangle (the width and precision LSD gave line i of `fl`; segs[i] replaces fl.lines[i], in

@@ -78,6 +78,10 @@ struct GradientField {
   // nfa_gradient(image, opt) made it. Given, detect and rescore use it and ignore the image
   // (which may then be empty); otherwise each call computes it from the image.
   const NfaGradient* nfa = nullptr;
+  // With opt.grad_nfa: where the NFA gradient's pixels lie relative to the field's. The NFA
+  // counts a rectangle of the field on the gradient's pixels inside the rectangle moved by
+  // (nfa_offset, nfa_offset). 0 (the reference) counts the field's own pixels.
+  double nfa_offset = 0;
 };
 
 // The real image's gradient that validates detections on an external field with grad_nfa
