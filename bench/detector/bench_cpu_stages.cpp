@@ -1,4 +1,4 @@
-// bench_cpu_stages [--reps N] [--weights FILE] [--max-side N] IMAGES...: for each image, the
+// bench_cpu_stages [--reps N] [--weights FILE] [--max-side N] [--photo W H] IMAGES...: for each image, the
 // network once (CPU engine, one thread), then Detector::lines() N times on one thread (default
 // fits, no --refine): the median time of each CPU stage and of the whole, and how many
 // full-size planes lines() allocates per image: the frame's planes as make_frame reports them
@@ -155,6 +155,19 @@ int photo_peak(dlsd::DetectorOptions opt, const std::string& path, int w, int h)
   return 0;
 }
 
+// The usage (status 0 for --help, else 1 naming the unknown option or the missing images).
+int usage(int status, const std::string& bad) {
+  if (!bad.empty() && status != 0)
+    std::fprintf(stderr, "bench_cpu_stages: unknown option '%s'\n", bad.c_str());
+  std::fprintf(status ? stderr : stdout,
+               "usage: bench_cpu_stages [--reps N] [--weights FILE] [--max-side N] [--photo W H] IMAGES...\n"
+               "  --reps N      calls of Detector::lines() per image (median; default 9)\n"
+               "  --weights F   model weights (default: the bundled model)\n"
+               "  --max-side N  processing size, as deeplsd detect --max-side\n"
+               "  --photo W H   instead: the peak memory of lines() on the first image made W x H\n");
+  return status;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -174,13 +187,12 @@ int main(int argc, char** argv) {
       opt.max_side = std::atoi(argv[++i]);
     else if (a == "--photo" && i + 2 < argc)
       photo_w = std::atoi(argv[++i]), photo_h = std::atoi(argv[++i]);
+    else if (a == "-h" || a == "--help" || (a.size() > 1 && a[0] == '-'))
+      return usage(a == "-h" || a == "--help" ? 0 : 1, a);
     else
       images.push_back(a);
   }
-  if (images.empty()) {
-    std::fprintf(stderr, "usage: bench_cpu_stages [--reps N] [--weights FILE] [--max-side N] IMAGES...\n");
-    return 1;
-  }
+  if (images.empty()) return usage(1, "");
   std::map<std::string, std::size_t> frame_planes;
   // (A build of the old detector has no plane_log: the same source then counts the heap only.)
   auto set_log = [&](auto& o) {
