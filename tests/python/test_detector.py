@@ -54,6 +54,15 @@ def test_reference_equals_cli(crop, deeplsd_bin, tmp_path):
     np.testing.assert_array_equal(ref.detect(crop).lines, cli_lines)
 
 
+def test_faint_edges_equals_cli(crop, deeplsd_bin, tmp_path):
+    faint = deeplsd_vk.Detector(device="cpu", faint_edges=True)
+    assert faint.options["faint_edges"] is True
+    cli_lines, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--faint-edges")
+    lines = faint.detect(crop).lines
+    np.testing.assert_array_equal(lines, cli_lines)
+    assert len(lines) > len(deeplsd_vk.Detector(device="cpu").detect(crop).lines)  # more faint lines
+
+
 def test_options_as_keywords(crop):
     few = deeplsd_vk.Detector(device="cpu", max_lines=5, filtering="strict", grad_nfa=False)
     assert few.options["max_lines"] == 5 and few.options["filtering"] == "strict"
