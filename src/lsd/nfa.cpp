@@ -126,8 +126,6 @@ double nfa(int n, int k, double p, double logNT, const LogFactorials& lf) {
   return -std::log10(bin_tail) - logNT;
 }
 
-// Pixels of r inside the image and, for each of the M precisions, how many are aligned with
-// r.theta: one enumeration serves several precision steps (same geometry, same tests).
 // The rectangle on the NFA field's grid (Field::offset): the same rectangle moved by offset.
 static Rect on_grid(const Rect& r, double offset) {
   Rect m = r;
@@ -135,6 +133,8 @@ static Rect on_grid(const Rect& r, double offset) {
   return m;
 }
 
+// Pixels of r inside the image and, for each of the M precisions, how many are aligned with
+// r.theta: one enumeration serves several precision steps (same geometry, same tests).
 template <int M>
 void rect_counts_exact(const Rect& r, const Field& nf, const double* precs, int& pts, int* alg) {
   int n = 0, cnt[M] = {};
