@@ -228,8 +228,8 @@ TEST(LongEdges, SmallPolygonsEveryContrast) {
 }
 
 // 10 and 15 grey levels with faint_edges. By default the 10-level edges are lost, and so is the
-// top edge of the 15-level rectangle (y = 60.4) in the scene without the 10-level polygons: a
-// 1 px rectangle on the column beside the step's gradient window (docs/detect.md "Faint edges").
+// top edge of the 15-level rectangle (y = 60.4) in the scene without the 10-level polygons, which
+// LSD drops (docs/detect.md "Long clean edges": probably the window of "Faint edges" point 2).
 TEST(LongEdges, LowContrast) {
   if (!have_model()) GTEST_SKIP() << "no bundled model";
   expect_every_edge(low_contrast(1, false), 0, true);
