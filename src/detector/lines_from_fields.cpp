@@ -78,8 +78,8 @@ lsd::Options field_lsd_options(const LineOptions& opt) {
   return lo;
 }
 
-}  // namespace
-
+// The options of the frame's NFA gradient (lsd::nfa_gradient): LSD in DeepLSD mode, with
+// faint_edges its threshold scaled by the blur's step gain.
 lsd::Options nfa_gradient_options(const LineOptions& opt) {
   lsd::Options o = field_lsd_options(opt);
   // LSD's threshold rho = q / sin(22.5 deg) bounds the raw 2x2 gradient's quantization error.
@@ -92,6 +92,8 @@ lsd::Options nfa_gradient_options(const LineOptions& opt) {
   if (opt.faint_edges) o.quant *= gaussian_step_gain(std::min(opt.nfa_sigma, 1.0));
   return o;
 }
+
+}  // namespace
 
 Filtering parse_filtering(const std::string& s) {
   if (s == "off" || s == "none") return Filtering::Off;

@@ -36,10 +36,6 @@ struct Frame {
   ImageView<const float> fit_view() const { return fit_reads_nfa_image ? nfa.image() : fit_image.view(); }
 };
 
-// The options of the frame's NFA gradient (lsd::nfa_gradient): LSD in DeepLSD mode, with
-// faint_edges its threshold scaled by the blur's step gain.
-lsd::Options nfa_gradient_options(const LineOptions& opt);
-
 // Builds the frame: the 7x7 orientation of the AF, the surrogate gradient and, with grad_nfa,
 // the validation blur and its gradient angles; `fit_sigma` >= 0 also keeps the image blurred by
 // it (one blur when it equals nfa_sigma). Each plane is reported to `log` when made.
