@@ -86,6 +86,7 @@ const std::map<std::string, OptionField>& option_fields() {
       {"grad_nfa", field(&DetectorOptions::lines, &detector::LineOptions::grad_nfa)},
       {"nfa_sigma", field(&DetectorOptions::lines, &detector::LineOptions::nfa_sigma)},
       {"faint_edges", field(&DetectorOptions::lines, &detector::LineOptions::faint_edges)},
+      {"filter_image_angle", field(&DetectorOptions::lines, &detector::LineOptions::filter_image_angle)},
       {"filtering",
        {[](DetectorOptions& o, py::handle v) {
           o.lines.filtering = detector::parse_filtering(v.cast<std::string>());
@@ -119,8 +120,19 @@ DetectorOptions make_options(const std::string& weights, const std::string& devi
   o.max_side = 4096;  // the CLI's default (cmd_detect.cpp), so that both give the same lines
   o.weights = weights;
   o.device = device;
+  // reference_pipeline=True is the CLI's --reference-pipeline, a preset of df_fit, grad_fit,
+  // nfa_sigma, grad_thresh, filter_image_angle and faint_edges: applied first, so that other
+  // keywords override it (Detector.reference(**options)); options() reports the values.
+  if (kw.contains("reference_pipeline")) {
+    const py::handle v = kw["reference_pipeline"];
+    if (!py::isinstance<py::bool_>(v))
+      throw py::type_error("Detector(): bad type for option 'reference_pipeline': " +
+                           std::string(py::str(py::type::of(v))));
+    if (v.cast<bool>()) use_reference_pipeline(o);
+  }
   for (auto [k, v] : kw) {
     const std::string name = k.cast<std::string>();
+    if (name == "reference_pipeline") continue;
     const auto it = option_fields().find(name);
     if (it == option_fields().end())
       throw py::type_error("Detector() got an unexpected keyword argument '" + name + "'");

@@ -29,7 +29,7 @@ struct DetectArgs {
   std::string out, draw, fields, format, shard = "0/1", filtering = "normal", frame = "center",
                                          rank = "score";
   bool overwrite = false, recursive = false, timings = false, no_grad_nfa = false, quiet = false,
-       no_pipeline = false;
+       no_pipeline = false, reference_pipeline = false;
   DetectorOptions opt;
   ImageArgs image;
   OutputPlan plan;
@@ -191,13 +191,13 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   a->opt.tuning_cache = tuning_cache_dir();
   app.add_option("--filtering", a->filtering, "DF/AF inlier filter: normal | strict | off")->capture_default_str();
   app.add_flag("--no-grad-nfa", a->no_grad_nfa, "validate segments on the fields only (night, fog, blur)");
-  app.add_option("--nfa-sigma", a->opt.lines.nfa_sigma,
+  auto* nfa_sigma = app.add_option("--nfa-sigma", a->opt.lines.nfa_sigma,
                  "blur (px) of the image whose gradient validates segments (0 = raw image, as the reference)")
       ->capture_default_str();
-  app.add_flag("--faint-edges", a->opt.lines.faint_edges,
+  auto* faint = app.add_flag("--faint-edges", a->opt.lines.faint_edges,
                "validate edges down to 10 grey levels (threshold scaled by the blur; NFA on the gradient windows "
                "along the line): more lines, lower repeatability (docs/detect.md \"Faint edges\")");
-  app.add_option("--grad-thresh", a->opt.lines.grad_thresh, "surrogate gradient threshold (DF > r - t is undefined)")->capture_default_str();
+  auto* grad_thresh = app.add_option("--grad-thresh", a->opt.lines.grad_thresh, "surrogate gradient threshold (DF > r - t is undefined)")->capture_default_str();
   app.add_flag("--multiscale", a->opt.multiscale, "fuse the fields of scales 1 and 1.5");
   app.add_option("--max-side", a->opt.max_side, "downscale images whose longer side exceeds this (0 = native, any size)")->capture_default_str();
   app.add_option("--min-length", a->opt.min_length, "drop shorter segments (input pixels)")->capture_default_str();
@@ -210,13 +210,21 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   add_memory_limit(app, a->opt.memory_limit);
   app.add_flag("--refine", a->opt.refine, "refine segments against DF/AF and vanishing points (docs/refine.md)");
   app.add_flag("--no-vp", [a](int64_t) { a->opt.refine_vps = false; }, "refine without vanishing points");
-  app.add_flag("--no-df-fit", [a](int64_t) { a->opt.df_fit = false; },
-               "skip the sub-pixel fit of each segment to the DF (with --no-grad-fit --nfa-sigma 0 --grad-thresh 3: the reference)");
-  app.add_flag("--no-grad-fit", [a](int64_t) { a->opt.grad_fit = false; },
+  auto* no_df_fit = app.add_flag("--no-df-fit", [a](int64_t) { a->opt.df_fit = false; },
+               "skip the sub-pixel fit of each segment to the DF (docs/refine.md)");
+  auto* no_grad_fit = app.add_flag("--no-grad-fit", [a](int64_t) { a->opt.grad_fit = false; },
                "skip the sub-pixel fit of each segment to the image gradient (docs/refine.md)");
-  app.add_option("--grad-fit-sigma", a->opt.grad_fit_sigma,
+  auto* fit_sigma = app.add_option("--grad-fit-sigma", a->opt.grad_fit_sigma,
                  "blur (px) of the image whose gradient the fit reads (equal to --nfa-sigma: one blur)")
       ->capture_default_str();
+  auto* ref_filter = app.add_flag("--reference-filter", [a](int64_t) { a->opt.lines.filter_image_angle = false; },
+               "the reference's DF/AF filter: the AF alone tests directions (default: the image gradient may "
+               "confirm a direction the AF misses, docs/detect.md \"Filter\")");
+  app.add_flag("--reference-pipeline", a->reference_pipeline,
+               "the reference pipeline after the network: --no-df-fit --no-grad-fit --nfa-sigma 0 --grad-thresh 3 "
+               "--reference-filter (docs/detect.md)")
+      ->excludes(nfa_sigma)->excludes(faint)->excludes(grad_thresh)->excludes(no_df_fit)
+      ->excludes(no_grad_fit)->excludes(fit_sigma)->excludes(ref_filter);
   app.add_option(
       "--format", a->format,
       "json | csv | txt | npy (default json) of a batch's files or of -o -; must match a file's extension");
@@ -241,6 +249,7 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   return [a]() {
     a->opt.lines.filtering = detector::parse_filtering(a->filtering);
     a->opt.lines.grad_nfa = !a->no_grad_nfa;
+    if (a->reference_pipeline) use_reference_pipeline(a->opt);
     a->opt.verbose = !a->quiet;
     a->opt.rank = detector::parse_rank(a->rank);
     (void)a->image.load();  // a bad --pixel-range or --frame is a usage error before any work

@@ -50,6 +50,7 @@ std::vector<std::string> split(const std::string& s) {
 struct DeepLsdVariant {
   const char *name, *help;
   bool refine = false, df_fit = true, multiscale = false, grad_fit = true, grad_nfa = true;
+  bool reference = false;  // use_reference_pipeline() after the fields above
   bool filter_image_angle = detector::LineOptions{}.filter_image_angle;
   bool faint_edges = false;
   double nfa_sigma = detector::LineOptions{}.nfa_sigma;
@@ -106,6 +107,7 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, const DeepLsdVariant& 
   o.tuning_cache = tuning_cache_dir();
   o.weights = a.weights;
   o.refine = v.refine;  // the Detector's own --refine path (paper lambdas, VPs)
+  if (v.reference) use_reference_pipeline(o);
   return std::make_shared<Detector>(o);
 }
 
@@ -113,9 +115,9 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, const DeepLsdVariant& 
 // line per detector. The facade reports pixel-centre coordinates, as the metrics expect.
 eval::DetectorRegistry make_registry(const EvalArgs& a) {
   eval::DetectorRegistry reg;
-  // The -nofit variants are the reference pipeline exactly (raw-image NFA, grad_thresh 3, no
-  // fits); -dfonly stops after the DF fit; -rawnfa and -gt3 change one default back to the
-  // reference's (the NFA image, the gradient threshold).
+  // The -nofit variants are the reference pipeline exactly (use_reference_pipeline: raw-image
+  // NFA, grad_thresh 3, no fits, the AF-only filter); -dfonly stops after the DF fit; -rawnfa
+  // and -gt3 change one default back to the reference's (the NFA image, the gradient threshold).
   constexpr double kRefThresh = 3.0;
   const DeepLsdVariant variants[] = {
       {.name = "deeplsd", .help = "DeepLSD (this project; --device, --weights)"},
@@ -136,18 +138,12 @@ eval::DetectorRegistry make_registry(const EvalArgs& a) {
        .help = "DeepLSD with the reference's gradient threshold (deeplsd detect --grad-thresh 3)",
        .grad_thresh = kRefThresh},
       {.name = "deeplsd-nofit",
-       .help = "DeepLSD without the sub-pixel fits (the reference pipeline)",
-       .df_fit = false,
-       .grad_fit = false,
-       .nfa_sigma = 0.0,
-       .grad_thresh = kRefThresh},
+       .help = "the reference pipeline on DeepLSD's fields (deeplsd detect --reference-pipeline)",
+       .reference = true},
       {.name = "deeplsd-refine-nofit",
-       .help = "DeepLSD + refinement without the sub-pixel fits (the reference)",
+       .help = "the reference pipeline with refinement (deeplsd detect --reference-pipeline --refine)",
        .refine = true,
-       .df_fit = false,
-       .grad_fit = false,
-       .nfa_sigma = 0.0,
-       .grad_thresh = kRefThresh},
+       .reference = true},
       {.name = "deeplsd-ms",
        .help = "DeepLSD on fields fused over scales 1 and 1.5 (deeplsd detect --multiscale)",
        .multiscale = true},

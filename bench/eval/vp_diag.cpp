@@ -243,9 +243,7 @@ int main(int argc, char** argv) {
   DetectorOptions def;
   def.device = "cpu";
   DetectorOptions nofit = def;
-  nofit.df_fit = nofit.grad_fit = false;
-  nofit.lines.nfa_sigma = 0;
-  nofit.lines.grad_thresh = 3;
+  use_reference_pipeline(nofit);
   DetectorOptions nofilter = def;
   nofilter.lines.filtering = detector::Filtering::Off;
   DetectorOptions nognfa = def;

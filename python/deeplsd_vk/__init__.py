@@ -107,6 +107,8 @@ class Detector:
       ``--no-grad-nfa`` -> ``grad_nfa=False``, ``--no-vp`` -> ``refine_vps=False``):
       %s.
       Defaults are the command's (max_side=4096 included), so both give the same lines.
+      ``reference_pipeline=True`` (``--reference-pipeline``) first sets the reference's
+      settings, which the other keywords may then override (``Detector.reference``).
 
     A Detector may be used from several threads (calls are serialized); for parallel work make
     one per thread. The GIL is released while it computes.
@@ -117,11 +119,10 @@ class Detector:
 
     @classmethod
     def reference(cls, weights: Optional[str] = None, device: str = "auto", **options) -> "Detector":
-        """The reference DeepLSD pipeline (no DF or gradient fit, raw-image validation, gradient
-        threshold 3: ``--no-df-fit --no-grad-fit --nfa-sigma 0 --grad-thresh 3``)."""
-        ref = dict(df_fit=False, grad_fit=False, nfa_sigma=0.0, grad_thresh=3.0)
-        ref.update(options)
-        return cls(weights, device, **ref)
+        """The reference DeepLSD pipeline after the network (no DF or gradient fit, raw-image
+        validation, gradient threshold 3, the AF-only filter: ``deeplsd detect
+        --reference-pipeline``); keyword options override single settings of it."""
+        return cls(weights, device, reference_pipeline=True, **options)
 
     @property
     def options(self) -> dict:

@@ -27,6 +27,8 @@ class Detector:
         grad_nfa: bool = ...,
         nfa_sigma: float = ...,
         faint_edges: bool = ...,
+        filter_image_angle: bool = ...,
+        reference_pipeline: bool = ...,
         filtering: str = ...,
         multiscale: bool = ...,
         scales: Sequence[float] = ...,

@@ -82,6 +82,15 @@ void DetectorOptions::validate() const {
   }
 }
 
+void use_reference_pipeline(DetectorOptions& o) {
+  o.df_fit = false;
+  o.grad_fit = false;
+  o.lines.nfa_sigma = 0;    // facts 4.3: pytlsd's gradient of the raw image
+  o.lines.grad_thresh = 3;  // facts 3.2 step 3
+  o.lines.filter_image_angle = false;
+  o.lines.faint_edges = false;
+}
+
 struct Detector::Impl {
   DetectorOptions opt;
   std::shared_ptr<const Model> model;

@@ -48,10 +48,18 @@ def test_equals_cli(det, crop, deeplsd_bin, tmp_path):
 def test_reference_equals_cli(crop, deeplsd_bin, tmp_path):
     ref = deeplsd_vk.Detector.reference(device="cpu")
     o = ref.options
-    assert (o["df_fit"], o["grad_fit"], o["nfa_sigma"], o["grad_thresh"]) == (False, False, 0.0, 3.0)
-    cli_lines, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--no-df-fit", "--no-grad-fit", "--nfa-sigma", "0",
-                              "--grad-thresh", "3")
-    np.testing.assert_array_equal(ref.detect(crop).lines, cli_lines)
+    assert (o["df_fit"], o["grad_fit"], o["nfa_sigma"], o["grad_thresh"], o["filter_image_angle"],
+            o["faint_edges"]) == (False, False, 0.0, 3.0, False, False)
+    lines = ref.detect(crop).lines
+    cli_lines, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--reference-pipeline")
+    np.testing.assert_array_equal(lines, cli_lines)
+    flags, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--no-df-fit", "--no-grad-fit", "--nfa-sigma", "0",
+                          "--grad-thresh", "3", "--reference-filter")
+    np.testing.assert_array_equal(lines, flags)  # the preset is these five flags
+    # keywords override single settings of the preset, as before
+    assert deeplsd_vk.Detector.reference(device="cpu", grad_thresh=3.75).options["grad_thresh"] == 3.75
+    with pytest.raises(TypeError):
+        deeplsd_vk.Detector(device="cpu", reference_pipeline="yes")
 
 
 def test_faint_edges_equals_cli(crop, deeplsd_bin, tmp_path):

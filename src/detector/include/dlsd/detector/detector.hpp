@@ -66,6 +66,13 @@ struct DetectorOptions {
   void validate() const;         // throws dlsd::Error(Usage)
 };
 
+// The reference pipeline after the network (deeplsd-facts.md sections 3-4): no sub-pixel fits,
+// validation on the raw image's gradient, the reference's gradient threshold (3) and its DF/AF
+// filter (the AF alone tests directions); faint_edges off. Sets those options of `o` and leaves
+// the rest (device, weights, filtering, refine, ...) alone. `deeplsd detect --reference`, eval's
+// -nofit variants, python `Detector(reference=True)`.
+void use_reference_pipeline(DetectorOptions& o);
+
 struct StageTime {
   std::string stage;
   double ms = 0;
