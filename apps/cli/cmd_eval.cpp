@@ -50,7 +50,7 @@ std::vector<std::string> split(const std::string& s) {
 struct DeepLsdVariant {
   const char *name, *help;
   bool refine = false, df_fit = true, multiscale = false, grad_fit = true, grad_nfa = true;
-  bool reference = false;  // use_reference_pipeline() after the fields above
+  bool reference = false;  // use_reference_pipeline(), over the fit, blur, threshold and filter fields
   bool filter_image_angle = detector::LineOptions{}.filter_image_angle;
   bool faint_edges = false;
   double nfa_sigma = detector::LineOptions{}.nfa_sigma;
