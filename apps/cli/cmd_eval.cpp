@@ -118,7 +118,9 @@ eval::DetectorRegistry make_registry(const EvalArgs& a) {
   // The -nofit variants are the reference pipeline exactly (use_reference_pipeline: raw-image
   // NFA, grad_thresh 3, no fits, the AF-only filter); -dfonly stops after the DF fit; -rawnfa
   // and -gt3 change one default back to the reference's (the NFA image, the gradient threshold).
-  constexpr double kRefThresh = 3.0;
+  DetectorOptions reference;
+  use_reference_pipeline(reference);
+  const double ref_thresh = reference.lines.grad_thresh;  // -gt3: the preset's, one number
   const DeepLsdVariant variants[] = {
       {.name = "deeplsd", .help = "DeepLSD (this project; --device, --weights)"},
       {.name = "deeplsd-refine",
@@ -136,7 +138,7 @@ eval::DetectorRegistry make_registry(const EvalArgs& a) {
        .nfa_sigma = 0.0},
       {.name = "deeplsd-gt3",
        .help = "DeepLSD with the reference's gradient threshold (deeplsd detect --grad-thresh 3)",
-       .grad_thresh = kRefThresh},
+       .grad_thresh = ref_thresh},
       {.name = "deeplsd-nofit",
        .help = "the reference pipeline on DeepLSD's fields (deeplsd detect --reference-pipeline)",
        .reference = true},

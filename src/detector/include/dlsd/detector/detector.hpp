@@ -69,8 +69,8 @@ struct DetectorOptions {
 // The reference pipeline after the network (deeplsd-facts.md sections 3-4): no sub-pixel fits,
 // validation on the raw image's gradient, the reference's gradient threshold (3) and its DF/AF
 // filter (the AF alone tests directions); faint_edges off. Sets those options of `o` and leaves
-// the rest (device, weights, filtering, refine, ...) alone. `deeplsd detect --reference`, eval's
-// -nofit variants, python `Detector(reference=True)`.
+// the rest (device, weights, filtering, refine, ...) alone. `deeplsd detect --reference-pipeline`,
+// eval's -nofit variants, python `Detector(reference_pipeline=True)` / `Detector.reference()`.
 void use_reference_pipeline(DetectorOptions& o);
 
 struct StageTime {
