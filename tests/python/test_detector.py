@@ -56,6 +56,9 @@ def test_reference_equals_cli(crop, deeplsd_bin, tmp_path):
     flags, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--no-df-fit", "--no-grad-fit", "--nfa-sigma", "0",
                           "--grad-thresh", "3", "--reference-filter")
     np.testing.assert_array_equal(lines, flags)  # the preset is these five flags
+    by_keywords = deeplsd_vk.Detector(device="cpu", df_fit=False, grad_fit=False, nfa_sigma=0.0, grad_thresh=3.0,
+                                      filter_image_angle=False)
+    np.testing.assert_array_equal(by_keywords.detect(crop).lines, lines)  # the keyword is --reference-filter
     # keywords override single settings of the preset, as before
     assert deeplsd_vk.Detector.reference(device="cpu", grad_thresh=3.75).options["grad_thresh"] == 3.75
     with pytest.raises(TypeError):
