@@ -86,6 +86,7 @@ const std::map<std::string, OptionField>& option_fields() {
       {"grad_nfa", field(&DetectorOptions::lines, &detector::LineOptions::grad_nfa)},
       {"nfa_sigma", field(&DetectorOptions::lines, &detector::LineOptions::nfa_sigma)},
       {"faint_edges", field(&DetectorOptions::lines, &detector::LineOptions::faint_edges)},
+      {"faint_min_length", field(&DetectorOptions::lines, &detector::LineOptions::faint_min_length)},
       {"filter_image_angle", field(&DetectorOptions::lines, &detector::LineOptions::filter_image_angle)},
       {"filtering",
        {[](DetectorOptions& o, py::handle v) {
@@ -121,8 +122,8 @@ DetectorOptions make_options(const std::string& weights, const std::string& devi
   o.weights = weights;
   o.device = device;
   // reference_pipeline=True is the CLI's --reference-pipeline, a preset of df_fit, grad_fit,
-  // nfa_sigma, grad_thresh, filter_image_angle and faint_edges: applied first, so that other
-  // keywords override it (Detector.reference(**options)); options() reports the values.
+  // nfa_sigma, grad_thresh, filter_image_angle, faint_edges and faint_min_length: applied first, so that
+  // other keywords override it (Detector.reference(**options)); options() reports the values.
   if (kw.contains("reference_pipeline")) {
     const py::handle v = kw["reference_pipeline"];
     if (!py::isinstance<py::bool_>(v))

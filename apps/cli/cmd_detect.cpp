@@ -196,7 +196,11 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
       ->capture_default_str();
   auto* faint = app.add_flag("--faint-edges", a->opt.lines.faint_edges,
                "validate edges down to 10 grey levels (threshold scaled by the blur; NFA on the gradient windows "
-               "along the line): more lines, lower repeatability (docs/detect.md \"Faint edges\")");
+               "along the line) at every length: more lines, lower repeatability (docs/detect.md \"Faint edges\")");
+  auto* faint_len = app.add_option("--faint-min-length", a->opt.lines.faint_min_length,
+                 "segments at least this long (px of the processing size) that the validation rejects get the "
+                 "faint-edges validation (0 = never)")
+      ->capture_default_str();
   auto* grad_thresh = app.add_option("--grad-thresh", a->opt.lines.grad_thresh, "surrogate gradient threshold (DF > r - t is undefined)")->capture_default_str();
   app.add_flag("--multiscale", a->opt.multiscale, "fuse the fields of scales 1 and 1.5");
   app.add_option("--max-side", a->opt.max_side, "downscale images whose longer side exceeds this (0 = native, any size)")->capture_default_str();
@@ -222,8 +226,8 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
                "confirm a direction the AF misses, docs/detect.md \"Filter\")");
   app.add_flag("--reference-pipeline", a->reference_pipeline,
                "the reference pipeline after the network: --no-df-fit --no-grad-fit --nfa-sigma 0 --grad-thresh 3 "
-               "--reference-filter (docs/detect.md)")
-      ->excludes(nfa_sigma)->excludes(faint)->excludes(grad_thresh)->excludes(no_df_fit)
+               "--reference-filter --faint-min-length 0 (docs/detect.md)")
+      ->excludes(nfa_sigma)->excludes(faint)->excludes(faint_len)->excludes(grad_thresh)->excludes(no_df_fit)
       ->excludes(no_grad_fit)->excludes(fit_sigma)->excludes(ref_filter);
   app.add_option(
       "--format", a->format,

@@ -89,6 +89,7 @@ void use_reference_pipeline(DetectorOptions& o) {
   o.lines.grad_thresh = 3;  // facts 3.2 step 3
   o.lines.filter_image_angle = false;
   o.lines.faint_edges = false;
+  o.lines.faint_min_length = 0;
 }
 
 struct Detector::Impl {

@@ -80,7 +80,7 @@ lsd::Options field_lsd_options(const LineOptions& opt) {
 
 // The options of the frame's NFA gradient (lsd::nfa_gradient): LSD in DeepLSD mode, with
 // faint_edges its threshold scaled by the blur's step gain.
-lsd::Options nfa_gradient_options(const LineOptions& opt) {
+lsd::Options nfa_gradient_options(const LineOptions& opt, bool faint) {
   lsd::Options o = field_lsd_options(opt);
   // LSD's threshold rho = q / sin(22.5 deg) bounds the raw 2x2 gradient's quantization error.
   // The blur scales a step's gradient by gaussian_step_gain (0.50 at 0.8 px): with faint_edges
@@ -89,8 +89,20 @@ lsd::Options nfa_gradient_options(const LineOptions& opt) {
   // keeps the 1 px value (0.38): its gradients are correlated over more than a pixel, against
   // the NFA's independent pixels, and a lower rho lets correlated noise through (test
   // BlurredNfaImageStillRejectsPureNoise at 2 px).
-  if (opt.faint_edges) o.quant *= gaussian_step_gain(std::min(opt.nfa_sigma, 1.0));
+  if (faint) o.quant *= gaussian_step_gain(std::min(opt.nfa_sigma, 1.0));
   return o;
+}
+
+// The frame's gradients as lsd reads them: the validation (frame.nfa) and, with
+// faint_second(), the faint one for long segments it rejects, on the windows (faint_edges' move).
+lsd::GradientField gradient_field(const Frame& frame, const LineOptions& opt) {
+  lsd::GradientField gf{frame.magnitude.view(), frame.angle.view(), &frame.nfa, opt.nfa_offset()};
+  if (!frame.nfa_faint.empty()) {
+    gf.second = &frame.nfa_faint;
+    gf.second_offset = 0.5 - opt.frame_offset;
+    gf.second_min_length = opt.faint_min_length;
+  }
+  return gf;
 }
 
 }  // namespace
@@ -125,6 +137,8 @@ void LineOptions::validate() const {
     fail(ErrorKind::Usage, "r must be in (0, 100], got " + std::to_string(r));
   if (!std::isfinite(nfa_sigma) || nfa_sigma < 0 || nfa_sigma > 10)
     fail(ErrorKind::Usage, "nfa_sigma must be in [0, 10] px, got " + std::to_string(nfa_sigma));
+  if (!(faint_min_length >= 0) || !std::isfinite(faint_min_length))
+    fail(ErrorKind::Usage, "faint_min_length must be >= 0 px, got " + std::to_string(faint_min_length));
   if (!std::isfinite(grad_thresh) || grad_thresh <= 0 || grad_thresh >= r)
     fail(ErrorKind::Usage,
          "grad_thresh must be in (0, r = " + std::to_string(r) + "), got " + std::to_string(grad_thresh));
@@ -214,8 +228,13 @@ Frame make_frame(ImageView<const std::uint8_t> gray, ImageView<const float> df, 
     // Only the validation sees it: region growing and rectangles come from the fields.
     Image<float> blurred = gaussian_blur(gray, opt.nfa_sigma);
     made("blur", blurred);
-    f.nfa = lsd::nfa_gradient(std::move(blurred), nfa_gradient_options(opt));
+    f.nfa = lsd::nfa_gradient(std::move(blurred), nfa_gradient_options(opt, opt.faint_edges));
     if (log) log("nfa_words", std::size_t(gray.width) * std::size_t(gray.height) * sizeof(std::uint16_t));
+    if (opt.faint_second()) {
+      f.nfa_faint = lsd::nfa_gradient(f.nfa, nfa_gradient_options(opt, true));
+      if (log)
+        log("nfa_faint_words", std::size_t(gray.width) * std::size_t(gray.height) * sizeof(std::uint16_t));
+    }
     f.fit_reads_nfa_image = fit && fit_sigma == opt.nfa_sigma;
   }
   if (fit && !f.fit_reads_nfa_image) {
@@ -233,18 +252,18 @@ FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const
   };
   auto t0 = Clock::now();
   FieldLines out;
-  const lsd::Result res = lsd::detect(
-      {}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), &frame.nfa, opt.nfa_offset()},
-      field_lsd_options(opt));
+  const lsd::Result res = lsd::detect({}, gradient_field(frame, opt), field_lsd_options(opt));
   out.ms_lsd = ms(t0);
   t0 = Clock::now();
   out.lsd_count = int(res.lines.size());
   // With grad_nfa the image validated the segments, so its own gradient may confirm their
   // direction where the AF disagrees (LineOptions::filter_image_angle).
-  const lsd::NfaGradient* confirm = opt.grad_nfa && opt.filter_image_angle ? &frame.nfa : nullptr;
+  // A segment the faint validation accepted is confirmed on its gradient, at its windows.
+  const bool confirm = opt.grad_nfa && opt.filter_image_angle;
   for (const auto& d : res.lines) {
-    const double f =
-        inlier_fraction(d.seg, df, frame.oriented.view(), opt.filtering, confirm, opt.nfa_offset());
+    const double f = inlier_fraction(d.seg, df, frame.oriented.view(), opt.filtering,
+                                     confirm ? (d.second ? &frame.nfa_faint : &frame.nfa) : nullptr,
+                                     d.second ? 0.5 - opt.frame_offset : opt.nfa_offset());
     if (opt.filtering != Filtering::Off && !(f > 0.5)) continue;  // strictly more than half
     out.lines.push_back(d.seg);
     out.nfa.push_back(d.log_nfa);
@@ -276,9 +295,7 @@ std::vector<double> rescore(const Frame& frame, const FieldLines& fl, const Segm
   }
   std::vector<double> out = fl.nfa;
   if (moved.empty()) return out;
-  const std::vector<double> s = lsd::rescore(
-      {}, lsd::GradientField{frame.magnitude.view(), frame.angle.view(), &frame.nfa, opt.nfa_offset()}, moved,
-      field_lsd_options(opt));
+  const std::vector<double> s = lsd::rescore({}, gradient_field(frame, opt), moved, field_lsd_options(opt));
   for (std::size_t k = 0; k < at.size(); ++k) out[at[k]] = s[k];
   return out;
 }

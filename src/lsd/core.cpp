@@ -79,8 +79,14 @@ LogFactorials log_factorials(Workspace& ws) {
   return {lf_table.data(), int(lf_table.size())};
 }
 
+double rect_length(const Rect& r) {
+  return std::hypot(r.x2 - r.x1, r.y2 - r.y1);
+}
+
+// `nf2`: the second validation (GradientField::second) of candidates at least `min_len2` long
+// that `nf` rejects; null without.
 Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, double scale, bool external,
-           int threads, double max_grad, bool have_codes) {
+           int threads, double max_grad, bool have_codes, const Field* nf2 = nullptr, double min_len2 = 0) {
   const double prec = kPi * opt.ang_th / 180.0;
   const double p = opt.ang_th / 180.0;
   const double logNT = log_tests(f.w, f.h);
@@ -115,13 +121,24 @@ Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, d
   std::vector<Rect>& cands = ws.cands;
   ws.cand_nfa.resize(cands.size());
   const LogFactorials lf = log_factorials(ws);
+  ws.cand_second.assign(cands.size(), 0);
   parallel_dynamic(int(cands.size()), threads, 16, [&](int i) {
-    ws.cand_nfa[std::size_t(i)] = rect_improve(cands[std::size_t(i)], nfc, logNT, opt.log_eps, lf);
+    Rect& c = cands[std::size_t(i)];
+    const Rect before = c;
+    double nfa = rect_improve(c, nfc, logNT, opt.log_eps, lf);
+    if (nf2 && !(nfa > opt.log_eps) && rect_length(before) >= min_len2) {
+      Rect r = before;  // the second validation improves the candidate as it came from growing
+      const double n2 = rect_improve(r, *nf2, logNT, opt.log_eps, lf);
+      if (n2 > opt.log_eps) c = r, nfa = n2, ws.cand_second[std::size_t(i)] = 1;
+    }
+    ws.cand_nfa[std::size_t(i)] = nfa;
   });
   Result res;
   for (std::size_t i = 0; i < cands.size(); ++i)
-    if (ws.cand_nfa[i] > opt.log_eps)
+    if (ws.cand_nfa[i] > opt.log_eps) {
       res.lines.push_back(make_detection(cands[i], ws.cand_nfa[i], opt, scale, external));
+      res.lines.back().second = ws.cand_second[i] != 0;
+    }
   return res;
 }
 
@@ -177,6 +194,15 @@ Field nfa_field(const FieldPlanes& p) {
   f.offset = p.nfa_offset;
   return f;
 }
+// The second validation's field (GradientField::second), as nfa_field.
+Field nfa2_field(const FieldPlanes& p) {
+  Field f{p.w, p.h, nullptr, nullptr};
+  f.fimg = p.nfa2_img;
+  f.code = p.nfa2_words;
+  f.pytlsd = p.nfa2_pytlsd;
+  f.offset = p.nfa2_offset;
+  return f;
+}
 }  // namespace
 
 double nfa_angle_at(const float* img, const std::uint16_t* words, int w, bool pytlsd, std::size_t k) {
@@ -197,7 +223,9 @@ Result detect_field(Workspace& ws, const FieldPlanes& p, const Options& opt) {
   const double max_grad = max_magnitude(p.mag, std::size_t(p.w) * p.h);
   if (!opt.grad_nfa) return run(ws, f, f, opt, 1.0, true, thread_count(opt), max_grad, false);
   const Field nf = nfa_field(p);
-  return run(ws, f, nf, opt, 1.0, true, thread_count(opt), max_grad, false);
+  if (!p.nfa2_words) return run(ws, f, nf, opt, 1.0, true, thread_count(opt), max_grad, false);
+  const Field nf2 = nfa2_field(p);
+  return run(ws, f, nf, opt, 1.0, true, thread_count(opt), max_grad, false, &nf2, p.second_min_length);
 }
 
 std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Options& opt,
@@ -223,6 +251,10 @@ std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Opt
     r.p = dets[i].p;
     r.prec = r.p * kPi;
     out[i] = rect_nfa(r, nf, logNT, lf);
+    if (opt.grad_nfa && p.nfa2_words && !(out[i] > opt.log_eps) && len >= p.second_min_length) {
+      const double n2 = rect_nfa(r, nfa2_field(p), logNT, lf);  // detect's rule (run)
+      if (n2 > opt.log_eps) out[i] = n2;
+    }
   }
   return out;
 }

@@ -157,11 +157,23 @@ float float_at_most(double v) {
 detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, const GradientField& gf,
                                const Options& opt, bool rescoring = false) {
   const bool given = opt.grad_nfa && gf.nfa && !gf.nfa->empty();
+  const bool second = opt.grad_nfa && gf.second && !gf.second->empty();
+  if (second && !given)
+    fail(ErrorKind::Usage, "lsd: a second validation needs the first's NFA gradient given");
+  if (second && (gf.second->width() != gf.nfa->width() || gf.second->height() != gf.nfa->height()))
+    fail(ErrorKind::Input, "lsd: the second NFA gradient's size differs from the first's");
+  if (second && !(gf.second_min_length >= 0)) fail(ErrorKind::Usage, "lsd: second_min_length must be >= 0");
   auto given_planes = [&](detail::FieldPlanes& p) {
     p.nfa_offset = gf.nfa_offset;
     p.nfa_img = gf.nfa->image().data;  // an Image's own rows: contiguous
     p.nfa_words = gf.nfa->words();
     p.nfa_pytlsd = gf.nfa->pytlsd_window();
+    if (!second) return;
+    p.nfa2_img = gf.second->image().data;
+    p.nfa2_words = gf.second->words();
+    p.nfa2_pytlsd = gf.second->pytlsd_window();
+    p.nfa2_offset = gf.second_offset;
+    p.second_min_length = gf.second_min_length;
   };
   if (rescoring && given && gf.magnitude.empty() && gf.angle.empty()) {
     detail::FieldPlanes p;
@@ -333,7 +345,20 @@ NfaGradient nfa_gradient(Image<float> image, const Options& opt) {
   nfa_words(image.data(), image.width(), image.height(), opt, words);
   NfaGradient g;
   g.words_.assign(words.begin(), words.end());
-  g.image_ = std::move(image);
+  g.image_ = std::make_shared<const Image<float>>(std::move(image));
+  g.pytlsd_ = opt.variant == Variant::Pytlsd;
+  return g;
+}
+
+NfaGradient nfa_gradient(const NfaGradient& same_image, const Options& opt) {
+  validate(opt);
+  if (same_image.empty()) fail(ErrorKind::Input, "lsd: nfa_gradient: empty image");
+  const Image<float>& image = *same_image.image_;
+  detail::Buf<std::uint16_t>& words = local_workspace().nwords;
+  nfa_words(image.data(), image.width(), image.height(), opt, words);
+  NfaGradient g;
+  g.words_.assign(words.begin(), words.end());
+  g.image_ = same_image.image_;
   g.pytlsd_ = opt.variant == Variant::Pytlsd;
   return g;
 }
@@ -341,8 +366,8 @@ NfaGradient nfa_gradient(Image<float> image, const Options& opt) {
 double NfaGradient::angle(int x, int y) const {
   // The angle LSD reads (internal.hpp Field::angle_at). It has no products, so both builds
   // give the same value; the words came from the build this process uses.
-  const std::size_t k = std::size_t(y) * std::size_t(image_.width()) + std::size_t(x);
-  return detail::generic::nfa_angle_at(image_.data(), words_.data(), image_.width(), pytlsd_, k);
+  const std::size_t k = std::size_t(y) * std::size_t(image_->width()) + std::size_t(x);
+  return detail::generic::nfa_angle_at(image_->data(), words_.data(), image_->width(), pytlsd_, k);
 }
 
 }  // namespace dlsd::lsd

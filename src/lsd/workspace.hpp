@@ -105,6 +105,12 @@ struct FieldPlanes {
   const std::uint16_t* nfa_words = nullptr;
   bool nfa_pytlsd = true;  // the window of that gradient
   double nfa_offset = 0;   // GradientField::nfa_offset
+  // GradientField::second: the second validation's gradient (null without) and its settings.
+  const float* nfa2_img = nullptr;
+  const std::uint16_t* nfa2_words = nullptr;
+  bool nfa2_pytlsd = true;
+  double nfa2_offset = 0;
+  double second_min_length = 0;
   // All defined angles lie in [-pi, 2pi]: region growing may use their unit vectors (region.cpp).
   bool units = false;
 };
@@ -121,6 +127,7 @@ struct Workspace {
   detail::Buf<std::uint16_t> used;  // state and angle code per pixel (internal.hpp)
   detail::RegionBuf reg;
   std::vector<detail::Rect> cands;  // candidates awaiting rect_improve + NFA
+  std::vector<char> cand_second;    // per candidate: the second validation accepted it
   std::vector<double> cand_nfa;
   std::vector<double> log_fact[2];  // log Gamma(i + 1) tables of the generic and FMA builds
 };

@@ -48,14 +48,15 @@ if [ "$n_def" -ge 50 ] && [ "$n_b10" -le $((n_def / 10)) ]; then echo "ok: --nfa
 else bad "--nfa-sigma 10 gave $n_b10 segments, the default $n_def"; fi
 compare "$T/fit.csv" "$T/dfonly.csv"
 compare "$T/dfonly.csv" "$T/nofit.csv"
-# --reference-pipeline is the five flags, the reference's filter included: that filter drops
+# --reference-pipeline is the six flags, the reference's filter included: that filter drops
 # segments whose direction only the image gradient confirmed (building.jpg at 512 px: 273 -> 267).
 expect 1 "excludes" -- "$BIN" detect "$IMG" -o "$T/r.csv" --reference-pipeline --nfa-sigma 0.8
-ref5=(--max-side 512 --no-df-fit --no-grad-fit --nfa-sigma 0 --grad-thresh 3)
+expect 1 "excludes" -- "$BIN" detect "$IMG" -o "$T/r.csv" --reference-pipeline --faint-min-length 0
+ref5=(--max-side 512 --no-df-fit --no-grad-fit --nfa-sigma 0 --grad-thresh 3 --faint-min-length 0)
 "$BIN" detect "$IMG" -o "$T/ref4.csv" "${ref5[@]}" -q 2>/dev/null
 "$BIN" detect "$IMG" -o "$T/ref5.csv" "${ref5[@]}" --reference-filter -q 2>/dev/null
 "$BIN" detect "$IMG" -o "$T/refp.csv" --max-side 512 --reference-pipeline -q 2>/dev/null
-cmp -s "$T/ref5.csv" "$T/refp.csv" || bad "--reference-pipeline differs from its five flags"
+cmp -s "$T/ref5.csv" "$T/refp.csv" || bad "--reference-pipeline differs from its six flags"
 if [ "$(wc -l <"$T/ref5.csv")" -lt "$(wc -l <"$T/ref4.csv")" ]; then echo "ok: --reference-filter drops segments"
 else bad "--reference-filter changed nothing ($(wc -l <"$T/ref4.csv") rows)"; fi
 # Issue 24: the pipelined batch (the default) writes the same files, byte for byte, as

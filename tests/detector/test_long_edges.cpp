@@ -1,12 +1,13 @@
 // Long clean edges (issue 23): every edge of rendered rectangles and convex polygons, 64 to 4000 px
-// long, contrast 20 to 220 (10 with faint_edges), at sub-pixel positions, must come out of the
+// long, contrast 20 to 220 (10 for sides of 150 px and more), at sub-pixel positions, must come out of the
 // bundled model's pipeline, natively and with --max-side 1000. The oracle is the polygon itself: each of its
 // edges must be covered, over at least kCoverage of its length, by detected segments lying within `tol` px of
 // it (both endpoints) and within 2 degrees of its direction.
 //
-// Contrasts of 10 and 15 grey levels need LineOptions::faint_edges (the validation threshold
-// follows the 0.8 px blur, and the NFA counts the image gradient's windows that lie on the edge);
-// docs/detect.md "Faint edges".
+// Contrasts of 10 and 15 grey levels need the faint validation (the validation threshold follows
+// the 0.8 px blur, and the NFA counts the image gradient's windows that lie on the edge), which
+// segments of 100 px and more get by default (LineOptions::faint_min_length) and every segment
+// with faint_edges; docs/detect.md "Faint edges".
 //
 // The default suite runs the scenes up to 1600 px (a few seconds each on the CPU engine); the
 // 4000x3000 scenes of the issue and a 4000 px side are in test_long_edges_slow (label slow).
@@ -227,15 +228,19 @@ TEST(LongEdges, SmallPolygonsEveryContrast) {
   expect_every_edge(rectangles_bright(), 0);
 }
 
-// 10 and 15 grey levels with faint_edges. By default the 10-level edges are lost, and so is the
-// top edge of the 15-level rectangle (y = 60.4) in the scene without the 10-level polygons, which
-// LSD drops (docs/detect.md "Long clean edges": probably the window of "Faint edges" point 2).
+// 10 and 15 grey levels, by default (LineOptions::faint_min_length: segments of 100 px and more
+// get the faint validation when the default one rejects them) and with faint_edges (every
+// length). Without either the 10-level edges were lost, and so was the top edge of the 15-level
+// rectangle (y = 60.4) in the scene without the 10-level polygons (docs/detect.md "Faint edges").
+// Not covered: 10-level edges shorter than 100 px (a 64 px square of 10 levels: its segments are
+// 53-57 px long, and cover 0.83-0.89 of each side even with faint_edges, under kCoverage).
 TEST(LongEdges, LowContrast) {
   if (!have_model()) GTEST_SKIP() << "no bundled model";
-  expect_every_edge(low_contrast(1, false), 0, true);
-  expect_every_edge(low_contrast(1, true), 0, true);
-  expect_every_edge(low_contrast_dark(), 0, true);
-  expect_every_edge(low_contrast(1.5625, true), 1000, true);  // 1600 x 1200 through max_side 1000
+  expect_every_edge(low_contrast(1, false), 0);
+  expect_every_edge(low_contrast(1, true), 0);
+  expect_every_edge(low_contrast_dark(), 0);
+  expect_every_edge(low_contrast(1.5625, true), 1000);  // 1600 x 1200 through max_side 1000
+  expect_every_edge(low_contrast(1, true), 0, true);    // --faint-edges: every length
 }
 
 TEST(LongEdges, LongRectangleNativeAndDownscaled) {

@@ -153,6 +153,50 @@ TEST(LsdFloatField, NfaOffsetCountsTheWindowsInTheMovedRectangle) {
   EXPECT_LT(rescore({}, gf, {d}, o)[0], 0.0);
 }
 
+// GradientField::second: a 4-level vertical step (|g| = 4 on column 21, under rho = 5.2) is
+// NOTDEF for the validation at quant 2, so the field's segment along it is rejected; a second
+// gradient of the same image at quant 1 (rho 2.6) validates it, only when the segment is at
+// least second_min_length long, and rescore follows the same rule.
+TEST(LsdFloatField, SecondValidationKeepsLongCandidatesTheFirstRejects) {
+  const int w = 48, h = 64;
+  Image<float> img(w, h, 50.0f);
+  for (int y = 0; y < h; ++y)
+    for (int x = 21; x < w; ++x) img(x, y) = 54.0f;
+  const Options o = pytlsd_options(true);
+  Options low = o;
+  low.quant = 1.0;
+  const NfaGradient na = nfa_gradient(img, o), faint = nfa_gradient(na, low);
+  EXPECT_EQ(na.angle(21, 30), double(kNotDef));
+  ASSERT_NE(faint.angle(21, 30), double(kNotDef));
+  EXPECT_EQ(faint.image().data, na.image().data) << "the second gradient shares the image";
+  // The field: one column of full magnitude along the step, with the step's level-line angle.
+  Image<float> mag(w, h, 0.0f), ang(w, h, kNotDef);
+  for (int y = 4; y < h - 4; ++y) mag(21, y) = 5.0f, ang(21, y) = float(faint.angle(21, y));
+  GradientField gf{mag.view(), ang.view(), &na};
+  EXPECT_TRUE(detect({}, gf, o).lines.empty()) << "the first validation alone rejects the step";
+  gf.second = &faint;
+  const Result r = detect({}, gf, o);
+  ASSERT_EQ(r.lines.size(), 1u);
+  EXPECT_TRUE(r.lines[0].second);
+  EXPECT_NEAR(r.lines[0].seg.x1, 21.0, 0.5);
+  EXPECT_GT(r.lines[0].seg.length(), 50.0);
+  EXPECT_EQ(rescore({}, gf, r.lines, o)[0], r.lines[0].log_nfa);
+  gf.second_min_length = 100;  // longer than the segment: no second chance
+  EXPECT_TRUE(detect({}, gf, o).lines.empty());
+  EXPECT_LT(rescore({}, gf, r.lines, o)[0], 0.0);
+  // A strong step passes the first validation: not marked second, whatever the second says.
+  for (int y = 0; y < h; ++y)
+    for (int x = 21; x < w; ++x) img(x, y) = 150.0f;
+  const NfaGradient strong = nfa_gradient(img, o), strong_low = nfa_gradient(strong, low);
+  GradientField sg{mag.view(), ang.view(), &strong};
+  sg.second = &strong_low;
+  for (int y = 4; y < h - 4; ++y) ang(21, y) = float(strong.angle(21, y));
+  const Result rs = detect({}, sg, o);
+  ASSERT_EQ(rs.lines.size(), 1u);
+  EXPECT_FALSE(rs.lines[0].second);
+  EXPECT_THROW(detect({}, GradientField{mag.view(), ang.view(), nullptr, 0, &faint}, o), dlsd::Error);
+}
+
 TEST(LsdFloatField, PaddedViewsEqualContiguousPlanes) {
   const Scene s = make_scene(150, 100, 4);
   for (const bool gnfa : {false, true}) {

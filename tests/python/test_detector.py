@@ -49,15 +49,15 @@ def test_reference_equals_cli(crop, deeplsd_bin, tmp_path):
     ref = deeplsd_vk.Detector.reference(device="cpu")
     o = ref.options
     assert (o["df_fit"], o["grad_fit"], o["nfa_sigma"], o["grad_thresh"], o["filter_image_angle"],
-            o["faint_edges"]) == (False, False, 0.0, 3.0, False, False)
+            o["faint_edges"], o["faint_min_length"]) == (False, False, 0.0, 3.0, False, False, 0.0)
     lines = ref.detect(crop).lines
     cli_lines, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--reference-pipeline")
     np.testing.assert_array_equal(lines, cli_lines)
     flags, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--no-df-fit", "--no-grad-fit", "--nfa-sigma", "0",
-                          "--grad-thresh", "3", "--reference-filter")
-    np.testing.assert_array_equal(lines, flags)  # the preset is these five flags
+                          "--grad-thresh", "3", "--reference-filter", "--faint-min-length", "0")
+    np.testing.assert_array_equal(lines, flags)  # the preset is these six flags
     by_keywords = deeplsd_vk.Detector(device="cpu", df_fit=False, grad_fit=False, nfa_sigma=0.0, grad_thresh=3.0,
-                                      filter_image_angle=False)
+                                      filter_image_angle=False, faint_min_length=0.0)
     np.testing.assert_array_equal(by_keywords.detect(crop).lines, lines)  # the keyword is --reference-filter
     # keywords override single settings of the preset, as before
     assert deeplsd_vk.Detector.reference(device="cpu", grad_thresh=3.75).options["grad_thresh"] == 3.75

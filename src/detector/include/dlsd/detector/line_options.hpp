@@ -64,12 +64,20 @@ struct LineOptions {
   //    pixel-centre frame put a step's line between two pixels, where a 1 px rectangle reads the
   //    window beside the step. Rectangles move by 0.5 - frame_offset onto the windows.
   // It finds edges down to 10 grey levels, and more faint texture: on the development benchmark
-  // 18 % more lines, better LE, lower repeatability, so it is not the default.
+  // 18 % more lines, better LE, lower repeatability, so it is not the default for every length.
   bool faint_edges = false;
+  // Long faint edges by default: a segment whose rectangle is at least this long (px of the
+  // fields) and which the validation rejects is validated again as faint_edges validates, and
+  // kept if it passes there (lsd::GradientField::second). The lines faint_edges adds are mostly
+  // short faint texture, which costs repeatability; the long ones cost almost none
+  // (docs/detect.md "Faint edges"). 0 = off; with faint_edges every length is validated so.
+  double faint_min_length = 100;
   // Throws dlsd::Error(Usage) for NaN or out-of-range values.
   void validate() const;
   // The move of a rectangle onto the NFA gradient's grid (lsd::GradientField::nfa_offset).
   double nfa_offset() const { return grad_nfa && faint_edges ? 0.5 - frame_offset : 0.0; }
+  // Whether long segments get the faint validation as a second chance (faint_min_length).
+  bool faint_second() const { return grad_nfa && !faint_edges && faint_min_length > 0; }
 };
 
 }  // namespace dlsd::detector

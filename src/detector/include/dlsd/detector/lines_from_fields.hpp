@@ -28,6 +28,9 @@ struct Frame {
   // With grad_nfa: the gradient of the image blurred by nfa_sigma (lsd::NfaGradient, which
   // keeps that blur), which validates detections and rescores moved segments.
   lsd::NfaGradient nfa;
+  // With LineOptions::faint_second(): the same blur's gradient under the faint validation's
+  // threshold (it shares nfa's image), the second validation of long segments. Else empty.
+  lsd::NfaGradient nfa_faint;
   // The image blurred by the gradient fit's sigma (gaussian_blur), which the fit reads
   // (fit_view). When that sigma is nfa_sigma the fit reads the very blur nfa keeps, and this
   // stays empty. Empty without the fit.

@@ -61,6 +61,7 @@ struct Detection {
   double width = 0;    // rectangle width in pixels (of the input image)
   double p = 0;        // angle precision (fraction of pi)
   double log_nfa = 0;  // -log10(NFA)
+  bool second = false;  // validated by GradientField::second (the first validation rejected it)
 };
 
 struct Result {
@@ -82,6 +83,13 @@ struct GradientField {
   // counts a rectangle of the field on the gradient's pixels inside the rectangle moved by
   // (nfa_offset, nfa_offset). 0 (the reference) counts the field's own pixels.
   double nfa_offset = 0;
+  // Optional, with opt.grad_nfa and `nfa` given: a second validation. A candidate whose
+  // rectangle is at least second_min_length px long and which the NFA on `nfa` rejects is
+  // validated on `second` (counted at second_offset, as nfa_offset for `nfa`) and kept, with
+  // that NFA and Detection::second set, if it passes there. rescore applies the same rule.
+  const NfaGradient* second = nullptr;
+  double second_offset = 0;
+  double second_min_length = 0;
 };
 
 // The real image's gradient that validates detections on an external field with grad_nfa
@@ -95,10 +103,10 @@ struct GradientField {
 class NfaGradient {
  public:
   NfaGradient() = default;
-  bool empty() const { return image_.empty(); }
-  int width() const { return image_.width(); }
-  int height() const { return image_.height(); }
-  ImageView<const float> image() const { return image_.view(); }
+  bool empty() const { return !image_ || image_->empty(); }
+  int width() const { return image_ ? image_->width() : 0; }
+  int height() const { return image_ ? image_->height() : 0; }
+  ImageView<const float> image() const { return image_ ? image_->view() : ImageView<const float>{}; }
   // The angle at pixel (x, y) (inside the image), or kNotDef: the value a stored plane of
   // angles would hold there.
   double angle(int x, int y) const;
@@ -108,13 +116,17 @@ class NfaGradient {
 
  private:
   friend NfaGradient nfa_gradient(Image<float> image, const Options& opt);
-  Image<float> image_;
+  friend NfaGradient nfa_gradient(const NfaGradient& same_image, const Options& opt);
+  std::shared_ptr<const Image<float>> image_;  // shared by the gradients of one image
   std::vector<std::uint16_t> words_;
   bool pytlsd_ = true;
 };
 // Takes the image (e.g. the blur the caller made for it) and returns its gradient; Input error
 // for an empty image or one with NaN or infinity.
 NfaGradient nfa_gradient(Image<float> image, const Options& opt);
+// The gradient of the image another NfaGradient keeps, under other options (e.g. another
+// threshold quant): the image is shared, not copied; only the words are new.
+NfaGradient nfa_gradient(const NfaGradient& same_image, const Options& opt);
 
 // Classic detection on a gray image (values 0..255 as in the references).
 Result detect(ImageView<const float> image, const Options& opt = {});
