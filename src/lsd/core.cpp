@@ -186,22 +186,21 @@ Field external_field(const FieldPlanes& p, bool units) {
 // The field the NFA counts alignment in with grad_nfa: the real image's gradient at scale 1
 // (facts 4.3), which lsd.cpp made or was given: its words pre-test alignment (nfa.cpp) and
 // each angle the test needs exactly is computed from the image's window when read.
-Field nfa_field(const FieldPlanes& p) {
+Field gradient_words_field(const FieldPlanes& p, const float* img, const std::uint16_t* words, bool pytlsd,
+                           double offset) {
   Field f{p.w, p.h, nullptr, nullptr};
-  f.fimg = p.nfa_img;
-  f.code = p.nfa_words;
-  f.pytlsd = p.nfa_pytlsd;
-  f.offset = p.nfa_offset;
+  f.fimg = img;
+  f.code = words;
+  f.pytlsd = pytlsd;
+  f.offset = offset;
   return f;
 }
-// The second validation's field (GradientField::second), as nfa_field.
+Field nfa_field(const FieldPlanes& p) {
+  return gradient_words_field(p, p.nfa_img, p.nfa_words, p.nfa_pytlsd, p.nfa_offset);
+}
+// The second validation's (GradientField::second).
 Field nfa2_field(const FieldPlanes& p) {
-  Field f{p.w, p.h, nullptr, nullptr};
-  f.fimg = p.nfa2_img;
-  f.code = p.nfa2_words;
-  f.pytlsd = p.nfa2_pytlsd;
-  f.offset = p.nfa2_offset;
-  return f;
+  return gradient_words_field(p, p.nfa2_img, p.nfa2_words, p.nfa2_pytlsd, p.nfa2_offset);
 }
 }  // namespace
 
