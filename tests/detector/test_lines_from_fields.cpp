@@ -375,8 +375,10 @@ std::map<std::string, int> planes_made(const FrameScene& s, const dlsd::detector
       dlsd::detector::make_frame(s.img.view(), s.field.df.view(), s.field.af.view(), opt, fit_sigma,
                                  [&](const char* name, std::size_t bytes) {
                                    ++n[name];
-                                   // Full-size planes: float, or the NFA gradient's 16-bit words.
-                                   const std::size_t per_px = std::string(name) == "nfa_words" ? 2 : 4;
+                                   // Full-size planes: float, or the NFA gradients' 16-bit words.
+                                   const std::string nm(name);
+                                   const std::size_t per_px =
+                                       nm == "nfa_words" || nm == "nfa_faint_words" ? 2 : 4;
                                    EXPECT_EQ(bytes, std::size_t(160 * 120) * per_px) << name;
                                  });
   if (out) *out = std::move(f);
@@ -390,16 +392,33 @@ TEST(Frame, EachPlaneIsMadeOnce) {
   dlsd::detector::LineOptions opt;  // grad_nfa, nfa_sigma 0.8
   using M = std::map<std::string, int>;
   dlsd::detector::Frame f;
-  // The detector's defaults: the validation blur and the grad fit's own 0.7 px blur.
-  EXPECT_EQ(
-      planes_made(s, opt, 0.7, &f),
-      (M{{"angle", 1}, {"blur", 1}, {"fit_blur", 1}, {"magnitude", 1}, {"nfa_words", 1}, {"oriented", 1}}));
+  // The detector's defaults: the validation blur, its gradient under the two thresholds (the
+  // faint one for long segments, faint_min_length; it shares the blur) and the grad fit's own
+  // 0.7 px blur.
+  EXPECT_EQ(planes_made(s, opt, 0.7, &f), (M{{"angle", 1},
+                                             {"blur", 1},
+                                             {"fit_blur", 1},
+                                             {"magnitude", 1},
+                                             {"nfa_faint_words", 1},
+                                             {"nfa_words", 1},
+                                             {"oriented", 1}}));
+  EXPECT_EQ(f.nfa_faint.image().data, f.nfa.image().data) << "one blur for both gradients";
   EXPECT_FALSE(f.fit_image.empty());
   EXPECT_FALSE(f.fit_reads_nfa_image);
   // One sigma for both: one blur, which the fit then reads.
-  EXPECT_EQ(planes_made(s, opt, 0.8, &f),
-            (M{{"angle", 1}, {"blur", 1}, {"magnitude", 1}, {"nfa_words", 1}, {"oriented", 1}}));
+  EXPECT_EQ(planes_made(s, opt, 0.8, &f), (M{{"angle", 1},
+                                             {"blur", 1},
+                                             {"magnitude", 1},
+                                             {"nfa_faint_words", 1},
+                                             {"nfa_words", 1},
+                                             {"oriented", 1}}));
   EXPECT_TRUE(f.fit_image.empty());
+  // Without the second validation (faint_min_length 0, or faint_edges: one faint gradient).
+  dlsd::detector::LineOptions no_second = opt;
+  no_second.faint_min_length = 0;
+  EXPECT_EQ(planes_made(s, no_second, 0.8, &f),
+            (M{{"angle", 1}, {"blur", 1}, {"magnitude", 1}, {"nfa_words", 1}, {"oriented", 1}}));
+  EXPECT_TRUE(f.nfa_faint.empty());
   ASSERT_TRUE(f.fit_reads_nfa_image);
   const dlsd::ImageView<const float> fit = f.fit_view();
   EXPECT_EQ(std::vector<float>(fit.data, fit.data + dlsd::gaussian_blur(s.img.view(), 0.8).vec().size()),
