@@ -99,7 +99,7 @@ lsd::GradientField gradient_field(const Frame& frame, const LineOptions& opt) {
   lsd::GradientField gf{frame.magnitude.view(), frame.angle.view(), &frame.nfa, opt.nfa_offset()};
   if (!frame.nfa_faint.empty()) {
     gf.second = &frame.nfa_faint;
-    gf.second_offset = 0.5 - opt.frame_offset;
+    gf.second_offset = opt.faint_offset();
     gf.second_min_length = opt.faint_min_length;
   }
   return gf;
@@ -263,7 +263,7 @@ FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const
   for (const auto& d : res.lines) {
     const double f = inlier_fraction(d.seg, df, frame.oriented.view(), opt.filtering,
                                      confirm ? (d.second ? &frame.nfa_faint : &frame.nfa) : nullptr,
-                                     d.second ? 0.5 - opt.frame_offset : opt.nfa_offset());
+                                     d.second ? opt.faint_offset() : opt.nfa_offset());
     if (opt.filtering != Filtering::Off && !(f > 0.5)) continue;  // strictly more than half
     out.lines.push_back(d.seg);
     out.nfa.push_back(d.log_nfa);

@@ -233,6 +233,8 @@ std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Opt
   const int w = p.w, h = p.h;
   if (w < 2 || h < 2) return out;
   const Field nf = opt.grad_nfa ? nfa_field(p) : external_field(p, false);
+  const bool second = opt.grad_nfa && p.nfa2_words;
+  const Field nf2 = second ? nfa2_field(p) : Field{};
   const double logNT = log_tests(w, h);
   const LogFactorials lf = log_factorials(ws);
   for (std::size_t i = 0; i < dets.size(); ++i) {
@@ -250,8 +252,8 @@ std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Opt
     r.p = dets[i].p;
     r.prec = r.p * kPi;
     out[i] = rect_nfa(r, nf, logNT, lf);
-    if (opt.grad_nfa && p.nfa2_words && !(out[i] > opt.log_eps) && len >= p.second_min_length) {
-      const double n2 = rect_nfa(r, nfa2_field(p), logNT, lf);  // detect's rule (run)
+    if (second && !(out[i] > opt.log_eps) && len >= p.second_min_length) {
+      const double n2 = rect_nfa(r, nf2, logNT, lf);  // detect's rule (run)
       if (n2 > opt.log_eps) out[i] = n2;
     }
   }

@@ -341,13 +341,9 @@ NfaGradient nfa_gradient(Image<float> image, const Options& opt) {
   validate(opt);
   if (image.empty()) fail(ErrorKind::Input, "lsd: nfa_gradient: empty image");
   check_finite(ImageView<const float>(image.view()), "image");
-  detail::Buf<std::uint16_t>& words = local_workspace().nwords;
-  nfa_words(image.data(), image.width(), image.height(), opt, words);
-  NfaGradient g;
-  g.words_.assign(words.begin(), words.end());
-  g.image_ = std::make_shared<const Image<float>>(std::move(image));
-  g.pytlsd_ = opt.variant == Variant::Pytlsd;
-  return g;
+  NfaGradient base;  // the image alone; its words follow
+  base.image_ = std::make_shared<const Image<float>>(std::move(image));
+  return nfa_gradient(base, opt);
 }
 
 NfaGradient nfa_gradient(const NfaGradient& same_image, const Options& opt) {

@@ -74,8 +74,10 @@ struct LineOptions {
   double faint_min_length = 100;
   // Throws dlsd::Error(Usage) for NaN or out-of-range values.
   void validate() const;
+  // The move of a rectangle onto the faint validation's windows (point 2 above).
+  double faint_offset() const { return grad_nfa ? 0.5 - frame_offset : 0.0; }
   // The move of a rectangle onto the NFA gradient's grid (lsd::GradientField::nfa_offset).
-  double nfa_offset() const { return grad_nfa && faint_edges ? 0.5 - frame_offset : 0.0; }
+  double nfa_offset() const { return faint_edges ? faint_offset() : 0.0; }
   // Whether long segments get the faint validation as a second chance (faint_min_length).
   bool faint_second() const { return grad_nfa && !faint_edges && faint_min_length > 0; }
 };
