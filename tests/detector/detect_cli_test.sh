@@ -52,6 +52,7 @@ compare "$T/dfonly.csv" "$T/nofit.csv"
 # segments whose direction only the image gradient confirmed (building.jpg at 512 px: 273 -> 267).
 expect 1 "excludes" -- "$BIN" detect "$IMG" -o "$T/r.csv" --reference-pipeline --nfa-sigma 0.8
 expect 1 "excludes" -- "$BIN" detect "$IMG" -o "$T/r.csv" --reference-pipeline --faint-min-length 0
+expect 1 "faint-min-length must be >= 0 px" -- "$BIN" detect "$IMG" -o "$T/r.csv" --faint-min-length -1
 ref5=(--max-side 512 --no-df-fit --no-grad-fit --nfa-sigma 0 --grad-thresh 3 --faint-min-length 0)
 "$BIN" detect "$IMG" -o "$T/ref4.csv" "${ref5[@]}" -q 2>/dev/null
 "$BIN" detect "$IMG" -o "$T/ref5.csv" "${ref5[@]}" --reference-filter -q 2>/dev/null
