@@ -33,6 +33,7 @@ struct EvalArgs {
   std::string export_pairs, device = "auto", precision = "auto", weights, hest = "both";
   std::uint64_t seed = 0;
   double vp_max_angle = 0;
+  bool vp_merge_duplicates = false;
   int max_images = 0, hpatches_max_side = 1200;
   bool no_vp = false, overwrite = false, quiet = false, per_pair = true;
 };
@@ -316,7 +317,7 @@ int run(const EvalArgs& a) {
       }
     }
     if (york && !a.no_vp && a.export_pairs.empty()) {
-      const eval::VpEstimator est = eval::default_vp_estimator(a.vp_max_angle, a.seed);
+      const eval::VpEstimator est = eval::default_vp_estimator(a.vp_max_angle, a.seed, a.vp_merge_duplicates);
       if (!est) {
         std::cerr << "deeplsd eval: note: VP metrics need the refine module (not built); skipped\n";
         continue;
@@ -398,6 +399,9 @@ const Register reg{
                      "(0 = off: the reference's d_VP alone)")
           ->check(CLI::Range(0.0, 89.0))
           ->capture_default_str();
+      app.add_flag("--vp-merge-duplicates", a->vp_merge_duplicates,
+                   "VP search: merge near-duplicate VPs after the search, as `deeplsd vp` does "
+                   "(default: the search's models as they are, as the reference's Progressive-X)");
       app.add_flag("!--no-per-pair", a->per_pair, "leave per-pair results out of eval.json");
       app.add_flag("--overwrite", a->overwrite, "replace existing output files");
       app.add_flag("-q,--quiet", a->quiet, "no progress or summary lines on stderr");

@@ -136,6 +136,7 @@ Row analyse(const Segments& segs, const eval::YorkUrbanImage& im, const eval::In
     o.seed = kVariants[k].seed;
     o.max_proposals = kVariants[k].proposals;
     o.max_angle_deg = kVariants[k].max_angle;
+    o.merge_duplicates = false;  // as `deeplsd eval`
     std::vector<eval::Vec3> vps;
     if (segs.size() >= 2)
       for (const refine::Vp& v : refine::detect_vps(segs, o).vps) vps.emplace_back(v[0], v[1], v[2]);

@@ -104,6 +104,8 @@ void check_options(const VpOptions& o) {
   if (!(o.max_angle_deg >= 0 && o.max_angle_deg < 90))
     bad("max_angle_deg must be in [0, 90), got " + std::to_string(o.max_angle_deg));
   if (!(o.confidence > 0 && o.confidence < 1)) bad("confidence must be in (0, 1)");
+  if (!(o.label_cost >= 0) || !std::isfinite(o.label_cost))
+    bad("label_cost must be a number >= 0, got " + std::to_string(o.label_cost));
 }
 
 // Labels by the nearest model under thr2 (squared), -1 otherwise.
@@ -127,10 +129,94 @@ std::vector<Prepared> subset(const std::vector<Prepared>& ps, const std::vector<
   return out;
 }
 
-// Model competition after a change: relabel, refit every model on its members, merge models
-// that explain the same segments, drop models below min_support.
+// The labelling step of compete(): e[j m + k] is segment j's energy under model k (1 = an
+// outlier's). Drops models while one's removal raises the energy by less than label_cost (the
+// cheapest first), labels each segment with its best remaining model (-1: outlier) and returns
+// which models remain.
+std::vector<bool> choose_models(const std::vector<double>& e, std::size_t n, std::size_t m, double label_cost,
+                                std::vector<int>& lab) {
+  std::vector<bool> active(m, true);
+  lab.assign(n, -1);
+  for (;;) {
+    std::vector<double> rise(m, 0.0);  // energy added if the model were removed
+    for (std::size_t j = 0; j < n; ++j) {
+      double b1 = 1.0, b2 = 1.0;
+      int k1 = -1;
+      for (std::size_t k = 0; k < m; ++k) {
+        if (!active[k]) continue;
+        const double v = e[j * m + k];
+        if (v < b1)
+          b2 = b1, b1 = v, k1 = int(k);
+        else if (v < b2)
+          b2 = v;
+      }
+      lab[j] = k1;
+      if (k1 >= 0) rise[std::size_t(k1)] += b2 - b1;
+    }
+    std::size_t drop = m;
+    double low = label_cost;
+    for (std::size_t k = 0; k < m; ++k)
+      if (active[k] && rise[k] < low) low = rise[k], drop = k;
+    if (drop == m) return active;
+    active[drop] = false;
+  }
+}
+
+// Model competition after a proposal, as Progressive-X's PEARL step with spatial coherence 0
+// (Barath & Matas, ICCV 2019; facts 7.5): a segment costs r^2 / T^2 under a model it is within
+// T = 1.5 threshold of (PEARL's truncation, T^2 = (9/4) threshold^2), 1 as an outlier, and every
+// model in use costs `label_cost`. The labelling minimises the total; where PEARL runs
+// alpha-expansion, the models are removed greedily here (the one whose removal raises the data
+// cost least, while that rise is below its label cost). Each model is then refitted on its
+// members if that lowers their residual sum, models with fewer than min_support members are
+// dropped, and the steps repeat until nothing changes. A proposal that mostly re-explains a
+// stronger VP's segments (a "halo") keeps the members it fits better, so the compound model
+// changes and the next proposal differs. (Merging halos here, as this search did until
+// 2026-12-21, left the compound model as it was, and the same halo was proposed again in every
+// remaining round: README "VP search". Halos are merged once, after the search.)
 void compete(const std::vector<Prepared>& ps, std::vector<Eigen::Vector3d>& models, double thr2,
-             int min_support) {
+             int min_support, double label_cost) {
+  const double t2 = 2.25 * thr2;
+  const std::size_t n = ps.size();
+  for (int it = 0; it < 100 && !models.empty(); ++it) {
+    const std::size_t m = models.size();
+    std::vector<double> e(n * m);
+    for (std::size_t j = 0; j < n; ++j)
+      for (std::size_t k = 0; k < m; ++k) e[j * m + k] = std::min(1.0, residual2(ps[j], models[k]) / t2);
+    std::vector<int> lab;
+    const std::vector<bool> active = choose_models(e, n, m, label_cost, lab);
+    std::vector<int> count(m, 0);
+    for (int l : lab)
+      if (l >= 0) ++count[std::size_t(l)];
+    bool changed = false;
+    std::vector<Eigen::Vector3d> kept;
+    for (std::size_t k = 0; k < m; ++k) {
+      if (!active[k] || count[k] < min_support) {
+        changed = true;
+        continue;
+      }
+      const std::vector<Prepared> mem = subset(ps, lab, int(k));
+      const Eigen::Vector3d v = fit_prepared(mem);
+      double before = 0, after = 0;
+      for (const Prepared& p : mem)
+        before += std::sqrt(residual2(p, models[k])), after += std::sqrt(residual2(p, v));
+      const bool better = after < before;
+      changed = changed || better;
+      kept.push_back(better ? v : models[k]);
+    }
+    models = std::move(kept);
+    if (!changed) break;
+  }
+}
+
+// After the search: a VP most of whose members are also inliers of a VP with more members is a
+// near-duplicate of it (a halo that the competition kept because it fits part of that family
+// slightly better) and is removed; the rest are relabelled and refitted. Our addition: callers
+// get one VP per direction, and the halos' members go back to their family (Strecha VP set, seed
+// 0, eval's settings: the 3 VPs with most members give 1.93 / 2.45 deg for LSD / DeepLSD lines
+// with it, 2.41 / 2.87 without; README "VP search").
+void merge_duplicates(const std::vector<Prepared>& ps, std::vector<Eigen::Vector3d>& models, double thr2,
+                      int min_support) {
   for (int round = 0; round < 3; ++round) {
     std::vector<int> lab = label(ps, models, thr2);
     std::vector<int> count(models.size(), 0);
@@ -138,7 +224,6 @@ void compete(const std::vector<Prepared>& ps, std::vector<Eigen::Vector3d>& mode
       if (l >= 0) ++count[std::size_t(l)];
     for (std::size_t k = 0; k < models.size(); ++k)
       if (count[k] >= 2) models[k] = fit_prepared(subset(ps, lab, int(k)));
-    // Merge: a model most of whose members are also inliers of a bigger model is redundant.
     std::vector<bool> keep(models.size(), true);
     for (std::size_t b = 0; b < models.size(); ++b) {
       if (count[b] < min_support) keep[b] = false;
@@ -258,12 +343,13 @@ VpResult detect_vps(const Segments& segs, const VpOptions& opt) {
     }
     fails = 0;
     models.push_back(best_v);
-    compete(ps, models, thr2, opt.min_support);
+    compete(ps, models, thr2, opt.min_support, opt.label_cost);
     for (std::size_t j = 0; j < n; ++j) {
       cost[j] = thr2;
       for (const auto& m : models) cost[j] = std::min(cost[j], residual2(ps[j], m));
     }
   }
+  if (opt.merge_duplicates) merge_duplicates(ps, models, thr2, opt.min_support);
   for (const auto& m : models) res.vps.push_back(canonical(m));
   // The assignment by the detection's own residual (assign_vps's d_VP when there is no cap).
   res.assignment = opt.max_angle_deg > 0 ? label(ps, models, thr2) : assign_vps(segs, res.vps, opt.threshold);

@@ -42,15 +42,19 @@ TEST(EvalManhattan, YorkUrbanLayoutRoundTripsAndLsdFindsTheVps) {
   write_manhattan_set(dir.string(), 4, 10);
   const YorkUrbanSet set = load_york_urban(dir.string());
   ASSERT_EQ(set.images.size(), 4u);
-  const VpEstimator est = default_vp_estimator();
+  const VpEstimator est = default_vp_estimator(), est_merged = default_vp_estimator(0, 0, true);
   if (!est) GTEST_SKIP() << "no refine module";
   for (std::size_t i = 0; i < set.images.size(); ++i) {
     const ManhattanScene sc = make_manhattan_scene(640, 480, 10 + i);
     EXPECT_NEAR(set.K.f, sc.K.f, 1e-9);
     EXPECT_NEAR(set.K.px, sc.K.px, 1e-9);
     EXPECT_EQ(set.images[i].gt_lines.size(), sc.lines.size());
-    // From the exact lines: errors of a few hundredths of a degree at most.
-    for (double e : vp_errors(est(set.images[i].gt_lines), set.images[i].yud_dirs, set.K)) EXPECT_LT(e, 0.05);
+    // From the exact lines: errors of a few hundredths of a degree at most, with the search's
+    // models as they are (the default) and with near-duplicates merged (--vp-merge-duplicates).
+    const std::vector<Vec3> raw = est(set.images[i].gt_lines), merged = est_merged(set.images[i].gt_lines);
+    for (double e : vp_errors(raw, set.images[i].yud_dirs, set.K)) EXPECT_LT(e, 0.05);
+    for (double e : vp_errors(merged, set.images[i].yud_dirs, set.K)) EXPECT_LT(e, 0.05);
+    EXPECT_LE(merged.size(), raw.size());
   }
   const DetectorRegistry reg;
   if (!reg.has("lsd")) GTEST_SKIP() << "no LSD built";

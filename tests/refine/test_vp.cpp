@@ -29,16 +29,16 @@ std::vector<Vp> manhattan_vps(double yaw_deg, double pitch_deg) {
   return out;
 }
 
-// n segments per VP, midpoints uniform in the image, endpoints jittered by `noise` px, plus
-// `clutter` random segments.
-Segments scene(const std::vector<Vp>& vps, int n, double noise, int clutter, std::uint64_t seed,
-               std::vector<int>* truth) {
+// counts[k] segments of 30-120 px towards VP k, midpoints uniform in the image, endpoints
+// jittered by `noise` px, plus `clutter` random segments.
+Segments scene(const std::vector<Vp>& vps, const std::vector<int>& counts, double noise, int clutter,
+               std::uint64_t seed, std::vector<int>* truth) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> ux(20, 620), uy(20, 460), ul(30, 120), ua(0, 2 * M_PI);
   std::normal_distribution<double> nz(0, noise);
   Segments s;
   for (std::size_t k = 0; k < vps.size(); ++k)
-    for (int i = 0; i < n; ++i) {
+    for (int i = 0; i < counts[k]; ++i) {
       const double mx = ux(rng), my = uy(rng), L = ul(rng);
       double dx = vps[k][0] - mx * vps[k][2], dy = vps[k][1] - my * vps[k][2];
       const double nn = std::hypot(dx, dy);
@@ -54,6 +54,12 @@ Segments scene(const std::vector<Vp>& vps, int n, double noise, int clutter, std
     truth->push_back(-1);
   }
   return s;
+}
+
+// n segments per VP.
+Segments scene(const std::vector<Vp>& vps, int n, double noise, int clutter, std::uint64_t seed,
+               std::vector<int>* truth) {
+  return scene(vps, std::vector<int>(vps.size(), n), noise, clutter, seed, truth);
 }
 
 double best_match_deg(const Vp& truth, const std::vector<Vp>& found) {
@@ -99,6 +105,37 @@ TEST(VpDetection, VpAtInfinity) {
   int at_inf = 0;
   for (const Vp& v : r.vps) at_inf += std::abs(v[2]) < 1e-3;
   EXPECT_EQ(at_inf, 2);
+}
+
+// A dominant family with 1 px endpoint noise: after the two strong VPs, the best proposal is a
+// "halo" of the dominant VP (a VP slightly off it that fits part of its members better). The
+// model competition (Progressive-X's label-cost energy) keeps it, so the compound model changes
+// and later proposals reach the weak VP; the earlier merge rule folded the halo back and it was
+// proposed again in every round: that search found the 12-segment VP in none of these 10 scenes
+// (2.0 VPs per scene), this one finds it in 7, with the merge after the search and without it
+// (`deeplsd eval`'s settings: 1.5 px, support 2).
+TEST(VpDetection, AHaloOfTheDominantVpDoesNotStallTheSearch) {
+  VpOptions o;
+  o.threshold = 1.5;
+  o.min_support = 2;
+  VpOptions raw = o;
+  raw.merge_duplicates = false;
+  int found = 0, found_raw = 0;
+  std::size_t vps = 0, vps_raw = 0;
+  for (std::uint64_t seed = 0; seed < 10; ++seed) {
+    const std::vector<Vp> truth = manhattan_vps(10 + 4.0 * double(seed), -15 + 3.0 * double(seed));
+    std::vector<int> lab;
+    const Segments s = scene(truth, {300, 80, 12}, 1.0, 60, 100 + seed, &lab);
+    const VpResult r = detect_vps(s, o), rr = detect_vps(s, raw);
+    found += best_match_deg(truth[2], r.vps) < 1;
+    found_raw += best_match_deg(truth[2], rr.vps) < 1;
+    vps += r.vps.size(), vps_raw += rr.vps.size();
+    for (int k : {0, 1}) EXPECT_LT(best_match_deg(truth[std::size_t(k)], r.vps), 2.5) << "scene " << seed;
+  }
+  EXPECT_GE(found, 5);
+  EXPECT_GE(found_raw, 5);
+  // The merge after the search removes the halos (these scenes: 44 VPs against 75).
+  EXPECT_LT(double(vps), 0.75 * double(vps_raw));
 }
 
 TEST(VpDetection, DeterministicForASeedAndEmptyOnClutter) {
@@ -175,6 +212,9 @@ TEST(VpDetection, RejectsBadOptions) {
   EXPECT_THROW(detect_vps({}, o), Error);
   o = {};
   o.min_support = 1;
+  EXPECT_THROW(detect_vps({}, o), Error);
+  o = {};
+  o.label_cost = -1;
   EXPECT_THROW(detect_vps({}, o), Error);
   o = {};
   o.max_angle_deg = -1;

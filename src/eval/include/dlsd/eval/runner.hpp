@@ -76,7 +76,10 @@ using VpEstimator = std::function<std::vector<Vec3>(const Segments&)>;
 // RANSAC seed `seed`), else an empty function. `max_angle_deg` is refine::VpOptions' angle cap:
 // 0 (the default) is the reference's residual alone; 1 deg helps on the synthetic Manhattan
 // scenes but not on York Urban (issue 23: docs/eval.md "Vanishing points", README "VPs").
-VpEstimator default_vp_estimator(double max_angle_deg = 0, std::uint64_t seed = 0);
+// `merge_duplicates` is refine::VpOptions' (off by default: Progressive-X's models as they are,
+// as the reference evaluates).
+VpEstimator default_vp_estimator(double max_angle_deg = 0, std::uint64_t seed = 0,
+                                 bool merge_duplicates = false);
 
 std::vector<VpRun> run_vp(const YorkUrbanSet& set, const std::vector<NamedDetector>& detectors,
                           const VpEstimator& estimate, const Tick& tick = {});

@@ -1,8 +1,10 @@
 // Vanishing-point detection from line segments: multi-model fitting with an unknown number of
 // VPs, in the spirit of Progressive-X (Barath & Matas, ICCV 2019): proposals come from a
-// RANSAC whose score is measured against the compound model of the VPs found so far, an
-// accepted proposal triggers a relabelling of every segment to its best model and a refit of
-// all models, and models that lose their support are removed (model competition).
+// RANSAC whose score is measured against the compound model of the VPs found so far, and an
+// accepted proposal triggers Progressive-X's model competition (PEARL's energy with a label cost
+// per model: segments are relabelled, models refitted, models that do not pay for themselves or
+// lose their support removed). After the search, a VP that mostly re-explains the members of
+// a stronger one (a near-duplicate) is merged into it, so each direction is reported once.
 //
 // Residual: Tardif's d_VP (ICCV 2009), the orthogonal distance of a segment endpoint to the line
 // through the segment's midpoint and the VP (the same residual as the reference refinement,
@@ -30,6 +32,13 @@ struct VpOptions {
   int max_proposals = 10;        // proposal rounds (the reference's Progressive-X hard-codes 10)
   int ransac_iterations = 2000;  // upper bound per proposal (adaptive stop by `confidence`)
   double confidence = 0.99;
+  // Energy a VP must save to be kept in the model competition, in units of one outlier segment
+  // (PEARL's label cost; the reference calls Progressive-X with 2, its minimum point number).
+  double label_cost = 2;
+  // After the search, merge each VP most of whose members are inliers of a VP with more members
+  // into it (our addition: one VP per direction). Progressive-X returns its models as they are;
+  // `deeplsd eval` does the same unless --vp-merge-duplicates.
+  bool merge_duplicates = true;
   std::uint64_t seed = 0;
   // Angle cap A in degrees (0 = none, the reference's residual): the detection scores a segment
   // by max(L / 2, threshold / sin A) * sin(angle to the VP) instead of d_VP = (L / 2) sin(angle),
