@@ -32,8 +32,7 @@ struct EvalArgs {
                    protocol = "auto";
   std::string export_pairs, device = "auto", precision = "auto", weights, hest = "both";
   std::uint64_t seed = 0;
-  double vp_max_angle = 0;
-  bool vp_merge_duplicates = false;
+  eval::VpSearch vp;
   int max_images = 0, hpatches_max_side = 1200;
   bool no_vp = false, overwrite = false, quiet = false, per_pair = true;
 };
@@ -317,7 +316,9 @@ int run(const EvalArgs& a) {
       }
     }
     if (york && !a.no_vp && a.export_pairs.empty()) {
-      const eval::VpEstimator est = eval::default_vp_estimator(a.vp_max_angle, a.seed, a.vp_merge_duplicates);
+      eval::VpSearch search = a.vp;
+      search.seed = a.seed;  // --seed seeds the VP RANSAC too
+      const eval::VpEstimator est = eval::default_vp_estimator(search);
       if (!est) {
         std::cerr << "deeplsd eval: note: VP metrics need the refine module (not built); skipped\n";
         continue;
@@ -394,14 +395,19 @@ const Register reg{
                      "(image-1 lines described on image 1), both, none")
           ->capture_default_str();
       app.add_flag("--no-vp", a->no_vp, "skip the VP metrics on York Urban folders");
-      app.add_option("--vp-max-angle", a->vp_max_angle,
+      app.add_option("--vp-max-angle", a->vp.max_angle_deg,
                      "VP search: no segment supports a VP more than this many degrees off its direction "
                      "(0 = off: the reference's d_VP alone)")
           ->check(CLI::Range(0.0, 89.0))
           ->capture_default_str();
-      app.add_flag("--vp-merge-duplicates", a->vp_merge_duplicates,
+      app.add_flag("--vp-merge-duplicates", a->vp.merge_duplicates,
                    "VP search: merge near-duplicate VPs after the search, as `deeplsd vp` does "
                    "(default: the search's models as they are, as the reference's Progressive-X)");
+      app.add_option("--vp-length-weight", a->vp.length_weight,
+                     "VP search: segments weigh (L / L_max)^E (1 = the reference's Progressive-X weights, "
+                     "0 = all alike)")
+          ->check(CLI::Range(0.0, 4.0))
+          ->capture_default_str();
       app.add_flag("!--no-per-pair", a->per_pair, "leave per-pair results out of eval.json");
       app.add_flag("--overwrite", a->overwrite, "replace existing output files");
       app.add_flag("-q,--quiet", a->quiet, "no progress or summary lines on stderr");

@@ -106,14 +106,15 @@ ProtocolRun run_pairs(const std::string& dataset, const std::vector<PairSpec>& p
   return run;
 }
 
-VpEstimator default_vp_estimator(double max_angle_deg, std::uint64_t seed, bool merge_duplicates) {
-  return [max_angle_deg, seed, merge_duplicates](const Segments& segs) {
+VpEstimator default_vp_estimator(const VpSearch& search) {
+  return [search](const Segments& segs) {
     refine::VpOptions o;
     o.threshold = 1.5;
     o.min_support = 2;
-    o.max_angle_deg = max_angle_deg;
-    o.seed = seed;
-    o.merge_duplicates = merge_duplicates;
+    o.max_angle_deg = search.max_angle_deg;
+    o.seed = search.seed;
+    o.merge_duplicates = search.merge_duplicates;
+    o.length_weight = search.length_weight;
     std::vector<Vec3> out;
     if (segs.size() < 2) return out;
     for (const refine::Vp& v : refine::detect_vps(segs, o).vps) out.emplace_back(v[0], v[1], v[2]);

@@ -27,7 +27,9 @@ struct Prepared {
   double scale;  // the detection's residual is scale * sin(angle): half_len, or more under an angle cap
 };
 
-std::vector<Prepared> prepare(const Segments& segs, const std::vector<int>* members, double min_scale = 0) {
+// Weights (L / L_max)^length_weight; a segment of zero length weighs nothing.
+std::vector<Prepared> prepare(const Segments& segs, const std::vector<int>* members, double min_scale = 0,
+                              double length_weight = 1) {
   std::vector<Prepared> out;
   double lmax = 0;
   auto add = [&](const Segment& s) {
@@ -45,7 +47,7 @@ std::vector<Prepared> prepare(const Segments& segs, const std::vector<int>* memb
     for (int j : *members) add(segs[std::size_t(j)]);
   else
     for (const Segment& s : segs) add(s);
-  for (Prepared& p : out) p.weight = lmax > 0 ? 2 * p.half_len / lmax : 0.0;
+  for (Prepared& p : out) p.weight = p.half_len > 0 ? std::pow(2 * p.half_len / lmax, length_weight) : 0.0;
   return out;
 }
 
@@ -104,6 +106,8 @@ void check_options(const VpOptions& o) {
   if (!(o.max_angle_deg >= 0 && o.max_angle_deg < 90))
     bad("max_angle_deg must be in [0, 90), got " + std::to_string(o.max_angle_deg));
   if (!(o.confidence > 0 && o.confidence < 1)) bad("confidence must be in (0, 1)");
+  if (!(o.length_weight >= 0 && o.length_weight <= 4))
+    bad("length_weight must be in [0, 4], got " + std::to_string(o.length_weight));
   if (!(o.label_cost >= 0) || !std::isfinite(o.label_cost))
     bad("label_cost must be a number >= 0, got " + std::to_string(o.label_cost));
 }
@@ -282,7 +286,7 @@ VpResult detect_vps(const Segments& segs, const VpOptions& opt) {
   // The angle cap: a segment shorter than 2 threshold / sin(A) is scored as if it had that length.
   const double min_scale =
       opt.max_angle_deg > 0 ? opt.threshold / std::sin(opt.max_angle_deg * std::numbers::pi / 180) : 0.0;
-  const std::vector<Prepared> ps = prepare(segs, nullptr, min_scale);
+  const std::vector<Prepared> ps = prepare(segs, nullptr, min_scale, opt.length_weight);
   const double thr2 = opt.threshold * opt.threshold;
   std::mt19937_64 rng(opt.seed);
   std::vector<Eigen::Vector3d> models;

@@ -42,7 +42,8 @@ TEST(EvalManhattan, YorkUrbanLayoutRoundTripsAndLsdFindsTheVps) {
   write_manhattan_set(dir.string(), 4, 10);
   const YorkUrbanSet set = load_york_urban(dir.string());
   ASSERT_EQ(set.images.size(), 4u);
-  const VpEstimator est = default_vp_estimator(), est_merged = default_vp_estimator(0, 0, true);
+  const VpEstimator est = default_vp_estimator(),
+                    est_merged = default_vp_estimator({.merge_duplicates = true});
   if (!est) GTEST_SKIP() << "no refine module";
   for (std::size_t i = 0; i < set.images.size(); ++i) {
     const ManhattanScene sc = make_manhattan_scene(640, 480, 10 + i);

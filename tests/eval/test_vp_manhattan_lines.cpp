@@ -32,7 +32,7 @@ double mean_vp_error(const YorkUrbanSet& set, const std::vector<Segments>& lines
   double sum = 0;
   int n = 0;
   for (std::uint64_t seed = 0; seed < 3; ++seed) {
-    const VpEstimator est = default_vp_estimator(cap, seed);
+    const VpEstimator est = default_vp_estimator({.max_angle_deg = cap, .seed = seed});
     for (std::size_t i = 0; i < set.images.size(); ++i) {
       const auto e = vp_errors(est(lines[i]), set.images[i].yudplus_dirs, set.K);
       sum += std::accumulate(e.begin(), e.end(), 0.0) / double(e.size());

@@ -1,12 +1,28 @@
 # Shared fixtures of the Python suite: paths from ctest's environment (python/CMakeLists.txt).
+import importlib.util
 import os
 import pathlib
+import subprocess
+import sys
 
 import pytest
 
 SOURCE = pathlib.Path(os.environ.get("DLSD_SOURCE_DIR", pathlib.Path(__file__).resolve().parents[2]))
 BINARY = pathlib.Path(os.environ.get("DLSD_TEST_BINARY_DIR", SOURCE / "build"))
 SHARED = SOURCE.parent / "shared" / "data"
+
+
+def load_tool(name):
+    """tools/NAME.py as a module, and a function running it as a script (CompletedProcess)."""
+    path = SOURCE / "tools" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+
+    def run(*args):
+        return subprocess.run([sys.executable, str(path), *map(str, args)], capture_output=True, text=True)
+
+    return mod, run
 
 
 @pytest.fixture(scope="session")

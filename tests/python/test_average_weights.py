@@ -1,24 +1,14 @@
 # tools/average_weights.py (the weight average of the bundled model's recipe): arithmetic
 # oracles on the bundled model and its negation, and clear errors for files that do not match.
-import importlib.util
 import struct
-import subprocess
-import sys
 import zlib
 
 import numpy as np
 
-from conftest import SOURCE
+from conftest import SOURCE, load_tool
 
-TOOL = SOURCE / "tools" / "average_weights.py"
 MODEL = SOURCE / "models" / "deeplsd.dlsd"
-spec = importlib.util.spec_from_file_location("average_weights", TOOL)
-aw = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(aw)
-
-
-def run(*args):
-    return subprocess.run([sys.executable, str(TOOL), *map(str, args)], capture_output=True, text=True)
+aw, run = load_tool("average_weights")
 
 
 def tensors(path):

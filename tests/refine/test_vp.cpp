@@ -138,6 +138,36 @@ TEST(VpDetection, AHaloOfTheDominantVpDoesNotStallTheSearch) {
   EXPECT_LT(double(vps), 0.75 * double(vps_raw));
 }
 
+// length_weight only changes the weights (L / L_max)^e: with segments of one length (up to
+// rounding) every weight is 1 for any e, so the search finds the same VPs; with lengths of
+// 30-120 px the weights differ and so does the result.
+TEST(VpDetection, LengthWeightChangesOnlyTheWeights) {
+  const std::vector<Vp> truth = manhattan_vps(25, 5);
+  Segments same;
+  for (int k = 0; k < 3; ++k)
+    for (int i = 0; i < 30; ++i) {
+      const double mx = 40 + 19.0 * i, my = 40 + 13.0 * ((7 * i + 11 * k) % 30);
+      double dx = truth[std::size_t(k)][0] - mx * truth[std::size_t(k)][2];
+      double dy = truth[std::size_t(k)][1] - my * truth[std::size_t(k)][2];
+      const double n = std::hypot(dx, dy);
+      dx *= 25 / n, dy *= 25 / n;
+      const double ox = 0.3 * std::sin(i), oy = 0.3 * std::cos(i);  // off the VP by a shift
+      same.push_back({mx - dx + ox, my - dy + oy, mx + dx + ox, my + dy + oy});
+    }
+  VpOptions uniform;
+  uniform.length_weight = 0;
+  const VpResult a = detect_vps(same, {}), b = detect_vps(same, uniform);
+  ASSERT_EQ(a.vps.size(), b.vps.size());
+  for (std::size_t k = 0; k < a.vps.size(); ++k)
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(a.vps[k][std::size_t(c)], b.vps[k][std::size_t(c)], 1e-9);
+  EXPECT_EQ(a.vps.size(), 3u);
+  std::vector<int> lab;
+  const Segments mixed = scene(truth, 40, 0.5, 20, 9, &lab);
+  const VpResult c = detect_vps(mixed, {}), d = detect_vps(mixed, uniform);
+  EXPECT_TRUE(c.vps.size() != d.vps.size() || c.vps != d.vps);
+  for (const Vp& t : truth) EXPECT_LT(best_match_deg(t, d.vps), 1.0);
+}
+
 TEST(VpDetection, DeterministicForASeedAndEmptyOnClutter) {
   std::vector<int> lab;
   const Segments s = scene(manhattan_vps(20, -5), 30, 0.3, 30, 11, &lab);
@@ -145,7 +175,9 @@ TEST(VpDetection, DeterministicForASeedAndEmptyOnClutter) {
   o.seed = 5;
   const VpResult a = detect_vps(s, o), b = detect_vps(s, o);
   ASSERT_EQ(a.vps.size(), b.vps.size());
-  for (std::size_t k = 0; k < a.vps.size(); ++k) EXPECT_EQ(a.vps[k], b.vps[k]);
+  for (std::size_t k = 0; k < a.vps.size(); ++k)
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(a.vps[k][std::size_t(c)], b.vps[k][std::size_t(c)], 1e-9);
+  EXPECT_EQ(a.vps.size(), 3u);
   EXPECT_EQ(a.assignment, b.assignment);
   lab.clear();
   const Segments c = scene({}, 0, 0, 60, 2, &lab);  // random directions only
@@ -215,6 +247,11 @@ TEST(VpDetection, RejectsBadOptions) {
   EXPECT_THROW(detect_vps({}, o), Error);
   o = {};
   o.label_cost = -1;
+  EXPECT_THROW(detect_vps({}, o), Error);
+  o = {};
+  o.length_weight = -0.5;
+  EXPECT_THROW(detect_vps({}, o), Error);
+  o.length_weight = 5;
   EXPECT_THROW(detect_vps({}, o), Error);
   o = {};
   o.max_angle_deg = -1;

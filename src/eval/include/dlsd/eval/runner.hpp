@@ -72,14 +72,19 @@ struct VpRun {
 
 // VP estimator: segments -> homogeneous VPs. Empty std::function = not available.
 using VpEstimator = std::function<std::vector<Vec3>(const Segments&)>;
-// The refine module's detector when it is built (threshold 1.5 px, min support 2: facts 8.6;
-// RANSAC seed `seed`), else an empty function. `max_angle_deg` is refine::VpOptions' angle cap:
-// 0 (the default) is the reference's residual alone; 1 deg helps on the synthetic Manhattan
-// scenes but not on York Urban (issue 23: docs/eval.md "Vanishing points", README "VPs").
-// `merge_duplicates` is refine::VpOptions' (off by default: Progressive-X's models as they are,
-// as the reference evaluates).
-VpEstimator default_vp_estimator(double max_angle_deg = 0, std::uint64_t seed = 0,
-                                 bool merge_duplicates = false);
+// The settings of the eval's VP search that `deeplsd eval` exposes (the rest: threshold 1.5 px,
+// min support 2, facts 8.6). Each is the refine::VpOptions field of the same name.
+struct VpSearch {
+  // Angle cap: 0 is the reference's residual alone; 1 deg helps on the synthetic Manhattan
+  // scenes but not on York Urban (issue 23: docs/eval.md "Vanishing points", README "VPs").
+  double max_angle_deg = 0;
+  std::uint64_t seed = 0;  // RANSAC seed
+  bool merge_duplicates =
+      false;  // off: the search's models as they are, as the reference evaluates Progressive-X's
+  double length_weight = 1;  // 1: the reference's L / L_max weights
+};
+// The refine module's detector with these settings when it is built, else an empty function.
+VpEstimator default_vp_estimator(const VpSearch& search = {});
 
 std::vector<VpRun> run_vp(const YorkUrbanSet& set, const std::vector<NamedDetector>& detectors,
                           const VpEstimator& estimate, const Tick& tick = {});

@@ -39,6 +39,11 @@ struct VpOptions {
   // into it (our addition: one VP per direction). Progressive-X returns its models as they are;
   // `deeplsd eval` does the same unless --vp-merge-duplicates.
   bool merge_duplicates = true;
+  // Segments weigh (L / L_max)^length_weight in the proposals' scores and in the refits, on top
+  // of d_VP, which already grows with L. 1 is the reference's (its Progressive-X call passes
+  // weights L / L_max); 0 weighs every segment alike, the least-squares choice when endpoints
+  // carry the noise (d_VP is then about as noisy for a long segment as for a short one).
+  double length_weight = 1;
   std::uint64_t seed = 0;
   // Angle cap A in degrees (0 = none, the reference's residual): the detection scores a segment
   // by max(L / 2, threshold / sin A) * sin(angle to the VP) instead of d_VP = (L / 2) sin(angle),
