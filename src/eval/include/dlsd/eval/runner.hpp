@@ -79,9 +79,10 @@ struct VpSearch {
   // scenes but not on York Urban (issue 23: docs/eval.md "Vanishing points", README "VPs").
   double max_angle_deg = 0;
   std::uint64_t seed = 0;  // RANSAC seed
-  bool merge_duplicates =
-      false;  // off: the search's models as they are, as the reference evaluates Progressive-X's
-  double length_weight = 1;  // 1: the reference's L / L_max weights
+  // Off: the search's models as they are, as the reference evaluates Progressive-X's.
+  bool merge_duplicates = false;
+  // 1: the reference's L / L_max weights (README "VP search" has the other weightings).
+  double length_weight = 1;
 };
 // The refine module's detector with these settings when it is built, else an empty function.
 VpEstimator default_vp_estimator(const VpSearch& search = {});
