@@ -49,4 +49,13 @@ grep -qF "dev / clean (1 pairs)" "$T/list.md" || grep -qF "### dev / clean" "$T/
 # --variants none on a folder that is not York Urban prints no pair table.
 "$BIN" eval "$T/images" --detectors lsd --variants none -q >"$T/none.md" 2>&1 || bad "--variants none exited $?"
 ! grep -q "Orth-LE" "$T/none.md" || bad "--variants none still ran synthetic pairs"
+# The VP search flags parse (a folder that is not York Urban runs no VP search); an out-of-range
+# length weight is a usage error naming the flag.
+"$BIN" eval "$T/images" --detectors lsd --variants none --vp-merge-duplicates --vp-length-weight 0 -q \
+  >"$T/vpflags.md" 2>&1 || bad "the VP flags were rejected: $(cat "$T/vpflags.md")"
+out=$("$BIN" eval "$T/images" --detectors lsd --variants none --vp-length-weight 5 2>&1)
+rc=$?
+if [ "$rc" != 1 ] || ! grep -qF -- "--vp-length-weight" <<<"$out"; then
+  bad "--vp-length-weight 5 gave $rc: $out"
+fi
 exit $fail
