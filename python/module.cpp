@@ -87,6 +87,7 @@ const std::map<std::string, OptionField>& option_fields() {
       {"nfa_sigma", field(&DetectorOptions::lines, &detector::LineOptions::nfa_sigma)},
       {"faint_edges", field(&DetectorOptions::lines, &detector::LineOptions::faint_edges)},
       {"faint_min_length", field(&DetectorOptions::lines, &detector::LineOptions::faint_min_length)},
+      {"faint_min_score", field(&DetectorOptions::lines, &detector::LineOptions::faint_min_score)},
       {"filter_image_angle", field(&DetectorOptions::lines, &detector::LineOptions::filter_image_angle)},
       {"filtering",
        {[](DetectorOptions& o, py::handle v) {
@@ -111,6 +112,7 @@ const std::map<std::string, OptionField>& option_fields() {
       {"refine_vps", field(&DetectorOptions::refine_vps)},
       {"df_fit", field(&DetectorOptions::df_fit)},
       {"grad_fit", field(&DetectorOptions::grad_fit)},
+      {"extend_ends", field(&DetectorOptions::extend_ends)},
       {"verbose", field(&DetectorOptions::verbose)},
   };
   return fields;
@@ -121,8 +123,9 @@ DetectorOptions make_options(const std::string& weights, const std::string& devi
   o.max_side = 4096;  // the CLI's default (cmd_detect.cpp), so that both give the same lines
   o.weights = weights;
   o.device = device;
-  // reference_pipeline=True is the CLI's --reference-pipeline, a preset of df_fit, grad_fit,
-  // nfa_sigma, grad_thresh, filter_image_angle, faint_edges and faint_min_length: applied first, so that
+  // reference_pipeline=True is the CLI's --reference-pipeline, a preset of df_fit, grad_fit, extend_ends,
+  // nfa_sigma, grad_thresh, filter_image_angle, faint_edges, faint_min_length and faint_min_score:
+  // applied first, so that
   // other keywords override it (Detector.reference(**options)); options() reports the values.
   if (kw.contains("reference_pipeline")) {
     const py::handle v = kw["reference_pipeline"];

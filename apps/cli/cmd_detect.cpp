@@ -201,6 +201,12 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
                  "segments at least this long (px of the processing size) that the validation rejects get the "
                  "faint-edges validation (0 = never)")
       ->capture_default_str();
+  auto* faint_score =
+      app.add_option(
+             "--faint-min-score", a->opt.lines.faint_min_score,
+             "shorter segments that the validation rejects get the faint-edges validation too, and are kept "
+             "if their score there (-log10 NFA) is at least this (0 = never)")
+          ->capture_default_str();
   auto* grad_thresh = app.add_option("--grad-thresh", a->opt.lines.grad_thresh, "surrogate gradient threshold (DF > r - t is undefined)")->capture_default_str();
   app.add_flag("--multiscale", a->opt.multiscale, "fuse the fields of scales 1 and 1.5");
   app.add_option("--max-side", a->opt.max_side, "downscale images whose longer side exceeds this (0 = native, any size)")->capture_default_str();
@@ -218,6 +224,10 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
                "skip the sub-pixel fit of each segment to the DF (docs/refine.md)");
   auto* no_grad_fit = app.add_flag("--no-grad-fit", [a](int64_t) { a->opt.grad_fit = false; },
                "skip the sub-pixel fit of each segment to the image gradient (docs/refine.md)");
+  auto* no_extend = app.add_flag(
+      "--no-extend", [a](int64_t) { a->opt.extend_ends = false; },
+      "keep each segment's ends where LSD put them (default: moved outward while the image shows the "
+      "edge and the DF a line there; docs/refine.md \"End extension\")");
   auto* fit_sigma = app.add_option("--grad-fit-sigma", a->opt.grad_fit_sigma,
                  "blur (px) of the image whose gradient the fit reads (equal to --nfa-sigma: one blur)")
       ->capture_default_str();
@@ -225,10 +235,19 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
                "the reference's DF/AF filter: the AF alone tests directions (default: the image gradient may "
                "confirm a direction the AF misses, docs/detect.md \"Filter\")");
   app.add_flag("--reference-pipeline", a->reference_pipeline,
-               "the reference pipeline after the network: --no-df-fit --no-grad-fit --nfa-sigma 0 --grad-thresh 3 "
-               "--reference-filter --faint-min-length 0 (docs/detect.md)")
-      ->excludes(nfa_sigma)->excludes(faint)->excludes(faint_len)->excludes(grad_thresh)->excludes(no_df_fit)
-      ->excludes(no_grad_fit)->excludes(fit_sigma)->excludes(ref_filter);
+               "the reference pipeline after the network: --no-df-fit --no-grad-fit --no-extend --nfa-sigma "
+               "0 --grad-thresh 3 "
+               "--reference-filter --faint-min-length 0 --faint-min-score 0 (docs/detect.md)")
+      ->excludes(nfa_sigma)
+      ->excludes(faint)
+      ->excludes(faint_len)
+      ->excludes(faint_score)
+      ->excludes(grad_thresh)
+      ->excludes(no_df_fit)
+      ->excludes(no_grad_fit)
+      ->excludes(no_extend)
+      ->excludes(fit_sigma)
+      ->excludes(ref_filter);
   app.add_option(
       "--format", a->format,
       "json | csv | txt | npy (default json) of a batch's files or of -o -; must match a file's extension");

@@ -15,6 +15,7 @@
 #include "dlsd/error.hpp"
 #include "dlsd/net/weights_io.hpp"
 #include "dlsd/refine/df_fit.hpp"
+#include "dlsd/refine/extend.hpp"
 #include "dlsd/refine/grad_fit.hpp"
 #include "dlsd/refine/refine.hpp"
 
@@ -90,6 +91,8 @@ void use_reference_pipeline(DetectorOptions& o) {
   o.lines.filter_image_angle = false;
   o.lines.faint_edges = false;
   o.lines.faint_min_length = 0;
+  o.lines.faint_min_score = 0;
+  o.extend_ends = false;
 }
 
 struct Detector::Impl {
@@ -306,10 +309,12 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   shift(segs, -off);
   for (auto& v : r.vps) v = {v[0] - off * v[2], v[1] - off * v[2], v[2]};
   if (opt.grad_fit) grad_fit_lines(frame.fit_view(), r, segs);
+  const ImageView<const float> blurred = opt.grad_fit ? frame.fit_view() : frame.nfa.image();
+  if (opt.extend_ends && !blurred.empty()) extend_lines(blurred, r, segs);
   frame.fit_image = {};
   // The score of the final segment on the gradient that validated LSD's (docs/detect.md "Scores").
   std::vector<double> score = fl.nfa;
-  if (opt.refine || opt.df_fit || opt.grad_fit) {
+  if (opt.refine || opt.df_fit || opt.grad_fit || opt.extend_ends) {
     Segments in_fields = segs;
     shift(in_fields, off);
     score = detector::rescore(frame, fl, in_fields, opt.lines);
@@ -371,6 +376,12 @@ void Detector::grad_fit_lines(ImageView<const float> fit_image, DetectResult& r,
   fo.sigma = impl_->opt.grad_fit_sigma;  // the blur fit_image was made with (make_frame)
   segs = refine::fit_to_blurred_image(fit_image, segs, fo).lines;
   r.timings.push_back({"grad-fit", ms_since(t0)});
+}
+
+void Detector::extend_lines(ImageView<const float> blurred, DetectResult& r, Segments& segs) const {
+  const auto t0 = Clock::now();
+  segs = refine::extend_ends(blurred, r.fields.df.view(), impl_->opt.lines.frame_offset, segs).lines;
+  r.timings.push_back({"extend", ms_since(t0)});
 }
 
 DetectResult Detector::detect(ImageView<const std::uint8_t> gray) {

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <numbers>
 
 #include "dlsd/error.hpp"
@@ -100,7 +101,9 @@ lsd::GradientField gradient_field(const Frame& frame, const LineOptions& opt) {
   if (!frame.nfa_faint.empty()) {
     gf.second = &frame.nfa_faint;
     gf.second_offset = opt.faint_offset();
-    gf.second_min_length = opt.faint_min_length;
+    constexpr double kNever = std::numeric_limits<double>::infinity();
+    gf.second_min_length = opt.faint_min_length > 0 ? opt.faint_min_length : kNever;
+    gf.second_short_log_nfa = opt.faint_min_score > 0 ? opt.faint_min_score : kNever;
   }
   return gf;
 }
@@ -139,6 +142,8 @@ void LineOptions::validate() const {
     fail(ErrorKind::Usage, "nfa_sigma must be in [0, 10] px, got " + std::to_string(nfa_sigma));
   if (!(faint_min_length >= 0) || !std::isfinite(faint_min_length))
     fail(ErrorKind::Usage, "faint_min_length must be >= 0 px, got " + std::to_string(faint_min_length));
+  if (!(faint_min_score >= 0) || !std::isfinite(faint_min_score))
+    fail(ErrorKind::Usage, "faint_min_score must be >= 0, got " + std::to_string(faint_min_score));
   if (!std::isfinite(grad_thresh) || grad_thresh <= 0 || grad_thresh >= r)
     fail(ErrorKind::Usage,
          "grad_thresh must be in (0, r = " + std::to_string(r) + "), got " + std::to_string(grad_thresh));

@@ -3,6 +3,7 @@
 // improve and validate it by its NFA.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <thread>
 
 #include "dlsd/parallel.hpp"
@@ -10,6 +11,8 @@
 
 namespace dlsd::lsd::detail::DLSD_LSD_ARCH {
 namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // Endpoints and width in the requested frame (docs/lsd.md "Pixel conventions").
 // `external`: the field is given per pixel, so raw coordinates are the field's own pixel-centre
@@ -83,10 +86,18 @@ double rect_length(const Rect& r) {
   return std::hypot(r.x2 - r.x1, r.y2 - r.y1);
 }
 
-// `nf2`: the second validation (GradientField::second) of candidates at least `min_len2` long
-// that `nf` rejects; null without.
+// The -log10(NFA) a candidate of rectangle length `len` must exceed on the second validation:
+// epsilon's from second_min_length on, the stricter second_short_log_nfa below it
+// (GradientField::second).
+double second_log_eps(const FieldPlanes& p, double len, double log_eps) {
+  return len >= p.second_min_length ? log_eps : std::max(log_eps, p.second_short_log_nfa);
+}
+
+// `nf2`: the second validation (GradientField::second, thresholds `p2`) of the candidates that
+// `nf` rejects; null without.
 Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, double scale, bool external,
-           int threads, double max_grad, bool have_codes, const Field* nf2 = nullptr, double min_len2 = 0) {
+           int threads, double max_grad, bool have_codes, const Field* nf2 = nullptr,
+           const FieldPlanes* p2 = nullptr) {
   const double prec = kPi * opt.ang_th / 180.0;
   const double p = opt.ang_th / 180.0;
   const double logNT = log_tests(f.w, f.h);
@@ -126,10 +137,11 @@ Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, d
     Rect& c = cands[std::size_t(i)];
     const Rect before = c;
     double nfa = rect_improve(c, nfc, logNT, opt.log_eps, lf);
-    if (nf2 && !(nfa > opt.log_eps) && rect_length(before) >= min_len2) {
+    const double eps2 = nf2 ? second_log_eps(*p2, rect_length(before), opt.log_eps) : kInf;
+    if (nf2 && !(nfa > opt.log_eps) && std::isfinite(eps2)) {
       Rect r = before;  // the second validation improves the candidate as it came from growing
       const double n2 = rect_improve(r, *nf2, logNT, opt.log_eps, lf);
-      if (n2 > opt.log_eps) c = r, nfa = n2, ws.cand_second[std::size_t(i)] = 1;
+      if (n2 > eps2) c = r, nfa = n2, ws.cand_second[std::size_t(i)] = 1;
     }
     ws.cand_nfa[std::size_t(i)] = nfa;
   });
@@ -224,7 +236,7 @@ Result detect_field(Workspace& ws, const FieldPlanes& p, const Options& opt) {
   const Field nf = nfa_field(p);
   if (!p.nfa2_words) return run(ws, f, nf, opt, 1.0, true, thread_count(opt), max_grad, false);
   const Field nf2 = nfa2_field(p);
-  return run(ws, f, nf, opt, 1.0, true, thread_count(opt), max_grad, false, &nf2, p.second_min_length);
+  return run(ws, f, nf, opt, 1.0, true, thread_count(opt), max_grad, false, &nf2, &p);
 }
 
 std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Options& opt,
@@ -252,9 +264,10 @@ std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Opt
     r.p = dets[i].p;
     r.prec = r.p * kPi;
     out[i] = rect_nfa(r, nf, logNT, lf);
-    if (second && !(out[i] > opt.log_eps) && len >= p.second_min_length) {
+    const double eps2 = second ? second_log_eps(p, len, opt.log_eps) : kInf;
+    if (second && !(out[i] > opt.log_eps) && std::isfinite(eps2)) {
       const double n2 = rect_nfa(r, nf2, logNT, lf);  // detect's rule (run)
-      if (n2 > opt.log_eps) out[i] = n2;
+      if (n2 > eps2) out[i] = n2;
     }
   }
   return out;

@@ -163,6 +163,8 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
   if (second && (gf.second->width() != gf.nfa->width() || gf.second->height() != gf.nfa->height()))
     fail(ErrorKind::Input, "lsd: the second NFA gradient's size differs from the first's");
   if (second && !(gf.second_min_length >= 0)) fail(ErrorKind::Usage, "lsd: second_min_length must be >= 0");
+  if (second && !(gf.second_short_log_nfa >= 0))
+    fail(ErrorKind::Usage, "lsd: second_short_log_nfa must be >= 0 (infinity: never)");
   auto given_planes = [&](detail::FieldPlanes& p) {
     p.nfa_offset = gf.nfa_offset;
     p.nfa_img = gf.nfa->image().data;  // an Image's own rows: contiguous
@@ -174,6 +176,7 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
     p.nfa2_pytlsd = gf.second->pytlsd_window();
     p.nfa2_offset = gf.second_offset;
     p.second_min_length = gf.second_min_length;
+    p.second_short_log_nfa = gf.second_short_log_nfa;
   };
   if (rescoring && given && gf.magnitude.empty() && gf.angle.empty()) {
     detail::FieldPlanes p;

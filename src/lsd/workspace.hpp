@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
+#include <limits>
 #include <new>
 #include <utility>
 #include <vector>
@@ -111,6 +112,7 @@ struct FieldPlanes {
   bool nfa2_pytlsd = true;
   double nfa2_offset = 0;
   double second_min_length = 0;
+  double second_short_log_nfa = std::numeric_limits<double>::infinity();
   // All defined angles lie in [-pi, 2pi]: region growing may use their unit vectors (region.cpp).
   bool units = false;
 };

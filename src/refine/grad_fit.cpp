@@ -6,6 +6,7 @@
 #include <numbers>
 #include <string>
 
+#include "blurred_read.hpp"
 #include "dlsd/error.hpp"
 #include "dlsd/gaussian_blur.hpp"
 
@@ -28,24 +29,6 @@ struct PlanesRead {
   float gx(int x, int y) const { return g.gx(x, y); }
   float gy(int x, int y) const { return g.gy(x, y); }
 };
-struct BlurredRead {
-  ImageView<const float> I;
-  int width() const { return I.width; }
-  int height() const { return I.height; }
-  // Inside the image the difference is halved by a multiply: d / 2 and d * 0.5 are the same
-  // exact value, so they round alike (no division in the fit's inner loop).
-  float gx(int x, int y) const {
-    if (x > 0 && x < I.width - 1) return (I(x + 1, y) - I(x - 1, y)) * 0.5f;
-    const int xl = std::max(x - 1, 0), xr = std::min(x + 1, I.width - 1);
-    return xr > xl ? (I(xr, y) - I(xl, y)) / float(xr - xl) : 0.0f;
-  }
-  float gy(int x, int y) const {
-    if (y > 0 && y < I.height - 1) return (I(x, y + 1) - I(x, y - 1)) * 0.5f;
-    const int yu = std::max(y - 1, 0), yd = std::min(y + 1, I.height - 1);
-    return yd > yu ? (I(x, yd) - I(x, yu)) / float(yd - yu) : 0.0f;
-  }
-};
-
 struct Crossings {
   std::vector<double> t, o;  // along-line and normal coordinates in the original frame
   int columns = 0;           // columns (or rows) looked at

@@ -286,8 +286,8 @@ TEST_F(CliRules, PixelCentreFrameEverywhere) {
 TEST_F(CliRules, ModelsTrainedInPytlsdsFrameAreCorrected) {
   if (!have_model()) GTEST_SKIP() << "no bundled model";
   // The bundled network tagged as trained on pytlsd's lines (as convert-weights tags the official
-  // checkpoints): the same fields, so before the gradient fit its lines are the bundled model's
-  // moved by -0.5 px, with the same scores.
+  // checkpoints): the same fields, so before the steps that read the image (the gradient fit and
+  // the end extension) its lines are the bundled model's moved by -0.5 px, with the same scores.
   auto w = dlsd::net::load_weights(dlsd::test::source_dir() + "/models/deeplsd.dlsd");
   ASSERT_EQ(w.frame, dlsd::net::LineFrame::PixelCenter);
   w.frame = dlsd::net::LineFrame::Pytlsd;
@@ -295,7 +295,7 @@ TEST_F(CliRules, ModelsTrainedInPytlsdsFrameAreCorrected) {
   const std::string img = p("crop.png");  // 256 x 256, processed at its own size: the fields' pixels
   dlsd::io::codec::write(img, dlsd::io::codec::read(dlsd::test::source_dir() + "/assets/building.jpg",
                                                      dlsd::io::codec::Read::Gray)(cv::Rect(300, 200, 256, 256)));
-  const std::string opts = " -q --device cpu --max-side 0 --no-grad-fit ";
+  const std::string opts = " -q --device cpu --max-side 0 --no-grad-fit --no-extend ";
   ASSERT_EQ(run("detect" + opts + img + " -o " + p("a.json")), 0) << err_;
   ASSERT_EQ(run("detect" + opts + img + " -o " + p("b.json") + " --weights " + p("pytlsd.dlsd")), 0) << err_;
   const auto a = dlsd::io::read_lines(p("a.json")), b = dlsd::io::read_lines(p("b.json"));

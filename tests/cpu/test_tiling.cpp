@@ -105,22 +105,38 @@ TEST(TilePlan, TooSmallABudgetNamesTheSmallestThatWorks) {
 
 // Oracle for kReceptiveRadius: a change of one input pixel moves no output farther away than
 // the radius (in either axis), on an odd size where the upsampling drifts, and does reach
-// close to it (the bound is not loose).
+// close to it (the bound is not loose). The network's own reach is measured without Winograd
+// (CpuOptions::winograd_min_pixels = 0: the direct kernel or sgemm, whose outputs depend on
+// their 3x3 neighbourhood alone). Winograd's transforms mix 6x6 patches, so on AVX-512 CPUs its
+// rounding carries a change a few pixels further per layer (108 px on a Zen 4): there the
+// outputs beyond the radius may only move by rounding.
 TEST(TileGeometry, OutputsDependOnInputsWithinTheReceptiveRadius) {
-  auto be = cpu::make_cpu_backend(net::random_weights(kSmall, 5, net::InitKind::Fixture));
   const int W = 333, H = 301, px = 170, py = 150;
   Image<float> a = noise_image(W, H, 1), b = a;
   b(px, py) += 0.5f;
-  const net::Fields fa = be->forward(a.view()), fb = be->forward(b.view());
-  int reach = 0;
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x)
-      if (fa.df(x, y) != fb.df(x, y) || fa.af(x, y) != fb.af(x, y))
-        reach = std::max({reach, std::abs(x - px), std::abs(y - py)});
-  EXPECT_LE(reach, net::kReceptiveRadius);
-  EXPECT_GE(reach, net::kReceptiveRadius - 16);
-  std::printf("one pixel moved outputs up to %d px away (radius %d, margin %d)\n", reach,
-              net::kReceptiveRadius, net::kTileMargin);
+  for (std::size_t winograd : {std::size_t(0), cpu::CpuOptions{}.winograd_min_pixels}) {
+    auto be = cpu::make_cpu_backend(net::random_weights(kSmall, 5, net::InitKind::Fixture),
+                                    {.winograd_min_pixels = winograd});
+    const net::Fields fa = be->forward(a.view()), fb = be->forward(b.view());
+    int reach = 0;
+    double beyond = 0;  // largest change outside the radius
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const double d = std::max(std::abs(fa.df(x, y) - fb.df(x, y)), std::abs(fa.af(x, y) - fb.af(x, y)));
+        const int r = std::max(std::abs(x - px), std::abs(y - py));
+        if (d > 0) reach = std::max(reach, r);
+        if (r > net::kReceptiveRadius) beyond = std::max(beyond, d);
+      }
+    if (winograd == 0) {
+      EXPECT_LE(reach, net::kReceptiveRadius);
+      EXPECT_GE(reach, net::kReceptiveRadius - 16);
+    }
+    EXPECT_LE(beyond, 1e-5) << "winograd_min_pixels " << winograd;
+    std::printf(
+        "winograd_min_pixels %zu: one pixel moved outputs up to %d px away (radius %d, margin %d), "
+        "by at most %.3g beyond the radius\n",
+        winograd, reach, net::kReceptiveRadius, net::kTileMargin, beyond);
+  }
 }
 
 void expect_tiled_equals_untiled(net::Backend& be, const Image<float>& img, int tile_side, double tol_df,

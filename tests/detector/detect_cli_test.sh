@@ -23,13 +23,14 @@ grep -q '"lines"' "$T/a.json" || bad "no lines array in a.json"
 expect 1 "pass --overwrite" -- "$BIN" detect "$IMG" -o "$T/a.json" --max-side 256
 expect 2 "1 of 2 images failed" -- "$BIN" detect "$T/batch" -o "$T/bout" --max-side 256 --format csv
 [ -s "$T/bout/good.csv" ] || bad "the good image of the batch has no output"
-# The sub-pixel fits move segments but never add, drop or reorder them: the same rows, the
-# coordinates differ, and by little on average: under 1 input px (building.jpg is 868 px wide,
-# so 0.3 px at --max-side 256; the fits reject moves over 1 px at the centre). The score is
-# measured at the final segment, so a row that did not move keeps its score.
+# The sub-pixel fits and the end extension move segments but never add, drop or reorder them: the
+# same rows, the coordinates differ, and by little on average: under 1 input px (building.jpg is
+# 868 px wide, so 0.3 px at --max-side 256; the fits reject moves over 1 px at the centre). The
+# score is measured at the final segment, so a row that did not move keeps its score.
 "$BIN" detect "$IMG" -o "$T/fit.csv" --max-side 256 -q 2>/dev/null
 "$BIN" detect "$IMG" -o "$T/dfonly.csv" --max-side 256 --no-grad-fit -q 2>/dev/null
 "$BIN" detect "$IMG" -o "$T/nofit.csv" --max-side 256 --no-grad-fit --no-df-fit -q 2>/dev/null
+"$BIN" detect "$IMG" -o "$T/noext.csv" --max-side 256 --no-grad-fit --no-df-fit --no-extend -q 2>/dev/null
 compare() {  # compare A B: same rows, coordinates differ, mean |d| < 1 px, unmoved rows keep their score
   paste -d, "$1" "$2" | awk -F, -v what="$1 vs $2" 'NR > 1 {
       n++; m = 0
@@ -48,16 +49,26 @@ if [ "$n_def" -ge 50 ] && [ "$n_b10" -le $((n_def / 10)) ]; then echo "ok: --nfa
 else bad "--nfa-sigma 10 gave $n_b10 segments, the default $n_def"; fi
 compare "$T/fit.csv" "$T/dfonly.csv"
 compare "$T/dfonly.csv" "$T/nofit.csv"
-# --reference-pipeline is the six flags, the reference's filter included: that filter drops
+compare "$T/nofit.csv" "$T/noext.csv"
+# The extension moves ends along the segment only: each extended one is as long or longer.
+paste -d, "$T/nofit.csv" "$T/noext.csv" | awk -F, 'NR > 1 {
+    la = sqrt(($3 - $1) ^ 2 + ($4 - $2) ^ 2); lb = sqrt(($8 - $6) ^ 2 + ($9 - $7) ^ 2)
+    if (la < lb - 1e-6) shorter++; if (la > lb + 1e-6) longer++ }
+  END { if (shorter || !longer) { printf "FAIL: --no-extend: %d shorter, %d longer\n", shorter, longer; exit 1 }
+        printf "ok: the extension lengthened %d segments\n", longer }' || fail=1
+# --reference-pipeline is the eight flags, the reference's filter included: that filter drops
 # segments whose direction only the image gradient confirmed (building.jpg at 512 px: 273 -> 267).
 expect 1 "excludes" -- "$BIN" detect "$IMG" -o "$T/r.csv" --reference-pipeline --nfa-sigma 0.8
 expect 1 "excludes" -- "$BIN" detect "$IMG" -o "$T/r.csv" --reference-pipeline --faint-min-length 0
 expect 1 "faint-min-length must be >= 0 px" -- "$BIN" detect "$IMG" -o "$T/r.csv" --faint-min-length -1
-ref5=(--max-side 512 --no-df-fit --no-grad-fit --nfa-sigma 0 --grad-thresh 3 --faint-min-length 0)
+expect 1 "excludes" -- "$BIN" detect "$IMG" -o "$T/r.csv" --reference-pipeline --no-extend
+expect 1 "faint-min-score must be >= 0" -- "$BIN" detect "$IMG" -o "$T/r.csv" --faint-min-score -1
+ref5=(--max-side 512 --no-df-fit --no-grad-fit --no-extend --nfa-sigma 0 --grad-thresh 3 --faint-min-length 0
+  --faint-min-score 0)
 "$BIN" detect "$IMG" -o "$T/ref4.csv" "${ref5[@]}" -q 2>/dev/null
 "$BIN" detect "$IMG" -o "$T/ref5.csv" "${ref5[@]}" --reference-filter -q 2>/dev/null
 "$BIN" detect "$IMG" -o "$T/refp.csv" --max-side 512 --reference-pipeline -q 2>/dev/null
-cmp -s "$T/ref5.csv" "$T/refp.csv" || bad "--reference-pipeline differs from its six flags"
+cmp -s "$T/ref5.csv" "$T/refp.csv" || bad "--reference-pipeline differs from its eight flags"
 if [ "$(wc -l <"$T/ref5.csv")" -lt "$(wc -l <"$T/ref4.csv")" ]; then echo "ok: --reference-filter drops segments"
 else bad "--reference-filter changed nothing ($(wc -l <"$T/ref4.csv") rows)"; fi
 # Issue 24: the pipelined batch (the default) writes the same files, byte for byte, as

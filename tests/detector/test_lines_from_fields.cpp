@@ -239,8 +239,10 @@ TEST(FieldsToLines, BlurredNfaImageStillRejectsPureNoise) {
 // A noise-free step of 10 (15, 40) grey levels exactly between columns 40 and 41, with exact
 // fields of it in the pixel-centre frame (the line at x = 40.5). The 0.8 px blur leaves its
 // gradient gaussian_step_gain = 0.50 of the raw one: 5.0 for 10 levels, under LSD's rho = 5.2,
-// so by default the 10-level step is lost (as LSD at scale 0.8 loses it); with faint_edges rho
-// follows the blur (2.6) and it is found over its length. (faint_edges' other half, the move of
+// so the blur's validation alone loses the 10-level step (as LSD at scale 0.8 loses it); with
+// faint_edges rho follows the blur (2.6) and it is found over its length, and so it is by
+// default: 67 px is under faint_min_length, but its faint score clears faint_min_score (a clean
+// step: aligned over its length). (faint_edges' other half, the move of
 // the rectangles onto the gradient windows, is tested in lsd_float_field and by the 10-level
 // rectangles of test_long_edges, where the model's 1 px rectangles need it.)
 TEST(FieldsToLines, FaintStepBetweenPixels) {
@@ -261,10 +263,13 @@ TEST(FieldsToLines, FaintStepBetweenPixels) {
       return len / truth[0].length();
     };
     dlsd::detector::LineOptions opt;
+    EXPECT_GT(found(opt), 0.9) << contrast;  // the defaults
+    dlsd::detector::LineOptions blur_only = opt;
+    blur_only.faint_min_length = 0, blur_only.faint_min_score = 0;
     if (contrast == 10)
-      EXPECT_EQ(found(opt), 0.0);
+      EXPECT_EQ(found(blur_only), 0.0);
     else
-      EXPECT_GT(found(opt), 0.9) << contrast;
+      EXPECT_GT(found(blur_only), 0.9) << contrast;
     opt.faint_edges = true;
     EXPECT_GT(found(opt), 0.9) << contrast;
   }
@@ -413,9 +418,10 @@ TEST(Frame, EachPlaneIsMadeOnce) {
                                              {"nfa_words", 1},
                                              {"oriented", 1}}));
   EXPECT_TRUE(f.fit_image.empty());
-  // Without the second validation (faint_min_length 0, or faint_edges: one faint gradient).
+  // Without the second validation (faint_min_length and faint_min_score 0, or faint_edges: one
+  // faint gradient).
   dlsd::detector::LineOptions no_second = opt;
-  no_second.faint_min_length = 0;
+  no_second.faint_min_length = 0, no_second.faint_min_score = 0;
   EXPECT_EQ(planes_made(s, no_second, 0.8, &f),
             (M{{"angle", 1}, {"blur", 1}, {"magnitude", 1}, {"nfa_words", 1}, {"oriented", 1}}));
   EXPECT_TRUE(f.nfa_faint.empty());

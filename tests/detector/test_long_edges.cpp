@@ -1,13 +1,14 @@
 // Long clean edges (issue 23): every edge of rendered rectangles and convex polygons, 64 to 4000 px
-// long, contrast 20 to 220 (10 for sides of 150 px and more), at sub-pixel positions, must come out of the
-// bundled model's pipeline, natively and with --max-side 1000. The oracle is the polygon itself: each of its
-// edges must be covered, over at least kCoverage of its length, by detected segments lying within `tol` px of
-// it (both endpoints) and within 2 degrees of its direction.
+// long, contrast 20 to 220 (10: natively from 64 px sides, through --max-side 1000 from 265 px), at
+// sub-pixel positions, must come out of the bundled model's pipeline, natively and with --max-side
+// 1000. The oracle is the polygon itself: each of its edges must be covered, over at least kCoverage
+// of its length, by detected segments lying within `tol` px of it (both endpoints) and within 2
+// degrees of its direction.
 //
 // Contrasts of 10 and 15 grey levels need the faint validation (the validation threshold follows
 // the 0.8 px blur, and the NFA counts the image gradient's windows that lie on the edge), which
-// segments of 100 px and more get by default (LineOptions::faint_min_length) and every segment
-// with faint_edges; docs/detect.md "Faint edges".
+// segments of 100 px and more get by default (LineOptions::faint_min_length), shorter ones at a
+// stricter epsilon (faint_min_score), and every segment with faint_edges; docs/detect.md "Faint edges".
 //
 // The default suite runs the scenes up to 1600 px (a few seconds each on the CPU engine); the
 // 4000x3000 scenes of the issue and a 4000 px side are in test_long_edges_slow (label slow).
@@ -186,8 +187,9 @@ Scene rectangles_bright() {
 
 // Contrasts of 10 and 15 grey levels (the issue's lower end) on a mid-grey and a dark background:
 // rectangles and rotated polygons with corners off the pixel grid, `k` times the size (k = 1:
-// 1024 x 768). Without `with10` the 10-level polygons are left out.
-Scene low_contrast(double k, bool with10) {
+// 1024 x 768). Without `with10` the 10-level polygons are left out, without `small` the 64 px
+// square of 10 levels.
+Scene low_contrast(double k, bool with10, bool small = true) {
   Scene s{"contrast " + std::string(with10 ? "10-15" : "15") + " x" + std::to_string(k).substr(0, 4),
           int(std::lround(1024 * k)),
           int(std::lround(768 * k)),
@@ -201,6 +203,8 @@ Scene low_contrast(double k, bool with10) {
   s.polys.push_back(scaled(rectangle(520.62, 60.4, 980.62, 330.4, 85)));                // 460 x 270, 15
   if (with10) s.polys.push_back(scaled(ngon(250.3, 560.8, 170, 6, 0.21, 90)));          // sides 170
   s.polys.push_back(scaled(ngon(720.55, 570.15, 150, 5, 0.05, 115)));                   // sides 176, 15
+  if (with10 && small)
+    s.polys.push_back(scaled(rectangle(920.37, 350.71, 984.37, 414.71, 110)));  // 64 px, 10
   return s;
 }
 
@@ -229,17 +233,21 @@ TEST(LongEdges, SmallPolygonsEveryContrast) {
 }
 
 // 10 and 15 grey levels, by default (LineOptions::faint_min_length: segments of 100 px and more
-// get the faint validation when the default one rejects them) and with faint_edges (every
-// length). Without either the 10-level edges were lost, and so was the top edge of the 15-level
-// rectangle (y = 60.4) in the scene without the 10-level polygons (docs/detect.md "Faint edges").
-// Not covered: 10-level edges shorter than 100 px (a 64 px square of 10 levels: its segments are
-// 53-57 px long, and cover 0.83-0.89 of each side even with faint_edges, under kCoverage).
+// get the faint validation when the default one rejects them; shorter ones get it at a stricter
+// epsilon, faint_min_score) and with faint_edges (every length). Without either the 10-level
+// edges were lost, and so was the top edge of the 15-level rectangle (y = 60.4) in the scene
+// without the 10-level polygons (docs/detect.md "Faint edges"). The 64 px square of 10 levels
+// also needs the end extension (DetectorOptions::extend_ends): without it its segments cover
+// 0.77-0.94 of its sides.
+// Not covered: that square at 1.5625x through max_side 1000 (100 px sides, 62.5 px processed):
+// the DF along its top side is 1.44 px (median), outside the 1.25 px band of region growing
+// (grad_thresh 3.75; at 3.5 it is found), so no candidate exists for the validation to keep.
 TEST(LongEdges, LowContrast) {
   if (!have_model()) GTEST_SKIP() << "no bundled model";
   expect_every_edge(low_contrast(1, false), 0);
   expect_every_edge(low_contrast(1, true), 0);
   expect_every_edge(low_contrast_dark(), 0);
-  expect_every_edge(low_contrast(1.5625, true), 1000);  // 1600 x 1200 through max_side 1000
+  expect_every_edge(low_contrast(1.5625, true, false), 1000);  // 1600 x 1200 through max_side 1000
   expect_every_edge(low_contrast(1, true), 0, true);    // --faint-edges: every length
 }
 

@@ -25,7 +25,13 @@ row 'lines/image' | awk -F'|' '{ if ($3 == $5 || $3 == $6) exit 1 }' ||
 row 'Orth-LE@50' | awk -F'|' '{ if ($3 == $4) exit 1 }' ||
   bad "the gradient fit did not change the localization error"
 row 'lines/image' | awk -F'|' '{ if ($3 != $8) exit 1 }' || bad "deeplsd-fit08 changed the line count"
-row 'Orth-LE@50' | awk -F'|' '{ if ($3 == $8) exit 1 }' || bad "deeplsd-fit08 moved no line"
+# Moved lines show in some localization or repeatability metric (which one, at three decimals,
+# depends on the image and the CPU's rounding).
+same=0
+for m in 'Orth-LE@50' 'Struct-LE@50' 'Orth-Rep@1' 'Struct-Rep@1'; do
+  row "$m" | awk -F'|' '{ if ($3 == $8) exit 1 }' || same=$((same + 1))
+done
+[ "$same" -lt 4 ] || bad "deeplsd-fit08 moved no line"
 # Shared fields: deeplsd-dfonly and deeplsd-fit08 alone report what they reported after deeplsd.
 "$BIN" eval "$T/images" --detectors deeplsd-dfonly,deeplsd-fit08 --variants clean --device cpu --seed 0 \
   -o "$T/alone" --quiet >"$T/log2" 2>&1 || { echo "FAIL: eval exited $?"; cat "$T/log2"; exit 1; }

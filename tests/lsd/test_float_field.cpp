@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <random>
 
 #include "dlsd/error.hpp"
@@ -156,7 +157,8 @@ TEST(LsdFloatField, NfaOffsetCountsTheWindowsInTheMovedRectangle) {
 // GradientField::second: a 4-level vertical step (|g| = 4 on column 21, under rho = 5.2) is
 // NOTDEF for the validation at quant 2, so the field's segment along it is rejected; a second
 // gradient of the same image at quant 1 (rho 2.6) validates it, only when the segment is at
-// least second_min_length long, and rescore follows the same rule.
+// least second_min_length long or, shorter, scores at least second_short_log_nfa there, and
+// rescore follows the same rule.
 TEST(LsdFloatField, SecondValidationKeepsLongCandidatesTheFirstRejects) {
   const int w = 48, h = 64;
   Image<float> img(w, h, 50.0f);
@@ -184,6 +186,20 @@ TEST(LsdFloatField, SecondValidationKeepsLongCandidatesTheFirstRejects) {
   gf.second_min_length = 100;  // longer than the segment: no second chance
   EXPECT_TRUE(detect({}, gf, o).lines.empty());
   EXPECT_LT(rescore({}, gf, r.lines, o)[0], 0.0);
+  // Shorter than second_min_length: kept when its score there reaches second_short_log_nfa.
+  const double score = r.lines[0].log_nfa;
+  gf.second_short_log_nfa = score - 1;
+  const Result short_kept = detect({}, gf, o);
+  ASSERT_EQ(short_kept.lines.size(), 1u);
+  EXPECT_TRUE(short_kept.lines[0].second);
+  EXPECT_EQ(short_kept.lines[0].log_nfa, score);
+  EXPECT_EQ(rescore({}, gf, r.lines, o)[0], score);
+  gf.second_short_log_nfa = score + 1;
+  EXPECT_TRUE(detect({}, gf, o).lines.empty());
+  EXPECT_LT(rescore({}, gf, r.lines, o)[0], 0.0);
+  gf.second_short_log_nfa = -1;
+  EXPECT_THROW(detect({}, gf, o), dlsd::Error);
+  gf.second_short_log_nfa = std::numeric_limits<double>::infinity();
   // A strong step passes the first validation: not marked second, whatever the second says.
   for (int y = 0; y < h; ++y)
     for (int x = 21; x < w; ++x) img(x, y) = 150.0f;

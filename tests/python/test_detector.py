@@ -48,16 +48,19 @@ def test_equals_cli(det, crop, deeplsd_bin, tmp_path):
 def test_reference_equals_cli(crop, deeplsd_bin, tmp_path):
     ref = deeplsd_vk.Detector.reference(device="cpu")
     o = ref.options
-    assert (o["df_fit"], o["grad_fit"], o["nfa_sigma"], o["grad_thresh"], o["filter_image_angle"],
-            o["faint_edges"], o["faint_min_length"]) == (False, False, 0.0, 3.0, False, False, 0.0)
+    assert (o["df_fit"], o["grad_fit"], o["extend_ends"], o["nfa_sigma"], o["grad_thresh"], o["filter_image_angle"],
+            o["faint_edges"], o["faint_min_length"], o["faint_min_score"]) == (False, False, False, 0.0, 3.0, False,
+                                                                             False, 0.0, 0.0)
     lines = ref.detect(crop).lines
     cli_lines, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--reference-pipeline")
     np.testing.assert_array_equal(lines, cli_lines)
-    flags, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--no-df-fit", "--no-grad-fit", "--nfa-sigma", "0",
-                          "--grad-thresh", "3", "--reference-filter", "--faint-min-length", "0")
-    np.testing.assert_array_equal(lines, flags)  # the preset is these six flags
-    by_keywords = deeplsd_vk.Detector(device="cpu", df_fit=False, grad_fit=False, nfa_sigma=0.0, grad_thresh=3.0,
-                                      filter_image_angle=False, faint_min_length=0.0)
+    flags, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--no-df-fit", "--no-grad-fit", "--no-extend", "--nfa-sigma",
+                          "0", "--grad-thresh", "3", "--reference-filter", "--faint-min-length", "0",
+                          "--faint-min-score", "0")
+    np.testing.assert_array_equal(lines, flags)  # the preset is these eight flags
+    by_keywords = deeplsd_vk.Detector(device="cpu", df_fit=False, grad_fit=False, extend_ends=False, nfa_sigma=0.0,
+                                      grad_thresh=3.0, filter_image_angle=False, faint_min_length=0.0,
+                                      faint_min_score=0.0)
     np.testing.assert_array_equal(by_keywords.detect(crop).lines, lines)  # the keyword is --reference-filter
     # keywords override single settings of the preset, as before
     assert deeplsd_vk.Detector.reference(device="cpu", grad_thresh=3.75).options["grad_thresh"] == 3.75
@@ -71,7 +74,15 @@ def test_faint_edges_equals_cli(crop, deeplsd_bin, tmp_path):
     cli_lines, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--faint-edges")
     lines = faint.detect(crop).lines
     np.testing.assert_array_equal(lines, cli_lines)
-    assert len(lines) > len(deeplsd_vk.Detector(device="cpu").detect(crop).lines)  # more faint lines
+    # On the crop at 15 % of its contrast (edges of 5-35 grey levels): more lines than the blur's
+    # validation alone, and than the default (which gives the faint validation only to long
+    # segments and to short ones of high score). On the crop itself the counts may tie: which of
+    # its few faint lines pass depends on the CPU engine's rounding (AVX-512 Winograd or not).
+    low = np.rint(crop * 0.15 + 100).astype(np.uint8)
+    blur_only = deeplsd_vk.Detector(device="cpu", faint_min_length=0.0, faint_min_score=0.0)
+    default = deeplsd_vk.Detector(device="cpu")
+    n_faint = len(faint.detect(low).lines)
+    assert n_faint > len(default.detect(low).lines) >= len(blur_only.detect(low).lines) > 0
 
 
 def test_options_as_keywords(crop):

@@ -5,3 +5,4 @@ dlsd_add_test(refine_cli_test SOURCES test_cli.cpp LIBS dlsd_refine dlsd_gt dlsd
 add_dependencies(refine_cli_test deeplsd)
 dlsd_add_test(refine_df_fit_test SOURCES test_df_fit.cpp LIBS dlsd_refine dlsd_gt LABELS refine)
 dlsd_add_test(refine_grad_fit_test SOURCES test_grad_fit.cpp LIBS dlsd_refine LABELS refine)
+dlsd_add_test(refine_extend_test SOURCES test_extend.cpp LIBS dlsd_refine LABELS refine)

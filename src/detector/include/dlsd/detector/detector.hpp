@@ -58,6 +58,10 @@ struct DetectorOptions {
   // Then a sub-pixel fit to the image's own gradient, fused with the line by its uncertainty
   // (dlsd/refine/grad_fit.hpp; our addition): moves lines on clean images, barely on noisy ones.
   bool grad_fit = true;
+  // Then each segment's ends moved outward while the image shows its edge and the DF a line there
+  // (dlsd/refine/extend.hpp; our addition), on the fit's blurred image (or the validation's
+  // without the fit; nothing without either).
+  bool extend_ends = true;
   // Blur (px) of the image whose gradient the fit reads (refine::GradFitOptions::sigma). Equal to
   // lines.nfa_sigma, the validation's blur serves both (one blur per image instead of two).
   double grad_fit_sigma = 0.7;   // = refine::GradFitOptions{}.sigma (test_detector_api checks)
@@ -174,6 +178,7 @@ class Detector {
   void refine_lines(ImageView<const float> oriented, DetectResult& r, Segments& segs) const;
   void fit_lines(DetectResult& r, Segments& segs) const;
   void grad_fit_lines(ImageView<const float> fit_image, DetectResult& r, Segments& segs) const;
+  void extend_lines(ImageView<const float> blurred, DetectResult& r, Segments& segs) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -72,6 +72,11 @@ struct LineOptions {
   // short faint texture, which costs repeatability; the long ones cost almost none
   // (docs/detect.md "Faint edges"). 0 = off; with faint_edges every length is validated so.
   double faint_min_length = 100;
+  // Shorter segments that the validation rejects get the same second chance, but are kept only
+  // if their score there (-log10 NFA) is at least this: a stricter epsilon for the short ones,
+  // whose faint matches are mostly barely significant texture, so that a short, clean, faint
+  // edge (a 64 px side at 10 grey levels) still passes. 0 = off.
+  double faint_min_score = 30;
   // Throws dlsd::Error(Usage) for NaN or out-of-range values.
   void validate() const;
   // The move of a rectangle onto the faint validation's windows (point 2 above).
@@ -79,7 +84,9 @@ struct LineOptions {
   // The move of a rectangle onto the NFA gradient's grid (lsd::GradientField::nfa_offset).
   double nfa_offset() const { return faint_edges ? faint_offset() : 0.0; }
   // Whether long segments get the faint validation as a second chance (faint_min_length).
-  bool faint_second() const { return grad_nfa && !faint_edges && faint_min_length > 0; }
+  bool faint_second() const {
+    return grad_nfa && !faint_edges && (faint_min_length > 0 || faint_min_score > 0);
+  }
 };
 
 }  // namespace dlsd::detector

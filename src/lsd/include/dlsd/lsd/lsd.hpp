@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -86,10 +87,13 @@ struct GradientField {
   // Optional, with opt.grad_nfa and `nfa` given: a second validation. A candidate whose
   // rectangle is at least second_min_length px long and which the NFA on `nfa` rejects is
   // validated on `second` (counted at second_offset, as nfa_offset for `nfa`) and kept, with
-  // that NFA and Detection::second set, if it passes there. rescore applies the same rule.
+  // that NFA and Detection::second set, if it passes there. A shorter one is validated there
+  // too when second_short_log_nfa is finite, and kept only if its -log10(NFA) there is at least
+  // that (a stricter epsilon, 10^-second_short_log_nfa). rescore applies the same rule.
   const NfaGradient* second = nullptr;
   double second_offset = 0;
   double second_min_length = 0;
+  double second_short_log_nfa = std::numeric_limits<double>::infinity();
 };
 
 // The real image's gradient that validates detections on an external field with grad_nfa
