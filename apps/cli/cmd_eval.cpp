@@ -33,7 +33,7 @@ struct EvalArgs {
   std::string export_pairs, device = "auto", precision = "auto", weights, hest = "both";
   std::uint64_t seed = 0;
   eval::VpSearch vp;
-  int max_images = 0, hpatches_max_side = 1200;
+  int max_images = 0, hpatches_max_side = 1200, threads = 0;
   bool no_vp = false, overwrite = false, quiet = false, per_pair = true;
 };
 
@@ -103,6 +103,7 @@ std::shared_ptr<Detector> make_deeplsd(const EvalArgs& a, const DeepLsdVariant& 
   o.grad_fit_sigma = v.grad_fit_sigma;
   o.multiscale = v.multiscale;
   o.device = a.device;
+  o.threads = a.threads;
   o.precision = a.precision;
   o.tuning_cache = tuning_cache_dir();
   o.weights = a.weights;
@@ -388,6 +389,10 @@ const Register reg{
       app.add_option("--export-pairs", a->export_pairs,
                      "write the pair images and H to DIR/<dataset>/ instead of evaluating");
       app.add_option("--device", a->device, "deeplsd detector: device")->capture_default_str();
+      app.add_option("--threads", a->threads,
+                     "deeplsd detector: CPU threads (0 = all; the results do not depend on it)")
+          ->capture_default_str()
+          ->check(CLI::Range(0, 4096));
       add_precision_option(app, a->precision);
       app.add_option("--weights", a->weights, "deeplsd detector: weights (.dlsd)");
       app.add_option("--hest", a->hest,

@@ -90,6 +90,13 @@ void TrainConfig::validate() const {
   if (!(checkpoint_minutes > 0) || !(max_hours >= 0)) fail(ErrorKind::Usage, "bad time limits");
 }
 
+Eta training_eta(int64_t steps_left, double steps_per_s, double max_hours, double elapsed_s) {
+  const double by_steps = double(std::max<int64_t>(steps_left, 0)) / std::max(steps_per_s, 1e-12);
+  if (max_hours > 0 && max_hours * 3600 - elapsed_s < by_steps)
+    return {std::max(0.0, max_hours * 3600 - elapsed_s), true};
+  return {by_steps, false};
+}
+
 int64_t run_training(const TrainConfig& cfg) {
   cfg.validate();
   const std::string ckpt = cfg.out + ".ckpt", csv = cfg.out + ".log.csv", png = cfg.out + ".curves.png";
@@ -178,9 +185,10 @@ int64_t run_training(const TrainConfig& cfg) {
     run_loss += lv.total, run_df += lv.df, run_ang += lv.angle, ++run_n;
     if (st.step % cfg.log_every == 0) {
       const double rate = double(st.step - first_step) / std::max(1e-9, elapsed() - elapsed0);
+      const Eta eta = training_eta(cfg.max_steps - st.step, rate, cfg.max_hours, elapsed());
       log_parts(LogLevel::Info, "step ", st.step, "  loss ", run_loss / run_n, " (df ", run_df / run_n,
                 ", angle ", run_ang / run_n, ")  lr ", st.lr, "  ", 1.0 / rate, " s/step  ETA ",
-                (cfg.max_steps - st.step) / rate / 3600, " h");
+                eta.seconds / 3600, eta.by_hours ? " h (--hours)" : " h");
     }
     const bool hours_up = cfg.max_hours > 0 && elapsed() > cfg.max_hours * 3600;
     if (st.step % cfg.val_every == 0 || st.step == cfg.max_steps || hours_up) {

@@ -32,8 +32,9 @@ for m in 'Orth-LE@50' 'Struct-LE@50' 'Orth-Rep@1' 'Struct-Rep@1'; do
   row "$m" | awk -F'|' '{ if ($3 == $8) exit 1 }' || same=$((same + 1))
 done
 [ "$same" -lt 4 ] || bad "deeplsd-fit08 moved no line"
-# Shared fields: deeplsd-dfonly and deeplsd-fit08 alone report what they reported after deeplsd.
-"$BIN" eval "$T/images" --detectors deeplsd-dfonly,deeplsd-fit08 --variants clean --device cpu --seed 0 \
+# Shared fields: deeplsd-dfonly and deeplsd-fit08 alone report what they reported after deeplsd,
+# and on one thread what they reported on all.
+"$BIN" eval "$T/images" --detectors deeplsd-dfonly,deeplsd-fit08 --variants clean --device cpu --seed 0 --threads 1 \
   -o "$T/alone" --quiet >"$T/log2" 2>&1 || { echo "FAIL: eval exited $?"; cat "$T/log2"; exit 1; }
 for m in 'lines/image' 'Orth-LE@50' 'Orth-Rep@3' 'Struct-Rep@3'; do
   both=$(row "$m" | awk -F'|' '{ print $4, $8 }')

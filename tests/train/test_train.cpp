@@ -166,6 +166,23 @@ TEST(Augment, PhotometricKeepsSizeAndRange) {
   EXPECT_EQ(copy.vec(), img.vec());
 }
 
+// The progress line's ETA: the steps left at the current rate, or the time left of --hours when
+// the run will stop there first (the default 200000 steps at 24 s/step is 1333 h; --hours 0.4).
+TEST(Train, EtaFollowsTheEarlierOfStepsAndHours) {
+  using dlsd::train::training_eta;
+  const auto steps = training_eta(199996, 1 / 24.0, 0, 100);
+  EXPECT_NEAR(steps.seconds, 199996 * 24.0, 1e-6);
+  EXPECT_FALSE(steps.by_hours);
+  const auto hours = training_eta(199996, 1 / 24.0, 0.4, 100);
+  EXPECT_NEAR(hours.seconds, 0.4 * 3600 - 100, 1e-9);
+  EXPECT_TRUE(hours.by_hours);
+  const auto few = training_eta(10, 1 / 24.0, 0.4, 100);  // 240 s of steps, 1340 s of hours
+  EXPECT_NEAR(few.seconds, 240, 1e-9);
+  EXPECT_FALSE(few.by_hours);
+  EXPECT_EQ(training_eta(10, 1, 0.4, 2000).seconds, 0);  // past the limit: 0, not negative
+  EXPECT_EQ(training_eta(0, 1, 0, 0).seconds, 0);
+}
+
 TEST(Train, LossDecreasesOnSyntheticLines) {
   auto c = small_config(tmpdir("decrease"));
   c.max_steps = 40;

@@ -48,4 +48,12 @@ struct TrainConfig {
 // Returns the number of steps done in total (including resumed ones).
 int64_t run_training(const TrainConfig& cfg);
 
+// The progress line's ETA: the seconds until the run stops, at max_steps at the current rate or
+// at the wall-time limit (max_hours > 0) if that comes first (`by_hours`).
+struct Eta {
+  double seconds;
+  bool by_hours;
+};
+Eta training_eta(int64_t steps_left, double steps_per_s, double max_hours, double elapsed_s);
+
 }  // namespace dlsd::train
