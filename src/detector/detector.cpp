@@ -301,7 +301,7 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   frame.oriented = {};
   if (opt.df_fit) fit_lines(r, segs);
   // A model trained in pytlsd's frame puts lines 0.5 px right of and below where they are: into
-  // pixel centres before the fit to the image's own gradient, which lives there.
+  // pixel centres before the steps that read the image's own gradient, which lives there.
   const double off = opt.lines.frame_offset;
   auto shift = [](Segments& v, double d) {
     for (Segment& s : v) s = {s.x1 + d, s.y1 + d, s.x2 + d, s.y2 + d};
@@ -309,6 +309,8 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   shift(segs, -off);
   for (auto& v : r.vps) v = {v[0] - off * v[2], v[1] - off * v[2], v[2]};
   if (opt.grad_fit) grad_fit_lines(frame.fit_view(), r, segs);
+  // The ends last: extended before the gradient fit, the fit reads the corners' gradient too and
+  // turns lines (synthetic Manhattan VP error with the 1 deg cap 0.27 -> 0.47 deg; docs/refine.md).
   const ImageView<const float> blurred = opt.grad_fit ? frame.fit_view() : frame.nfa.image();
   if (opt.extend_ends && !blurred.empty()) extend_lines(blurred, r, segs);
   frame.fit_image = {};

@@ -58,9 +58,9 @@ struct DetectorOptions {
   // Then a sub-pixel fit to the image's own gradient, fused with the line by its uncertainty
   // (dlsd/refine/grad_fit.hpp; our addition): moves lines on clean images, barely on noisy ones.
   bool grad_fit = true;
-  // Then each segment's ends moved outward while the image shows its edge and the DF a line there
-  // (dlsd/refine/extend.hpp; our addition), on the fit's blurred image (or the validation's
-  // without the fit; nothing without either).
+  // Then each segment's ends moved outward along its fitted line while the image shows its edge
+  // and the DF a line there (dlsd/refine/extend.hpp; our addition), on the fit's blurred image
+  // (or the validation's without the fit; nothing without either).
   bool extend_ends = true;
   // Blur (px) of the image whose gradient the fit reads (refine::GradFitOptions::sigma). Equal to
   // lines.nfa_sigma, the validation's blur serves both (one blur per image instead of two).
