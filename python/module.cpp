@@ -123,10 +123,10 @@ DetectorOptions make_options(const std::string& weights, const std::string& devi
   o.max_side = 4096;  // the CLI's default (cmd_detect.cpp), so that both give the same lines
   o.weights = weights;
   o.device = device;
-  // reference_pipeline=True is the CLI's --reference-pipeline, a preset of df_fit, grad_fit, extend_ends,
-  // nfa_sigma, grad_thresh, filter_image_angle, faint_edges, faint_min_length and faint_min_score:
-  // applied first, so that
-  // other keywords override it (Detector.reference(**options)); options() reports the values.
+  // reference_pipeline=True is the CLI's --reference-pipeline, a preset of df_fit, grad_fit,
+  // extend_ends, nfa_sigma, grad_thresh, filter_image_angle, faint_edges, faint_min_length and
+  // faint_min_score: applied first, so that other keywords override it
+  // (Detector.reference(**options)); options() reports the values.
   if (kw.contains("reference_pipeline")) {
     const py::handle v = kw["reference_pipeline"];
     if (!py::isinstance<py::bool_>(v))

@@ -235,9 +235,9 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
                "the reference's DF/AF filter: the AF alone tests directions (default: the image gradient may "
                "confirm a direction the AF misses, docs/detect.md \"Filter\")");
   app.add_flag("--reference-pipeline", a->reference_pipeline,
-               "the reference pipeline after the network: --no-df-fit --no-grad-fit --no-extend --nfa-sigma "
-               "0 --grad-thresh 3 "
-               "--reference-filter --faint-min-length 0 --faint-min-score 0 (docs/detect.md)")
+               "the reference pipeline after the network: --no-df-fit --no-grad-fit --no-extend "
+               "--nfa-sigma 0 --grad-thresh 3 --reference-filter --faint-min-length 0 --faint-min-score 0 "
+               "(docs/detect.md)")
       ->excludes(nfa_sigma)
       ->excludes(faint)
       ->excludes(faint_len)

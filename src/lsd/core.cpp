@@ -138,7 +138,7 @@ Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, d
     const Rect before = c;
     double nfa = rect_improve(c, nfc, logNT, opt.log_eps, lf);
     const double eps2 = nf2 ? second_log_eps(*p2, rect_length(before), opt.log_eps) : kInf;
-    if (nf2 && !(nfa > opt.log_eps) && std::isfinite(eps2)) {
+    if (!(nfa > opt.log_eps) && std::isfinite(eps2)) {  // finite: nf2 given
       Rect r = before;  // the second validation improves the candidate as it came from growing
       const double n2 = rect_improve(r, *nf2, logNT, opt.log_eps, lf);
       if (n2 > eps2) c = r, nfa = n2, ws.cand_second[std::size_t(i)] = 1;
@@ -265,7 +265,7 @@ std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Opt
     r.prec = r.p * kPi;
     out[i] = rect_nfa(r, nf, logNT, lf);
     const double eps2 = second ? second_log_eps(p, len, opt.log_eps) : kInf;
-    if (second && !(out[i] > opt.log_eps) && std::isfinite(eps2)) {
+    if (!(out[i] > opt.log_eps) && std::isfinite(eps2)) {  // finite: a second validation
       const double n2 = rect_nfa(r, nf2, logNT, lf);  // detect's rule (run)
       if (n2 > eps2) out[i] = n2;
     }

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "blurred_read.hpp"
 #include "dlsd/error.hpp"
@@ -37,6 +39,26 @@ Grad gradient_at(const BlurredRead& g, double x, double y) {
 
 double df_at(ImageView<const float> df, double x, double y) {
   return bilinear([&](int a, int b) { return double(df(a, b)); }, df.width, df.height, x, y);
+}
+
+// Step 1 of the header: the segment's polarity (the sign of the sum of n . g at 1 px steps) and
+// its median edge strength s n . g. `strength` is scratch space.
+std::pair<double, double> polarity_and_strength(const BlurredRead& g, const Segment& s, double nx, double ny,
+                                                std::vector<double>& strength) {
+  const double len = s.length(), ux = (s.x2 - s.x1) / len, uy = (s.y2 - s.y1) / len;
+  strength.clear();
+  const int n = std::max(1, int(len));
+  double sum = 0;
+  for (int k = 0; k <= n; ++k) {
+    const double t = len * k / n;
+    const Grad q = gradient_at(g, s.x1 + t * ux, s.y1 + t * uy);
+    strength.push_back(nx * q.gx + ny * q.gy);
+    sum += strength.back();
+  }
+  const double pol = sum > 0 ? 1.0 : -1.0;
+  for (double& e : strength) e *= pol;
+  std::nth_element(strength.begin(), strength.begin() + strength.size() / 2, strength.end());
+  return {pol, strength[strength.size() / 2]};
 }
 
 }  // namespace
@@ -72,21 +94,8 @@ ExtendResult extend_ends(ImageView<const float> blurred, ImageView<const float> 
     const double len = s.length();
     if (len < 2 || std::max({std::abs(s.x1), std::abs(s.y1), std::abs(s.x2), std::abs(s.y2)}) > far) continue;
     const double ux = (s.x2 - s.x1) / len, uy = (s.y2 - s.y1) / len, nx = -uy, ny = ux;
-    // Step 1: polarity and median strength over the segment, at 1 px steps.
-    strength.clear();
-    const int n = std::max(1, int(len));
-    double sum = 0;
-    for (int k = 0; k <= n; ++k) {
-      const double t = len * k / n;
-      const Grad q = gradient_at(g, s.x1 + t * ux, s.y1 + t * uy);
-      strength.push_back(nx * q.gx + ny * q.gy);
-      sum += strength.back();
-    }
-    const double pol = sum > 0 ? 1.0 : -1.0;
-    for (double& e : strength) e *= pol;
-    std::nth_element(strength.begin(), strength.begin() + strength.size() / 2, strength.end());
-    const double ref = strength[strength.size() / 2];
-    if (!(ref >= opt.min_gradient) || ref <= 0) continue;
+    const auto [pol, ref] = polarity_and_strength(g, s, nx, ny, strength);
+    if (!(ref >= opt.min_gradient && ref > 0)) continue;
     // Step 2: walk outward from each end (dir -1: before p1, +1: past p2).
     auto walk = [&](double ex, double ey, double dir) {
       const double limit = opt.max_extension * len;
