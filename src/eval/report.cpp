@@ -120,6 +120,11 @@ std::string markdown_vp_table(const std::vector<VpRun>& runs) {
   auto line = [&](const std::string& label, auto f, int prec = 3) { s += row(label, runs, f, prec); };
   line(
       "VP error (deg) ↓", [](const VpRun& r) { return r.mean_error_deg; }, 2);
+  line(
+      "VP error, median over GT VPs (deg) ↓", [](const VpRun& r) { return r.median_error_deg; }, 2);
+  line(
+      "VP error, mean over GT VPs, missed = 90 (deg) ↓",
+      [](const VpRun& r) { return r.mean_error_miss90_deg; }, 2);
   line("VP AUC ↑", [](const VpRun& r) { return r.auc; });
   for (std::size_t t : {0u, 2u, 4u, 9u})
     line(std::string("consistency@").append(fmt(kConsistencyTolerances[t], 0)).append("px ↑"),
@@ -180,6 +185,8 @@ nlohmann::json to_json(const std::vector<VpRun>& runs) {
   for (const VpRun& r : runs)
     j["detectors"][r.detector] = {{"n_images", r.n_images},
                                   {"vp_error_deg", r.mean_error_deg},
+                                  {"median_error_deg", r.median_error_deg},
+                                  {"mean_error_miss90_deg", r.mean_error_miss90_deg},
                                   {"auc", r.auc},
                                   {"recall_0_to_10deg", r.recall},
                                   {"consistency", r.consistency},

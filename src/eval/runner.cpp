@@ -126,7 +126,7 @@ std::vector<VpRun> run_vp(const YorkUrbanSet& set, const std::vector<NamedDetect
                           const VpEstimator& estimate, const Tick& tick) {
   if (!estimate) fail(ErrorKind::Usage, "run_vp: no VP estimator (the refine module is not built)");
   std::vector<VpRun> runs(detectors.size());
-  std::vector<std::vector<double>> all_err(detectors.size());
+  std::vector<std::vector<double>> all_err(detectors.size()), all_err90(detectors.size());
   for (std::size_t k = 0; k < detectors.size(); ++k) {
     runs[k].detector = detectors[k].name;
     runs[k].consistency.assign(kConsistencyTolerances.size(), 0.0);
@@ -139,6 +139,8 @@ std::vector<VpRun> run_vp(const YorkUrbanSet& set, const std::vector<NamedDetect
       runs[k].mean_error_deg +=
           std::accumulate(e.begin(), e.end(), 0.0) / double(std::max<std::size_t>(1, e.size()));
       all_err[k].insert(all_err[k].end(), e.begin(), e.end());
+      const std::vector<double> e90 = vp_errors(vps, im.yudplus_dirs, set.K, kVpErrorMissed);
+      all_err90[k].insert(all_err90[k].end(), e90.begin(), e90.end());
       const std::vector<double> c = vp_consistency(im.gt_lines, im.labels, vps, kConsistencyTolerances);
       for (std::size_t t = 0; t < c.size(); ++t) runs[k].consistency[t] += c[t];
       runs[k].vps_per_image += double(vps.size());
@@ -154,6 +156,11 @@ std::vector<VpRun> run_vp(const YorkUrbanSet& set, const std::vector<NamedDetect
     for (double& c : r.consistency) c /= n;
     r.recall = vp_recall_curve(all_err[k]);
     r.auc = vp_auc(all_err[k]);
+    r.median_error_deg = vp_median(all_err90[k]);
+    r.mean_error_miss90_deg =
+        all_err90[k].empty()
+            ? 0.0
+            : std::accumulate(all_err90[k].begin(), all_err90[k].end(), 0.0) / double(all_err90[k].size());
   }
   return runs;
 }

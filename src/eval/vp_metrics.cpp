@@ -65,6 +65,14 @@ double vp_auc(const std::vector<double>& errors_deg) {
   return auc / 10.0;
 }
 
+double vp_median(std::vector<double> e) {
+  if (e.empty()) return 0;
+  const std::size_t h = e.size() / 2;
+  std::nth_element(e.begin(), e.begin() + std::ptrdiff_t(h), e.end());
+  if (e.size() % 2) return e[h];
+  return 0.5 * (e[h] + *std::max_element(e.begin(), e.begin() + std::ptrdiff_t(h)));
+}
+
 double line_vp_distance(const Segment& s, const Vec3& vp) {
   const Point2 m = s.mid();
   const Vec3 l = Vec3(m.x, m.y, 1.0).cross(vp);

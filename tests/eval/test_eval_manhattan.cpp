@@ -64,6 +64,15 @@ TEST(EvalManhattan, YorkUrbanLayoutRoundTripsAndLsdFindsTheVps) {
   std::printf("Manhattan (4 scenes, seed 10): LSD VP error %.2f deg, AUC %.3f\n", runs[0].mean_error_deg,
               runs[0].auc);
   EXPECT_LT(runs[0].mean_error_deg, 2.0);
+  // The unclipped summary over the 12 GT VPs (3 per scene, so the mean over GT VPs is the mean
+  // over scenes): the median of precise VPs, and a mean that counts errors past 10 deg and misses
+  // in full, so it is at least the clipped mean, and equal to it when nothing is past 10 deg.
+  EXPECT_LT(runs[0].median_error_deg, 1.0);
+  EXPECT_LE(runs[0].median_error_deg, runs[0].mean_error_miss90_deg);
+  EXPECT_GE(runs[0].mean_error_miss90_deg, runs[0].mean_error_deg - 1e-9);
+  if (runs[0].recall.back() == 1.0) {
+    EXPECT_NEAR(runs[0].mean_error_miss90_deg, runs[0].mean_error_deg, 1e-9);
+  }
   std::filesystem::remove_all(dir);
 }
 

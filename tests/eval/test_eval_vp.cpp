@@ -47,7 +47,21 @@ TEST(EvalVp, KnownRotationAndMissingVp) {
   // A 20 degree error is clipped at 10.
   const Vec3 d20 = Eigen::AngleAxisd(20 * std::numbers::pi / 180, gt[2]).toRotationMatrix() * gt[0];
   EXPECT_DOUBLE_EQ(vp_errors({vp_from_direction(d20, kK)}, {gt[0]}, kK)[0], 10.0);
+  // Unclipped (issue 23's summary): 20 degrees stay 20 and the missing VP counts 90.
+  EXPECT_NEAR(vp_errors({vp_from_direction(d20, kK)}, {gt[0]}, kK, kVpErrorMissed)[0], 20.0, 1e-6);
+  const auto e90 =
+      vp_errors({vp_from_direction(d0, kK), vp_from_direction(gt[1], kK)}, gt, kK, kVpErrorMissed);
+  EXPECT_NEAR(e90[0], 1.8, 1e-6);
+  EXPECT_DOUBLE_EQ(e90[2], 90.0);
+  EXPECT_NEAR(vp_median(e90), 1.8, 1e-6);
   EXPECT_THROW(vp_errors({}, gt, Intrinsics{-1, 0, 0}), Error);
+}
+
+TEST(EvalVp, MedianOfOddAndEvenCounts) {
+  EXPECT_DOUBLE_EQ(vp_median({}), 0.0);
+  EXPECT_DOUBLE_EQ(vp_median({3.0}), 3.0);
+  EXPECT_DOUBLE_EQ(vp_median({90.0, 0.5, 2.0}), 2.0);
+  EXPECT_DOUBLE_EQ(vp_median({90.0, 0.5, 2.0, 1.0}), 1.5);  // the two middle values' mean
 }
 
 TEST(EvalVp, ConsistencyOfLinesThroughTheVps) {

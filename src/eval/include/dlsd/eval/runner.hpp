@@ -64,6 +64,10 @@ struct VpRun {
   std::string detector;
   int n_images = 0;
   double mean_error_deg = 0;        // mean over images of the per-image mean (clipped at 10)
+  // Over all GT VPs of the set, errors not clipped and a missed VP counted 90 deg: the median
+  // and mean that issue 23 quotes (the median shows precision, the mean misses).
+  double median_error_deg = 0;
+  double mean_error_miss90_deg = 0;
   double auc = 0;                   // AUC / 10 of the recall curve, in [0, 1]
   std::vector<double> recall;       // at 0, 0.5, ..., 10 deg
   std::vector<double> consistency;  // at kConsistencyTolerances, mean over images

@@ -25,6 +25,13 @@ Vec3 direction_from_vp(const Vec3& vp, const Intrinsics& K);
 std::vector<double> vp_errors(const std::vector<Vec3>& pred_vps, const std::vector<Vec3>& gt_dirs,
                               const Intrinsics& K, double clip_deg = 10.0);
 inline constexpr double kVpErrorClip = 10.0;
+// vp_errors' clip for the unclipped summary below: an angle between directions is at most 90
+// deg, so with this clip only a missed GT VP gets 90.
+inline constexpr double kVpErrorMissed = 90.0;
+
+// Median of errors (0 for none): with kVpErrorMissed errors, the median error over a set's GT
+// VPs, the figure issue 23 quotes next to the reference's clipped mean.
+double vp_median(std::vector<double> errors_deg);
 
 // Recall curve recall(t) = #(error < t) / #errors for t = 0, 0.5, ..., 10 deg (21 values) and its
 // AUC = sum(recall) * 0.5 / 10, i.e. normalised to [0, 1] (the value the reference prints).
