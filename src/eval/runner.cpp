@@ -1,5 +1,6 @@
 #include "dlsd/eval/runner.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <limits>
 #include <numeric>
@@ -135,12 +136,15 @@ std::vector<VpRun> run_vp(const YorkUrbanSet& set, const std::vector<NamedDetect
     const Image<std::uint8_t> img = io::load_gray(im.image_path);
     for (std::size_t k = 0; k < detectors.size(); ++k) {
       const std::vector<Vec3> vps = estimate(detectors[k].detect(img.view(), im.id));
-      const std::vector<double> e = vp_errors(vps, im.yudplus_dirs, set.K);
+      // One assignment: it does not depend on the clip, so the reference's clipped errors are
+      // the unclipped ones capped at 10 (a miss: 90 -> 10).
+      const std::vector<double> e90 = vp_errors(vps, im.yudplus_dirs, set.K, kVpErrorMissed);
+      all_err90[k].insert(all_err90[k].end(), e90.begin(), e90.end());
+      std::vector<double> e = e90;
+      for (double& x : e) x = std::min(x, kVpErrorClip);
       runs[k].mean_error_deg +=
           std::accumulate(e.begin(), e.end(), 0.0) / double(std::max<std::size_t>(1, e.size()));
       all_err[k].insert(all_err[k].end(), e.begin(), e.end());
-      const std::vector<double> e90 = vp_errors(vps, im.yudplus_dirs, set.K, kVpErrorMissed);
-      all_err90[k].insert(all_err90[k].end(), e90.begin(), e90.end());
       const std::vector<double> c = vp_consistency(im.gt_lines, im.labels, vps, kConsistencyTolerances);
       for (std::size_t t = 0; t < c.size(); ++t) runs[k].consistency[t] += c[t];
       runs[k].vps_per_image += double(vps.size());
