@@ -88,6 +88,7 @@ const std::map<std::string, OptionField>& option_fields() {
       {"faint_edges", field(&DetectorOptions::lines, &detector::LineOptions::faint_edges)},
       {"faint_min_length", field(&DetectorOptions::lines, &detector::LineOptions::faint_min_length)},
       {"faint_min_score", field(&DetectorOptions::lines, &detector::LineOptions::faint_min_score)},
+      {"valley_max_df", field(&DetectorOptions::lines, &detector::LineOptions::valley_max_df)},
       {"filter_image_angle", field(&DetectorOptions::lines, &detector::LineOptions::filter_image_angle)},
       {"filtering",
        {[](DetectorOptions& o, py::handle v) {
@@ -124,8 +125,8 @@ DetectorOptions make_options(const std::string& weights, const std::string& devi
   o.weights = weights;
   o.device = device;
   // reference_pipeline=True is the CLI's --reference-pipeline, a preset of df_fit, grad_fit,
-  // extend_ends, nfa_sigma, grad_thresh, filter_image_angle, faint_edges, faint_min_length and
-  // faint_min_score: applied first, so that other keywords override it
+  // extend_ends, nfa_sigma, grad_thresh, filter_image_angle, faint_edges, faint_min_length,
+  // faint_min_score and valley_max_df: applied first, so that other keywords override it
   // (Detector.reference(**options)); options() reports the values.
   if (kw.contains("reference_pipeline")) {
     const py::handle v = kw["reference_pipeline"];

@@ -207,6 +207,12 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
              "shorter segments that the validation rejects get the faint-edges validation too, and are kept "
              "if their score there (-log10 NFA) is at least this (0 = never)")
           ->capture_default_str();
+  auto* valley =
+      app.add_option("--valley-max-df", a->opt.lines.valley_max_df,
+                     "after LSD on the band, LSD again on the DF's valley floor outside it, where "
+                     "the DF is under this (px; 0 = off; 1.5 = the filter's DF bound): faint short "
+                     "edges whose DF the model leaves blunt (docs/detect.md \"Valley floors\")")
+          ->capture_default_str();
   auto* grad_thresh = app.add_option("--grad-thresh", a->opt.lines.grad_thresh, "surrogate gradient threshold (DF > r - t is undefined)")->capture_default_str();
   app.add_flag("--multiscale", a->opt.multiscale, "fuse the fields of scales 1 and 1.5");
   app.add_option("--max-side", a->opt.max_side, "downscale images whose longer side exceeds this (0 = native, any size)")->capture_default_str();
@@ -237,11 +243,12 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
   app.add_flag("--reference-pipeline", a->reference_pipeline,
                "the reference pipeline after the network: --no-df-fit --no-grad-fit --no-extend "
                "--nfa-sigma 0 --grad-thresh 3 --reference-filter --faint-min-length 0 --faint-min-score 0 "
-               "(docs/detect.md)")
+               "--valley-max-df 0 (docs/detect.md)")
       ->excludes(nfa_sigma)
       ->excludes(faint)
       ->excludes(faint_len)
       ->excludes(faint_score)
+      ->excludes(valley)
       ->excludes(grad_thresh)
       ->excludes(no_df_fit)
       ->excludes(no_grad_fit)

@@ -92,6 +92,7 @@ void use_reference_pipeline(DetectorOptions& o) {
   o.lines.faint_edges = false;
   o.lines.faint_min_length = 0;
   o.lines.faint_min_score = 0;
+  o.lines.valley_max_df = 0;
   o.extend_ends = false;
 }
 
@@ -292,6 +293,7 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
       detector::make_frame(img, r.fields.df.view(), r.fields.af.view(), opt.lines, fit_sigma, opt.plane_log);
   r.timings.push_back({"gradient", ms_since(t0)});
   const detector::FieldLines fl = detector::lines_from_frame(frame, r.fields.df.view(), opt.lines);
+  frame.valley_angle = {};  // only the second LSD pass reads it
   if (opt.lines.grad_nfa) frame.magnitude = {}, frame.angle = {};  // rescoring reads frame.nfa
   r.timings.push_back({"lsd", fl.ms_lsd});
   r.timings.push_back({"filter", fl.ms_filter});

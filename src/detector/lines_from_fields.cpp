@@ -144,6 +144,9 @@ void LineOptions::validate() const {
     fail(ErrorKind::Usage, "faint_min_length must be >= 0 px, got " + std::to_string(faint_min_length));
   if (!(faint_min_score >= 0) || !std::isfinite(faint_min_score))
     fail(ErrorKind::Usage, "faint_min_score must be >= 0, got " + std::to_string(faint_min_score));
+  if (!(valley_max_df >= 0) || valley_max_df > r)
+    fail(ErrorKind::Usage, "valley_max_df must be in [0, r = " + std::to_string(r) + "] px, got " +
+                               std::to_string(valley_max_df));
   if (!std::isfinite(grad_thresh) || grad_thresh <= 0 || grad_thresh >= r)
     fail(ErrorKind::Usage,
          "grad_thresh must be in (0, r = " + std::to_string(r) + "), got " + std::to_string(grad_thresh));
@@ -188,6 +191,25 @@ void LineOptions::validate() const {
   return g;
 }
 
+Image<float> valley_angle(ImageView<const float> df, ImageView<const float> oriented,
+                          ImageView<const float> band_angle, double max_df) {
+  const float not_def = float(lsd::kNotDef);
+  Image<float> out(df.width, df.height, not_def);
+  for (int y = 1; y < df.height; ++y) {  // row 0 and column 0 stay masked, as in the band
+    const float *d = df.row(y), *o = oriented.row(y), *band = band_angle.row(y);
+    float* v = &out(0, y);
+    for (int x = 1; x < df.width; ++x) {
+      if (band[x] != not_def || !(d[x] < max_df)) continue;
+      // The oriented field is the level-line angle, along the line: its normal is (-sin, cos).
+      const double nx = -std::sin(double(o[x])), ny = std::cos(double(o[x]));
+      const double a = read_bilinear(df, x + nx, y + ny), b = read_bilinear(df, x - nx, y - ny);
+      // A floor, not a plateau: a line between two pixel rows ties them, so one side may be equal.
+      if (d[x] <= a && d[x] <= b && d[x] < std::max(a, b)) v[x] = o[x];
+    }
+  }
+  return out;
+}
+
 double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<const float> oriented,
                        Filtering mode, const lsd::NfaGradient* nfa, double nfa_offset) {
   if (mode == Filtering::Off) return 1.0;
@@ -225,6 +247,10 @@ Frame make_frame(ImageView<const std::uint8_t> gray, ImageView<const float> df, 
   f.angle = std::move(g.angle);
   made("magnitude", f.magnitude);
   made("angle", f.angle);
+  if (opt.valley_pass()) {
+    f.valley_angle = valley_angle(df, f.oriented.view(), f.angle.view(), opt.valley_max_df);
+    made("valley_angle", f.valley_angle);
+  }
   const bool fit = fit_sigma >= 0;
   if (opt.grad_nfa) {
     // The image whose gradient the NFA counts. The reference uses the raw image at scale 1,
@@ -257,7 +283,13 @@ FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const
   };
   auto t0 = Clock::now();
   FieldLines out;
-  const lsd::Result res = lsd::detect({}, gradient_field(frame, opt), field_lsd_options(opt));
+  lsd::Result res = lsd::detect({}, gradient_field(frame, opt), field_lsd_options(opt));
+  if (!frame.valley_angle.empty()) {  // the second pass (LineOptions::valley_max_df)
+    lsd::GradientField gf = gradient_field(frame, opt);
+    gf.angle = frame.valley_angle.view();
+    lsd::Result floor = lsd::detect({}, gf, field_lsd_options(opt));
+    res.lines.insert(res.lines.end(), floor.lines.begin(), floor.lines.end());
+  }
   out.ms_lsd = ms(t0);
   t0 = Clock::now();
   out.lsd_count = int(res.lines.size());

@@ -56,19 +56,21 @@ paste -d, "$T/nofit.csv" "$T/noext.csv" | awk -F, 'NR > 1 {
     if (la < lb - 1e-6) shorter++; if (la > lb + 1e-6) longer++ }
   END { if (shorter || !longer) { printf "FAIL: --no-extend: %d shorter, %d longer\n", shorter, longer; exit 1 }
         printf "ok: the extension lengthened %d segments\n", longer }' || fail=1
-# --reference-pipeline is the eight flags, the reference's filter included: that filter drops
+# --reference-pipeline is the nine flags, the reference's filter included: that filter drops
 # segments whose direction only the image gradient confirmed (building.jpg at 512 px: 273 -> 267).
 expect 1 "excludes" -- "$BIN" detect "$IMG" -o "$T/r.csv" --reference-pipeline --nfa-sigma 0.8
 expect 1 "excludes" -- "$BIN" detect "$IMG" -o "$T/r.csv" --reference-pipeline --faint-min-length 0
 expect 1 "faint-min-length must be >= 0 px" -- "$BIN" detect "$IMG" -o "$T/r.csv" --faint-min-length -1
 expect 1 "excludes" -- "$BIN" detect "$IMG" -o "$T/r.csv" --reference-pipeline --no-extend
 expect 1 "faint-min-score must be >= 0" -- "$BIN" detect "$IMG" -o "$T/r.csv" --faint-min-score -1
+expect 1 "valley-max-df must be in [0, r" -- "$BIN" detect "$IMG" -o "$T/r.csv" --valley-max-df -1
+expect 1 "excludes" -- "$BIN" detect "$IMG" -o "$T/r.csv" --reference-pipeline --valley-max-df 1
 ref5=(--max-side 512 --no-df-fit --no-grad-fit --no-extend --nfa-sigma 0 --grad-thresh 3 --faint-min-length 0
-  --faint-min-score 0)
+  --faint-min-score 0 --valley-max-df 0)
 "$BIN" detect "$IMG" -o "$T/ref4.csv" "${ref5[@]}" -q 2>/dev/null
 "$BIN" detect "$IMG" -o "$T/ref5.csv" "${ref5[@]}" --reference-filter -q 2>/dev/null
 "$BIN" detect "$IMG" -o "$T/refp.csv" --max-side 512 --reference-pipeline -q 2>/dev/null
-cmp -s "$T/ref5.csv" "$T/refp.csv" || bad "--reference-pipeline differs from its eight flags"
+cmp -s "$T/ref5.csv" "$T/refp.csv" || bad "--reference-pipeline differs from its nine flags"
 if [ "$(wc -l <"$T/ref5.csv")" -lt "$(wc -l <"$T/ref4.csv")" ]; then echo "ok: --reference-filter drops segments"
 else bad "--reference-filter changed nothing ($(wc -l <"$T/ref4.csv") rows)"; fi
 # Issue 24: the pipelined batch (the default) writes the same files, byte for byte, as

@@ -383,7 +383,8 @@ TEST(Detector, EachPlaneOfAnImageIsMadeOnce) {
     ASSERT_EQ(r.lines.size(), 4u);
     EXPECT_TRUE(same_lines(r.lines, plain.lines)) << "the seam does not change the result";
     std::map<std::string, int> want{{"angle", 1},           {"blur", 1},      {"magnitude", 1},
-                                    {"nfa_faint_words", 1}, {"nfa_words", 1}, {"oriented", 1}};
+                                    {"nfa_faint_words", 1}, {"nfa_words", 1}, {"oriented", 1},
+                                    {"valley_angle", 1}};
     if (grad_fit) want["fit_blur"] = 1;
     EXPECT_EQ(made, want) << "grad_fit " << grad_fit;
   }
@@ -396,7 +397,8 @@ TEST(Detector, EachPlaneOfAnImageIsMadeOnce) {
   const dlsd::DetectResult one = lines_on_fields(o, img, f);
   ASSERT_EQ(one.lines.size(), 4u);
   const std::map<std::string, int> want{{"angle", 1},           {"blur", 1},      {"magnitude", 1},
-                                        {"nfa_faint_words", 1}, {"nfa_words", 1}, {"oriented", 1}};
+                                        {"nfa_faint_words", 1}, {"nfa_words", 1}, {"oriented", 1},
+                                        {"valley_angle", 1}};
   EXPECT_EQ(made, want);
   dlsd::DetectorOptions nofit;
   nofit.grad_fit = false;

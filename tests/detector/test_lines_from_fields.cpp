@@ -307,6 +307,13 @@ TEST(FieldsToLines, RejectsAbsurdOptions) {
     opt.nfa_sigma = s;
     EXPECT_THROW(opt.validate(), dlsd::Error) << s;
   }
+  opt = {};
+  for (double d : {-0.5, 5.5, std::nan("")}) {
+    opt.valley_max_df = d;
+    EXPECT_THROW(opt.validate(), dlsd::Error) << d;
+  }
+  opt.valley_max_df = 0;
+  EXPECT_NO_THROW(opt.validate());
 }
 
 // Two parallel edges of the same polarity (a two-step staircase, as on window frames and kerbs)
@@ -355,6 +362,100 @@ TEST(FieldsToLines, DefaultBandSeparatesCloseParallelEdges) {
   }
 }
 
+// ---- Valley floors (LineOptions::valley_max_df) -------------------------------------------
+
+TEST(ValleyFloor, MinimaAcrossTheLineOutsideTheBandOnly) {
+  // A horizontal line (oriented field 0: normal (0, 1)) whose DF is blunt: 1.44 px on its floor,
+  // rising 0.6 px a row, at row 20 (a blunt line on a pixel row) and between rows 40 and 41 (on
+  // the edge between them: both tie); a plateau of 1.45 px (rows 60-70), whose inside is no floor
+  // (its two border rows tie inward and rise outward, as the rows of a line between two rows, and
+  // are); a sharp valley (0.3 px) whose floor is in the band; and the ridge (1.3 px, outside the
+  // band) between two sharp valleys 4 px apart.
+  const int w = 40, h = 100;
+  dlsd::Image<float> df(w, h, 5.0f), oriented(w, h, 0.0f);
+  auto row = [&](int y, float v) {
+    for (int x = 0; x < w; ++x) df(x, y) = std::min(df(x, y), v);
+  };
+  for (int y = 14; y <= 26; ++y) row(y, float(1.44 + 0.6 * std::abs(y - 20)));
+  for (int y = 35; y <= 46; ++y) row(y, float(1.44 + 0.6 * (std::abs(y - 40.5) - 0.5)));
+  for (int y = 60; y <= 70; ++y) row(y, 1.45f);
+  for (int y = 76; y <= 84; ++y) row(y, float(0.3 + 0.6 * std::abs(y - 80)));
+  for (int y = 86; y <= 94; ++y) row(y, float(0.3 + 0.5 * std::min(std::abs(y - 88), std::abs(y - 92))));
+  dlsd::detector::LineOptions opt;
+  const auto g = dlsd::detector::surrogate_gradient(df.view(), oriented.view(), opt);
+  const auto v = dlsd::detector::valley_angle(df.view(), oriented.view(), g.angle.view(), opt.valley_max_df);
+  const float nd = float(dlsd::lsd::kNotDef);
+  for (int y = 0; y < h; ++y) {
+    const bool floor = y == 20 || y == 40 || y == 41 || y == 60 || y == 70;
+    for (int x = 0; x < w; ++x) {
+      const bool want = floor && x > 0;  // column 0 stays masked
+      EXPECT_EQ(v(x, y) != nd, want) << x << ", " << y << ": DF " << df(x, y);
+      if (v(x, y) != nd) {
+        EXPECT_EQ(v(x, y), oriented(x, y));
+      }
+    }
+  }
+  // The band: the sharp floors are defined there (and so not in the valley plane).
+  EXPECT_NE(g.angle(5, 80), nd);
+  EXPECT_NE(g.angle(5, 88), nd);
+  EXPECT_EQ(g.angle(5, 90), nd);  // the ridge is outside it, and no floor
+  EXPECT_EQ(opt.valley_max_df, 1.5);
+  // Under max_df only: at 1.4 px no floor of 1.44 qualifies.
+  const auto none = dlsd::detector::valley_angle(df.view(), oriented.view(), g.angle.view(), 1.4);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) EXPECT_EQ(none(x, y), nd);
+}
+
+TEST(ValleyFloor, SecondPassFindsABluntEdgeAndLeavesTheBandsSegments) {
+  // The fields of a rectangle, exact but for its top side (y = 20.6), whose DF the "model" left
+  // blunt: 1.25 + 0.4 DF, 1.41 px on row 21 and 1.49 on row 20, outside the 1.25 px band and
+  // under the filter's 1.5 px. The band has no pixel of that side, so only the valley pass finds
+  // it; the other three sides come out of the band as before, bit for bit, and before the valley
+  // pass's segments.
+  const Poly p{{{30.3, 20.6}, {130.3, 20.6}, {130.3, 90.6}, {30.3, 90.6}}};
+  const int w = 160, h = 120;
+  const auto img = render(p, w, h);
+  const Segments truth = edges(p);
+  dlsd::gt::RasterOptions ro;
+  ro.max_dist = 5;
+  auto field = dlsd::gt::rasterize(truth, w, h, ro);
+  const auto top = dlsd::gt::rasterize({truth[0]}, w, h, ro);
+  const auto rest = dlsd::gt::rasterize({truth[1], truth[2], truth[3]}, w, h, ro);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (top.df(x, y) < rest.df(x, y)) field.df(x, y) = std::min(5.0f, 1.25f + 0.4f * top.df(x, y));
+  dlsd::detector::LineOptions off;
+  off.valley_max_df = 0;
+  const dlsd::detector::LineOptions def;
+  const auto a = dlsd::detector::lines_from_fields(img.view(), field.df.view(), field.af.view(), off);
+  const auto b = dlsd::detector::lines_from_fields(img.view(), field.df.view(), field.af.view(), def);
+  auto found = [&](const Segments& lines, const Segment& t) {
+    double len = 0;
+    for (const auto& d : lines)
+      if (std::max(point_line_dist(d.x1, d.y1, t), point_line_dist(d.x2, d.y2, t)) < 0.75 &&
+          angle_diff_deg(d, t) < 1)
+        len += d.length();
+    return len > 0.8 * t.length();
+  };
+  EXPECT_FALSE(found(a.lines, truth[0])) << "the band holds no pixel of the blunt side";
+  EXPECT_TRUE(found(b.lines, truth[0])) << "the valley pass finds it";
+  for (std::size_t i = 1; i < 4; ++i) EXPECT_TRUE(found(a.lines, truth[i]) && found(b.lines, truth[i])) << i;
+  ASSERT_GT(b.lines.size(), a.lines.size());
+  for (std::size_t i = 0; i < a.lines.size(); ++i) {
+    EXPECT_EQ(a.lines[i].x1, b.lines[i].x1);
+    EXPECT_EQ(a.lines[i].y1, b.lines[i].y1);
+    EXPECT_EQ(a.lines[i].x2, b.lines[i].x2);
+    EXPECT_EQ(a.lines[i].y2, b.lines[i].y2);
+    EXPECT_EQ(a.nfa[i], b.nfa[i]);
+  }
+  // Without the image's validation (grad_nfa off) there is no valley pass.
+  dlsd::detector::LineOptions fields_only;
+  fields_only.grad_nfa = false;
+  EXPECT_FALSE(fields_only.valley_pass());
+  EXPECT_FALSE(off.valley_pass());
+  EXPECT_TRUE(def.valley_pass());
+}
+
 // ---- The per-image frame (issue 22) ----------------------------------------------------------
 
 namespace {
@@ -398,15 +499,16 @@ TEST(Frame, EachPlaneIsMadeOnce) {
   using M = std::map<std::string, int>;
   dlsd::detector::Frame f;
   // The detector's defaults: the validation blur, its gradient under the two thresholds (the
-  // faint one for long segments, faint_min_length; it shares the blur) and the grad fit's own
-  // 0.7 px blur.
+  // faint one for long segments, faint_min_length; it shares the blur), the valley floor's
+  // angles (valley_max_df) and the grad fit's own 0.7 px blur.
   EXPECT_EQ(planes_made(s, opt, 0.7, &f), (M{{"angle", 1},
                                              {"blur", 1},
                                              {"fit_blur", 1},
                                              {"magnitude", 1},
                                              {"nfa_faint_words", 1},
                                              {"nfa_words", 1},
-                                             {"oriented", 1}}));
+                                             {"oriented", 1},
+                                             {"valley_angle", 1}}));
   EXPECT_EQ(f.nfa_faint.image().data, f.nfa.image().data) << "one blur for both gradients";
   EXPECT_FALSE(f.fit_image.empty());
   EXPECT_FALSE(f.fit_reads_nfa_image);
@@ -416,12 +518,13 @@ TEST(Frame, EachPlaneIsMadeOnce) {
                                              {"magnitude", 1},
                                              {"nfa_faint_words", 1},
                                              {"nfa_words", 1},
-                                             {"oriented", 1}}));
+                                             {"oriented", 1},
+                                             {"valley_angle", 1}}));
   EXPECT_TRUE(f.fit_image.empty());
   // Without the second validation (faint_min_length and faint_min_score 0, or faint_edges: one
-  // faint gradient).
+  // faint gradient) and the valley pass.
   dlsd::detector::LineOptions no_second = opt;
-  no_second.faint_min_length = 0, no_second.faint_min_score = 0;
+  no_second.faint_min_length = 0, no_second.faint_min_score = 0, no_second.valley_max_df = 0;
   EXPECT_EQ(planes_made(s, no_second, 0.8, &f),
             (M{{"angle", 1}, {"blur", 1}, {"magnitude", 1}, {"nfa_words", 1}, {"oriented", 1}}));
   EXPECT_TRUE(f.nfa_faint.empty());
@@ -470,7 +573,16 @@ TEST(Frame, GivesWhatEachStageComputedOnItsOwn) {
     // rectangles move onto the windows (LineOptions::nfa_offset).
     if (gnfa && v.faint) lo.quant *= dlsd::gaussian_step_gain(opt.nfa_sigma);
     const dlsd::lsd::GradientField gf{g.magnitude.view(), g.angle.view(), nullptr, opt.nfa_offset()};
-    const dlsd::lsd::Result want = dlsd::lsd::detect(blurred.view(), gf, lo);
+    dlsd::lsd::Result want = dlsd::lsd::detect(blurred.view(), gf, lo);
+    if (opt.valley_pass()) {  // LSD again on the valley floor outside the band, appended
+      const auto va =
+          dlsd::detector::valley_angle(s.field.df.view(), oriented.view(), g.angle.view(), opt.valley_max_df);
+      EXPECT_EQ(va.vec(), f.valley_angle.vec());
+      dlsd::lsd::GradientField vf = gf;
+      vf.angle = va.view();
+      const dlsd::lsd::Result more = dlsd::lsd::detect(blurred.view(), vf, lo);
+      want.lines.insert(want.lines.end(), more.lines.begin(), more.lines.end());
+    }
     ASSERT_GT(got.lsd_count, 3);
     ASSERT_EQ(std::size_t(got.lsd_count), want.lines.size());
     std::size_t k = 0;

@@ -1,5 +1,5 @@
 // Long clean edges (issue 23): every edge of rendered rectangles and convex polygons, 64 to 4000 px
-// long, contrast 20 to 220 (10: natively from 64 px sides, through --max-side 1000 from 265 px), at
+// long, contrast 10 to 220 (10 and 15 from 64 px sides natively, 100 px through --max-side 1000), at
 // sub-pixel positions, must come out of the bundled model's pipeline, natively and with --max-side
 // 1000. The oracle is the polygon itself: each of its edges must be covered, over at least kCoverage
 // of its length, by detected segments lying within `tol` px of it (both endpoints) and within 2
@@ -187,9 +187,8 @@ Scene rectangles_bright() {
 
 // Contrasts of 10 and 15 grey levels (the issue's lower end) on a mid-grey and a dark background:
 // rectangles and rotated polygons with corners off the pixel grid, `k` times the size (k = 1:
-// 1024 x 768). Without `with10` the 10-level polygons are left out, without `small` the 64 px
-// square of 10 levels.
-Scene low_contrast(double k, bool with10, bool small = true) {
+// 1024 x 768). Without `with10` the 10-level polygons (the 64 px square included) are left out.
+Scene low_contrast(double k, bool with10) {
   Scene s{"contrast " + std::string(with10 ? "10-15" : "15") + " x" + std::to_string(k).substr(0, 4),
           int(std::lround(1024 * k)),
           int(std::lround(768 * k)),
@@ -203,8 +202,7 @@ Scene low_contrast(double k, bool with10, bool small = true) {
   s.polys.push_back(scaled(rectangle(520.62, 60.4, 980.62, 330.4, 85)));                // 460 x 270, 15
   if (with10) s.polys.push_back(scaled(ngon(250.3, 560.8, 170, 6, 0.21, 90)));          // sides 170
   s.polys.push_back(scaled(ngon(720.55, 570.15, 150, 5, 0.05, 115)));                   // sides 176, 15
-  if (with10 && small)
-    s.polys.push_back(scaled(rectangle(920.37, 350.71, 984.37, 414.71, 110)));  // 64 px, 10
+  if (with10) s.polys.push_back(scaled(rectangle(920.37, 350.71, 984.37, 414.71, 110)));  // 64 px, 10
   return s;
 }
 
@@ -239,15 +237,16 @@ TEST(LongEdges, SmallPolygonsEveryContrast) {
 // without the 10-level polygons (docs/detect.md "Faint edges"). The 64 px square of 10 levels
 // also needs the end extension (DetectorOptions::extend_ends): without it its segments cover
 // 0.77-0.94 of its sides.
-// Not covered: that square at 1.5625x through max_side 1000 (100 px sides, 62.5 px processed):
-// the DF along its top side is 1.44 px (median), outside the 1.25 px band of region growing
-// (grad_thresh 3.75; at 3.5 it is found), so no candidate exists for the validation to keep.
+// That square at 1.5625x through max_side 1000 (100 px sides, 62.5 px processed) also needs the
+// valley pass (LineOptions::valley_max_df): the DF along its top side is 1.44 px on its floor
+// (median), outside the 1.25 px band of region growing, so without the pass no candidate exists
+// for the validation to keep (covered 0; the other three sides 0.94-0.96).
 TEST(LongEdges, LowContrast) {
   if (!have_model()) GTEST_SKIP() << "no bundled model";
   expect_every_edge(low_contrast(1, false), 0);
   expect_every_edge(low_contrast(1, true), 0);
   expect_every_edge(low_contrast_dark(), 0);
-  expect_every_edge(low_contrast(1.5625, true, false), 1000);  // 1600 x 1200 through max_side 1000
+  expect_every_edge(low_contrast(1.5625, true), 1000);  // 1600 x 1200 through max_side 1000
   expect_every_edge(low_contrast(1, true), 0, true);    // --faint-edges: every length
 }
 

@@ -49,18 +49,18 @@ def test_reference_equals_cli(crop, deeplsd_bin, tmp_path):
     ref = deeplsd_vk.Detector.reference(device="cpu")
     o = ref.options
     assert (o["df_fit"], o["grad_fit"], o["extend_ends"], o["nfa_sigma"], o["grad_thresh"], o["filter_image_angle"],
-            o["faint_edges"], o["faint_min_length"], o["faint_min_score"]) == (False, False, False, 0.0, 3.0, False,
-                                                                             False, 0.0, 0.0)
+            o["faint_edges"], o["faint_min_length"], o["faint_min_score"], o["valley_max_df"]) == (
+                False, False, False, 0.0, 3.0, False, False, 0.0, 0.0, 0.0)
     lines = ref.detect(crop).lines
     cli_lines, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--reference-pipeline")
     np.testing.assert_array_equal(lines, cli_lines)
     flags, _ = cli_detect(deeplsd_bin, tmp_path, crop, "--no-df-fit", "--no-grad-fit", "--no-extend", "--nfa-sigma",
                           "0", "--grad-thresh", "3", "--reference-filter", "--faint-min-length", "0",
-                          "--faint-min-score", "0")
-    np.testing.assert_array_equal(lines, flags)  # the preset is these eight flags
+                          "--faint-min-score", "0", "--valley-max-df", "0")
+    np.testing.assert_array_equal(lines, flags)  # the preset is these nine flags
     by_keywords = deeplsd_vk.Detector(device="cpu", df_fit=False, grad_fit=False, extend_ends=False, nfa_sigma=0.0,
                                       grad_thresh=3.0, filter_image_angle=False, faint_min_length=0.0,
-                                      faint_min_score=0.0)
+                                      faint_min_score=0.0, valley_max_df=0.0)
     np.testing.assert_array_equal(by_keywords.detect(crop).lines, lines)  # the keyword is --reference-filter
     # keywords override single settings of the preset, as before
     assert deeplsd_vk.Detector.reference(device="cpu", grad_thresh=3.75).options["grad_thresh"] == 3.75

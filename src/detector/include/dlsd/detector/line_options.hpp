@@ -77,6 +77,16 @@ struct LineOptions {
   // whose faint matches are mostly barely significant texture, so that a short, clean, faint
   // edge (a 64 px side at 10 grey levels) still passes. 0 = off.
   double faint_min_score = 30;
+  // Valley floors (docs/detect.md "Valley floors"), with grad_nfa: after LSD on the band, LSD
+  // runs again on the pixels outside it (DF >= r - grad_thresh) whose DF is under this and a
+  // minimum across the line (at most its two neighbours 1 px along the normal of the oriented
+  // field, and under one of them), and its segments are added. The model leaves the DF of some
+  // faint short edges blunt (the top side of a 62.5 px square of 10 levels: 1.44 px along its
+  // floor), so the band holds no pixel of them; the floor does. The band's own segments do not
+  // change (valley pixels never join their regions, which cost repeatability when they did).
+  // 1.5 = the DF bound of the inlier filter (Filtering::Normal), which drops segments on a
+  // higher floor; 0 = off, as any value <= r - grad_thresh.
+  double valley_max_df = 1.5;
   // Throws dlsd::Error(Usage) for NaN or out-of-range values.
   void validate() const;
   // The move of a rectangle onto the faint validation's windows (point 2 above).
@@ -84,6 +94,7 @@ struct LineOptions {
   // The move of a rectangle onto the NFA gradient's grid (lsd::GradientField::nfa_offset).
   double nfa_offset() const { return faint_edges ? faint_offset() : 0.0; }
   // Whether long segments get the faint validation as a second chance (faint_min_length).
+  bool valley_pass() const { return grad_nfa && valley_max_df > r - grad_thresh; }
   bool faint_second() const {
     return grad_nfa && !faint_edges && (faint_min_length > 0 || faint_min_score > 0);
   }

@@ -25,6 +25,9 @@ struct Frame {
   // field, kNotDef (-1024) where the magnitude is below grad_thresh and on row 0 / column 0.
   // LSD grows regions on it and, without grad_nfa, validates and rescores on it.
   Image<float> magnitude, angle;
+  // With LineOptions::valley_pass(): the oriented field on the DF's valley floor outside the band
+  // (valley_angle), kNotDef elsewhere; the second LSD pass grows regions on it. Else empty.
+  Image<float> valley_angle;
   // With grad_nfa: the gradient of the image blurred by nfa_sigma (lsd::NfaGradient, which
   // keeps that blur), which validates detections and rescores moved segments.
   lsd::NfaGradient nfa;
@@ -61,6 +64,13 @@ struct SurrogateGradient {
 };
 SurrogateGradient surrogate_gradient(ImageView<const float> df, ImageView<const float> oriented,
                                      const LineOptions& opt);
+
+// The DF's valley floor outside the band (LineOptions::valley_max_df): `oriented` where the
+// surrogate angle `band_angle` is kNotDef, DF < max_df and the DF is at most its bilinear values
+// 1 px either side along the normal of `oriented` and below one of them; kNotDef elsewhere and on
+// row 0 / column 0.
+Image<float> valley_angle(ImageView<const float> df, ImageView<const float> oriented,
+                          ImageView<const float> band_angle, double max_df);
 
 // Fraction of the 50 samples of `s` that are DF/AF inliers (facts 3.2 step 5), given the
 // oriented field O (no mask) in [0, 2 pi). With `nfa` (the frame's: the gradient of the image
