@@ -39,6 +39,11 @@ Register reg{
           ->capture_default_str();
       app.add_option("--checkpoint-minutes", c->checkpoint_minutes, "checkpoint interval")
           ->capture_default_str();
+      app.add_option(
+             "--snapshot-every", c->snapshot_every,
+             "also write the current weights every N steps (m.dlsd -> m.step000400.dlsd), for selection "
+             "on the development benchmark (OUT keeps the best validation loss; 0 = none)")
+          ->capture_default_str();
       app.add_option("--seed", c->seed, "random seed")->capture_default_str();
       app.add_option("--threads", c->threads, "CPU threads (0 = all)")->capture_default_str();
       app.add_flag(

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -76,6 +78,22 @@ std::string rng_state(const std::mt19937_64& r) {
   return s.str();
 }
 
+// Whether a snapshot of an earlier run of OUT (snapshot_path: STEM.stepDIGITS.dlsd) lies beside it.
+bool has_snapshots(const std::string& out) {
+  const fs::path first(snapshot_path(out, 0));
+  const std::string name = first.filename().string();
+  const std::string prefix = name.substr(0, name.size() - std::string("000000.dlsd").size());  // STEM.step
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(first.has_parent_path() ? first.parent_path() : ".", ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.size() <= prefix.size() + 5 || !n.starts_with(prefix) || !n.ends_with(".dlsd")) continue;
+    const std::string digits = n.substr(prefix.size(), n.size() - prefix.size() - 5);
+    if (std::all_of(digits.begin(), digits.end(), [](unsigned char c) { return std::isdigit(c); }))
+      return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 void TrainConfig::validate() const {
@@ -88,6 +106,15 @@ void TrainConfig::validate() const {
   if (max_steps < 1 || val_every < 1 || patience < 0 || log_every < 1)
     fail(ErrorKind::Usage, "bad step counts");
   if (!(checkpoint_minutes > 0) || !(max_hours >= 0)) fail(ErrorKind::Usage, "bad time limits");
+  if (snapshot_every < 0) fail(ErrorKind::Usage, "snapshot_every must be >= 0 steps (0 = none)");
+}
+
+std::string snapshot_path(const std::string& out, int64_t step) {
+  std::string stem = out;
+  if (fs::path(out).extension() == ".dlsd") stem.resize(out.size() - 5);
+  char num[32];
+  std::snprintf(num, sizeof num, ".step%06lld.dlsd", static_cast<long long>(step));
+  return stem + num;
 }
 
 Eta training_eta(int64_t steps_left, double steps_per_s, double max_hours, double elapsed_s) {
@@ -100,10 +127,11 @@ Eta training_eta(int64_t steps_left, double steps_per_s, double max_hours, doubl
 int64_t run_training(const TrainConfig& cfg) {
   cfg.validate();
   const std::string ckpt = cfg.out + ".ckpt", csv = cfg.out + ".log.csv", png = cfg.out + ".curves.png";
-  if (!cfg.resume && !cfg.overwrite && (fs::exists(cfg.out) || fs::exists(ckpt)))
-    fail(ErrorKind::Usage, "'" + cfg.out +
-                               "' or its checkpoint exists: resume must be set to continue it, or overwrite "
-                               "must be set to start over");
+  if (!cfg.resume && !cfg.overwrite && (fs::exists(cfg.out) || fs::exists(ckpt) || has_snapshots(cfg.out)))
+    fail(ErrorKind::Usage,
+         "'" + cfg.out +
+             "', its checkpoint or a snapshot of it exists: resume must be set to continue it, "
+             "or overwrite must be set to start over");
   std::vector<Pair> pairs = list_pairs(cfg.images, cfg.gt), val_pairs;
   if (!cfg.exclude.empty()) {
     const std::size_t n = exclude_pairs(pairs, cfg.images, read_image_list(cfg.exclude), cfg.exclude);
@@ -212,6 +240,12 @@ int64_t run_training(const TrainConfig& cfg) {
       plot_curves(png, read_log(csv));
       run_loss = run_df = run_ang = 0;
       run_n = 0;
+    }
+    if (cfg.snapshot_every > 0 && st.step % cfg.snapshot_every == 0) {
+      const std::string snap = snapshot_path(cfg.out, st.step);
+      net::save_weights(snap, trainer.weights(), cfg.fp16 ? net::WeightDtype::F16 : net::WeightDtype::F32,
+                        true);
+      log_parts(LogLevel::Info, "train: snapshot of step ", st.step, " in ", snap);
     }
     if (Clock::now() - last_ckpt > std::chrono::duration<double>(cfg.checkpoint_minutes * 60) || hours_up ||
         st.lr < cfg.min_lr) {

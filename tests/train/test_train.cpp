@@ -268,6 +268,43 @@ TEST(Train, RefusesToOverwriteAndRejectsBadConfig) {
   EXPECT_THROW(dlsd::train::run_training(e), dlsd::Error);  // no GT files
 }
 
+// --snapshot-every N: the weights of every N-th step beside OUT (which keeps the best validation
+// loss's), named in step order; a resumed run adds the later ones; a fresh run refuses to start
+// over snapshots of an earlier one.
+TEST(Train, SnapshotsHoldTheWeightsOfTheirStep) {
+  using dlsd::train::snapshot_path;
+  EXPECT_EQ(snapshot_path("runs/m.dlsd", 40), "runs/m.step000040.dlsd");
+  EXPECT_EQ(snapshot_path("m", 1234567), "m.step1234567.dlsd");
+  auto c = small_config(tmpdir("snapshots"));
+  c.max_steps = 4;
+  c.val_every = 100;  // validated at the last step only
+  c.snapshot_every = 2;
+  dlsd::train::run_training(c);
+  ASSERT_TRUE(fs::exists(snapshot_path(c.out, 2)));
+  ASSERT_TRUE(fs::exists(snapshot_path(c.out, 4)));
+  EXPECT_FALSE(fs::exists(snapshot_path(c.out, 1)));
+  const auto ckpt = dlsd::net::load_weights(c.out + ".ckpt/weights.dlsd");  // step 4
+  EXPECT_EQ(mean_abs_diff(dlsd::net::load_weights(snapshot_path(c.out, 4)), ckpt), 0.0);
+  EXPECT_GT(mean_abs_diff(dlsd::net::load_weights(snapshot_path(c.out, 2)), ckpt), 0.0);
+  c.resume = true;
+  c.max_steps = 6;
+  EXPECT_EQ(dlsd::train::run_training(c), 6);
+  EXPECT_TRUE(fs::exists(snapshot_path(c.out, 6)));
+  // Without resume or overwrite, the snapshots of the earlier run are not replaced.
+  fs::remove(c.out);
+  fs::remove_all(c.out + ".ckpt");
+  c.resume = false;
+  try {
+    dlsd::train::run_training(c);
+    ADD_FAILURE() << "started over the snapshots";
+  } catch (const dlsd::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("snapshot"), std::string::npos) << e.what();
+  }
+  c.snapshot_every = -1;
+  c.overwrite = true;
+  EXPECT_THROW(dlsd::train::run_training(c), dlsd::Error);
+}
+
 // `--resume --lr X` replaces the checkpoint's learning rate (a manual decay step); the CSV log
 // records the rate of every validation.
 TEST(Train, ResumeWithLearningRateOverride) {

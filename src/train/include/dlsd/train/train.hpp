@@ -36,6 +36,10 @@ struct TrainConfig {
   int patience = 10;     // ReduceLROnPlateau patience (validations), factor 0.1
   double min_lr = 1e-6;  // stop when the learning rate falls below this
   double checkpoint_minutes = 5;
+  // Every this many steps, the current weights (OUT keeps the best validation loss's) go to
+  // snapshot_path(out, step), in OUT's dtype: for selecting a step by detection quality on the
+  // development benchmark, which the validation loss does not track. 0 = none.
+  int snapshot_every = 0;
   bool fp16 = true;  // dtype of OUT
   uint64_t seed = 0;
   int threads = 0;
@@ -55,5 +59,9 @@ struct Eta {
   bool by_hours;
 };
 Eta training_eta(int64_t steps_left, double steps_per_s, double max_hours, double elapsed_s);
+
+// The snapshot of `step` beside OUT: OUT without its .dlsd extension, then .stepNNNNNN.dlsd
+// (six digits at least, so that a folder lists them in step order).
+std::string snapshot_path(const std::string& out, int64_t step);
 
 }  // namespace dlsd::train
