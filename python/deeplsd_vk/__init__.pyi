@@ -27,6 +27,9 @@ class Detector:
         grad_nfa: bool = ...,
         nfa_sigma: float = ...,
         faint_edges: bool = ...,
+        faint_min_length: float = ...,
+        faint_min_score: float = ...,
+        valley_max_df: float = ...,
         filter_image_angle: bool = ...,
         reference_pipeline: bool = ...,
         filtering: str = ...,
@@ -42,6 +45,7 @@ class Detector:
         refine_vps: bool = ...,
         df_fit: bool = ...,
         grad_fit: bool = ...,
+        extend_ends: bool = ...,
         verbose: bool = ...,
     ) -> None: ...
     @classmethod
