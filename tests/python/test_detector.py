@@ -265,3 +265,17 @@ def test_memory_limit_tiles_give_the_same_lines(building, det):
     np.testing.assert_allclose(np.sort(got), np.sort(lengths)[-10:], rtol=0, atol=1e-4)
     with pytest.raises(ValueError, match="smallest limit that works"):
         deeplsd_vk.Detector(device="cpu", memory_limit=1 << 20).detect(img)
+
+
+def test_type_stub_lists_every_option():
+    # The stub (py.typed) is what editors and mypy see: every keyword Detector accepts must be in it.
+    import ast
+    import pathlib
+
+    stub = pathlib.Path(deeplsd_vk.__file__).with_name("__init__.pyi")
+    tree = ast.parse(stub.read_text())
+    cls = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == "Detector")
+    init = next(n for n in cls.body if isinstance(n, ast.FunctionDef) and n.name == "__init__")
+    stubbed = {a.arg for a in init.args.kwonlyargs}
+    accepted = set(deeplsd_vk.Detector(device="cpu").options) - {"weights", "device"}
+    assert accepted | {"reference_pipeline"} == stubbed
