@@ -94,10 +94,11 @@ struct LineOptions {
   // The move of a rectangle onto the NFA gradient's grid (lsd::GradientField::nfa_offset).
   double nfa_offset() const { return faint_edges ? faint_offset() : 0.0; }
   // Whether long segments get the faint validation as a second chance (faint_min_length).
-  bool valley_pass() const { return grad_nfa && valley_max_df > r - grad_thresh; }
   bool faint_second() const {
     return grad_nfa && !faint_edges && (faint_min_length > 0 || faint_min_score > 0);
   }
+  // Whether LSD runs a second time, on the valley floor outside the band (valley_max_df).
+  bool valley_pass() const { return grad_nfa && valley_max_df > r - grad_thresh; }
 };
 
 }  // namespace dlsd::detector
