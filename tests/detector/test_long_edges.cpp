@@ -275,3 +275,19 @@ TEST(LongEdgesSlow, FourThousandPixelSide) {
   expect_every_edge(s, 1000);
   expect_every_edge(s, 0);
 }
+
+// The open part of issue 23's edge test, disabled until it passes (run it with
+// --gtest_also_run_disabled_tests): 64 px squares and 55-64 px polygons of 10 levels at other
+// sub-pixel positions than LowContrast's. On 2026-12-22 the defaults found 17 of the 19 sides
+// natively and 11 through max_side 1000 (40 px processed), where their faint score falls under
+// faint_min_score 30; 20 finds 19 and 12, faint_edges 19 and 18 (README "Valley floors").
+TEST(LongEdges, DISABLED_TenLevelSidesOf64PxEveryPosition) {
+  if (!have_model()) GTEST_SKIP() << "no bundled model";
+  Scene s{"64 px, 10 levels, 1600 x 1200", 1600, 1200, 100, {}};
+  s.polys.push_back(rectangle(200.37, 200.71, 264.37, 264.71, 110));
+  s.polys.push_back(rectangle(400.12, 200.33, 464.12, 264.33, 90));
+  s.polys.push_back(ngon(700.3, 530.8, 64, 6, 0.21, 110));
+  s.polys.push_back(ngon(900.55, 530.15, 55, 5, 0.05, 90));
+  expect_every_edge(s, 0);
+  expect_every_edge(s, 1000);
+}
