@@ -78,13 +78,17 @@ std::string rng_state(const std::mt19937_64& r) {
   return s.str();
 }
 
-// Whether a snapshot of an earlier run of OUT (snapshot_path: STEM.stepDIGITS.dlsd) lies beside it.
+// OUT without its .dlsd extension: its snapshots are STEM.stepDIGITS.dlsd (snapshot_path).
+std::string snapshot_stem(const std::string& out) {
+  return fs::path(out).extension() == ".dlsd" ? out.substr(0, out.size() - 5) : out;
+}
+
+// Whether a snapshot of an earlier run of OUT lies beside it.
 bool has_snapshots(const std::string& out) {
-  const fs::path first(snapshot_path(out, 0));
-  const std::string name = first.filename().string();
-  const std::string prefix = name.substr(0, name.size() - std::string("000000.dlsd").size());  // STEM.step
+  const fs::path stem(snapshot_stem(out));
+  const std::string prefix = stem.filename().string() + ".step";
   std::error_code ec;
-  for (const auto& e : fs::directory_iterator(first.has_parent_path() ? first.parent_path() : ".", ec)) {
+  for (const auto& e : fs::directory_iterator(stem.has_parent_path() ? stem.parent_path() : ".", ec)) {
     const std::string n = e.path().filename().string();
     if (n.size() <= prefix.size() + 5 || !n.starts_with(prefix) || !n.ends_with(".dlsd")) continue;
     const std::string digits = n.substr(prefix.size(), n.size() - prefix.size() - 5);
@@ -110,11 +114,9 @@ void TrainConfig::validate() const {
 }
 
 std::string snapshot_path(const std::string& out, int64_t step) {
-  std::string stem = out;
-  if (fs::path(out).extension() == ".dlsd") stem.resize(out.size() - 5);
   char num[32];
   std::snprintf(num, sizeof num, ".step%06lld.dlsd", static_cast<long long>(step));
-  return stem + num;
+  return snapshot_stem(out) + num;
 }
 
 Eta training_eta(int64_t steps_left, double steps_per_s, double max_hours, double elapsed_s) {
