@@ -205,7 +205,8 @@ Register reg{"detect", "DeepLSD line segments of images (JSON/CSV/TXT/NPY), with
       app.add_option(
              "--faint-min-score", a->opt.lines.faint_min_score,
              "shorter segments that the validation rejects get the faint-edges validation too, and are kept "
-             "if their score there (-log10 NFA) is at least this (0 = never)")
+             "if the final segment's score there (-log10 NFA, at the input's resolution) is at least this "
+             "(0 = never)")
           ->capture_default_str();
   auto* valley =
       app.add_option("--valley-max-df", a->opt.lines.valley_max_df,

@@ -286,15 +286,24 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   const ImageView<const std::uint8_t> img = r.processed.empty() ? gray : std::as_const(r.processed).view();
   if (img.width != r.fields.df.width() || img.height != r.fields.df.height())
     fail(ErrorKind::Internal, "Detector::lines: fields do not match the image");
+  // The line options of this image: faint_min_score is a score at the input's resolution.
+  detector::LineOptions lo = opt.lines;
+  lo.faint_min_score =
+      detector::faint_min_score_at(lo.faint_min_score, gray.width, gray.height, img.width, img.height);
   // Every plane of this image, made once; each stage below takes what it needs and the planes
   // are dropped as soon as no later stage reads them.
   const double fit_sigma = opt.grad_fit ? opt.grad_fit_sigma : -1.0;
   detector::Frame frame =
-      detector::make_frame(img, r.fields.df.view(), r.fields.af.view(), opt.lines, fit_sigma, opt.plane_log);
+      detector::make_frame(img, r.fields.df.view(), r.fields.af.view(), lo, fit_sigma, opt.plane_log);
   r.timings.push_back({"gradient", ms_since(t0)});
-  const detector::FieldLines fl = detector::lines_from_frame(frame, r.fields.df.view(), opt.lines);
+  // Short faint segments are judged at their final segment when the steps below move them, and
+  // at LSD's candidate otherwise; with refinement too, whose VP search must not see the ones
+  // that would be dropped (LineOptions::faint_min_score).
+  const bool moves = opt.df_fit || opt.grad_fit || opt.extend_ends;
+  const detector::FieldLines fl =
+      detector::lines_from_frame(frame, r.fields.df.view(), lo, moves && !opt.refine);
   frame.valley_angle = {};  // only the second LSD pass reads it
-  if (opt.lines.grad_nfa) frame.magnitude = {}, frame.angle = {};  // rescoring reads frame.nfa
+  if (lo.grad_nfa) frame.magnitude = {}, frame.angle = {};  // rescoring reads frame.nfa
   r.timings.push_back({"lsd", fl.ms_lsd});
   r.timings.push_back({"filter", fl.ms_filter});
   r.timings.push_back({"lines", ms_since(t0)});  // the whole CPU stage
@@ -304,7 +313,7 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   if (opt.df_fit) fit_lines(r, segs);
   // A model trained in pytlsd's frame puts lines 0.5 px right of and below where they are: into
   // pixel centres before the steps that read the image's own gradient, which lives there.
-  const double off = opt.lines.frame_offset;
+  const double off = lo.frame_offset;
   auto shift = [](Segments& v, double d) {
     for (Segment& s : v) s = {s.x1 + d, s.y1 + d, s.x2 + d, s.y2 + d};
   };
@@ -318,10 +327,10 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   frame.fit_image = {};
   // The score of the final segment on the gradient that validated LSD's (docs/detect.md "Scores").
   std::vector<double> score = fl.nfa;
-  if (opt.refine || opt.df_fit || opt.grad_fit || opt.extend_ends) {
+  if (opt.refine || moves) {
     Segments in_fields = segs;
     shift(in_fields, off);
-    score = detector::rescore(frame, fl, in_fields, opt.lines);
+    score = detector::rescore(frame, fl, in_fields, lo);
   }
   // Pixel-centre coordinates: x_in + 0.5 = (x + 0.5) * (W_in / W_processed).
   const double sx = double(gray.width) / img.width, sy = double(gray.height) / img.height;
@@ -331,7 +340,8 @@ void Detector::lines(ImageView<const std::uint8_t> gray, DetectResult& r) const 
   };
   std::vector<std::size_t> keep;
   for (std::size_t i = 0; i < segs.size(); ++i)
-    if (to_input(segs[i]).length() >= opt.min_length) keep.push_back(i);
+    if (to_input(segs[i]).length() >= opt.min_length && detector::kept_after_rescore(fl, i, score))
+      keep.push_back(i);
   if (opt.max_lines > 0 && int(keep.size()) > opt.max_lines) {
     const bool by_length = opt.rank == detector::Rank::Length;
     std::stable_sort(keep.begin(), keep.end(), [&](auto a, auto b) {

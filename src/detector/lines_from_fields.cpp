@@ -96,7 +96,7 @@ lsd::Options nfa_gradient_options(const LineOptions& opt, bool faint) {
 
 // The frame's gradients as lsd reads them: the validation (frame.nfa) and, with
 // faint_second(), the faint one for long segments it rejects, on the windows (faint_edges' move).
-lsd::GradientField gradient_field(const Frame& frame, const LineOptions& opt) {
+lsd::GradientField gradient_field(const Frame& frame, const LineOptions& opt, bool defer_short = false) {
   lsd::GradientField gf{frame.magnitude.view(), frame.angle.view(), &frame.nfa, opt.nfa_offset()};
   if (!frame.nfa_faint.empty()) {
     gf.second = &frame.nfa_faint;
@@ -104,6 +104,7 @@ lsd::GradientField gradient_field(const Frame& frame, const LineOptions& opt) {
     constexpr double kNever = std::numeric_limits<double>::infinity();
     gf.second_min_length = opt.faint_min_length > 0 ? opt.faint_min_length : kNever;
     gf.second_short_log_nfa = opt.faint_min_score > 0 ? opt.faint_min_score : kNever;
+    gf.defer_short = defer_short && opt.faint_min_score > 0;
   }
   return gf;
 }
@@ -275,7 +276,8 @@ Frame make_frame(ImageView<const std::uint8_t> gray, ImageView<const float> df, 
   return f;
 }
 
-FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const LineOptions& opt) {
+FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const LineOptions& opt,
+                            bool defer_short_faint) {
   opt.validate();
   using Clock = std::chrono::steady_clock;
   auto ms = [](Clock::time_point t0) {
@@ -283,9 +285,9 @@ FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const
   };
   auto t0 = Clock::now();
   FieldLines out;
-  lsd::Result res = lsd::detect({}, gradient_field(frame, opt), field_lsd_options(opt));
+  lsd::Result res = lsd::detect({}, gradient_field(frame, opt, defer_short_faint), field_lsd_options(opt));
   if (!frame.valley_angle.empty()) {  // the second pass (LineOptions::valley_max_df)
-    lsd::GradientField gf = gradient_field(frame, opt);
+    lsd::GradientField gf = gradient_field(frame, opt, defer_short_faint);
     gf.angle = frame.valley_angle.view();
     lsd::Result floor = lsd::detect({}, gf, field_lsd_options(opt));
     res.lines.insert(res.lines.end(), floor.lines.begin(), floor.lines.end());
@@ -307,6 +309,7 @@ FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const
     out.widths.push_back(d.width);
     out.precisions.push_back(d.p);
     out.inlier_fraction.push_back(f);
+    if (defer_short_faint) out.deferred.push_back(d.deferred ? 1 : 0);
   }
   out.ms_filter = ms(t0);
   return out;
@@ -321,12 +324,14 @@ std::vector<double> rescore(const Frame& frame, const FieldLines& fl, const Segm
                             const LineOptions& opt) {
   if (segs.size() != fl.lines.size()) fail(ErrorKind::Internal, "rescore: one segment per detected line");
   // A segment that did not move keeps LSD's value (the rectangle rebuilt from its endpoints can
-  // differ from LSD's by an ulp, which moves a pixel lying exactly on its border).
+  // differ from LSD's by an ulp, which moves a pixel lying exactly on its border); a deferred
+  // one is counted again under the rule, which LSD's value did not pass.
   std::vector<lsd::Detection> moved;
   std::vector<std::size_t> at;
   for (std::size_t i = 0; i < segs.size(); ++i) {
     const Segment &a = segs[i], &b = fl.lines[i];
-    if (a.x1 == b.x1 && a.y1 == b.y1 && a.x2 == b.x2 && a.y2 == b.y2) continue;
+    const bool deferred = !fl.deferred.empty() && fl.deferred[i];
+    if (!deferred && a.x1 == b.x1 && a.y1 == b.y1 && a.x2 == b.x2 && a.y2 == b.y2) continue;
     moved.push_back({segs[i], fl.widths[i], fl.precisions[i], 0.0});
     at.push_back(i);
   }
@@ -335,6 +340,22 @@ std::vector<double> rescore(const Frame& frame, const FieldLines& fl, const Segm
   const std::vector<double> s = lsd::rescore({}, gradient_field(frame, opt), moved, field_lsd_options(opt));
   for (std::size_t k = 0; k < at.size(); ++k) out[at[k]] = s[k];
   return out;
+}
+
+double faint_min_score_at(double score, int w_in, int h_in, int w, int h) {
+  if (!(score > 0) || (w == w_in && h == h_in)) return score;
+  const double s = std::sqrt(double(w) * h / (double(w_in) * h_in));
+  const double t = s * (score + lsd::log_tests(w_in, h_in)) - lsd::log_tests(w, h);
+  // Faint texture scores 1-4 at any size: the floor keeps it out where the formula would not
+  // (a downscale by 3 would ask for epsilon's; development benchmark through max_side 500:
+  // repeatability -0.003 to -0.006 without the floor, -0.002 to +0.002 with it).
+  constexpr double kTextureFloor = 10;
+  return std::max(t, std::min(score, kTextureFloor));
+}
+
+bool kept_after_rescore(const FieldLines& fl, std::size_t i, const std::vector<double>& score) {
+  // rescore's value passes the rule exactly when it exceeds LSD's epsilon (field_lsd_options').
+  return fl.deferred.empty() || !fl.deferred[i] || score[i] > lsd::Options{}.log_eps;
 }
 
 }  // namespace dlsd::detector

@@ -70,7 +70,7 @@ void prefetch_seed(const Field& f, const std::uint16_t* used, std::uint32_t idx)
 // fields (no `used`), so the candidates are independent and run on `threads` threads. The
 // result is the sequential program's, in its order.
 // log10 of the number of tests, (W H)^(5/2) * 11 (IPOL 2012 section 2.6).
-double log_tests(int w, int h) {
+double log_tests(int w, int h) {  // lsd::log_tests, in this build's arithmetic
   return 5.0 * (std::log10(double(w)) + std::log10(double(h))) / 2.0 + std::log10(11.0);
 }
 
@@ -132,7 +132,7 @@ Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, d
   std::vector<Rect>& cands = ws.cands;
   ws.cand_nfa.resize(cands.size());
   const LogFactorials lf = log_factorials(ws);
-  ws.cand_second.assign(cands.size(), 0);
+  ws.cand_second.assign(cands.size(), 0);  // 1: validated by nf2, 2: and deferred
   parallel_dynamic(int(cands.size()), threads, 16, [&](int i) {
     Rect& c = cands[std::size_t(i)];
     const Rect before = c;
@@ -141,7 +141,10 @@ Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, d
     if (!(nfa > opt.log_eps) && std::isfinite(eps2)) {  // finite: nf2 given
       Rect r = before;  // the second validation improves the candidate as it came from growing
       const double n2 = rect_improve(r, *nf2, logNT, opt.log_eps, lf);
-      if (n2 > eps2) c = r, nfa = n2, ws.cand_second[std::size_t(i)] = 1;
+      if (n2 > eps2)
+        c = r, nfa = n2, ws.cand_second[std::size_t(i)] = 1;
+      else if (p2->defer_short && n2 > opt.log_eps)  // short and under eps2 (GradientField::defer_short)
+        c = r, nfa = n2, ws.cand_second[std::size_t(i)] = 2;
     }
     ws.cand_nfa[std::size_t(i)] = nfa;
   });
@@ -150,6 +153,7 @@ Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, d
     if (ws.cand_nfa[i] > opt.log_eps) {
       res.lines.push_back(make_detection(cands[i], ws.cand_nfa[i], opt, scale, external));
       res.lines.back().second = ws.cand_second[i] != 0;
+      res.lines.back().deferred = ws.cand_second[i] == 2;
     }
   return res;
 }

@@ -177,6 +177,7 @@ detail::FieldPlanes load_field(Workspace& ws, ImageView<const float> image, cons
     p.nfa2_offset = gf.second_offset;
     p.second_min_length = gf.second_min_length;
     p.second_short_log_nfa = gf.second_short_log_nfa;
+    p.defer_short = gf.defer_short;
   };
   if (rescoring && given && gf.magnitude.empty() && gf.angle.empty()) {
     detail::FieldPlanes p;
@@ -287,6 +288,10 @@ void validate(const Options& o) {
         "density_th = " + std::to_string(o.density_th) + " (need 0 <= density_th <= 1)");
   check(o.n_bins >= 1 && o.n_bins <= 65534, "n_bins = " + std::to_string(o.n_bins) + " (need 1..65534)");
   check(o.threads >= 0 && o.threads <= 1024, "threads = " + std::to_string(o.threads) + " (need 0..1024)");
+}
+
+double log_tests(int w, int h) {
+  return 5.0 * (std::log10(double(w)) + std::log10(double(h))) / 2.0 + std::log10(11.0);  // as core.cpp
 }
 
 Options pytlsd_options(bool grad_nfa) {

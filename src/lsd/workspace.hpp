@@ -113,6 +113,7 @@ struct FieldPlanes {
   double nfa2_offset = 0;
   double second_min_length = 0;
   double second_short_log_nfa = std::numeric_limits<double>::infinity();
+  bool defer_short = false;  // GradientField::defer_short
   // All defined angles lie in [-pi, 2pi]: region growing may use their unit vectors (region.cpp).
   bool units = false;
 };

@@ -295,6 +295,103 @@ TEST(FieldsToLines, FaintStepBetweenPixels) {
   EXPECT_EQ(dlsd::gaussian_step_gain(0), 1.0);
 }
 
+// A noise-free vertical step of 10 grey levels between columns c - 1 and c, rows [y0, y1], in a
+// w x h image, with exact fields of it: the faint validation's score of what comes back there.
+static std::vector<std::pair<Segment, double>> faint_step(int w, int h, int c, double y0, double y1,
+                                                          const dlsd::detector::LineOptions& opt,
+                                                          bool defer = false,
+                                                          dlsd::detector::FieldLines* all = nullptr,
+                                                          dlsd::detector::Frame* frame = nullptr) {
+  dlsd::Image<std::uint8_t> img(w, h, 100);
+  for (int y = 0; y < h; ++y)
+    for (int x = c; x < w; ++x) img(x, y) = 110;
+  dlsd::gt::RasterOptions ro;
+  ro.max_dist = 5;
+  const auto field = dlsd::gt::rasterize({{c - 0.5, y0, c - 0.5, y1}}, w, h, ro);
+  dlsd::detector::Frame f = dlsd::detector::make_frame(img.view(), field.df.view(), field.af.view(), opt);
+  dlsd::detector::FieldLines fl = dlsd::detector::lines_from_frame(f, field.df.view(), opt, defer);
+  std::vector<std::pair<Segment, double>> out;
+  for (std::size_t i = 0; i < fl.lines.size(); ++i)
+    if (std::fabs(fl.lines[i].x1 - (c - 0.5)) < 1 && std::fabs(fl.lines[i].x2 - (c - 0.5)) < 1)
+      out.push_back({fl.lines[i], fl.nfa[i]});
+  if (all) *all = std::move(fl);
+  if (frame) *frame = std::move(f), frame->gray = {};  // rescore reads the NFA gradients only
+  return out;
+}
+
+// faint_min_score is a score at the input's resolution (detector::faint_min_score_at). Its model,
+// the evidence of a clean edge grows with its length: the same 10-level step drawn at twice the
+// size scores what the threshold's formula predicts from the small one's score, within 1.
+TEST(FaintMinScore, IsAScoreAtTheInputResolution) {
+  using dlsd::detector::faint_min_score_at;
+  EXPECT_EQ(faint_min_score_at(30, 1600, 1200, 1600, 1200), 30.0);  // native
+  EXPECT_EQ(faint_min_score_at(0, 1600, 1200, 1000, 750), 0.0);     // off stays off
+  const double nt_in = dlsd::lsd::log_tests(1600, 1200), nt = dlsd::lsd::log_tests(1000, 750);
+  EXPECT_NEAR(nt_in, 2.5 * std::log10(1600.0 * 1200) + std::log10(11.0), 1e-12);
+  EXPECT_NEAR(faint_min_score_at(30, 1600, 1200, 1000, 750), 0.625 * (30 + nt_in) - nt, 1e-9);
+  EXPECT_NEAR(faint_min_score_at(30, 1600, 1200, 1000, 750), 13.49, 0.01);
+  // 4000 x 3000 through max_side 1000: the formula gives -3.5, the texture floor 10; a threshold
+  // under the floor stays itself.
+  EXPECT_LT(0.25 * (30 + dlsd::lsd::log_tests(4000, 3000)) - nt, 0.0);
+  EXPECT_EQ(faint_min_score_at(30, 4000, 3000, 1000, 750), 10.0);
+  EXPECT_EQ(faint_min_score_at(5, 4000, 3000, 1000, 750), 5.0);
+  dlsd::detector::LineOptions opt;
+  opt.faint_min_score = 1e-9;  // every faint short step, with its score
+  const auto small = faint_step(160, 120, 80, 30, 90, opt), big = faint_step(320, 240, 160, 60, 180, opt);
+  ASSERT_EQ(small.size(), 1u);
+  ASSERT_EQ(big.size(), 1u);
+  EXPECT_GT(big[0].second, small[0].second + 20);
+  // The big one's score, seen at the small size, is the small one's.
+  const double s = 0.5, at_small = s * (big[0].second + dlsd::lsd::log_tests(320, 240)) -
+                                   dlsd::lsd::log_tests(160, 120);
+  EXPECT_NEAR(at_small, small[0].second, 1.5) << big[0].second << " " << small[0].second;
+}
+
+// lines_from_frame(defer_short_faint): a short faint segment under faint_min_score is kept,
+// marked deferred, and every other line is the same as without; kept_after_rescore keeps a
+// deferred line only on a final score above epsilon, the rest always.
+TEST(FaintMinScore, DeferredShortSegmentsAreAddedAndJudgedOnTheirFinalScore) {
+  dlsd::detector::LineOptions opt;
+  opt.faint_min_score = 1e-9;
+  const auto found = faint_step(160, 120, 80, 30, 90, opt);
+  ASSERT_EQ(found.size(), 1u);
+  opt.faint_min_score = found[0].second + 1;  // just out of reach
+  dlsd::detector::FieldLines plain, deferred;
+  dlsd::detector::Frame frame;
+  EXPECT_TRUE(faint_step(160, 120, 80, 30, 90, opt, false, &plain).empty());
+  const auto kept = faint_step(160, 120, 80, 30, 90, opt, true, &deferred, &frame);
+  ASSERT_EQ(kept.size(), 1u);
+  EXPECT_EQ(kept[0].second, found[0].second);
+  EXPECT_TRUE(plain.deferred.empty());
+  ASSERT_EQ(deferred.deferred.size(), deferred.lines.size());
+  Segments others;
+  for (std::size_t i = 0; i < deferred.lines.size(); ++i) {
+    if (deferred.deferred[i])
+      EXPECT_NEAR(deferred.lines[i].x1, 79.5, 1.0);
+    else
+      others.push_back(deferred.lines[i]);
+  }
+  ASSERT_EQ(others.size(), plain.lines.size());
+  for (std::size_t i = 0; i < others.size(); ++i) {
+    EXPECT_EQ(others[i].x1, plain.lines[i].x1);
+    EXPECT_EQ(others[i].y1, plain.lines[i].y1);
+    EXPECT_EQ(others[i].x2, plain.lines[i].x2);
+    EXPECT_EQ(others[i].y2, plain.lines[i].y2);
+  }
+  // Unmoved, a deferred line is counted again under the rule, which its candidate did not pass.
+  const std::vector<double> final_score = dlsd::detector::rescore(frame, deferred, deferred.lines, opt);
+  for (std::size_t i = 0; i < deferred.lines.size(); ++i) {
+    EXPECT_EQ(dlsd::detector::kept_after_rescore(deferred, i, final_score), !deferred.deferred[i]);
+    if (!deferred.deferred[i]) EXPECT_EQ(final_score[i], deferred.nfa[i]);
+  }
+  std::vector<double> score(deferred.lines.size(), 5.0);
+  for (std::size_t i = 0; i < score.size(); ++i)
+    EXPECT_TRUE(dlsd::detector::kept_after_rescore(deferred, i, score));
+  std::fill(score.begin(), score.end(), -1.0);
+  for (std::size_t i = 0; i < score.size(); ++i)
+    EXPECT_EQ(dlsd::detector::kept_after_rescore(deferred, i, score), !deferred.deferred[i]);
+}
+
 TEST(FieldsToLines, RejectsAbsurdOptions) {
   dlsd::detector::LineOptions opt;
   opt.grad_thresh = std::nan("");

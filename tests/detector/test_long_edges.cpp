@@ -276,18 +276,32 @@ TEST(LongEdgesSlow, FourThousandPixelSide) {
   expect_every_edge(s, 0);
 }
 
-// The open part of issue 23's edge test, disabled until it passes (run it with
-// --gtest_also_run_disabled_tests): 64 px squares and 55-64 px polygons of 10 levels at other
-// sub-pixel positions than LowContrast's. On 2026-12-22 the defaults found 17 of the 19 sides
-// natively and 11 through max_side 1000 (40 px processed), where their faint score falls under
-// faint_min_score 30; 20 finds 19 and 12, faint_edges 19 and 18 (README "Valley floors").
-TEST(LongEdges, DISABLED_TenLevelSidesOf64PxEveryPosition) {
-  if (!have_model()) GTEST_SKIP() << "no bundled model";
+// 64 px squares and 55-64 px polygons of 10 levels at other sub-pixel positions than
+// LowContrast's. Natively the squares' bottom sides need faint_min_score judged at the final
+// segment: their candidates from region growing score under 30 on the faint validation, the
+// final segments (fitted and extended) 38-39 (FaintMinScore.Deferred...). Through max_side 1000
+// (40 px processed) the squares' sides score 17-19, which the threshold scaled to the processing
+// size (13.5; detector::faint_min_score_at) keeps.
+Scene ten_level_64px() {
   Scene s{"64 px, 10 levels, 1600 x 1200", 1600, 1200, 100, {}};
   s.polys.push_back(rectangle(200.37, 200.71, 264.37, 264.71, 110));
   s.polys.push_back(rectangle(400.12, 200.33, 464.12, 264.33, 90));
   s.polys.push_back(ngon(700.3, 530.8, 64, 6, 0.21, 110));
   s.polys.push_back(ngon(900.55, 530.15, 55, 5, 0.05, 90));
-  expect_every_edge(s, 0);
-  expect_every_edge(s, 1000);
+  return s;
+}
+
+TEST(LongEdges, TenLevelSidesOf64PxEveryPosition) {
+  if (!have_model()) GTEST_SKIP() << "no bundled model";
+  expect_every_edge(ten_level_64px(), 0);
+}
+
+// The open part of issue 23's edge test, disabled until it passes (run it with
+// --gtest_also_run_disabled_tests). On 2026-12-22 (seventh session) the defaults find 18 of the
+// 19 sides through max_side 1000 (11 before the session). The one left, the pentagon's side from
+// (857.7, 495.6) to (920.1, 478.8), is covered over 0.78 of its length: the model's AF is 0.29
+// rad off along it (median DF 1.17 px) and its segment stops 10 px short of the corner.
+TEST(LongEdges, DISABLED_TenLevelSidesOf64PxMaxSide1000) {
+  if (!have_model()) GTEST_SKIP() << "no bundled model";
+  expect_every_edge(ten_level_64px(), 1000);
 }

@@ -197,6 +197,20 @@ TEST(LsdFloatField, SecondValidationKeepsLongCandidatesTheFirstRejects) {
   gf.second_short_log_nfa = score + 1;
   EXPECT_TRUE(detect({}, gf, o).lines.empty());
   EXPECT_LT(rescore({}, gf, r.lines, o)[0], 0.0);
+  // defer_short: the same candidate is kept for the caller to judge, marked deferred, with its
+  // score there; rescore still applies the rule. Those that pass the rule are not deferred.
+  gf.defer_short = true;
+  const Result deferred = detect({}, gf, o);
+  ASSERT_EQ(deferred.lines.size(), 1u);
+  EXPECT_TRUE(deferred.lines[0].deferred);
+  EXPECT_TRUE(deferred.lines[0].second);
+  EXPECT_EQ(deferred.lines[0].log_nfa, score);
+  EXPECT_LT(rescore({}, gf, deferred.lines, o)[0], 0.0);
+  gf.second_short_log_nfa = score - 1;
+  EXPECT_FALSE(detect({}, gf, o).lines.at(0).deferred);
+  gf.second_min_length = 0;  // long: epsilon's rule, never deferred
+  EXPECT_FALSE(detect({}, gf, o).lines.at(0).deferred);
+  gf.defer_short = false, gf.second_min_length = 100;
   gf.second_short_log_nfa = -1;
   EXPECT_THROW(detect({}, gf, o), dlsd::Error);
   gf.second_short_log_nfa = std::numeric_limits<double>::infinity();

@@ -75,7 +75,10 @@ struct LineOptions {
   // Shorter segments that the validation rejects get the same second chance, but are kept only
   // if their score there (-log10 NFA) is at least this: a stricter epsilon for the short ones,
   // whose faint matches are mostly barely significant texture, so that a short, clean, faint
-  // edge (a 64 px side at 10 grey levels) still passes. 0 = off.
+  // edge (a 64 px side at 10 grey levels) still passes. The detector judges the final segment
+  // (after the fits and the end extension, which lengthen such an edge's candidate), and the
+  // score at the input's resolution: on a downscaled image the threshold of the processing size
+  // is lower (detector::faint_min_score_at). 0 = off.
   double faint_min_score = 30;
   // Valley floors (docs/detect.md "Valley floors"), with grad_nfa: after LSD on the band, LSD
   // runs again on the pixels outside it (DF >= r - grad_thresh) whose DF is under this and a

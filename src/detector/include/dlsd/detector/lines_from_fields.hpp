@@ -53,6 +53,10 @@ struct FieldLines {
   std::vector<double> nfa;                 // -log10(NFA) from LSD (the score)
   std::vector<double> widths, precisions;  // LSD's rectangle of each line (width px, p), for rescore
   std::vector<double> inlier_fraction;     // of the DF/AF filter (1 when the filter is off)
+  // With defer_short_faint: 1 where a short segment passed the faint validation under
+  // faint_min_score (lsd::Detection::deferred); the caller keeps it only if its final segment
+  // passes (kept_after_rescore). Else empty.
+  std::vector<char> deferred;
   int lsd_count = 0;                       // segments before filtering
   double ms_lsd = 0, ms_filter = 0;        // stage times
 };
@@ -85,12 +89,33 @@ double inlier_fraction(const Segment& s, ImageView<const float> df, ImageView<co
 // rectangle (the width and precision LSD gave line i of `fl`; segs[i] replaces fl.lines[i], in
 // the fields' pixel coordinates), counted on the gradient that validated the detection (the
 // frame's nfa with grad_nfa, else its surrogate): lsd::rescore. On fl.lines it returns
-// fl.nfa.
+// fl.nfa, except for deferred lines, which are always counted again under the validation's rule.
 std::vector<double> rescore(const Frame& frame, const FieldLines& fl, const Segments& segs,
                             const LineOptions& opt);
+// Whether line i survives its final score (rescore's): every line but a deferred one whose
+// final segment the validation's rule rejects (its score is then LSD's epsilon or under).
+bool kept_after_rescore(const FieldLines& fl, std::size_t i, const std::vector<double>& score);
 
-// Steps 4-5 on the frame: LSD in DeepLSD mode, inlier filter.
-FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const LineOptions& opt);
+// LineOptions::faint_min_score `score` is a score at the input's resolution: the threshold
+// for the fields of a w_in x h_in image processed at w x h. -log10(NFA) = evidence - log_tests,
+// and the evidence of a clean edge grows with its length in pixels (k aligned pixels of n), so
+// a segment of the processing size, 1 / s times as long in the input (s = the linear scale),
+// would score (score_p + log_tests(w, h)) / s - log_tests(w_in, h_in) there: the threshold is
+// s (score + log_tests(w_in, h_in)) - log_tests(w, h), but not under min(score, 10): faint
+// texture scores 1-4 at any size, and the formula's extrapolation would let it in on strong
+// downscales. A 64 px side of 10 grey levels scores 39 natively in 1600 x 1200 and 17-19 at
+// 40 px through max_side 1000, where this gives 13.5 (30 natively). 0 (off) and a native size
+// return `score`.
+double faint_min_score_at(double score, int w_in, int h_in, int w, int h);
+
+// Steps 4-5 on the frame: LSD in DeepLSD mode, inlier filter. With `defer_short_faint` (and
+// LineOptions::faint_min_score in use) a short segment that the faint validation finds
+// significant but under faint_min_score is kept as deferred (FieldLines::deferred): the fits
+// and the end extension then move it, and the caller judges the final segment. A faint short
+// edge's candidate from region growing is shorter than its edge (the 64 px side of a 10-level
+// square: a candidate under faint_min_score, a final segment above it).
+FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const LineOptions& opt,
+                            bool defer_short_faint = false);
 // Steps 1-5: make_frame, then lines_from_frame.
 FieldLines lines_from_fields(ImageView<const std::uint8_t> gray, ImageView<const float> df,
                              ImageView<const float> af, const LineOptions& opt);

@@ -63,6 +63,9 @@ struct Detection {
   double p = 0;        // angle precision (fraction of pi)
   double log_nfa = 0;  // -log10(NFA)
   bool second = false;  // validated by GradientField::second (the first validation rejected it)
+  // Kept by GradientField::defer_short: shorter than second_min_length, significant on `second`
+  // but under second_short_log_nfa there. The caller judges the final segment (rescore's rule).
+  bool deferred = false;
 };
 
 struct Result {
@@ -94,6 +97,11 @@ struct GradientField {
   double second_offset = 0;
   double second_min_length = 0;
   double second_short_log_nfa = std::numeric_limits<double>::infinity();
+  // detect only: a shorter candidate that passes `second` at epsilon but scores under
+  // second_short_log_nfa is kept too, with Detection::deferred set, for the caller to judge
+  // after it has moved the segment (the fits and the end extension lengthen a faint short
+  // edge's candidate; rescore of the final segment applies the rule).
+  bool defer_short = false;
 };
 
 // The real image's gradient that validates detections on an external field with grad_nfa
@@ -183,6 +191,10 @@ std::vector<double> rescore(ImageView<const float> image, const GradientField& f
 
 // Throws dlsd::Error(Usage) naming the bad parameter (NaN, out of range).
 void validate(const Options& opt);
+
+// log10 of the number of tests of a w x h image, (w h)^(5/2) * 11 (IPOL 2012 section 2.3,
+// with the 11 precision values of the rectangle improvement): what -log10(NFA) subtracts.
+double log_tests(int w, int h);
 
 // Which build of the implementation runs: "fma" (x86-64 with FMA: fused multiply-adds like the
 // reference binaries, bit-identical to ../shared/data/lsd-reference in classic mode) or
