@@ -26,11 +26,19 @@ expect 2 "1 of 2 images failed" -- "$BIN" detect "$T/batch" -o "$T/bout" --max-s
 # The sub-pixel fits and the end extension move segments but never add, drop or reorder them: the
 # same rows, the coordinates differ, and by little on average: under 1 input px (building.jpg is
 # 868 px wide, so 0.3 px at --max-side 256; the fits reject moves over 1 px at the centre). The
-# score is measured at the final segment, so a row that did not move keeps its score.
-"$BIN" detect "$IMG" -o "$T/fit.csv" --max-side 256 -q 2>/dev/null
-"$BIN" detect "$IMG" -o "$T/dfonly.csv" --max-side 256 --no-grad-fit -q 2>/dev/null
-"$BIN" detect "$IMG" -o "$T/nofit.csv" --max-side 256 --no-grad-fit --no-df-fit -q 2>/dev/null
-"$BIN" detect "$IMG" -o "$T/noext.csv" --max-side 256 --no-grad-fit --no-df-fit --no-extend -q 2>/dev/null
+# score is measured at the final segment, so a row that did not move keeps its score. With
+# --faint-min-score 0: by default a short faint candidate under that score is judged at its final
+# segment, so the fits decide which of those stay (docs/detect.md "Judged at the final segment").
+"$BIN" detect "$IMG" -o "$T/fit.csv" --max-side 256 --faint-min-score 0 -q 2>/dev/null
+"$BIN" detect "$IMG" -o "$T/dfonly.csv" --max-side 256 --faint-min-score 0 --no-grad-fit -q 2>/dev/null
+"$BIN" detect "$IMG" -o "$T/nofit.csv" --max-side 256 --faint-min-score 0 --no-grad-fit --no-df-fit -q 2>/dev/null
+"$BIN" detect "$IMG" -o "$T/noext.csv" --max-side 256 --faint-min-score 0 --no-grad-fit --no-df-fit --no-extend -q \
+  2>/dev/null
+# By default those judged segments are added to the others: a few more rows.
+"$BIN" detect "$IMG" -o "$T/default.csv" --max-side 256 -q 2>/dev/null
+n_def0=$(($(wc -l <"$T/default.csv") - 1)) n_off0=$(($(wc -l <"$T/fit.csv") - 1))
+[ "$n_def0" -ge "$n_off0" ] && [ "$n_def0" -le $((n_off0 + n_off0 / 10)) ] ||
+  bad "--faint-min-score 30 gave $n_def0 rows, 0 gave $n_off0"
 compare() {  # compare A B: same rows, coordinates differ, mean |d| < 1 px, unmoved rows keep their score
   paste -d, "$1" "$2" | awk -F, -v what="$1 vs $2" 'NR > 1 {
       n++; m = 0

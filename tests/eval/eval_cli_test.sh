@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # deeplsd eval: the DeepLSD variants of the detector registry run and report (one synthetic pair
-# of the bundled image). Oracles: the gradient fit moves segments but never adds or drops any, so
-# deeplsd and deeplsd-dfonly report the same lines/image and different orthogonal LE; the
+# of the bundled image). Oracles: the gradient fit moves segments, and adds or drops only short
+# faint ones judged at their final segment (docs/detect.md "Judged at the final segment"), so
+# deeplsd and deeplsd-dfonly report lines/image within 2 % and different orthogonal LE; the
 # reference's gradient threshold (deeplsd-gt3) and pipeline (deeplsd-nofit) reach the detector,
 # so they report other line counts than the default; the gradient fit on the validation's blur
-# (deeplsd-fit08) keeps the default's lines and moves them differently. The variants share each
+# (deeplsd-fit08) keeps the default's lines (within 2 %) and moves them differently. The variants share each
 # image's network fields (cmd_eval.cpp, SharedFields): a variant run alone reports the very
 # numbers it reports after another variant. Usage: eval_cli_test.sh DEEPLSD SOURCE_DIR
 source "$(dirname "$0")/../cli_common.sh"
@@ -18,13 +19,15 @@ row() { grep -F "| $1 " "$md" | head -1; }
 echo "$(row metric)"; echo "$(row 'lines/image')"; echo "$(row 'Orth-LE@50')"
 [ "$(row metric)" = "| metric | deeplsd | deeplsd-dfonly | deeplsd-gt3 | deeplsd-nofit | deeplsd-nognfa | deeplsd-fit08 |" ] ||
   bad "header"
-row 'lines/image' | awk -F'|' '{ if (!($3 == $4 && $3 + 0 > 0 && $5 + 0 > 0 && $6 + 0 > 0 && $7 + 0 > 0)) exit 1 }' ||
-  bad "lines/image should agree for deeplsd and deeplsd-dfonly and be > 0"
+near() { awk -v a="$1" -v b="$2" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(a + 0 > 0 && d <= 0.02 * a) }'; }
+col() { row 'lines/image' | awk -F'|' -v c="$1" '{ print $c }'; }
+near "$(col 3)" "$(col 4)" && row 'lines/image' | awk -F'|' '{ if (!($5 + 0 > 0 && $6 + 0 > 0 && $7 + 0 > 0)) exit 1 }' ||
+  bad "lines/image should agree for deeplsd and deeplsd-dfonly (2 %) and be > 0"
 row 'lines/image' | awk -F'|' '{ if ($3 == $5 || $3 == $6) exit 1 }' ||
   bad "the reference's threshold / pipeline gave the default's line count"
 row 'Orth-LE@50' | awk -F'|' '{ if ($3 == $4) exit 1 }' ||
   bad "the gradient fit did not change the localization error"
-row 'lines/image' | awk -F'|' '{ if ($3 != $8) exit 1 }' || bad "deeplsd-fit08 changed the line count"
+near "$(col 3)" "$(col 8)" || bad "deeplsd-fit08 changed the line count by more than 2 %"
 # Moved lines show in some localization or repeatability metric (which one, at three decimals,
 # depends on the image and the CPU's rounding).
 same=0
