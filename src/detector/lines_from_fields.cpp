@@ -346,7 +346,7 @@ double faint_min_score_at(double score, int w_in, int h_in, int w, int h) {
   if (!(score > 0) || (w == w_in && h == h_in)) return score;
   const double s = std::sqrt(double(w) * h / (double(w_in) * h_in));
   const double t = s * (score + lsd::log_tests(w_in, h_in)) - lsd::log_tests(w, h);
-  // Faint texture scores 1-4 at any size: the floor keeps it out where the formula would not
+  // Faint texture scores 1-4 natively (docs/detect.md): the floor keeps it out where the formula would not
   // (a downscale by 3 would ask for epsilon's; development benchmark through max_side 500:
   // repeatability -0.003 to -0.006 without the floor, -0.002 to +0.002 with it).
   constexpr double kTextureFloor = 10;

@@ -102,10 +102,10 @@ bool kept_after_rescore(const FieldLines& fl, std::size_t i, const std::vector<d
 // a segment of the processing size, 1 / s times as long in the input (s = the linear scale),
 // would score (score_p + log_tests(w, h)) / s - log_tests(w_in, h_in) there: the threshold is
 // s (score + log_tests(w_in, h_in)) - log_tests(w, h), but not under min(score, 10): faint
-// texture scores 1-4 at any size, and the formula's extrapolation would let it in on strong
-// downscales. A 64 px side of 10 grey levels scores 39 natively in 1600 x 1200 and 17-19 at
-// 40 px through max_side 1000, where this gives 13.5 (30 natively). 0 (off) and a native size
-// return `score`.
+// texture scores 1-4 natively, and the formula's extrapolation would let it in on strong
+// downscales (development benchmark through max_side 500: repeatability -0.003 to -0.006).
+// A 64 px side of 10 grey levels scores 39 natively in 1600 x 1200 and 17-19 at 40 px through
+// max_side 1000, where this gives 13.5 (30 natively). 0 (off) and a native size return `score`.
 double faint_min_score_at(double score, int w_in, int h_in, int w, int h);
 
 // Steps 4-5 on the frame: LSD in DeepLSD mode, inlier filter. With `defer_short_faint` (and

@@ -192,7 +192,7 @@ std::vector<double> rescore(ImageView<const float> image, const GradientField& f
 // Throws dlsd::Error(Usage) naming the bad parameter (NaN, out of range).
 void validate(const Options& opt);
 
-// log10 of the number of tests of a w x h image, (w h)^(5/2) * 11 (IPOL 2012 section 2.3,
+// log10 of the number of tests of a w x h image, (w h)^(5/2) * 11 (IPOL 2012 section 2.6,
 // with the 11 precision values of the rectangle improvement): what -log10(NFA) subtracts.
 double log_tests(int w, int h);
 
