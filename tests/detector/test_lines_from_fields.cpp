@@ -366,10 +366,11 @@ TEST(FaintMinScore, DeferredShortSegmentsAreAddedAndJudgedOnTheirFinalScore) {
   ASSERT_EQ(deferred.deferred.size(), deferred.lines.size());
   Segments others;
   for (std::size_t i = 0; i < deferred.lines.size(); ++i) {
-    if (deferred.deferred[i])
+    if (deferred.deferred[i]) {
       EXPECT_NEAR(deferred.lines[i].x1, 79.5, 1.0);
-    else
+    } else {
       others.push_back(deferred.lines[i]);
+    }
   }
   ASSERT_EQ(others.size(), plain.lines.size());
   for (std::size_t i = 0; i < others.size(); ++i) {
@@ -382,7 +383,9 @@ TEST(FaintMinScore, DeferredShortSegmentsAreAddedAndJudgedOnTheirFinalScore) {
   const std::vector<double> final_score = dlsd::detector::rescore(frame, deferred, deferred.lines, opt);
   for (std::size_t i = 0; i < deferred.lines.size(); ++i) {
     EXPECT_EQ(dlsd::detector::kept_after_rescore(deferred, i, final_score), !deferred.deferred[i]);
-    if (!deferred.deferred[i]) EXPECT_EQ(final_score[i], deferred.nfa[i]);
+    if (!deferred.deferred[i]) {
+      EXPECT_EQ(final_score[i], deferred.nfa[i]);
+    }
   }
   std::vector<double> score(deferred.lines.size(), 5.0);
   for (std::size_t i = 0; i < score.size(); ++i)
