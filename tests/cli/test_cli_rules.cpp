@@ -362,11 +362,15 @@ TEST_F(CliRules, ScoresInEveryFormat) {
 TEST_F(CliRules, ScoresDescribeTheFinalSegments) {
   if (!have_model()) GTEST_SKIP() << "no bundled model";
   // Without the fits the scores are LSD's own; with them each segment that moved is measured
-  // again where it ended, so its score changes, and one that did not move keeps LSD's.
+  // again where it ended, so its score changes, and one that did not move keeps LSD's. With
+  // --faint-min-score 0: by default the fits also decide which short faint segments stay
+  // (docs/detect.md "Judged at the final segment"), and the rows would not pair up.
   const std::string b = dlsd::test::source_dir() + "/assets/building.jpg";
-  ASSERT_EQ(run(std::string("detect -q") + kFast + b + " -o " + p("raw.json") + " --no-df-fit --no-grad-fit"),
+  const std::string rows = " --faint-min-score 0";
+  ASSERT_EQ(run(std::string("detect -q") + kFast + b + " -o " + p("raw.json") + " --no-df-fit --no-grad-fit" +
+                rows),
             0);
-  ASSERT_EQ(run(std::string("detect -q") + kFast + b + " -o " + p("fit.json")), 0);
+  ASSERT_EQ(run(std::string("detect -q") + kFast + b + " -o " + p("fit.json") + rows), 0);
   const auto raw = dlsd::io::read_lines(p("raw.json")), fit = dlsd::io::read_lines(p("fit.json"));
   ASSERT_EQ(raw.lines.size(), fit.lines.size());
   std::size_t moved = 0, changed = 0;
