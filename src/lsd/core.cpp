@@ -64,16 +64,6 @@ void prefetch_seed(const Field& f, const std::uint16_t* used, std::uint32_t idx)
   if (i + w + 1 < w * std::size_t(f.h)) __builtin_prefetch(used + (i + w - 1));
 }
 
-// Seeds in pseudo-order -> validated segments. `f` drives growing and rectangles, `nf` the NFA.
-// Two phases: (1) growing, rectangles and refinement, sequential because each region marks
-// its pixels used; (2) rectangle improvement and NFA of every candidate, which reads only the
-// fields (no `used`), so the candidates are independent and run on `threads` threads. The
-// result is the sequential program's, in its order.
-// log10 of the number of tests, (W H)^(5/2) * 11 (IPOL 2012 section 2.6).
-double log_tests(int w, int h) {  // lsd::log_tests, in this build's arithmetic
-  return 5.0 * (std::log10(double(w)) + std::log10(double(h))) / 2.0 + std::log10(11.0);
-}
-
 // The table of log Gamma(i + 1), made once per workspace (this build's arithmetic: a process
 // runs one build, lsd.cpp).
 LogFactorials log_factorials(Workspace& ws) {
@@ -93,6 +83,11 @@ double second_log_eps(const FieldPlanes& p, double len, double log_eps) {
   return len >= p.second_min_length ? log_eps : std::max(log_eps, p.second_short_log_nfa);
 }
 
+// Seeds in pseudo-order -> validated segments. `f` drives growing and rectangles, `nf` the NFA.
+// Two phases: (1) growing, rectangles and refinement, sequential because each region marks
+// its pixels used; (2) rectangle improvement and NFA of every candidate, which reads only the
+// fields (no `used`), so the candidates are independent and run on `threads` threads. The
+// result is the sequential program's, in its order.
 // `nf2`: the second validation (GradientField::second, thresholds `p2`) of the candidates that
 // `nf` rejects; null without.
 Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, double scale, bool external,
@@ -100,7 +95,7 @@ Result run(Workspace& ws, const Field& f, const Field& nf, const Options& opt, d
            const FieldPlanes* p2 = nullptr) {
   const double prec = kPi * opt.ang_th / 180.0;
   const double p = opt.ang_th / 180.0;
-  const double logNT = log_tests(f.w, f.h);
+  const double logNT = lsd::log_tests(f.w, f.h);
   const int min_reg_size = int(-logNT / std::log10(p));
   const bool do_refine = opt.variant == Variant::Ipol16 && opt.density_th > 0;
   const std::size_t n = std::size_t(f.w) * f.h;
@@ -251,7 +246,7 @@ std::vector<double> rescore_field(Workspace& ws, const FieldPlanes& p, const Opt
   const Field nf = opt.grad_nfa ? nfa_field(p) : external_field(p, false);
   const bool second = opt.grad_nfa && p.nfa2_words;
   const Field nf2 = second ? nfa2_field(p) : Field{};
-  const double logNT = log_tests(w, h);
+  const double logNT = lsd::log_tests(w, h);
   const LogFactorials lf = log_factorials(ws);
   for (std::size_t i = 0; i < dets.size(); ++i) {
     const Segment& s = dets[i].seg;

@@ -291,7 +291,7 @@ void validate(const Options& o) {
 }
 
 double log_tests(int w, int h) {
-  return 5.0 * (std::log10(double(w)) + std::log10(double(h))) / 2.0 + std::log10(11.0);  // as core.cpp
+  return 5.0 * (std::log10(double(w)) + std::log10(double(h))) / 2.0 + std::log10(11.0);
 }
 
 Options pytlsd_options(bool grad_nfa) {
