@@ -285,9 +285,9 @@ FieldLines lines_from_frame(const Frame& frame, ImageView<const float> df, const
   };
   auto t0 = Clock::now();
   FieldLines out;
-  lsd::Result res = lsd::detect({}, gradient_field(frame, opt, defer_short_faint), field_lsd_options(opt));
+  lsd::GradientField gf = gradient_field(frame, opt, defer_short_faint);
+  lsd::Result res = lsd::detect({}, gf, field_lsd_options(opt));
   if (!frame.valley_angle.empty()) {  // the second pass (LineOptions::valley_max_df)
-    lsd::GradientField gf = gradient_field(frame, opt, defer_short_faint);
     gf.angle = frame.valley_angle.view();
     lsd::Result floor = lsd::detect({}, gf, field_lsd_options(opt));
     res.lines.insert(res.lines.end(), floor.lines.begin(), floor.lines.end());
@@ -346,15 +346,16 @@ double faint_min_score_at(double score, int w_in, int h_in, int w, int h) {
   if (!(score > 0) || (w == w_in && h == h_in)) return score;
   const double s = std::sqrt(double(w) * h / (double(w_in) * h_in));
   const double t = s * (score + lsd::log_tests(w_in, h_in)) - lsd::log_tests(w, h);
-  // Faint texture scores 1-4 natively (docs/detect.md): the floor keeps it out where the formula would not
-  // (a downscale by 3 would ask for epsilon's; development benchmark through max_side 500:
-  // repeatability -0.003 to -0.006 without the floor, -0.002 to +0.002 with it).
+  // Faint texture scores 1-4 natively (docs/detect.md): the floor keeps it out where the
+  // formula would not (a downscale by 3 would ask for epsilon's; development benchmark through
+  // max_side 500: repeatability -0.003 to -0.006 without the floor, -0.002 to +0.002 with it).
   constexpr double kTextureFloor = 10;
   return std::max(t, std::min(score, kTextureFloor));
 }
 
 bool kept_after_rescore(const FieldLines& fl, std::size_t i, const std::vector<double>& score) {
-  // rescore's value passes the rule exactly when it exceeds LSD's epsilon (field_lsd_options').
+  // rescore's value passes the rule exactly when it exceeds LSD's epsilon (the log_eps of
+  // field_lsd_options, the default).
   return fl.deferred.empty() || !fl.deferred[i] || score[i] > lsd::Options{}.log_eps;
 }
 
